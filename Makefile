@@ -1,0 +1,30 @@
+# Each target creates .venv on first use and installs the project into it.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test lint bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/python -m vision_transport demo
+
+test: $(STAMP)
+	$(BIN)/python -m ruff check vision_transport tests
+	$(BIN)/python -m pytest -q -p no:cacheprovider tests; rc=$$?; \
+	  if [ $$rc -eq 5 ]; then echo "pytest collected no tests: failing"; exit 1; fi; exit $$rc
+
+lint: $(STAMP)
+	$(BIN)/python -m ruff check vision_transport tests
+
+bench: $(STAMP)
+	$(BIN)/python -m vision_transport bench controller
+
+clean:
+	rm -rf $(VENV) build *.egg-info

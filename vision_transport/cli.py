@@ -1,0 +1,201 @@
+"""Command-line interface: argparse subcommands, a thin layer over library functions.
+
+Exit status: 0 done; 2 bad input (one line on stderr naming the file and key); 1 anything
+else. Heavy modules are imported inside each command so ``--help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from vision_transport.errors import ConfigError, VisionTransportError
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {value}")
+    return value
+
+
+def _nonneg_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {value}")
+    return value
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse whose usage errors exit with status 2 in one line (argparse's default)."""
+
+    def error(self, message: str) -> None:  # noqa: D102 - argparse API
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from vision_transport.config import builtin_names, load_scenario
+
+    for name in builtin_names():
+        sc = load_scenario(name)
+        print(f"{name:18s} {sc.scenario.description}")
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from vision_transport.config import load_scenario
+    from vision_transport.sim.runner import format_summary, run_scenario
+
+    overrides = list(args.set or [])
+    if args.seed is not None:
+        overrides.append(f"scenario.seed={args.seed}")
+    if args.duration is not None:
+        overrides.append(f"scenario.duration_s={args.duration}")
+    scenario = load_scenario(args.scenario, overrides)
+    out = Path(args.out) if args.out else None
+    summary, run_dir = run_scenario(scenario, out_dir=out, frames_every=args.frames,
+                                    plots=not args.no_plots, progress=sys.stderr.isatty())
+    print(f"run directory: {run_dir}")
+    for line in format_summary(summary):
+        print(line)
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from vision_transport.config import load_scenario
+    from vision_transport.sim.runner import format_summary, run_scenario
+
+    scenario = load_scenario("paper-sim")
+    out = Path(args.out) if args.out else Path("runs") / "demo-paper-sim"
+    summary, run_dir = run_scenario(scenario, out_dir=out, frames_every=0, plots=True,
+                                    progress=sys.stderr.isatty())
+    print(f"run directory: {run_dir}")
+    for line in format_summary(summary):
+        print(line)
+    return 0
+
+
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    from vision_transport.config import CameraConfig
+    from vision_transport.sim.calibrate import run_calibration
+
+    camera = CameraConfig(width_px=args.width, height_px=args.height, hfov_deg=args.hfov)
+    result = run_calibration(out_dir=Path(args.out), camera=camera, n_poses=args.poses,
+                             seed=args.seed)
+    for line in result.summary_lines():
+        print(line)
+    return 0
+
+
+def _cmd_sensing_check(args: argparse.Namespace) -> int:
+    from vision_transport.eval.sensing import run_sensing_check
+
+    report = run_sensing_check(out_dir=Path(args.out), n_poses=args.poses, seed=args.seed,
+                               width_px=args.width, height_px=args.height)
+    for line in report.summary_lines():
+        print(line)
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from vision_transport.eval.bench import bench_controller, format_bench
+
+    result = bench_controller(repeats=args.repeats, seed=args.seed)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        for line in format_bench(result):
+            print(line)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``vision-transport`` argument parser."""
+    parser = _Parser(prog="vision-transport", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("run", help="run a scenario headless and write a run directory")
+    p.add_argument("scenario", nargs="?", default="paper-sim",
+                   help="built-in name or path to a .toml file (default paper-sim)")
+    p.add_argument("--out", help="run directory (default runs/<scenario>-<seed>)")
+    p.add_argument("--seed", type=_nonneg_int, help="override scenario.seed")
+    p.add_argument("--duration", type=_positive_float, help="override scenario.duration_s, s")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override one key, e.g. camera.delta_c_rad=0.3 (repeatable)")
+    p.add_argument("--frames", type=_nonneg_int, default=0, metavar="N",
+                   help="save every N-th camera frame of every follower (0: none)")
+    p.add_argument("--no-plots", action="store_true", help="skip plots/")
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("scenarios", help="list the built-in scenarios")
+    p.set_defaults(func=_cmd_scenarios)
+
+    p = sub.add_parser("demo", help="run paper-sim at 640x480 and print a short summary")
+    p.add_argument("--out", help="run directory (default runs/demo-paper-sim)")
+    p.set_defaults(func=_cmd_demo)
+
+    p = sub.add_parser("calibrate", help="calibrate the rendered camera with a chessboard")
+    p.add_argument("--out", default="calibration", help="output folder (default calibration/)")
+    p.add_argument("--poses", type=_positive_int, default=20, help="chessboard poses (>= 15)")
+    p.add_argument("--seed", type=_nonneg_int, default=0)
+    p.add_argument("--width", type=_positive_int, default=640, help="image width, px")
+    p.add_argument("--height", type=_positive_int, default=480, help="image height, px")
+    p.add_argument("--hfov", type=_positive_float, default=70.0, help="horizontal FOV, deg")
+    p.set_defaults(func=_cmd_calibrate)
+
+    p = sub.add_parser("sensing-check", help="measure tag detection, PnP and lidar on truth")
+    p.add_argument("--out", default="runs/sensing-check", help="output folder")
+    p.add_argument("--poses", type=_positive_int, default=200, help="leader poses")
+    p.add_argument("--seed", type=_nonneg_int, default=0)
+    p.add_argument("--width", type=_positive_int, default=640, help="image width, px")
+    p.add_argument("--height", type=_positive_int, default=480, help="image height, px")
+    p.set_defaults(func=_cmd_sensing_check)
+
+    p = sub.add_parser("bench", help="benchmarks that print figures")
+    bsub = p.add_subparsers(dest="what", required=True, parser_class=_Parser)
+    b = bsub.add_parser("controller", help="microseconds per leader and follower step")
+    b.add_argument("--json", action="store_true", help="print JSON")
+    b.add_argument("--repeats", type=_positive_int, default=2000, help="steps per figure")
+    b.add_argument("--seed", type=_nonneg_int, default=0)
+    b.set_defaults(func=_cmd_bench)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``vision-transport``; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except ConfigError as exc:
+        print(f"vision-transport: error: {exc}", file=sys.stderr)
+        return 2
+    except VisionTransportError as exc:
+        print(f"vision-transport: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("vision-transport: interrupted", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,475 @@
+"""Scenario configuration: frozen dataclasses and the one TOML loader.
+
+Every parameter group of a scenario file is a frozen dataclass below. Each field carries
+its unit, a one-line doc and, where it matters, a valid range in its ``metadata``; the
+loader checks types and ranges and rejects unknown keys with the nearest valid key as a
+suggestion (``difflib.get_close_matches``). ``--set KEY=VALUE`` overrides go through the
+same checks. :func:`dump_toml` writes the fully resolved scenario (every default written
+out), and loading that file again gives an equal :class:`Scenario`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import tomllib
+import typing
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from vision_transport.errors import ConfigError
+
+
+def _f(default: Any, unit: str, doc: str, lo: float | None = None, hi: float | None = None,
+       lo_open: bool = False, choices: tuple[str, ...] | None = None) -> Any:
+    """A dataclass field with unit, doc and range metadata."""
+    meta = {"unit": unit, "doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open, "choices": choices}
+    if isinstance(default, list | dict):
+        return field(default_factory=lambda: type(default)(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class ScenarioMeta:
+    """``[scenario]``: what the run is and how long it lasts."""
+
+    name: str = _f("unnamed", "", "scenario name")
+    description: str = _f("", "", "one line shown by `vision-transport scenarios`")
+    duration_s: float = _f(120.0, "s", "simulated time limit", lo=0.0, lo_open=True)
+    dt_s: float = _f(0.05, "s", "control period", lo=1e-4, hi=1.0)
+    seed: int = _f(0, "", "seed of the run's numpy Generator", lo=0)
+
+
+@dataclass(frozen=True)
+class GoalConfig:
+    """``[goal]``: p_g in the world frame G."""
+
+    x_m: float = _f(25.0, "m", "goal x")
+    y_m: float = _f(25.0, "m", "goal y")
+    tolerance_m: float = _f(0.3, "m", "the leader has arrived within this distance", lo=0.0,
+                            lo_open=True)
+
+
+@dataclass(frozen=True)
+class LeaderConfig:
+    """``[leader]``: Algorithm 1 parameters (Section III-A, eq. 5-6)."""
+
+    v_tilde_mps: float = _f(0.5, "m/s", "leader speed bound v~_l", lo=0.0, lo_open=True)
+    omega_tilde_radps: float = _f(0.4, "rad/s", "leader turn rate omega~_l", lo=0.0, lo_open=True)
+    d_o_m: float = _f(1.3, "m", "leader's own obstacle distance d_o (see DESIGN: must exceed "
+                      "v~/omega~)", lo=0.0, lo_open=True)
+    d_t_m: float = _f(4.0, "m", "avoidance threshold d_t", lo=0.0, lo_open=True)
+    predict_s: float = _f(0.5, "s", "forward prediction time Delta T of eq. (6)", lo=0.0,
+                          lo_open=True)
+    goal_deadband_rad: float = _f(0.02, "rad", "|alpha_g| below which omega_l = 0 "
+                                  "(sgn chatter guard)", lo=0.0)
+    buffer_length: int = _f(400, "samples", "length k of the broadcast trajectory T_l(t)", lo=2)
+    body_radius_m: float = _f(0.2, "m", "leader body radius", lo=0.05, hi=1.0)
+
+
+@dataclass(frozen=True)
+class FollowerConfig:
+    """``[[followers]]``: one follower and its desired curvilinear displacement.
+
+    ``^l c_i^d = (s_m, q_m)``: the follower sits s_m behind the leader along its path and
+    q_m to its left (negative: right).
+    """
+
+    s_m: float = _f(1.0, "m", "arc length behind the leader along its path", lo=0.0, lo_open=True)
+    q_m: float = _f(0.0, "m", "lateral offset, left positive")
+    dx0_m: float = _f(0.0, "m", "initial position error along the leader's heading")
+    dy0_m: float = _f(0.0, "m", "initial position error, left of the leader's heading")
+    dtheta0_rad: float = _f(0.0, "rad", "initial heading error", lo=-math.pi, hi=math.pi)
+    body_radius_m: float = _f(0.2, "m", "follower body radius", lo=0.05, hi=1.0)
+
+
+@dataclass(frozen=True)
+class FormationConfig:
+    """``[formation]``: cable and payload geometry (eq. 1-2) and distance bounds."""
+
+    cable_length_m: float = _f(0.9, "m", "cable length l", lo=0.0, lo_open=True)
+    attach_height_m: float = _f(1.5, "m", "cable attachment height d on each robot", lo=0.0,
+                                lo_open=True)
+    payload_height_m: float = _f(0.1, "m", "payload height h_0", lo=0.0)
+    h_min_m: float = _f(0.1, "m", "minimum safe payload clearance h_min", lo=0.0)
+    suspension_radius_m: float = _f(0.3, "m", "suspension circle radius R_s", lo=0.0, lo_open=True)
+    formation_radius_m: float = _f(1.0, "m", "formation circle radius R_f", lo=0.0, lo_open=True)
+    rho_c_m: float = _f(0.4, "m", "inter-robot safety distance rho_c (2c)", lo=0.0, lo_open=True)
+    c_max_m: float = _f(10.0, "m", "camera range c_max (2f)", lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class LimitsConfig:
+    """``[limits]``: velocity bounds of (2e)."""
+
+    v_bar_mps: float = _f(1.8, "m/s", "linear velocity bound v_bar", lo=0.0, lo_open=True)
+    omega_bar_radps: float = _f(1.8, "rad/s", "angular velocity bound omega_bar", lo=0.0,
+                                lo_open=True)
+
+
+@dataclass(frozen=True)
+class TrackingConfig:
+    """``[tracking]``: gains of the normal tracking law (Section IV-A)."""
+
+    c1: float = _f(0.4, "m/s", "gain c1", lo=0.0, lo_open=True)
+    c2: float = _f(0.7, "1/m", "gain c2", lo=0.0, lo_open=True)
+    c3: float = _f(0.4, "rad/s", "gain c3", lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class PreservationConfig:
+    """``[preservation]``: Algorithm 3 and the widths gamma of the Q functions."""
+
+    k_v: float = _f(0.2, "m/s", "gain k_v^o", lo=0.0, lo_open=True)
+    k_omega: float = _f(0.2, "1/s", "gain k_omega^o", lo=0.0, lo_open=True)
+    beta_t: float = _f(0.5, "", "preservation threshold beta_t", lo=0.0, hi=1.0, lo_open=True)
+    d_o_m: float = _f(0.5, "m", "follower obstacle distance d_o (2b)", lo=0.0, lo_open=True)
+    d_l_m: float = _f(0.4, "m", "link (cable polygon edge) obstacle distance d_l (2d)", lo=0.0,
+                      lo_open=True)
+    gamma_robot_m: float = _f(0.5, "m", "width delta_r of the inter-robot distance Q", lo=0.0,
+                              lo_open=True)
+    gamma_obstacle_m: float = _f(0.8, "m", "width delta_o of the obstacle distance Q", lo=0.0,
+                                 lo_open=True)
+    gamma_link_m: float = _f(0.8, "m", "width delta_l of the link distance Q", lo=0.0,
+                             lo_open=True)
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """``[camera]``: the follower's pan camera and the camera-tracking law (Algorithm 2)."""
+
+    width_px: int = _f(640, "px", "image width", lo=16, hi=4096)
+    height_px: int = _f(480, "px", "image height", lo=16, hi=4096)
+    hfov_deg: float = _f(70.0, "deg", "horizontal field of view", lo=1.0, hi=170.0)
+    rate_hz: float = _f(10.0, "Hz", "frame rate", lo=0.0, lo_open=True)
+    near_m: float = _f(0.05, "m", "render near plane", lo=0.0, lo_open=True)
+    far_m: float = _f(30.0, "m", "render far plane", lo=0.0, lo_open=True)
+    delta_c_rad: float = _f(0.5, "rad", "dead zone delta_c of the tracking law", lo=0.0)
+    k_c: float = _f(0.2, "1/s", "tracking gain k_c", lo=0.0)
+    pan_rate_max_radps: float = _f(3.0, "rad/s", "pan motor rate limit", lo=0.0, lo_open=True)
+    pan_max_rad: float = _f(2.97, "rad", "pan angle limit |psi| (170 deg)", lo=0.0, hi=math.pi)
+    mount_x_m: float = _f(0.05, "m", "pan axis ahead of the body centre", lo=-1.0, hi=1.0)
+    mount_z_m: float = _f(0.32, "m", "optical centre height above the ground", lo=0.01, hi=3.0)
+    pixel_noise_std: float = _f(2.0, "intensity", "Gaussian image noise std (0-255 scale)",
+                                lo=0.0)
+
+
+@dataclass(frozen=True)
+class TagConfig:
+    """``[tag]``: the AprilTag on the leader's back."""
+
+    family: str = _f("tag36h11", "", "tag family", choices=("tag36h11",))
+    id: int = _f(0, "", "tag id on the leader's back", lo=0, hi=586)
+    size_m: float = _f(0.16, "m", "edge of the tag's black square", lo=0.01, hi=0.2)
+    center_z_m: float = _f(0.32, "m", "height of the tag centre above the ground", lo=0.01,
+                           hi=3.0)
+
+
+@dataclass(frozen=True)
+class LidarConfig:
+    """``[lidar]``: the planar lidar of every robot (rayTestBatch)."""
+
+    beams: int = _f(360, "", "beams over 360 deg", lo=4, hi=4096)
+    range_m: float = _f(6.0, "m", "sensing range d_r", lo=0.1, lo_open=True)
+    height_m: float = _f(0.25, "m", "scan plane height (below the payload)", lo=0.01, hi=3.0)
+    noise_std_m: float = _f(0.005, "m", "Gaussian range noise std", lo=0.0)
+
+
+@dataclass(frozen=True)
+class ObstacleConfig:
+    """``[[obstacles]]``: a convex static obstacle.
+
+    ``shape = "cylinder"`` uses radius_m; ``shape = "box"`` uses size_x_m, size_y_m, yaw_rad.
+    """
+
+    shape: str = _f("cylinder", "", "cylinder or box", choices=("cylinder", "box"))
+    x_m: float = _f(0.0, "m", "centre x in G")
+    y_m: float = _f(0.0, "m", "centre y in G")
+    radius_m: float = _f(0.5, "m", "cylinder radius", lo=0.0, lo_open=True)
+    size_x_m: float = _f(1.0, "m", "box extent along its x", lo=0.0, lo_open=True)
+    size_y_m: float = _f(1.0, "m", "box extent along its y", lo=0.0, lo_open=True)
+    yaw_rad: float = _f(0.0, "rad", "box yaw")
+    height_m: float = _f(1.2, "m", "height", lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class ConstraintConfig:
+    """``[[constraints]]``: a scalable constraint (2g) lower <= expr <= upper."""
+
+    name: str = _f("scalable", "", "label in logs and summary")
+    expr: str = _f("0", "", "expression in the safe grammar of control.constraints")
+    lower: float = _f(-math.inf, "", "lower bound delta^- (-inf: none)")
+    upper: float = _f(math.inf, "", "upper bound delta^+ (inf: none)")
+    gamma: float = _f(0.5, "", "width gamma of its Q function", lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class CommsConfig:
+    """``[comms]``: leader broadcast and follower pose sharing."""
+
+    latency_s: float = _f(0.0, "s", "message latency", lo=0.0)
+    drop_rate: float = _f(0.0, "", "probability a message is lost", lo=0.0, hi=1.0)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole scenario file."""
+
+    scenario: ScenarioMeta = field(default_factory=ScenarioMeta)
+    goal: GoalConfig = field(default_factory=GoalConfig)
+    leader: LeaderConfig = field(default_factory=LeaderConfig)
+    followers: tuple[FollowerConfig, ...] = field(default_factory=tuple)
+    formation: FormationConfig = field(default_factory=FormationConfig)
+    limits: LimitsConfig = field(default_factory=LimitsConfig)
+    tracking: TrackingConfig = field(default_factory=TrackingConfig)
+    preservation: PreservationConfig = field(default_factory=PreservationConfig)
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    tag: TagConfig = field(default_factory=TagConfig)
+    lidar: LidarConfig = field(default_factory=LidarConfig)
+    obstacles: tuple[ObstacleConfig, ...] = field(default_factory=tuple)
+    constraints: tuple[ConstraintConfig, ...] = field(default_factory=tuple)
+    comms: CommsConfig = field(default_factory=CommsConfig)
+
+
+# ---------------------------------------------------------------------------------------
+# Loading
+
+
+def _tuple_item_type(tp: Any) -> type | None:
+    """For ``tuple[X, ...]`` return X, else None."""
+    if typing.get_origin(tp) is tuple:
+        args = typing.get_args(tp)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return args[0]
+    return None
+
+
+def _suggest(key: str, valid: list[str]) -> str:
+    close = difflib.get_close_matches(key, valid, n=1, cutoff=0.5)
+    if close:
+        return f"unknown key (did you mean '{close[0]}'?)"
+    return f"unknown key (valid: {', '.join(sorted(valid))})"
+
+
+def _coerce(value: Any, tp: Any, meta: dict, source: str, key: str) -> Any:
+    """Check one scalar against its declared type and range."""
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(source, key, f"expected true/false, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            if isinstance(value, float) and value.is_integer():
+                value = int(value)
+            else:
+                raise ConfigError(source, key, f"expected an integer, got {value!r}")
+    elif tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(source, key, f"expected a number, got {value!r}")
+        value = float(value)
+        if math.isnan(value):
+            raise ConfigError(source, key, "NaN is not allowed")
+    elif tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(source, key, f"expected a string, got {value!r}")
+        choices = meta.get("choices")
+        if choices and value not in choices:
+            close = difflib.get_close_matches(value, list(choices), n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise ConfigError(source, key, f"{value!r} is not one of {', '.join(choices)}{hint}")
+        return value
+    lo, hi = meta.get("lo"), meta.get("hi")
+    unit = f" {meta['unit']}" if meta.get("unit") else ""
+    if lo is not None:
+        if meta.get("lo_open") and not value > lo:
+            raise ConfigError(source, key, f"must be > {lo}{unit}, got {value}")
+        if not meta.get("lo_open") and not value >= lo:
+            raise ConfigError(source, key, f"must be >= {lo}{unit}, got {value}")
+    if hi is not None and not value <= hi:
+        raise ConfigError(source, key, f"must be <= {hi}{unit}, got {value}")
+    return value
+
+
+def _build(cls: type, data: Any, source: str, prefix: str) -> Any:
+    """Build dataclass ``cls`` from a TOML table, rejecting unknown keys."""
+    if not isinstance(data, dict):
+        raise ConfigError(source, prefix, f"expected a table, got {type(data).__name__}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    kwargs: dict[str, Any] = {}
+    for key, value in data.items():
+        dotted = f"{prefix}.{key}" if prefix else key
+        if key not in fields:
+            raise ConfigError(source, dotted, _suggest(key, list(fields)))
+        tp = hints[key]
+        item = _tuple_item_type(tp)
+        if dataclasses.is_dataclass(tp):
+            kwargs[key] = _build(tp, value, source, dotted)
+        elif item is not None:
+            if not isinstance(value, list):
+                raise ConfigError(source, dotted, "expected an array of tables ([[" + key + "]])")
+            kwargs[key] = tuple(
+                _build(item, v, source, f"{dotted}[{n}]") for n, v in enumerate(value))
+        else:
+            kwargs[key] = _coerce(value, tp, dict(fields[key].metadata), source, dotted)
+    return cls(**kwargs)
+
+
+def validate(sc: Scenario, source: str) -> Scenario:
+    """Cross-field checks that single-key ranges cannot express."""
+    if not sc.followers:
+        raise ConfigError(source, "followers", "at least one [[followers]] table is required")
+    cam = sc.camera
+    if cam.far_m <= cam.near_m:
+        raise ConfigError(source, "camera.far_m", "must be greater than camera.near_m")
+    if sc.leader.d_t_m >= sc.lidar.range_m:
+        raise ConfigError(source, "leader.d_t_m",
+                          f"must be below the lidar range d_r = {sc.lidar.range_m} m")
+    if cam.rate_hz > 1.0 / sc.scenario.dt_s + 1e-9:
+        raise ConfigError(source, "camera.rate_hz",
+                          f"must not exceed the control rate 1/dt = {1.0 / sc.scenario.dt_s:g} Hz")
+    for n, c in enumerate(sc.constraints):
+        if not c.lower < c.upper:
+            raise ConfigError(source, f"constraints[{n}].upper", "must be greater than lower")
+    return sc
+
+
+def from_dict(data: dict, source: str = "<dict>") -> Scenario:
+    """Build and validate a :class:`Scenario` from parsed TOML data."""
+    return validate(_build(Scenario, data, source, ""), source)
+
+
+def builtin_names() -> list[str]:
+    """Names of the built-in scenarios (``vision_transport/scenarios/*.toml``)."""
+    root = resources.files("vision_transport.scenarios")
+    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+
+
+def read_scenario_data(spec: str) -> tuple[dict, str]:
+    """Parse a built-in name or a .toml path into raw TOML data and its source name.
+
+    Raises:
+        ConfigError: unknown name, unreadable file or malformed TOML.
+    """
+    path = Path(spec)
+    if spec.endswith(".toml") or path.exists() or "/" in spec:
+        source = str(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise ConfigError(source, "", f"cannot read file ({exc.strerror})") from None
+    else:
+        names = builtin_names()
+        if spec not in names:
+            close = difflib.get_close_matches(spec, names, n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else f" (built-in: {', '.join(names)})"
+            raise ConfigError(spec, "", "unknown scenario" + hint)
+        source = f"{spec} (built-in)"
+        text = resources.files("vision_transport.scenarios").joinpath(spec + ".toml").read_text(
+            encoding="utf-8")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(source, "", f"malformed TOML: {exc}") from None
+    return data, source
+
+
+def _parse_value(text: str) -> Any:
+    """Parse the VALUE of ``--set KEY=VALUE`` as a TOML value, falling back to a string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_overrides(data: dict, overrides: list[str]) -> dict:
+    """Apply ``KEY=VALUE`` strings to raw scenario data (a deep copy is returned).
+
+    KEY is a dotted path; ``followers.0.q_m`` or ``followers[0].q_m`` index an array.
+    """
+    import copy
+
+    out = copy.deepcopy(data)
+    for item in overrides:
+        if "=" not in item:
+            raise ConfigError("--set", item, "expected KEY=VALUE")
+        key, raw = item.split("=", 1)
+        key = key.strip()
+        parts = key.replace("[", ".").replace("]", "").split(".")
+        node: Any = out
+        for n, part in enumerate(parts[:-1]):
+            if isinstance(node, list):
+                if not part.isdigit() or int(part) >= len(node):
+                    raise ConfigError("--set", key, f"no element {part!r} in this array")
+                node = node[int(part)]
+            else:
+                nxt = node.get(part)
+                if nxt is None:
+                    follow = parts[n + 1]
+                    node[part] = [] if follow.isdigit() else {}
+                    nxt = node[part]
+                node = nxt
+        last = parts[-1]
+        if isinstance(node, list):
+            raise ConfigError("--set", key, "cannot replace a whole array element")
+        node[last] = _parse_value(raw.strip())
+    return out
+
+
+def load_scenario(spec: str, overrides: list[str] | None = None) -> Scenario:
+    """Load a built-in scenario by name or a .toml file, with ``--set`` overrides applied.
+
+    Raises:
+        ConfigError: naming the file and key of the first problem found.
+    """
+    data, source = read_scenario_data(spec)
+    if overrides:
+        data = apply_overrides(data, overrides)
+    return from_dict(data, source)
+
+
+def to_dict(obj: Any) -> Any:
+    """Plain TOML-ready data (dicts, lists, scalars) of a config dataclass."""
+    if dataclasses.is_dataclass(obj):
+        return {f.name: to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, tuple):
+        return [to_dict(v) for v in obj]
+    return obj
+
+
+def dump_toml(sc: Scenario) -> str:
+    """The fully resolved scenario as TOML text (every default written out)."""
+    import tomli_w
+
+    return tomli_w.dumps(to_dict(sc))
+
+
+def field_docs(cls: type = Scenario, prefix: str = "") -> list[tuple[str, str, str, str]]:
+    """(dotted key, default, unit, doc) for every key, for the README and ``--help``."""
+    rows: list[tuple[str, str, str, str]] = []
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        tp = hints[f.name]
+        dotted = f"{prefix}{f.name}"
+        item = _tuple_item_type(tp)
+        if dataclasses.is_dataclass(tp):
+            rows += field_docs(tp, dotted + ".")
+        elif item is not None:
+            rows += field_docs(item, f"{dotted}[].")
+        else:
+            default = f.default if f.default is not dataclasses.MISSING else ""
+            rows.append((dotted, repr(default), f.metadata.get("unit", ""),
+                         f.metadata.get("doc", "")))
+    return rows
+
+
+__all__ = [
+    "CameraConfig", "CommsConfig", "ConstraintConfig", "FollowerConfig", "FormationConfig",
+    "GoalConfig", "LeaderConfig", "LidarConfig", "LimitsConfig", "ObstacleConfig",
+    "PreservationConfig", "Scenario", "ScenarioMeta", "TagConfig", "TrackingConfig",
+    "apply_overrides", "builtin_names", "dump_toml", "field_docs", "from_dict",
+    "load_scenario", "read_scenario_data", "validate",
+]

@@ -1,0 +1,28 @@
+"""The package's exception hierarchy.
+
+Library code raises these and never prints or exits; the CLI turns a
+:class:`ConfigError` into one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+
+class VisionTransportError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+
+class ConfigError(VisionTransportError):
+    """Bad user input: a scenario file, a ``--set`` override or a CLI value.
+
+    Attributes:
+        source: the file (or ``--set``/``<cli>``) the bad value came from.
+        key: dotted path of the offending key, e.g. ``camera.delta_c_rad``; may be empty.
+        problem: what is wrong, in a few words.
+    """
+
+    def __init__(self, source: str, key: str, problem: str) -> None:
+        self.source = str(source)
+        self.key = key
+        self.problem = problem
+        where = f"{self.source}: {key}: " if key else f"{self.source}: "
+        super().__init__(where + problem)

@@ -1,0 +1,1 @@
+"""Simulation: the only subpackage that imports pybullet."""
