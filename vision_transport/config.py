@@ -129,8 +129,10 @@ class PreservationConfig:
     d_o_m: float = _f(0.5, "m", "follower obstacle distance d_o (2b)", lo=0.0, lo_open=True)
     d_l_m: float = _f(0.4, "m", "link (cable polygon edge) obstacle distance d_l (2d)", lo=0.0,
                       lo_open=True)
-    gamma_robot_m: float = _f(0.5, "m", "width delta_r of the inter-robot distance Q", lo=0.0,
-                              lo_open=True)
+    gamma_robot_m: float = _f(0.5, "m", "width delta_r of the inter-robot distance Q "
+                              "(rho_c..c_max, 2c+2f)", lo=0.0, lo_open=True)
+    gamma_scale_m: float = _f(0.2, "m", "width of the formation-scale Q (2a); the paper lists "
+                              "none", lo=0.0, lo_open=True)
     gamma_obstacle_m: float = _f(0.8, "m", "width delta_o of the obstacle distance Q", lo=0.0,
                                  lo_open=True)
     gamma_link_m: float = _f(0.8, "m", "width delta_l of the link distance Q", lo=0.0,
