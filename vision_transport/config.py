@@ -41,6 +41,8 @@ class ScenarioMeta:
     duration_s: float = _f(120.0, "s", "simulated time limit", lo=0.0, lo_open=True)
     dt_s: float = _f(0.05, "s", "control period", lo=1e-4, hi=1.0)
     seed: int = _f(0, "", "seed of the run's numpy Generator", lo=0)
+    settle_s: float = _f(8.0, "s", "simulated time after the leader reaches the goal, so the "
+                         "followers settle", lo=0.0)
 
 
 @dataclass(frozen=True)
