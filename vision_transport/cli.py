@@ -63,7 +63,6 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from vision_transport.config import load_scenario
-    from vision_transport.sim.runner import format_summary, run_scenario
 
     overrides = list(args.set or [])
     if args.seed is not None:
@@ -71,6 +70,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.duration is not None:
         overrides.append(f"scenario.duration_s={args.duration}")
     scenario = load_scenario(args.scenario, overrides)
+    # Imported after the scenario is checked: bad input fails fast, before pybullet loads.
+    from vision_transport.sim.runner import format_summary, run_scenario
+
     out = Path(args.out) if args.out else None
     summary, run_dir = run_scenario(scenario, out_dir=out, frames_every=args.frames,
                                     plots=not args.no_plots, progress=sys.stderr.isatty())

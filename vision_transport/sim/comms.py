@@ -1,0 +1,95 @@
+"""Inter-robot messages with latency and drops.
+
+Two kinds of traffic cross the network (DESIGN.md, "Things the paper leaves open"):
+
+* the leader's trajectory broadcast T_l(t) (Algorithm 2): the last k samples
+  g_l = (t, x, y, theta, v, omega) in the leader's odometry frame, sent when the leader's
+  velocities change (plus a keep-alive, so a dropped message heals);
+* each follower's position estimate in the leader's odometry frame, which the others
+  turn into ^i p_j with their own leader measurement.
+
+Drops are drawn per receiver from the run's ``numpy.random.Generator`` at send time, so a
+run is reproducible for a given seed. Pure Python + numpy: no pybullet here.
+"""
+
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class TrajectoryMessage:
+    """The leader's broadcast T_l(t).
+
+    Attributes:
+        samples: float64, shape (k, 6): columns t_s, x_m, y_m, theta_rad, v_mps,
+            omega_radps, in the leader's odometry frame, oldest first.
+    """
+
+    samples: np.ndarray
+
+
+@dataclass(frozen=True)
+class PoseShare:
+    """A follower's own position estimate in the leader's odometry frame.
+
+    Attributes:
+        sender: follower number (1-based).
+        t_s: time the estimate refers to, s.
+        x_m, y_m: position, m.
+    """
+
+    sender: int
+    t_s: float
+    x_m: float
+    y_m: float
+
+
+@dataclass(order=True)
+class _Queued:
+    deliver_s: float
+    seq: int
+    dst: str = field(compare=False)
+    payload: Any = field(compare=False)
+
+
+class Network:
+    """A lossy, delayed message bus between named robots ("leader", "f1", ...).
+
+    Args:
+        latency_s: delay of every message, s (>= 0).
+        drop_rate: probability in [0, 1] that one receiver misses one message.
+        rng: the run's Generator; drops consume one uniform draw per (message, receiver).
+    """
+
+    def __init__(self, latency_s: float, drop_rate: float, rng: np.random.Generator) -> None:
+        self._latency = float(latency_s)
+        self._drop = float(drop_rate)
+        self._rng = rng
+        self._queue: list[_Queued] = []
+        self._seq = 0
+        self.sent = 0
+        self.dropped = 0
+
+    def send(self, t_s: float, receivers: list[str], payload: Any) -> None:
+        """Queue ``payload`` for every receiver, each dropped independently."""
+        for dst in receivers:
+            self.sent += 1
+            if self._drop > 0.0 and self._rng.random() < self._drop:
+                self.dropped += 1
+                continue
+            self._seq += 1
+            heapq.heappush(self._queue, _Queued(t_s + self._latency, self._seq, dst, payload))
+
+    def deliver(self, t_s: float) -> dict[str, list[Any]]:
+        """Pop every message due by ``t_s``, grouped by receiver, in sending order."""
+        out: dict[str, list[Any]] = {}
+        # A small epsilon so a zero-latency message sent at t is due at t despite rounding.
+        while self._queue and self._queue[0].deliver_s <= t_s + 1e-9:
+            item = heapq.heappop(self._queue)
+            out.setdefault(item.dst, []).append(item.payload)
+        return out
