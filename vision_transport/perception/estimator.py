@@ -1,0 +1,219 @@
+"""The follower's belief of the leader's relative pose, through tag loss.
+
+State: the leader pose ``m = (x, y, theta)`` in the follower body frame. Between updates
+the follower moves with its odometry (v_f, omega_f) and the leader with its broadcast
+velocities (v_l, omega_l). Over a step dt with both held constant the exact new relative
+pose is the SE(2) composition
+
+    m(t + dt) = D_f(dt)^-1 * m(t) * D_l(dt),
+
+where ``D(dt)`` is the exact unicycle increment of a robot in its own frame (an arc of
+radius v/omega, or a straight segment when omega = 0). It integrates the relative
+kinematics ``x' = v_l cos(theta) - v_f + omega_f y``, ``y' = v_l sin(theta) - omega_f x``,
+``theta' = omega_l - omega_f`` without discretisation error for piecewise-constant
+velocities (zero-order hold, as the controller applies them).
+
+A measurement is fused with a fixed-gain complementary filter on the prediction:
+``m = m_pred + g * (z - m_pred)`` (heading innovation wrapped) with ``g = (gain_xy,
+gain_xy, gain_theta)``. Defaults ``gain_xy = 1.0`` (take the measured position: PnP
+position error is ~1 % of range, better than odometry drift) and ``gain_theta = 0.5``
+(single-frame tag heading is the noisy part of PnP at range, a few degrees; the prediction
+from broadcast velocities is good over one frame, so averaging halves the variance at one
+frame of lag). A measurement whose heading innovation exceeds ``gate_theta_rad`` while the
+estimate is fresh is taken as the flipped IPPE branch and its heading is not fused (at
+most ``gate_max_run`` times in a row).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from vision_transport.records import RelativePose
+
+
+def _wrap(a: float) -> float:
+    w = math.remainder(a, 2.0 * math.pi)
+    return math.pi if w == -math.pi else w
+
+
+def unicycle_increment(v_mps: float, omega_radps: float, dt_s: float) -> np.ndarray:
+    """Exact displacement ``(dx, dy, dtheta)`` of a unicycle in its own start frame.
+
+    Args:
+        v_mps, omega_radps: constant velocities over the step.
+        dt_s: step, s (may be 0).
+
+    Returns:
+        shape (3,): m, m, rad.
+    """
+    dth = omega_radps * dt_s
+    if abs(dth) < 1e-9:
+        # second-order series of the arc: exact to O(dth^2) relative error
+        dx = v_mps * dt_s * (1.0 - dth * dth / 6.0)
+        dy = v_mps * dt_s * (0.5 * dth)
+    else:
+        r = v_mps / omega_radps
+        dx = r * math.sin(dth)
+        dy = r * (1.0 - math.cos(dth))
+    return np.array([dx, dy, dth])
+
+
+def compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """SE(2) composition ``a * b`` of poses (x, y, theta), shape (3,)."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return np.array([a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1],
+                     _wrap(a[2] + b[2])])
+
+
+def inverse(a: np.ndarray) -> np.ndarray:
+    """SE(2) inverse of a pose (x, y, theta), shape (3,)."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return np.array([-c * a[0] - s * a[1], s * a[0] - c * a[1], _wrap(-a[2])])
+
+
+class LeaderEstimator:
+    """Belief of the leader's pose in one follower's body frame.
+
+    Call :meth:`update` once per control step, with the step's measurement or None.
+
+    Args:
+        initial_pose: prior ``(x, y, theta)`` in the body frame, or None (no belief
+            until the first measurement; :meth:`pose` returns None until then).
+        gain_xy, gain_theta: filter gains in [0, 1] (1 = take the measurement).
+        gate_theta_rad: heading innovation beyond which a measurement's heading is not
+            fused (the other IPPE branch); applied only while the last fused measurement
+            is younger than ``gate_max_age_s``.
+        gate_max_age_s: see ``gate_theta_rad``, s.
+        gate_max_run: after this many gated headings in a row the next one is fused.
+    """
+
+    def __init__(self, initial_pose: np.ndarray | None = None, gain_xy: float = 1.0,
+                 gain_theta: float = 0.5, gate_theta_rad: float = math.radians(25.0),
+                 gate_max_age_s: float = 1.0, gate_max_run: int = 5) -> None:
+        if not (0.0 <= gain_xy <= 1.0 and 0.0 <= gain_theta <= 1.0):
+            raise ValueError("estimator gains must be in [0, 1]")
+        self.gain_xy = float(gain_xy)
+        self.gain_theta = float(gain_theta)
+        self.gate_theta_rad = float(gate_theta_rad)
+        self.gate_max_age_s = float(gate_max_age_s)
+        self._m: np.ndarray | None = (None if initial_pose is None
+                                      else np.asarray(initial_pose, dtype=float).copy())
+        self._t: float | None = None
+        self._t_meas: float | None = None
+        self._n_meas = 0
+        self._n_lost_updates = 0
+        self._n_gated = 0
+        self.gate_max_run = int(gate_max_run)
+        self._v = (0.0, 0.0, 0.0, 0.0)  # (v_l, omega_l, v_f, omega_f) held since last update
+
+    # -- queries -----------------------------------------------------------------------
+
+    def pose(self) -> np.ndarray | None:
+        """Believed leader pose ``[x, y, theta]`` in the body frame, shape (3,), or None."""
+        return None if self._m is None else self._m.copy()
+
+    @property
+    def lost_for_s(self) -> float:
+        """Time since the last fused measurement, s (inf if never measured)."""
+        if self._t_meas is None or self._t is None:
+            return math.inf
+        return self._t - self._t_meas
+
+    @property
+    def measured(self) -> bool:
+        """True once a measurement has been fused."""
+        return self._n_meas > 0
+
+    @property
+    def lost_updates(self) -> int:
+        """Number of :meth:`update` calls without a measurement."""
+        return self._n_lost_updates
+
+    def bearing_in_camera(self, pan_rad: float, mount_x_m: float,
+                          target_x_m: float = 0.0) -> float | None:
+        """Bearing delta of the believed leader in the camera frame, rad, left positive.
+
+        Args:
+            pan_rad: current pan angle psi, rad.
+            mount_x_m: pan axis ahead of the body centre, m.
+            target_x_m: point of the leader to aim at, along the leader's x, m (0: its
+                centre; ``-panel_offset`` aims at the back tag, like a detection's
+                ``delta_rad``).
+
+        Returns:
+            ``wrap(atan2(y_p, x_p - mount_x) - psi)`` for the leader point p, or None with
+            no belief.
+        """
+        if self._m is None:
+            return None
+        x, y, th = self._m
+        px = x + target_x_m * math.cos(th)
+        py = y + target_x_m * math.sin(th)
+        return _wrap(math.atan2(py, px - mount_x_m) - pan_rad)
+
+    # -- updates -----------------------------------------------------------------------
+
+    def predict_to(self, t_s: float) -> None:
+        """Propagate the belief to ``t_s`` with the velocities held since the last update."""
+        if self._t is None:
+            self._t = float(t_s)
+            return
+        dt = float(t_s) - self._t
+        if dt < 0.0:
+            raise ValueError(f"time went backwards: {t_s} < {self._t}")
+        if self._m is not None and dt > 0.0:
+            v_l, w_l, v_f, w_f = self._v
+            d_l = unicycle_increment(v_l, w_l, dt)
+            d_f = unicycle_increment(v_f, w_f, dt)
+            self._m = compose(compose(inverse(d_f), self._m), d_l)
+        self._t = float(t_s)
+
+    def update(self, measurement: RelativePose | None, t_s: float, leader_v: float,
+               leader_omega: float, own_v: float, own_omega: float) -> np.ndarray | None:
+        """One estimator step.
+
+        Propagates the belief to ``t_s`` with the velocities given at the previous call
+        (they were applied over the elapsed interval), fuses ``measurement`` if given, and
+        stores the velocities given now for the next interval.
+
+        Args:
+            measurement: this step's PnP result, or None (tag lost / no new frame).
+            t_s: current time, s (non-decreasing).
+            leader_v, leader_omega: leader's broadcast velocities, m/s and rad/s, to be
+                applied from ``t_s`` on.
+            own_v, own_omega: the follower's own velocities (odometry / command) from
+                ``t_s`` on.
+
+        Returns:
+            The belief after the step, shape (3,), or None if there is none yet.
+        """
+        self.predict_to(t_s)
+        if measurement is not None:
+            self._fuse(measurement.as_array(), float(t_s))
+        else:
+            self._n_lost_updates += 1
+        self._v = (float(leader_v), float(leader_omega), float(own_v), float(own_omega))
+        return self.pose()
+
+    def _fuse(self, z: np.ndarray, t_s: float) -> None:
+        if self._m is None or not self.measured:
+            # first measurement (a prior is only a prior): take it whole
+            self._m = z.copy()
+        else:
+            innov = z - self._m
+            innov[2] = _wrap(float(innov[2]))
+            fresh = self.lost_for_s <= self.gate_max_age_s
+            g_th = self.gain_theta
+            if fresh and abs(innov[2]) > self.gate_theta_rad and self._n_gated < self.gate_max_run:
+                # likely the other IPPE branch; after gate_max_run in a row the belief,
+                # not the measurement, is the suspect, so the heading is fused again
+                g_th = 0.0
+                self._n_gated += 1
+            else:
+                self._n_gated = 0
+            self._m = self._m + np.array([self.gain_xy, self.gain_xy, g_th]) * innov
+            self._m[2] = _wrap(float(self._m[2]))
+        self._t_meas = t_s
+        self._n_meas += 1

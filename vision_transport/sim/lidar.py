@@ -1,0 +1,113 @@
+"""A planar 2D lidar made of one ``p.rayTestBatch`` call per scan.
+
+Beam k of N points at ``angle_min + k * 2 pi / N`` in the body frame (angle_min = -pi, so
+the beams cover [-pi, pi)), in the plane ``z = LidarConfig.height_m``. Rays start
+``start_radius_m`` from the robot centre (outside its own collision cylinder, so the
+robot's own body is never the first hit) and end at ``range_m`` from the centre; ranges
+are measured from the centre. A beam that hits nothing is ``inf``. If a ray still hits
+``exclude_body`` (a part of the robot sticking out past ``start_radius_m``), that beam is
+cast again from just past the hit, in a second batch (only then).
+
+Noise: Gaussian range noise with std ``LidarConfig.noise_std_m`` from the run's numpy
+Generator, added to every finite return.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pybullet as p
+
+from vision_transport.config import LidarConfig
+from vision_transport.errors import VisionTransportError
+from vision_transport.records import LaserScan
+
+#: pybullet's limit on rays per rayTestBatch call.
+MAX_BATCH = int(getattr(p, "MAX_RAY_INTERSECTION_BATCH_SIZE", 16384))
+#: a recast starts this far past the hit on the excluded body, m.
+_RECAST_EPS_M = 1e-4
+
+
+class Lidar:
+    """The lidar of one robot.
+
+    Args:
+        world_or_client_id: a :class:`vision_transport.sim.world.World` (its ``client``)
+            or a pybullet physics client id.
+        lidar_cfg: beams, range d_r, scan height, noise.
+        rng: the run's Generator (noise source); None: no noise.
+        start_radius_m: where rays start, from the robot centre, m (use the robot's body
+            radius; 0 starts at the centre).
+    """
+
+    def __init__(self, world_or_client_id, lidar_cfg: LidarConfig | None = None,
+                 rng: np.random.Generator | None = None, start_radius_m: float = 0.0) -> None:
+        cid = getattr(world_or_client_id, "client", world_or_client_id)
+        self.client = int(cid)
+        self.config = lidar_cfg or LidarConfig()
+        self.rng = rng
+        if not 0.0 <= start_radius_m < self.config.range_m:
+            raise VisionTransportError(f"lidar start radius {start_radius_m} m must be in "
+                                       f"[0, range {self.config.range_m})")
+        self.start_radius_m = float(start_radius_m)
+        n = int(self.config.beams)
+        self.angle_min = -math.pi
+        self.angle_increment = 2.0 * math.pi / n
+        self._angles = self.angle_min + self.angle_increment * np.arange(n)
+        self._dirs = np.column_stack((np.cos(self._angles), np.sin(self._angles)))
+
+    def _cast(self, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """rayTestBatch in chunks of MAX_BATCH; returns (hit body ids (N,), fractions (N,))."""
+        ids = np.empty(starts.shape[0], dtype=np.int64)
+        fr = np.empty(starts.shape[0], dtype=float)
+        for k0 in range(0, starts.shape[0], MAX_BATCH):
+            k1 = min(k0 + MAX_BATCH, starts.shape[0])
+            res = p.rayTestBatch(starts[k0:k1], ends[k0:k1], physicsClientId=self.client)
+            ids[k0:k1] = [r[0] for r in res]
+            fr[k0:k1] = [r[2] for r in res]
+        return ids, fr
+
+    def scan(self, pose_xy_theta, t_s: float = 0.0, exclude_body: int | None = None
+             ) -> LaserScan:
+        """One scan from pose ``(x, y, theta)`` in G.
+
+        Args:
+            pose_xy_theta: the robot pose in the world, (m, m, rad).
+            t_s: scan time, s.
+            exclude_body: pybullet id of the robot's own body (a robot knows its own
+                body); returns on it are ignored.
+
+        Returns:
+            :class:`LaserScan` with ``ranges`` shape (beams,), m, ``inf`` for no return.
+        """
+        x, y, th = (float(v) for v in pose_xy_theta)
+        cfg = self.config
+        c, s = math.cos(th), math.sin(th)
+        d_world = self._dirs @ np.array([[c, s], [-s, c]])  # rotate body dirs by theta
+        n = d_world.shape[0]
+        z = np.full((n, 1), cfg.height_m)
+        origin = np.array([x, y])
+        r0 = self.start_radius_m
+        starts = np.hstack((origin + r0 * d_world, z))
+        ends = np.hstack((origin + cfg.range_m * d_world, z))
+        ids, fr = self._cast(starts, ends)
+        ranges = np.where(ids >= 0, r0 + fr * (cfg.range_m - r0), np.inf)
+        if exclude_body is not None:
+            own = np.flatnonzero(ids == exclude_body)
+            if own.size:
+                r_own = ranges[own] + _RECAST_EPS_M
+                st = np.hstack((origin + r_own[:, None] * d_world[own], z[own]))
+                ids2, fr2 = self._cast(st, ends[own])
+                ranges[own] = np.where(ids2 >= 0, r_own + fr2 * (cfg.range_m - r_own), np.inf)
+                # a second hit on the own body (a concave part) is dropped rather than
+                # cast again: a robot filters its own silhouette
+                ranges[own[ids2 == exclude_body]] = np.inf
+        if self.rng is not None and cfg.noise_std_m > 0.0:
+            finite = np.isfinite(ranges)
+            ranges[finite] += self.rng.normal(0.0, cfg.noise_std_m, int(finite.sum()))
+            ranges[finite] = np.maximum(ranges[finite], 0.0)
+        return LaserScan(t_s=float(t_s), angle_min=self.angle_min,
+                         angle_max=float(self._angles[-1]),
+                         angle_increment=self.angle_increment, range_min=r0,
+                         range_max=float(cfg.range_m), ranges=ranges)
