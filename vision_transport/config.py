@@ -475,5 +475,13 @@ __all__ = [
     "GoalConfig", "LeaderConfig", "LidarConfig", "LimitsConfig", "ObstacleConfig",
     "PreservationConfig", "Scenario", "ScenarioMeta", "TagConfig", "TrackingConfig",
     "apply_overrides", "builtin_names", "dump_toml", "field_docs", "from_dict",
-    "load_scenario", "read_scenario_data", "validate",
+    "load_scenario", "markdown_key_table", "read_scenario_data", "validate",
 ]
+
+
+def markdown_key_table() -> str:
+    """The scenario keys as a Markdown table (the README embeds it; a test keeps it in sync)."""
+    lines = ["| key | default | unit | meaning |", "|---|---|---|---|"]
+    for key, default, unit, doc in field_docs(Scenario):
+        lines.append(f"| `{key}` | `{default}` | {unit} | {doc} |")
+    return "\n".join(lines)
