@@ -54,6 +54,8 @@ PANEL_THICKNESS_M = 0.004
 #: top of a robot's collision cylinder, m: above the default lidar plane (0.25 m) so robots
 #: see each other in their scans.
 COLLISION_TOP_M = 0.30
+#: mast position along the body x axis, m.
+MAST_X_M = -0.08
 #: chessboard defaults: inner corners (columns, rows), square edge (m), texture px/square.
 CHESSBOARD_INNER = (9, 6)
 CHESSBOARD_SQUARE_M = 0.04
@@ -188,30 +190,39 @@ def _box_faces(mb: _MeshBuilder, lo, hi, uv_of_face) -> None:
         "-z": [(x0, y1, z0), (x1, y1, z0), (x1, y0, z0), (x0, y0, z0)],
     }
     for name, pts in faces.items():
-        # the lists above start at the face's top-left seen from outside and go
-        # top-left, bottom-left, bottom-right, top-right: reorder to counter-clockwise
-        tl, bl, br, tr = pts
-        mb.quad((tl, bl, br, tr), uv_of_face(name))
+        # each list goes top-left, bottom-left, bottom-right, top-right seen from outside,
+        # which is counter-clockwise; a face whose UVs are None is left out
+        uvs = uv_of_face(name)
+        if uvs is not None:
+            mb.quad(pts, uvs)
 
 
-def printed_panel_mesh(width_m: float, height_m: float, thickness_m: float) -> trimesh.Trimesh:
+def printed_panel_mesh(width_m: float, height_m: float, thickness_m: float,
+                       grid: tuple[int, int] = (1, 1)) -> trimesh.Trimesh:
     """A thin box whose +x face carries the whole texture, read correctly from +x.
 
-    The face spans y in [-width/2, width/2], z in [-height/2, height/2] at x = 0; every
-    other face maps to the texture's top-left corner (white quiet zone or margin).
-    OBJ UVs have v up: texture row 0 (top) is v = 1.
+    The face spans y in [-width/2, width/2], z in [-height/2, height/2] at x = 0 and is
+    split into ``grid = (columns, rows)`` quads: TinyRenderer interpolates UVs affinely in
+    screen space (no perspective correction), so a tilted two-triangle quad would warp
+    the texture; with the grid on the texture's feature lines (tag modules, chessboard
+    squares) every tag corner and chessboard corner is a mesh vertex and lands exactly
+    where the pinhole projects it. Every other face maps to the texture's top-left corner
+    (white quiet zone or margin). OBJ UVs have v up: texture row 0 (top) is v = 1.
     """
     w, h = width_m / 2.0, height_m / 2.0
     corner = (0.002, 0.998)
-
-    def uv_of_face(name: str):
-        if name == "+x":
-            # seen from +x the viewer's right is +y: top-left is (-w, +h)
-            return ((0.0, 1.0), (0.0, 0.0), (1.0, 0.0), (1.0, 1.0))
-        return (corner, corner, corner, corner)
-
     mb = _MeshBuilder()
-    _box_faces(mb, (-thickness_m, -w, -h), (0.0, w, h), uv_of_face)
+    _box_faces(mb, (-thickness_m, -w, -h), (0.0, w, h),
+               lambda name: None if name == "+x" else (corner,) * 4)
+    nu, nv = grid
+    for j in range(nv):  # rows from the top (+z)
+        for i in range(nu):  # columns from the left (-y, seen from +x)
+            u0, u1 = i / nu, (i + 1) / nu
+            t0, t1 = j / nv, (j + 1) / nv
+            y0, y1 = -w + 2 * w * u0, -w + 2 * w * u1
+            z0, z1 = h - 2 * h * t0, h - 2 * h * t1
+            mb.quad(((0.0, y0, z0), (0.0, y0, z1), (0.0, y1, z1), (0.0, y1, z0)),
+                    ((u0, 1 - t0), (u0, 1 - t1), (u1, 1 - t1), (u1, 1 - t0)))
     return mb.mesh()
 
 
@@ -342,7 +353,10 @@ def _base_link(kind: str, g: RobotGeometry) -> str:
     body = _visual(f"{kind}_body.obj", scale=(r, r, g.body_top_m))
     body += _visual("lidar_puck.obj", xyz=(0, 0, g.lidar_height_m - 0.03))
     mast_len = max(g.mast_top_m - (g.lidar_height_m + 0.03), 0.01)
-    body += _visual("mast.obj", xyz=(0, 0, g.lidar_height_m + 0.03), scale=(1, 1, mast_len))
+    # the mast stands behind the centre so a follower camera panned backwards is not
+    # blinded by it at 5 cm
+    body += _visual("mast.obj", xyz=(MAST_X_M, 0, g.lidar_height_m + 0.03),
+                    scale=(1, 1, mast_len))
     body += _cyl_collision(r, 0.0, COLLISION_TOP_M)
     return _link("base_link", body)
 
@@ -408,7 +422,8 @@ def write_tag_panel(out_dir: Path, tag_id: int, tag_size_m: float,
     _write_png(out_dir / png, tag_texture(tag_id, quiet_modules=quiet_modules))
     side = panel_side_m(tag_size_m, quiet_modules)
     obj = out_dir / f"tag_panel_{tag_id}.obj"
-    _write_obj(obj, printed_panel_mesh(side, side, PANEL_THICKNESS_M), png)
+    n = TAG_MODULES + 2 * quiet_modules
+    _write_obj(obj, printed_panel_mesh(side, side, PANEL_THICKNESS_M, (n, n)), png)
     return obj
 
 
@@ -425,7 +440,8 @@ def write_chessboard(out_dir: Path, inner: tuple[int, int] = CHESSBOARD_INNER,
     ppsq = CHESSBOARD_PX_PER_SQUARE
     width_m = tex.shape[1] / ppsq * square_m
     height_m = tex.shape[0] / ppsq * square_m
-    _write_obj(out_dir / "chessboard.obj", printed_panel_mesh(width_m, height_m, 0.003),
+    grid = (tex.shape[1] // ppsq, tex.shape[0] // ppsq)
+    _write_obj(out_dir / "chessboard.obj", printed_panel_mesh(width_m, height_m, 0.003, grid),
                "chessboard.png")
     urdf = ('<?xml version="1.0"?>\n<robot name="chessboard">\n'
             + _link("board", _visual("chessboard.obj")) + "</robot>\n")

@@ -1,0 +1,66 @@
+<?xml version="1.0"?>
+<robot name="leader">
+  <link name="base_link">
+    <inertial><mass value="0.000000"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>
+    <visual>
+      <origin xyz="0.000000 0.000000 0.000000" rpy="0.000000 0.000000 0.000000"/>
+      <geometry><mesh filename="leader_body.obj" scale="0.200000 0.200000 0.200000"/></geometry>
+    </visual>
+    <visual>
+      <origin xyz="0.000000 0.000000 0.220000" rpy="0.000000 0.000000 0.000000"/>
+      <geometry><mesh filename="lidar_puck.obj" scale="1.000000 1.000000 1.000000"/></geometry>
+    </visual>
+    <visual>
+      <origin xyz="-0.080000 0.000000 0.280000" rpy="0.000000 0.000000 0.000000"/>
+      <geometry><mesh filename="mast.obj" scale="1.000000 1.000000 1.220000"/></geometry>
+    </visual>
+    <collision>
+      <origin xyz="0.000000 0.000000 0.150000" rpy="0.000000 0.000000 0.000000"/>
+      <geometry><cylinder radius="0.200000" length="0.300000"/></geometry>
+    </collision>
+  </link>
+  <link name="lidar_link">
+    <inertial><mass value="0.000000"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>
+  </link>
+  <joint name="lidar_joint" type="fixed">
+    <parent link="base_link"/>
+    <child link="lidar_link"/>
+    <origin xyz="0.000000 0.000000 0.250000" rpy="0.000000 0.000000 0.000000"/>
+  </joint>
+  <link name="tag_back">
+    <inertial><mass value="0.000000"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>
+    <visual>
+      <origin xyz="0.000000 0.000000 0.000000" rpy="0.000000 0.000000 0.000000"/>
+      <geometry><mesh filename="tag_panel_0.obj" scale="1.000000 1.000000 1.000000"/></geometry>
+    </visual>
+  </link>
+  <joint name="tag_back_joint" type="fixed">
+    <parent link="base_link"/>
+    <child link="tag_back"/>
+    <origin xyz="-0.210000 0.000000 0.320000" rpy="0.000000 0.000000 3.141593"/>
+  </joint>
+  <link name="tag_left">
+    <inertial><mass value="0.000000"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>
+    <visual>
+      <origin xyz="0.000000 0.000000 0.000000" rpy="0.000000 0.000000 0.000000"/>
+      <geometry><mesh filename="tag_panel_1.obj" scale="1.000000 1.000000 1.000000"/></geometry>
+    </visual>
+  </link>
+  <joint name="tag_left_joint" type="fixed">
+    <parent link="base_link"/>
+    <child link="tag_left"/>
+    <origin xyz="0.000000 0.210000 0.320000" rpy="0.000000 0.000000 1.570796"/>
+  </joint>
+  <link name="tag_right">
+    <inertial><mass value="0.000000"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>
+    <visual>
+      <origin xyz="0.000000 0.000000 0.000000" rpy="0.000000 0.000000 0.000000"/>
+      <geometry><mesh filename="tag_panel_2.obj" scale="1.000000 1.000000 1.000000"/></geometry>
+    </visual>
+  </link>
+  <joint name="tag_right_joint" type="fixed">
+    <parent link="base_link"/>
+    <child link="tag_right"/>
+    <origin xyz="0.000000 -0.210000 0.320000" rpy="0.000000 0.000000 -1.570796"/>
+  </joint>
+</robot>
