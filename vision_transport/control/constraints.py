@@ -1,0 +1,526 @@
+"""Constraint functions Q/P (Section IV-B), the constraint set (2a)-(2g), Psi_i and tau_i.
+
+Q functions, exactly as printed (Section IV-B), with g the constrained quantity:
+
+* two-sided  Q_a(g) = (g - d- - gam)^2 / (g - d- + gam^2)   on [d-, d- + gam],
+                      0                                     on (d- + gam, d+ - gam],
+                      (g - d+ + gam)^2 / (d+ - g + gam^2)   on (d+ - gam, d+];
+* lower-bounded Q_b(g) = (g - d - gam)^2 / (g - d + gam^2) on [d, d + gam), 0 above;
+* upper-bounded Q_c(g) = (g - d + gam)^2 / (d - g + gam^2) on (d - gam, d], 0 below.
+
+All three are one function of the margin x >= 0 to the active bound (x = g - d for a
+lower bound, x = d - g for an upper one):  q(x) = (x - gam)^2 / (x + gam^2) on [0, gam],
+0 beyond, which is 1 on the bound, 0 with zero slope at x = gam (C^1 join), and in [0, 1]
+since (x - gam)^2 <= x + gam^2 for 0 <= x <= 2 gam + 1. Beyond the bound (x < 0, the
+constraint violated) we clamp Q = 1, and the derivative keeps the slope it has on the bound,
+-(2 gam + 1)/gam^2, so that tau still points back into the feasible set (a zero slope there
+would leave the follower with no direction at all). With x clipped to [0, gam] both
+q and q' are branch-free numpy expressions.
+
+Because gam < (d+ - d-)/2 (Section IV-B), at most one side of a two-sided Q is non-zero,
+so 1 - Q_a = (1 - Q_b)(1 - Q_c): internally every two-sided constraint is stored as its
+two one-sided halves, which gives the same Psi, tau and beta.
+
+Psi_i = 1 - prod_k P_k with P = 1 - Q (Algorithm 3), tau_i = grad_{p_i} Psi_i =
+sum_k grad Q_k prod_{j != k} P_j, evaluated with prefix and suffix products (O(n), and
+never divides by P_k, which is 0 on a bound; the paper's form -sum grad P_k (1-Psi)/P_k
+would).
+
+Gradients are with respect to the follower's own position p_i in its body frame: moving
+p_i by dp moves every neighbour and obstacle point by -dp in that frame, so
+grad_{p_i} ||^i p_j|| = -^i p_j / ||^i p_j|| (the paper prints the opposite sign).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vision_transport.control.expressions import (
+    BoundExpression,
+    Expression,
+    ExpressionError,
+    parse_expression,
+)
+
+__all__ = [
+    "ConstraintSet", "ConstraintState", "ExpressionConstraint", "ExpressionError",
+    "Expression", "ScalableConstraint", "build_constraint_set", "desired_distances",
+    "dq_a", "dq_b", "dq_c", "dq_margin", "evaluate_constraints", "expression_constraint",
+    "follower_links", "link_distance", "neighbour_robots", "parse_expression",
+    "polygon_neighbours", "psi_tau", "q_a", "q_b", "q_c", "q_margin",
+]
+
+KINDS = ("formation_scale", "robot_distance", "sensor_range", "scalable",
+         "obstacle_distance", "link_distance")
+
+
+# ---------------------------------------------------------------------------------------
+# Q functions and their derivatives
+
+
+def q_margin(x, gamma):
+    """q(x) for margins x >= 0 to the active bound (1 at x <= 0, 0 at x >= gamma)."""
+    xc = np.clip(x, 0.0, gamma)
+    return (xc - gamma) ** 2 / (xc + gamma * gamma)
+
+
+def dq_margin(x, gamma):
+    """dq/dx = (x - gam)(x + 2 gam^2 + gam)/(x + gam^2)^2 on [0, gam]; 0 beyond gam; the
+    on-bound slope -(2 gam + 1)/gam^2 for x < 0 (see the module docstring)."""
+    xc = np.clip(x, 0.0, gamma)
+    den = xc + gamma * gamma
+    return (xc - gamma) * (xc + 2.0 * gamma * gamma + gamma) / (den * den)
+
+
+def q_b(g, lower, gamma):
+    """Q_b of a lower-bounded constraint g >= lower (Section IV-B); 1 where violated."""
+    return q_margin(np.subtract(g, lower), gamma)
+
+
+def q_c(g, upper, gamma):
+    """Q_c of an upper-bounded constraint g <= upper (Section IV-B); 1 where violated."""
+    return q_margin(np.subtract(upper, g), gamma)
+
+
+def q_a(g, lower, upper, gamma):
+    """Q_a of a two-sided constraint lower <= g <= upper; needs gamma < (upper-lower)/2."""
+    return np.maximum(q_b(g, lower, gamma), q_c(g, upper, gamma))
+
+
+def dq_b(g, lower, gamma):
+    """dQ_b/dg."""
+    return dq_margin(np.subtract(g, lower), gamma)
+
+
+def dq_c(g, upper, gamma):
+    """dQ_c/dg (the margin upper - g decreases with g)."""
+    return -dq_margin(np.subtract(upper, g), gamma)
+
+
+def dq_a(g, lower, upper, gamma):
+    """dQ_a/dg: the derivative of whichever side is active (the nearer bound)."""
+    g = np.asarray(g, dtype=float)
+    near_lower = (g - lower) <= (upper - g)
+    out = np.where(near_lower, dq_b(g, lower, gamma), dq_c(g, upper, gamma))
+    return float(out) if out.ndim == 0 else out
+
+
+# ---------------------------------------------------------------------------------------
+# Psi and tau
+
+
+def psi_tau(margin: np.ndarray, gamma: np.ndarray, grad: np.ndarray):
+    """Psi_i, tau_i, beta_i and the Q values from one-sided terms (Algorithm 3, lines 1-3).
+
+    Args:
+        margin: (n,) margins x_k to each term's bound (>= 0 satisfied; inf: inactive).
+        gamma: (n,) widths gamma_k > 0.
+        grad: (n, 2) gradients of the margins with respect to p_i.
+
+    Returns:
+        (psi, tau (2,), beta, Q (n,)) with beta = max_k Q_k (0 for n = 0).
+    """
+    n = margin.shape[0]
+    if n == 0:
+        return 0.0, np.zeros(2), 0.0, np.zeros(0)
+    Q = q_margin(margin, gamma)
+    dQ = dq_margin(margin, gamma)
+    P = 1.0 - Q
+    pre = np.cumprod(P)
+    suf = np.cumprod(P[::-1])[::-1]
+    excl = np.ones(n)
+    excl[1:] = pre[:-1]   # prod_{j<k} P_j
+    excl[:-1] *= suf[1:]  # times prod_{j>k} P_j
+    tau = (dQ * excl) @ grad
+    return 1.0 - float(pre[-1]), tau, float(Q.max()), Q
+
+
+# ---------------------------------------------------------------------------------------
+# Formation bookkeeping
+
+
+def neighbour_robots(n_followers: int, i: int) -> list[int]:
+    """Robot indices of N_i in the order neighbour arrays use: leader 0, then followers.
+
+    Robots are numbered 0 (leader), 1..n_followers; ``i`` is the follower (1-based).
+    """
+    return [r for r in range(n_followers + 1) if r != i]
+
+
+def desired_distances(sq, i: int) -> np.ndarray:
+    """||^i c_j^d|| for j in N_i (leader first), (n_f,), m.
+
+    Args:
+        sq: (n_f, 2) desired curvilinear displacements (s_k, q_k) of the followers behind
+            the leader; the leader is (0, 0) and follower k sits at (-s_k, q_k).
+        i: the follower, 1-based.
+    """
+    sq = np.asarray(sq, dtype=float).reshape(-1, 2)
+    c = np.vstack([[0.0, 0.0], np.column_stack([-sq[:, 0], sq[:, 1]])])
+    nb = neighbour_robots(sq.shape[0], i)
+    return np.hypot(*(c[nb] - c[i]).T)
+
+
+def polygon_neighbours(desired_xy) -> list[tuple[int, int]]:
+    """Q_j of every robot: its two neighbours on the formation polygon.
+
+    Args:
+        desired_xy: (n, 2) desired positions, index 0 the leader.
+
+    Returns:
+        For every robot index k, (previous, next) robot indices on the polygon ordered by
+        angle about the centroid of the desired positions (counter-clockwise).
+    """
+    p = np.asarray(desired_xy, dtype=float).reshape(-1, 2)
+    n = p.shape[0]
+    if n < 2:
+        return [(0, 0)] * n
+    rel = p - p.mean(axis=0)
+    order = list(np.argsort(np.arctan2(rel[:, 1], rel[:, 0]), kind="stable"))
+    pos = {int(r): k for k, r in enumerate(order)}
+    return [(int(order[(pos[k] - 1) % n]), int(order[(pos[k] + 1) % n])) for k in range(n)]
+
+
+def follower_links(sq, i: int) -> tuple[int, ...]:
+    """Q_i of follower i as indices into its neighbour array (leader first)."""
+    sq = np.asarray(sq, dtype=float).reshape(-1, 2)
+    xy = np.vstack([[0.0, 0.0], np.column_stack([-sq[:, 0], sq[:, 1]])])
+    a, b = polygon_neighbours(xy)[i]
+    nb = neighbour_robots(sq.shape[0], i)
+    links = sorted({nb.index(a), nb.index(b)})
+    return tuple(links)
+
+
+# ---------------------------------------------------------------------------------------
+# Link distance (2d)
+
+
+def link_distance(neighbours_link: np.ndarray, obstacles: np.ndarray):
+    """rho_il and its gradient with respect to p_i (constraint 2d).
+
+    For edge L_ij from p_i (the origin of the body frame) to a = ^i p_j and an obstacle
+    point b = ^i p_o in D_ij (0 < b.a < a.a), the distance is |s| with
+    s = cross(a, b)/|a| = b^T G a / ||G a|| (G the +90 deg rotation, as in the paper).
+    With a = P_j - P_i and b = P_o - P_i (world positions), d a/d P_i = d b/d P_i = -I, so
+
+        d cross/d P_i = (a_y - b_y, b_x - a_x),  d|a|/d P_i = -a/|a|,
+        d s/d P_i     = (a_y - b_y, b_x - a_x)/|a| + s a/|a|^2,
+
+    and d|s|/d P_i = sgn(s) d s/d P_i. (Checked against finite differences in the tests;
+    the paper's printed closed form is not this.) Membership in D_ij is locally constant.
+
+    Args:
+        neighbours_link: (L, 2) the ^i p_j of j in Q_i.
+        obstacles: (M, 2) obstacle points in the body frame.
+
+    Returns:
+        (rho_il, grad (2,)); (inf, 0) if no obstacle point lies in any D_ij.
+    """
+    if obstacles.shape[0] == 0 or neighbours_link.shape[0] == 0:
+        return math.inf, np.zeros(2)
+    A = neighbours_link
+    L = A.shape[0]
+    # One matmul for the projections b.a (columns 0..L-1) and the crosses (L..2L-1).
+    M = np.concatenate((A, np.column_stack((-A[:, 1], A[:, 0]))), axis=0)
+    pc = obstacles @ M.T
+    aa = np.einsum("ij,ij->i", A, A)
+    proj, cross = pc[:, :L], pc[:, L:]
+    dist = np.abs(cross) * (1.0 / np.sqrt(aa))
+    dist[(proj <= 0.0) | (proj >= aa)] = math.inf
+    k = int(np.argmin(dist))
+    m, j = divmod(k, L)
+    rho = float(dist[m, j])
+    if rho == math.inf:
+        return math.inf, np.zeros(2)
+    ax, ay = float(A[j, 0]), float(A[j, 1])
+    bx, by = float(obstacles[m, 0]), float(obstacles[m, 1])
+    na2 = ax * ax + ay * ay
+    na = math.sqrt(na2)
+    s = float(cross[m, j]) / na
+    sg = 1.0 if s >= 0.0 else -1.0
+    gx = (ay - by) / na + s * ax / na2
+    gy = (bx - ax) / na + s * ay / na2
+    return rho, np.array([sg * gx, sg * gy])
+
+
+# ---------------------------------------------------------------------------------------
+# Scalable constraints
+
+
+@dataclass(frozen=True)
+class ScalableConstraint:
+    """A position-only scalable constraint lower <= g(p_i, neighbours) <= upper (2g).
+
+    Attributes:
+        g: ``g(p_i (2,), neighbours (n_nb, 2)) -> float``, both in the follower's body
+            frame (p_i is the origin there, but g is evaluated at shifted p_i for the
+            numerical gradient).
+        lower, upper: bounds (-inf/inf for none).
+        gamma: width of its Q function.
+        grad: optional ``grad(p_i, neighbours) -> (2,)``, dg/dp_i; central differences
+            (step ``h``) when None.
+        name: label.
+    """
+
+    g: Callable
+    lower: float = -math.inf
+    upper: float = math.inf
+    gamma: float = 0.5
+    grad: Callable | None = None
+    name: str = "scalable"
+    h: float = 1e-6
+
+    def value_grad(self, neighbours: np.ndarray) -> tuple[float, np.ndarray]:
+        """(g, dg/dp_i) at p_i = 0."""
+        origin = np.zeros(2)
+        val = float(self.g(origin, neighbours))
+        if self.grad is not None:
+            return val, np.asarray(self.grad(origin, neighbours), dtype=float)
+        h = self.h
+        gx = (self.g(np.array([h, 0.0]), neighbours) - self.g(np.array([-h, 0.0]), neighbours))
+        gy = (self.g(np.array([0.0, h]), neighbours) - self.g(np.array([0.0, -h]), neighbours))
+        return val, np.array([gx, gy]) / (2.0 * h)
+
+
+@dataclass(frozen=True)
+class ExpressionConstraint:
+    """A scalable constraint lower <= expr(v, omega, dist) <= upper from a scenario file.
+
+    Applies to every neighbour j in N_i with dist = ||^i p_j||.
+    """
+
+    expression: Expression
+    lower: float
+    upper: float
+    gamma: float
+    name: str = "scalable"
+
+
+def expression_constraint(text: str, lower: float = -math.inf, upper: float = math.inf,
+                          gamma: float = 0.5, name: str = "scalable") -> ExpressionConstraint:
+    """Parse ``text``; bounds are the intersection of its comparison and lower/upper.
+
+    Raises:
+        ExpressionError: bad expression, no finite bound, or lower >= upper.
+    """
+    expr = parse_expression(text)
+    lo, hi = max(lower, expr.lower), min(upper, expr.upper)
+    if not (math.isfinite(lo) or math.isfinite(hi)):
+        raise ExpressionError(f"{text!r}: no finite bound (write e.g. 'expr <= 8' or give "
+                              "lower/upper)")
+    if not lo < hi:
+        raise ExpressionError(f"{text!r}: lower bound {lo} must be below upper bound {hi}")
+    if not gamma > 0.0:
+        raise ExpressionError(f"{text!r}: gamma must be > 0")
+    return ExpressionConstraint(expr, lo, hi, float(gamma), name)
+
+
+# ---------------------------------------------------------------------------------------
+# The constraint set of one follower
+
+
+@dataclass(frozen=True)
+class _ExprGroup:
+    """Expression constraints sharing one compiled expression (vectorised over bounds)."""
+
+    fn: BoundExpression = field(compare=False)
+    lower: np.ndarray  # (m_l,) finite lower bounds
+    lower_gamma: np.ndarray
+    upper: np.ndarray  # (m_u,) finite upper bounds
+    upper_gamma: np.ndarray
+
+
+@dataclass(frozen=True)
+class ConstraintSet:
+    """Everything constant about follower i's constraints, precomputed once.
+
+    Terms are one-sided and ordered by kind: neighbour distances (2a lower/upper, 2c,
+    2f), expression constraints (2g via 4a), Python scalable constraints, obstacle (2b),
+    link (2d). Build with :func:`build_constraint_set`.
+    """
+
+    n_nb: int
+    nb_idx: np.ndarray     # (K,) neighbour index of each distance term
+    nb_bound: np.ndarray   # (K,) bound
+    nb_sign: np.ndarray    # (K,) +1 lower bound (x = d - b), -1 upper (x = b - d)
+    nb_gamma: np.ndarray   # (K,)
+    groups: tuple
+    python: tuple
+    d_o: float
+    gamma_o: float
+    d_l: float
+    gamma_l: float
+    link_idx: np.ndarray   # indices of Q_i into the neighbour array
+    gamma: np.ndarray      # (n,) all widths in term order
+    kind_starts: np.ndarray  # start index of every non-empty kind, for reduceat
+    kind_names: tuple
+    n_terms: int
+    fd_step: float = 1e-6
+
+
+def build_constraint_set(*, desired_dist, link_idx, r_minus: float, r_plus: float,
+                         rho_c: float, c_max: float, d_o: float, d_l: float,
+                         gamma_scale: float, gamma_robot: float, gamma_obstacle: float,
+                         gamma_link: float, v_bar: float, omega_bar: float,
+                         expressions: Sequence[ExpressionConstraint] = (),
+                         python: Sequence[ScalableConstraint] = ()) -> ConstraintSet:
+    """Precompute follower i's constraint set (2a)-(2g).
+
+    Args:
+        desired_dist: (n_nb,) ||^i c_j^d|| for j in N_i (see :func:`desired_distances`), m.
+        link_idx: indices into the neighbour array of the robots in Q_i
+            (see :func:`follower_links`).
+        r_minus, r_plus: scale ratios of (2a) (see :mod:`.payload`).
+        rho_c, c_max: inter-robot distance bounds of (2c) and (2f), merged two-sided with
+            width ``gamma_robot`` (delta_r), m.
+        d_o, d_l: obstacle and link safety distances of (2b), (2d), m.
+        gamma_scale, gamma_obstacle, gamma_link: widths of (2a), (2b) (delta_o),
+            (2d) (delta_l).
+        v_bar, omega_bar: velocity bounds (2e), used for the interval bound of (2g).
+        expressions: scalable constraints from scenario files.
+        python: scalable constraints defined in Python.
+    """
+    dd = np.asarray(desired_dist, dtype=float).ravel()
+    n_nb = dd.size
+    j = np.arange(n_nb)
+    ones = np.ones(n_nb)
+    # Kind blocks of the neighbour-distance terms: 2a lower, 2a upper, 2c, 2f.
+    nb_idx = np.concatenate([j, j, j, j])
+    nb_bound = np.concatenate([r_minus * dd, r_plus * dd, rho_c * ones, c_max * ones])
+    nb_sign = np.concatenate([ones, -ones, ones, -ones])
+    nb_gamma = np.concatenate([gamma_scale * ones, gamma_scale * ones,
+                               gamma_robot * ones, gamma_robot * ones])
+
+    # Group expression constraints by their AST so equal expressions are evaluated once.
+    by_key: dict[str, list[ExpressionConstraint]] = {}
+    for ec in expressions:
+        by_key.setdefault(ec.expression.key, []).append(ec)
+    groups = []
+    scal_gamma = []
+    for ecs in by_key.values():
+        lows = [(e.lower, e.gamma) for e in ecs if math.isfinite(e.lower)]
+        ups = [(e.upper, e.gamma) for e in ecs if math.isfinite(e.upper)]
+        grp = _ExprGroup(ecs[0].expression.bind(v_bar, omega_bar),
+                         np.array([b for b, _ in lows]), np.array([g for _, g in lows]),
+                         np.array([b for b, _ in ups]), np.array([g for _, g in ups]))
+        groups.append(grp)
+        # Term layout of a group: lower bounds x neighbours, then upper bounds x neighbours.
+        scal_gamma.append(np.repeat(grp.lower_gamma, n_nb))
+        scal_gamma.append(np.repeat(grp.upper_gamma, n_nb))
+    py_gamma = []
+    for sc in python:
+        if math.isfinite(sc.lower):
+            py_gamma.append(sc.gamma)
+        if math.isfinite(sc.upper):
+            py_gamma.append(sc.gamma)
+    scal = np.concatenate(scal_gamma + [np.array(py_gamma, dtype=float)]) if (
+        scal_gamma or py_gamma) else np.zeros(0)
+    gamma = np.concatenate([nb_gamma, scal, [gamma_obstacle, gamma_link]])
+
+    sizes = [n_nb * 2, n_nb, n_nb, scal.size, 1, 1]
+    starts, names, pos = [], [], 0
+    for name, size in zip(KINDS, sizes, strict=True):
+        if size:
+            starts.append(pos)
+            names.append(name)
+        pos += size
+    link = np.asarray(link_idx, dtype=int).ravel()
+    if link.size and (link.min() < 0 or link.max() >= n_nb):
+        raise ValueError(f"link indices {link.tolist()} out of range for {n_nb} neighbours")
+    for g_ in [gamma_scale, gamma_robot, gamma_obstacle, gamma_link]:
+        if not g_ > 0.0:
+            raise ValueError("every gamma must be > 0")
+    return ConstraintSet(n_nb, nb_idx, nb_bound, nb_sign, nb_gamma, tuple(groups),
+                         tuple(python), float(d_o), float(gamma_obstacle), float(d_l),
+                         float(gamma_link), link, gamma, np.array(starts), tuple(names),
+                         int(gamma.size))
+
+
+@dataclass(frozen=True)
+class ConstraintState:
+    """The constraint terms of one step.
+
+    Attributes:
+        margin: (n,) margins to the bounds (negative: violated), in the term's units.
+        grad: (n, 2) gradients of the margins with respect to p_i.
+        dist: (n_nb,) ||^i p_j||, m.
+        rho_o: min obstacle distance, m (inf if no point).
+        rho_l: min link distance, m (inf if no point lies in any D_ij).
+    """
+
+    margin: np.ndarray
+    grad: np.ndarray
+    dist: np.ndarray
+    rho_o: float
+    rho_l: float
+
+
+def evaluate_constraints(cs: ConstraintSet, neighbours: np.ndarray,
+                         obstacles: np.ndarray) -> ConstraintState:
+    """Margins and margin gradients of every term of ``cs`` for one step.
+
+    Args:
+        neighbours: (n_nb, 2) ^i p_j in the follower body frame, leader first, m.
+        obstacles: (M, 2) obstacle points in the body frame, m (M may be 0).
+    """
+    nb = neighbours
+    dist = np.sqrt(np.einsum("ij,ij->i", nb, nb))
+    dsafe = np.maximum(dist, 1e-12)
+    unit = nb / dsafe[:, None]  # grad_{p_i} dist_j = -unit_j
+    margins = [cs.nb_sign * (dist[cs.nb_idx] - cs.nb_bound)]
+    # d margin/d p_i = sign * (-unit_j)
+    grads = [unit[cs.nb_idx] * (-cs.nb_sign)[:, None]]
+
+    if cs.groups:
+        n = cs.n_nb
+        h = cs.fd_step * np.maximum(dist, 1.0)
+        stacked = np.concatenate((dist, dist - h, dist + h))
+        inv2h = 0.5 / h
+        for grp in cs.groups:
+            lo, hi = grp.fn(stacked)
+            lo = np.broadcast_to(lo, stacked.shape)
+            hi = np.broadcast_to(hi, stacked.shape)
+            if grp.lower.size:
+                dlo = (lo[2 * n:] - lo[n:2 * n]) * inv2h
+                margins.append((lo[:n][None, :] - grp.lower[:, None]).ravel())
+                g = -(dlo[:, None] * unit)  # d(lo - lower)/dp_i = dlo * (-unit)
+                grads.append(np.tile(g, (grp.lower.size, 1)))
+            if grp.upper.size:
+                dhi = (hi[2 * n:] - hi[n:2 * n]) * inv2h
+                margins.append((grp.upper[:, None] - hi[:n][None, :]).ravel())
+                g = dhi[:, None] * unit  # d(upper - hi)/dp_i = -dhi * (-unit)
+                grads.append(np.tile(g, (grp.upper.size, 1)))
+    for sc in cs.python:
+        val, gv = sc.value_grad(nb)
+        if math.isfinite(sc.lower):
+            margins.append(np.array([val - sc.lower]))
+            grads.append(gv[None, :])
+        if math.isfinite(sc.upper):
+            margins.append(np.array([sc.upper - val]))
+            grads.append(-gv[None, :])
+
+    # (2b): nearest obstacle point; grad_{p_i} ||p_o|| = -p_o/||p_o||.
+    if obstacles.shape[0]:
+        d2 = np.einsum("ij,ij->i", obstacles, obstacles)
+        k = int(np.argmin(d2))
+        rho_o = math.sqrt(float(d2[k]))
+        if rho_o > 0.0:
+            g_o = -obstacles[k] / rho_o
+        else:
+            g_o = np.zeros(2)
+    else:
+        rho_o, g_o = math.inf, np.zeros(2)
+    rho_l, g_l = link_distance(nb[cs.link_idx], obstacles)
+    margins.append(np.array([rho_o - cs.d_o, rho_l - cs.d_l]))
+    grads.append(np.vstack((g_o, g_l)))
+    return ConstraintState(np.concatenate(margins), np.concatenate(grads), dist, rho_o, rho_l)
+
+
+def kind_margins(cs: ConstraintSet, margin: np.ndarray) -> dict[str, float]:
+    """The minimum margin of every constraint kind present, in the kind's units."""
+    mins = np.minimum.reduceat(margin, cs.kind_starts)
+    return {name: float(m) for name, m in zip(cs.kind_names, mins, strict=True)}

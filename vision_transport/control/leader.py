@@ -1,0 +1,180 @@
+"""Reactive leader guidance: Algorithm 1 with the speed scaling eq. (5) and the flag eq. (6).
+
+The leader sees obstacle points ``O_l`` (M, 2) in its body frame (x forward, y left) and
+knows its own odometry pose in G (it starts at G's origin, so odometry frame = G) and the
+goal p_g in G.
+
+Settled where the paper leaves it open (DESIGN.md):
+
+* Goal dead band: ``omega_l = omega~ sgn(alpha_g)`` (branches 1 and 2) chatters around
+  alpha_g = 0 at a fixed control period, so omega_l = 0 while |alpha_g| <= ``goal_deadband_rad``
+  (config ``leader.goal_deadband_rad``, default 0.02 rad ~ omega~ dt). The avoidance turns
+  (branches 3 and 4) are not affected.
+* Goal arrival: within ``goal_tolerance_m`` of p_g the leader stops (v = omega = 0,
+  branch 0); inside ``goal_slow_radius_m`` v_l is further scaled by distance/radius so
+  that it slows down before stopping instead of overshooting the tolerance disc.
+* With no obstacle point at all, rho_lo = inf (branch 1, full speed).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from vision_transport.control.geometry import wrap_angle
+
+#: Branch numbers of :class:`LeaderCommand`: 0 at the goal, 1-4 the four cases of Alg. 1.
+BRANCH_AT_GOAL = 0
+BRANCH_FREE = 1
+BRANCH_RECEDING = 2
+BRANCH_TURN_LEFT = 3
+BRANCH_TURN_RIGHT = 4
+
+
+@dataclass(frozen=True)
+class LeaderParams:
+    """Constants of Algorithm 1.
+
+    Attributes:
+        v_tilde: speed bound v~_l, m/s. omega_tilde: turn rate omega~_l, rad/s.
+        d_o: leader's obstacle distance of eq. (5) (speed 0 below it), m.
+        d_t: avoidance threshold of Algorithm 1 (full speed above it), m.
+        predict_s: forward prediction time Delta T of eq. (6), s.
+        goal_deadband_rad: |alpha_g| at or below which omega_l = 0 in branches 1-2, rad.
+        goal_tolerance_m: the leader stops within this distance of p_g, m.
+        goal_slow_radius_m: v_l is scaled by dist/goal_slow_radius_m inside it, m
+            (0 disables the slow-down).
+    """
+
+    v_tilde: float = 0.5
+    omega_tilde: float = 0.4
+    d_o: float = 1.3
+    d_t: float = 4.0
+    predict_s: float = 0.5
+    goal_deadband_rad: float = 0.02
+    goal_tolerance_m: float = 0.3
+    goal_slow_radius_m: float = 1.0
+
+
+@dataclass(frozen=True)
+class LeaderCommand:
+    """Output of :func:`leader_step`.
+
+    Attributes:
+        v_mps: linear velocity v_l, m/s. omega_radps: angular velocity omega_l, rad/s.
+        branch: 0 at goal, 1 far from obstacles, 2 near but receding (F > 0),
+            3 turn left (nearest obstacle on the right), 4 turn right.
+        rho_lo_m: distance to the nearest obstacle point, m (inf if none).
+        alpha_lo_rad: bearing of the nearest obstacle point, rad (0 if none).
+        alpha_g_rad: bearing of the goal in the leader frame, rad.
+        flag: F = sgn(rho^_lo(t + dT) - rho_lo(t)) of eq. (6), in {-1, 0, 1}.
+        goal_distance_m: distance to the goal, m.
+    """
+
+    v_mps: float
+    omega_radps: float
+    branch: int
+    rho_lo_m: float
+    alpha_lo_rad: float
+    alpha_g_rad: float
+    flag: int
+    goal_distance_m: float
+
+
+def speed_scale(rho_lo: float, d_o: float, d_t: float) -> float:
+    """phi(rho_lo) of eq. (5): 1 at or beyond d_t, 0 below d_o, linear in between."""
+    if rho_lo >= d_t:
+        return 1.0
+    if rho_lo < d_o:
+        return 0.0
+    return (rho_lo - d_o) / (d_t - d_o)
+
+
+def _sgn(x: float) -> int:
+    """The paper's sgn: x/|x| for x != 0 and 0 otherwise."""
+    return (x > 0.0) - (x < 0.0)
+
+
+def check_leader_params(v_tilde: float, omega_tilde: float, d_o: float, d_t: float,
+                        d_r: float, v_bar: float | None = None,
+                        omega_bar: float | None = None) -> list[str]:
+    """Check v~/w~ < d_o < d_t - 2 v~/w~ < d_r - 2 v~/w~ (Section III-A).
+
+    Also v~ <= v_bar and w~ <= omega_bar when those are given (eq. 2e).
+
+    Returns:
+        One message per failing inequality; empty if all hold.
+    """
+    msgs: list[str] = []
+    turn = v_tilde / omega_tilde  # turning radius at full speed, m
+    if not turn < d_o:
+        msgs.append(f"v~/omega~ = {turn:.4g} m must be < d_o = {d_o:.4g} m")
+    if not d_o < d_t - 2.0 * turn:
+        msgs.append(f"d_o = {d_o:.4g} m must be < d_t - 2 v~/omega~ = {d_t - 2.0 * turn:.4g} m")
+    if not d_t < d_r:
+        msgs.append(f"d_t - 2 v~/omega~ = {d_t - 2.0 * turn:.4g} m must be < "
+                    f"d_r - 2 v~/omega~ = {d_r - 2.0 * turn:.4g} m (d_t < lidar range d_r)")
+    if v_bar is not None and v_tilde > v_bar:
+        msgs.append(f"v~ = {v_tilde:.4g} m/s must be <= v_bar = {v_bar:.4g} m/s")
+    if omega_bar is not None and omega_tilde > omega_bar:
+        msgs.append(f"omega~ = {omega_tilde:.4g} rad/s must be <= omega_bar = "
+                    f"{omega_bar:.4g} rad/s")
+    return msgs
+
+
+def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams) -> LeaderCommand:
+    """One step of Algorithm 1.
+
+    Args:
+        points_body: obstacle points O_l in the leader body frame, (M, 2), m; M may be 0.
+        pose: leader odometry pose (x, y, theta) in G, (3,), m, m, rad.
+        goal_xy: goal p_g in G, (2,), m.
+        params: :class:`LeaderParams`.
+
+    Returns:
+        :class:`LeaderCommand`.
+    """
+    x, y, th = float(pose[0]), float(pose[1]), float(pose[2])
+    dxg, dyg = float(goal_xy[0]) - x, float(goal_xy[1]) - y
+    dist_g = math.hypot(dxg, dyg)
+    alpha_g = wrap_angle(math.atan2(dyg, dxg) - th)  # Algorithm 1, line 3
+
+    pts = points_body
+    if pts is not None and len(pts):
+        px, py = pts[:, 0], pts[:, 1]
+        d2 = px * px + py * py
+        k = int(np.argmin(d2))
+        rho = math.sqrt(float(d2[k]))
+        alpha_lo = math.atan2(float(py[k]), float(px[k]))
+    else:
+        px = None
+        rho, alpha_lo = math.inf, 0.0
+
+    v = speed_scale(rho, params.d_o, params.d_t) * params.v_tilde  # eq. (5)
+    if px is not None:
+        # eq. (6): predicted position dT ahead along the body x axis (theta_l = 0 in the
+        # body frame); ||p - p^||^2 = ||p||^2 - 2 a x + a^2 with a = dT v.
+        a = params.predict_s * v
+        rho_hat = math.sqrt(max(float(np.min(d2 - (2.0 * a) * px)) + a * a, 0.0))
+        flag = _sgn(rho_hat - rho)
+    else:
+        flag = 1
+
+    if dist_g <= params.goal_tolerance_m:
+        return LeaderCommand(0.0, 0.0, BRANCH_AT_GOAL, rho, alpha_lo, alpha_g, flag, dist_g)
+    if params.goal_slow_radius_m > 0.0 and dist_g < params.goal_slow_radius_m:
+        v *= dist_g / params.goal_slow_radius_m
+
+    w_goal = 0.0 if abs(alpha_g) <= params.goal_deadband_rad else \
+        math.copysign(params.omega_tilde, alpha_g)
+    if rho > params.d_t:
+        branch, w = BRANCH_FREE, w_goal
+    elif flag > 0:
+        branch, w = BRANCH_RECEDING, w_goal
+    elif alpha_lo < 0.0:
+        branch, w = BRANCH_TURN_LEFT, params.omega_tilde
+    else:
+        branch, w = BRANCH_TURN_RIGHT, -params.omega_tilde
+    return LeaderCommand(v, w, branch, rho, alpha_lo, alpha_g, flag, dist_g)

@@ -1,0 +1,206 @@
+"""Algorithm 3: the follower's strategy with constraints, and the follower step.
+
+Per step: the normal tracking law gives (v^n, w^n); the constraint set gives Psi_i, its
+gradient tau_i and beta_i = max_k Q_k; then (Algorithm 3)
+
+    phi^d = atan2(tau_y, tau_x)
+    v^o^  = -k_v cos(theta_i - phi^d) |tau|,    w^o^ = -k_w wrap(theta_i - phi^d)
+    v^o   = sat(v^o^, v_bar) v^o^,              w^o  = sat(w^o^, w_bar) w^o^
+
+with theta_i = 0 (everything is in the follower's own body frame), so theta_i - phi^d is
+wrap(-phi^d) (wrapped, as DESIGN.md settles). The process follows beta_i:
+beta = 0 normal; 0 < beta <= beta_t the blend ((beta_t - beta) u^n + beta u^o)/beta_t;
+beta > beta_t preservation (u^o). The normal law's output is clipped to the velocity box
+too, so |v| <= v_bar and |w| <= w_bar hold in every process (the blend of two points of
+the box stays in the box); ``bound_ok`` reports whether the Section IV-A check
+(|v_r| + c1 <= v_bar, |w_r| + c2|v_r| + c3 <= w_bar) held, i.e. whether the clip was
+guaranteed idle.
+
+Design choice (documented in the brief): :func:`follower_step` takes the output of
+Algorithm 2 (x_e, y_e, theta_e, v_r, w_r; see :func:`.follower.follower_reference`) in
+its observation rather than the leader trajectory, so that it stays a pure function of
+one step's measurements; the runner calls Algorithm 2 first.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from vision_transport.control.constraints import (
+    ConstraintSet,
+    ExpressionConstraint,
+    ScalableConstraint,
+    build_constraint_set,
+    desired_distances,
+    evaluate_constraints,
+    follower_links,
+    kind_margins,
+    psi_tau,
+)
+from vision_transport.control.geometry import wrap_angle
+from vision_transport.control.tracking import normal_control, step_bound_ok
+
+PROCESS_NORMAL = "normal"
+PROCESS_TRANSITION = "transition"
+PROCESS_PRESERVATION = "preservation"
+
+
+def sat(x: float, y: float) -> float:
+    """sat(x, y) of Algorithm 3: 1 if |x| <= y, else sgn(x) y / x (= y/|x| >= 0)."""
+    ax = abs(x)
+    return 1.0 if ax <= y else y / ax
+
+
+@dataclass(frozen=True)
+class FollowerParams:
+    """Constants of follower i's controller (build with :func:`make_follower_params`).
+
+    Attributes:
+        v_bar, omega_bar: velocity bounds (2e), m/s, rad/s.
+        c1, c2, c3: normal tracking gains (m/s, 1/m, rad/s).
+        k_v, k_omega: preservation gains k_v^o (m/s), k_omega^o (1/s).
+        beta_t: threshold beta_t in (0, 1).
+        constraints: the precomputed :class:`ConstraintSet`.
+        margins: whether :func:`follower_step` reports per-kind minimum margins.
+    """
+
+    v_bar: float
+    omega_bar: float
+    c1: float
+    c2: float
+    c3: float
+    k_v: float
+    k_omega: float
+    beta_t: float
+    constraints: ConstraintSet
+    margins: bool = True
+
+
+def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: float,
+                         c1: float, c2: float, c3: float, k_v: float, k_omega: float,
+                         beta_t: float, r_minus: float, r_plus: float, rho_c: float,
+                         c_max: float, d_o: float, d_l: float, gamma_scale: float,
+                         gamma_robot: float, gamma_obstacle: float, gamma_link: float,
+                         expressions: Sequence[ExpressionConstraint] = (),
+                         python: Sequence[ScalableConstraint] = (),
+                         margins: bool = True) -> FollowerParams:
+    """FollowerParams for follower ``index`` (1-based) from plain floats.
+
+    ``followers_sq`` is (n_f, 2): every follower's (s_m, q_m). The neighbour order of
+    :class:`FollowerObservation` is then leader, then the other followers by index
+    (:func:`.constraints.neighbour_robots`); Q_i comes from the formation polygon.
+    The runner maps PreservationConfig, TrackingConfig, LimitsConfig, FormationConfig and
+    ConstraintConfig (via :func:`.constraints.expression_constraint`) onto these.
+    """
+    cs = build_constraint_set(
+        desired_dist=desired_distances(followers_sq, index),
+        link_idx=follower_links(followers_sq, index), r_minus=r_minus, r_plus=r_plus,
+        rho_c=rho_c, c_max=c_max, d_o=d_o, d_l=d_l, gamma_scale=gamma_scale,
+        gamma_robot=gamma_robot, gamma_obstacle=gamma_obstacle, gamma_link=gamma_link,
+        v_bar=v_bar, omega_bar=omega_bar, expressions=expressions, python=python)
+    return FollowerParams(v_bar, omega_bar, c1, c2, c3, k_v, k_omega, beta_t, cs, margins)
+
+
+@dataclass(frozen=True)
+class FollowerObservation:
+    """What follower i knows at one step, all in its body frame.
+
+    Attributes:
+        x_e, y_e, theta_e: desired pose ^iO_i^d (= tracking errors), m, m, rad.
+        v_r, omega_r: reference velocities of eq. (8), m/s, rad/s.
+        neighbours_body: (n_nb, 2) ^i p_j, leader first then the other followers by index
+            (the leader's row is the measured/estimated ^i m_l position), m.
+        obstacles_body: (M, 2) obstacle points with robot points removed, m.
+    """
+
+    x_e: float
+    y_e: float
+    theta_e: float
+    v_r: float
+    omega_r: float
+    neighbours_body: np.ndarray
+    obstacles_body: np.ndarray
+
+
+@dataclass(frozen=True)
+class FollowerCommand:
+    """Output of :func:`follower_step`.
+
+    Attributes:
+        v, omega: the command, m/s and rad/s, within (2e).
+        process: "normal", "transition" or "preservation".
+        beta: beta_i. psi: Psi_i.
+        v_n, omega_n: normal law (clipped to the box). v_o, omega_o: preservation law.
+        x_e, y_e, theta_e: tracking errors, m, m, rad.
+        rho_o: min obstacle distance (inf if none), m. rho_l: min link distance, m.
+        tau: (2,) gradient of Psi_i in the body frame.
+        bound_ok: the Section IV-A velocity-bound check held for this reference.
+        margins: per-kind minimum margins (empty if disabled).
+    """
+
+    v: float
+    omega: float
+    process: str
+    beta: float
+    v_n: float
+    omega_n: float
+    v_o: float
+    omega_o: float
+    x_e: float
+    y_e: float
+    theta_e: float
+    rho_o: float
+    rho_l: float
+    psi: float
+    tau: np.ndarray
+    bound_ok: bool
+    margins: dict
+
+
+def preservation_control(tau, k_v: float, k_omega: float, v_bar: float,
+                         omega_bar: float) -> tuple[float, float]:
+    """(v^o, omega^o) of Algorithm 3 for theta_i = 0 in the body frame."""
+    tx, ty = float(tau[0]), float(tau[1])
+    norm = math.hypot(tx, ty)
+    if norm == 0.0:
+        return 0.0, 0.0
+    e = wrap_angle(-math.atan2(ty, tx))  # theta_i - phi^d with theta_i = 0
+    v_hat = -k_v * math.cos(e) * norm
+    w_hat = -k_omega * e
+    return sat(v_hat, v_bar) * v_hat, sat(w_hat, omega_bar) * w_hat
+
+
+def blend(beta: float, beta_t: float, v_n: float, w_n: float, v_o: float,
+          w_o: float) -> tuple[float, float, str]:
+    """The three processes of Algorithm 3: (v, omega, process name)."""
+    if beta <= 0.0:
+        return v_n, w_n, PROCESS_NORMAL
+    if beta <= beta_t:
+        a = beta / beta_t
+        return (1.0 - a) * v_n + a * v_o, (1.0 - a) * w_n + a * w_o, PROCESS_TRANSITION
+    return v_o, w_o, PROCESS_PRESERVATION
+
+
+def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerCommand:
+    """One step of Algorithm 3 for follower i (tracking law + constraint preservation)."""
+    p = params
+    v_n, w_n = normal_control(obs.x_e, obs.y_e, obs.theta_e, obs.v_r, obs.omega_r,
+                              p.c1, p.c2, p.c3)
+    bound_ok = step_bound_ok(obs.v_r, obs.omega_r, p.c1, p.c2, p.c3, p.v_bar, p.omega_bar)
+    v_n = min(max(v_n, -p.v_bar), p.v_bar)
+    w_n = min(max(w_n, -p.omega_bar), p.omega_bar)
+
+    st = evaluate_constraints(p.constraints, obs.neighbours_body, obs.obstacles_body)
+    psi, tau, beta, _ = psi_tau(st.margin, p.constraints.gamma, st.grad)
+    v_o, w_o = preservation_control(tau, p.k_v, p.k_omega, p.v_bar, p.omega_bar)
+    v, w, process = blend(beta, p.beta_t, v_n, w_n, v_o, w_o)
+    # The blend of two points of the box is in the box; the clip only absorbs rounding.
+    v = min(max(v, -p.v_bar), p.v_bar)
+    w = min(max(w, -p.omega_bar), p.omega_bar)
+    margins = kind_margins(p.constraints, st.margin) if p.margins else {}
+    return FollowerCommand(v, w, process, beta, v_n, w_n, v_o, w_o, obs.x_e, obs.y_e,
+                           obs.theta_e, st.rho_o, st.rho_l, psi, tau, bound_ok, margins)
