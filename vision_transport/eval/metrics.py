@@ -328,6 +328,15 @@ def payload_height(xy: np.ndarray, scenario: Scenario) -> np.ndarray:
     return f.attach_height_m - f.payload_height_m - np.sqrt(np.maximum(under, 0.0))
 
 
+def _parse_expression_fn() -> Any:
+    """``parse_expression`` of the control package (re-exported by control.constraints)."""
+    try:
+        from vision_transport.control.constraints import parse_expression
+    except ImportError:  # defined in control.expressions; constraints re-exports it
+        from vision_transport.control.expressions import parse_expression
+    return parse_expression
+
+
 def _evaluate_expression(expr: Any, v: np.ndarray, omega: np.ndarray, dist: np.ndarray,
                          v_bar: float, omega_bar: float) -> np.ndarray:
     """Evaluate a parsed scalable-constraint expression element-wise, (N,)."""
@@ -560,10 +569,12 @@ def summarize(run_dir: Path, scenario: Scenario, extra: Mapping[str, Any] | None
     scalable_bad = np.zeros(T, dtype=bool)
     scalable_margins: dict[str, dict[str, float]] = {}
     if scenario.constraints and n:
-        from vision_transport.control.constraints import parse_expression
-
+        parse_expression = _parse_expression_fn()
         for k, cons in enumerate(scenario.constraints):
             expr = parse_expression(cons.expr)
+            # The text may carry its own comparison ("expr <= 8"): both bounds apply.
+            lower = max(cons.lower, float(getattr(expr, "lower", -math.inf)))
+            upper = min(cons.upper, float(getattr(expr, "upper", math.inf)))
             values = np.full((T, R, R), math.nan)
             for i in range(1, R):
                 for j in range(R):
@@ -573,17 +584,17 @@ def summarize(run_dir: Path, scenario: Scenario, extra: Mapping[str, Any] | None
                         expr, v[:, i], omega[:, i], pair[:, i, j], lim.v_bar_mps,
                         lim.omega_bar_radps)
             with np.errstate(invalid="ignore"):
-                bad = (values < cons.lower - tol) | (values > cons.upper + tol)
+                bad = (values < lower - tol) | (values > upper + tol)
             scalable_bad |= np.any(bad.reshape(T, -1), axis=1)
             vmin, vmax = _finite_min(values), _finite_max(values)
             sides = []
-            if math.isfinite(cons.lower):
-                sides.append(vmin - cons.lower)
-            if math.isfinite(cons.upper):
-                sides.append(cons.upper - vmax)
+            if math.isfinite(lower):
+                sides.append(vmin - lower)
+            if math.isfinite(upper):
+                sides.append(upper - vmax)
             label = cons.name if cons.name not in scalable_margins else f"{cons.name} [{k}]"
             scalable_margins[label] = {
-                "min_value": vmin, "max_value": vmax, "lower": cons.lower, "upper": cons.upper,
+                "min_value": vmin, "max_value": vmax, "lower": lower, "upper": upper,
                 "margin": min(sides) if sides else math.inf}
 
     violations = {

@@ -1,0 +1,1 @@
+"""Tests of vision_transport.eval (run directories, metrics, plots)."""

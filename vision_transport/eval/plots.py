@@ -1,0 +1,336 @@
+"""The paper's figures (Section V-A) for one run, drawn from ``log.csv``/``camera.csv``.
+
+:func:`make_plots` writes, under ``run_dir/plots/``:
+
+- ``trajectories.png``: robot paths in G with the obstacles (cylinders as circles, boxes
+  as rotated rectangles), start, goal (with its tolerance circle) and formation-polygon
+  snapshots (paper Fig. 3, left);
+- ``tracking_errors.png``: the followers' logged x_e, y_e, theta_e (Figs. 4 right, 5);
+- ``obstacle_link_distance.png``: true rho_io with d_o and true rho_il with d_l, the
+  robots' own measured values dashed (Fig. 3, right);
+- ``robot_distances.png``: rho_ir^min and rho_ir^max per follower with the bounds rho_c,
+  c_max and r- min_j ||c_ij||, r+ max_j ||c_ij|| (Fig. 4, left);
+- ``velocities.png``: v and omega of every robot against +-v_bar, +-omega_bar, with the
+  follower's transition/preservation processes shaded. The paper plots the constraint
+  velocities v_o/omega_o; the DESIGN log has the applied v/omega and the process, so
+  those are plotted (if the log ever gains ``v_o_mps``/``omega_o_radps`` columns they are
+  drawn too);
+- ``camera_angles.png``: pan angles psi_i and the bearings delta_i with +-delta_c;
+- ``tag_detections.png``: detected / lost frames over time per follower (event raster).
+
+Labels follow the paper: L for the leader, Fi for follower i. matplotlib is imported
+inside the function (Agg canvas, no pyplot, so no global figure state), and each PNG is
+written atomically.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vision_transport.config import Scenario
+from vision_transport.eval.metrics import (
+    curvilinear_positions,
+    read_camera,
+    read_log,
+    scale_bounds,
+    truth_geometry,
+)
+from vision_transport.eval.rundir import CAMERA_NAME, LOG_NAME, atomic_write_bytes
+
+_DPI = 110
+_PROCESS_SHADE = {"transition": ("#f2c14e", 0.25), "preservation": ("#d1495b", 0.22)}
+
+
+def _colour(k: int) -> str:
+    """Colour of robot index k (0 = leader, black; followers tab10)."""
+    if k == 0:
+        return "black"
+    palette = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b",
+               "#e377c2", "#7f7f7f", "#bcbd22", "#17becf")
+    return palette[(k - 1) % len(palette)]
+
+
+def _label(k: int) -> str:
+    return "L" if k == 0 else f"F{k}"
+
+
+def _finite(a: np.ndarray) -> np.ndarray:
+    """Non-finite values to NaN (matplotlib leaves gaps at NaN, not at inf)."""
+    a = np.asarray(a, dtype=float)
+    return np.where(np.isfinite(a), a, np.nan)
+
+
+def _new_figure(rows: int, cols: int, height_per_row: float, width: float = 8.0,
+                sharex: bool = True) -> tuple[Any, np.ndarray]:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, max(2.6, height_per_row * rows)), layout="constrained")
+    axes = fig.subplots(rows, cols, sharex=sharex, squeeze=False)
+    return fig, axes
+
+
+def _save(fig: Any, path: Path) -> Path:
+    buf = io.BytesIO()
+    # Metadata pinned so the same data gives the same PNG bytes.
+    fig.savefig(buf, format="png", dpi=_DPI, metadata={"Software": None})
+    return atomic_write_bytes(path, buf.getvalue())
+
+
+def _note(ax: Any, text: str) -> None:
+    ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", color="0.4")
+
+
+def _shade_processes(ax: Any, t: np.ndarray, process: np.ndarray) -> None:
+    for name, (colour, alpha) in _PROCESS_SHADE.items():
+        mask = process == name
+        if mask.any():
+            ax.fill_between(t, 0.0, 1.0, where=mask, step="mid", color=colour, alpha=alpha,
+                            linewidth=0, transform=ax.get_xaxis_transform(), label=name)
+
+
+# ---------------------------------------------------------------------------------------
+# Individual figures
+
+
+def _plot_trajectories(path: Path, log: Any, scenario: Scenario, edges: list) -> Path:
+    from matplotlib.patches import Circle, Rectangle
+    from matplotlib.transforms import Affine2D
+
+    fig, axes = _new_figure(1, 1, 6.5, width=7.5, sharex=False)
+    ax = axes[0, 0]
+    for ob in scenario.obstacles:
+        if ob.shape == "cylinder":
+            patch = Circle((ob.x_m, ob.y_m), ob.radius_m, facecolor="0.75", edgecolor="0.3")
+        else:
+            patch = Rectangle((ob.x_m - ob.size_x_m / 2, ob.y_m - ob.size_y_m / 2),
+                              ob.size_x_m, ob.size_y_m, facecolor="0.75", edgecolor="0.3")
+            patch.set_transform(Affine2D().rotate_around(ob.x_m, ob.y_m, ob.yaw_rad)
+                                + ax.transData)
+        ax.add_patch(patch)
+    xy = log.xy
+    T, R = xy.shape[0], xy.shape[1]
+    # A few snapshots of the formation polygon show how it deforms around obstacles.
+    if T and edges:
+        for s in np.linspace(0, T - 1, num=min(T, 7)).astype(int):
+            for i, j in edges:
+                ax.plot(xy[s, [i, j], 0], xy[s, [i, j], 1], color="0.55", lw=0.7, zorder=1)
+    for k in range(R):
+        ax.plot(xy[:, k, 0], xy[:, k, 1], color=_colour(k), lw=1.3, label=_label(k), zorder=2)
+        if T:
+            ax.plot(xy[0, k, 0], xy[0, k, 1], "o", color=_colour(k), ms=5, zorder=3)
+    g = scenario.goal
+    ax.add_patch(Circle((g.x_m, g.y_m), g.tolerance_m, fill=False, edgecolor="green", ls="--"))
+    ax.plot(g.x_m, g.y_m, marker="*", color="green", ms=13, ls="none", label="goal")
+    if T:
+        ax.plot(xy[0, 0, 0], xy[0, 0, 1], marker="s", color="black", ms=7, ls="none",
+                mfc="none", label="start")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title("Robot trajectories (grey: formation polygon snapshots)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    return _save(fig, path)
+
+
+def _plot_tracking(path: Path, log: Any) -> Path:
+    fig, axes = _new_figure(3, 1, 2.2)
+    t = log.t_s
+    R = len(log.robots)
+    for ax, (col, label) in zip(axes[:, 0], (("xe_m", "$x_e$ (m)"), ("ye_m", "$y_e$ (m)"),
+                                             ("thetae_rad", r"$\theta_e$ (rad)")), strict=True):
+        for k in range(1, R):
+            ax.plot(t, log[col][:, k], color=_colour(k), lw=1.0, label=_label(k))
+        ax.axhline(0.0, color="0.5", lw=0.6)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0, 0].set_title("Follower tracking errors (as computed by each follower)")
+    axes[0, 0].legend(loc="upper right", fontsize=8, ncol=max(1, R - 1))
+    axes[-1, 0].set_xlabel("t (s)")
+    return _save(fig, path)
+
+
+def _plot_obstacle_link(path: Path, log: Any, geo: Any, scenario: Scenario) -> Path:
+    fig, axes = _new_figure(2, 1, 2.8)
+    t = log.t_s
+    R = len(log.robots)
+    pres = scenario.preservation
+    ax = axes[0, 0]
+    for k in range(R):
+        ax.plot(t, _finite(geo.rho_o[:, k]), color=_colour(k), lw=1.1, label=_label(k))
+        ax.plot(t, _finite(log["rho_o_m"][:, k]), color=_colour(k), lw=0.7, ls="--", alpha=0.6)
+    ax.axhline(pres.d_o_m, color="red", ls=":", lw=1.2, label="$d_o$")
+    ax.set_ylabel(r"$\rho_{io}$ (m)")
+    ax.set_title(r"Obstacle distance $\rho_{io}$ and link distance $\rho_{il}$ "
+                 "(solid: truth, dashed: measured)")
+    if not scenario.obstacles:
+        _note(ax, "no obstacles")
+    ax.legend(loc="upper right", fontsize=8, ncol=R + 1)
+    ax.grid(alpha=0.3)
+    ax = axes[1, 0]
+    for k in range(1, R):
+        ax.plot(t, _finite(geo.rho_l[:, k]), color=_colour(k), lw=1.1, label=_label(k))
+        ax.plot(t, _finite(log["rho_l_m"][:, k]), color=_colour(k), lw=0.7, ls="--", alpha=0.6)
+    ax.axhline(pres.d_l_m, color="red", ls=":", lw=1.2, label="$d_l$")
+    ax.set_ylabel(r"$\rho_{il}$ (m)")
+    ax.set_xlabel("t (s)")
+    if not scenario.obstacles:
+        _note(ax, "no obstacles")
+    ax.legend(loc="upper right", fontsize=8, ncol=R)
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def _plot_robot_distances(path: Path, log: Any, geo: Any, scenario: Scenario) -> Path:
+    fig, axes = _new_figure(2, 1, 2.8)
+    t = log.t_s
+    R = len(log.robots)
+    form = scenario.formation
+    r_minus, r_plus = scale_bounds(scenario)
+    c = curvilinear_positions(scenario)
+    ax_min, ax_max = axes[0, 0], axes[1, 0]
+    for k in range(1, R):
+        others = geo.pair_dist[:, k, :]
+        with np.errstate(all="ignore"):
+            dmin = np.nanmin(np.where(np.isnan(others), np.inf, others), axis=1)
+            dmax = np.nanmax(np.where(np.isnan(others), -np.inf, others), axis=1)
+        ax_min.plot(t, _finite(dmin), color=_colour(k), lw=1.1, label=_label(k))
+        ax_max.plot(t, _finite(dmax), color=_colour(k), lw=1.1, label=_label(k))
+        cn = np.linalg.norm(np.delete(c, k, axis=0) - c[k], axis=1)
+        cn = cn[cn > 1e-12]
+        if cn.size:
+            ax_min.axhline(r_minus * cn.min(), color=_colour(k), ls="--", lw=0.8)
+            ax_max.axhline(r_plus * cn.max(), color=_colour(k), ls="--", lw=0.8)
+    ax_min.axhline(form.rho_c_m, color="red", ls=":", lw=1.2, label=r"$\rho_c$")
+    ax_max.axhline(form.c_max_m, color="red", ls=":", lw=1.2, label=r"$c_{\max}$")
+    ax_min.set_ylabel(r"$\rho_{ir}^{\min}$ (m)")
+    ax_max.set_ylabel(r"$\rho_{ir}^{\max}$ (m)")
+    ax_min.set_title(r"Extreme inter-robot distances $\|{}^i p_j\|$ (dashed: "
+                     r"$r_-\min_j\|c_{ij}\|$, $r_+\max_j\|c_{ij}\|$)")
+    ax_max.set_xlabel("t (s)")
+    for ax in (ax_min, ax_max):
+        ax.legend(loc="upper right", fontsize=8, ncol=R)
+        ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def _plot_velocities(path: Path, log: Any, scenario: Scenario) -> Path:
+    R = len(log.robots)
+    fig, axes = _new_figure(R, 2, 1.8, width=10.0)
+    t = log.t_s
+    lim = scenario.limits
+    has_o = "v_o_mps" in log.columns and "omega_o_radps" in log.columns
+    for k in range(R):
+        ax_v, ax_w = axes[k, 0], axes[k, 1]
+        ax_v.plot(t, log["v_mps"][:, k], color=_colour(k), lw=1.0, label="v")
+        ax_w.plot(t, log["omega_radps"][:, k], color=_colour(k), lw=1.0, label=r"$\omega$")
+        if has_o and k > 0:
+            ax_v.plot(t, log["v_o_mps"][:, k], color="0.3", lw=0.8, ls="--", label="$v^o$")
+            ax_w.plot(t, log["omega_o_radps"][:, k], color="0.3", lw=0.8, ls="--",
+                      label=r"$\omega^o$")
+        for ax, bound in ((ax_v, lim.v_bar_mps), (ax_w, lim.omega_bar_radps)):
+            ax.axhline(bound, color="red", ls=":", lw=1.0)
+            ax.axhline(-bound, color="red", ls=":", lw=1.0)
+            if k > 0:
+                _shade_processes(ax, t, log["process"][:, k])
+            ax.grid(alpha=0.3)
+        ax_v.set_ylabel(f"{_label(k)}: v (m/s)")
+        ax_w.set_ylabel(rf"{_label(k)}: $\omega$ (rad/s)")
+    axes[0, 0].set_title(r"Linear velocity (dotted: $\pm\bar v$)")
+    axes[0, 1].set_title(r"Angular velocity (dotted: $\pm\bar\omega$)")
+    if R > 1:
+        axes[1, 1].legend(loc="upper right", fontsize=7)
+    axes[-1, 0].set_xlabel("t (s)")
+    axes[-1, 1].set_xlabel("t (s)")
+    return _save(fig, path)
+
+
+def _plot_camera_angles(path: Path, log: Any, camera: dict | None, scenario: Scenario) -> Path:
+    fig, axes = _new_figure(2, 1, 2.6)
+    ax_p, ax_d = axes[0, 0], axes[1, 0]
+    R = len(log.robots)
+    for k in range(1, R):
+        ax_p.plot(log.t_s, log["pan_rad"][:, k], color=_colour(k), lw=1.0, label=_label(k))
+        if camera is not None:
+            sel = camera["follower"] == k
+            ax_d.plot(camera["t_s"][sel], camera["delta_rad"][sel], color=_colour(k), lw=1.0,
+                      label=_label(k))
+    dc = scenario.camera.delta_c_rad
+    ax_d.axhline(dc, color="red", ls=":", lw=1.2, label=r"$\pm\delta_c$")
+    ax_d.axhline(-dc, color="red", ls=":", lw=1.2)
+    if camera is None or not camera["t_s"].size:
+        _note(ax_d, "no camera frames")
+    ax_p.set_ylabel(r"pan $\psi_i$ (rad)")
+    ax_d.set_ylabel(r"bearing $\delta_i$ (rad)")
+    ax_d.set_xlabel("t (s)")
+    ax_p.set_title("Camera pan angles and leader bearing in the camera")
+    for ax in (ax_p, ax_d):
+        ax.legend(loc="upper right", fontsize=8, ncol=R)
+        ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def _plot_detections(path: Path, camera: dict | None, scenario: Scenario) -> Path:
+    n = len(scenario.followers)
+    fig, axes = _new_figure(1, 1, max(2.0, 0.5 * n + 1.4), sharex=False)
+    ax = axes[0, 0]
+    if camera is None or not camera["t_s"].size:
+        _note(ax, "no camera frames")
+    else:
+        det = np.nan_to_num(camera["detected"], nan=0.0) > 0.5
+        for k in range(1, n + 1):
+            sel = camera["follower"] == k
+            t = camera["t_s"][sel]
+            ok = det[sel]
+            ax.eventplot([t[ok]], lineoffsets=k, linelengths=0.7, colors="#2ca02c",
+                         linewidths=0.8)
+            ax.eventplot([t[~ok]], lineoffsets=k, linelengths=0.7, colors="#d62728",
+                         linewidths=0.8)
+            rate = 1.0 - ok.mean() if ok.size else math.nan
+            ax.text(1.005, k, f"{100 * rate:.1f} % lost", transform=ax.get_yaxis_transform(),
+                    va="center", fontsize=8)
+        ax.plot([], [], color="#2ca02c", label="detected")
+        ax.plot([], [], color="#d62728", label="lost")
+        ax.legend(loc="upper left", fontsize=8, ncol=2)
+    ax.set_yticks(range(1, n + 1), [f"F{k}" for k in range(1, n + 1)])
+    ax.set_ylim(0.4, n + 0.6)
+    ax.set_xlabel("t (s)")
+    ax.set_title("Leader tag detections per camera frame")
+    ax.grid(alpha=0.3, axis="x")
+    return _save(fig, path)
+
+
+# ---------------------------------------------------------------------------------------
+
+
+def make_plots(run_dir: Path, scenario: Scenario) -> list[Path]:
+    """Write the run's figures under ``run_dir/plots/`` (created) and return their paths.
+
+    Needs ``run_dir/log.csv``; ``camera.csv`` is optional (camera figures then say "no
+    camera frames"). The same seven files are written every time, in the order listed in
+    the module docstring.
+    """
+    run_dir = Path(run_dir)
+    plots = run_dir / "plots"
+    plots.mkdir(parents=True, exist_ok=True)
+    log = read_log(run_dir / LOG_NAME, n_followers=len(scenario.followers))
+    camera_path = run_dir / CAMERA_NAME
+    camera = read_camera(camera_path) if camera_path.exists() else None
+    geo = truth_geometry(log, scenario)
+    return [
+        _plot_trajectories(plots / "trajectories.png", log, scenario, geo.edges),
+        _plot_tracking(plots / "tracking_errors.png", log),
+        _plot_obstacle_link(plots / "obstacle_link_distance.png", log, geo, scenario),
+        _plot_robot_distances(plots / "robot_distances.png", log, geo, scenario),
+        _plot_velocities(plots / "velocities.png", log, scenario),
+        _plot_camera_angles(plots / "camera_angles.png", log, camera, scenario),
+        _plot_detections(plots / "tag_detections.png", camera, scenario),
+    ]
+
+
+__all__ = ["make_plots"]
