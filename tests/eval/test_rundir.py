@@ -29,8 +29,8 @@ DESIGN_CAMERA = ("t_s, follower, frame, detected, tag_id, est_x_m, est_y_m, est_
 
 
 def test_column_orders_match_design():
-    assert LOG_COLUMNS == tuple(DESIGN_LOG.split(", "))
-    assert CAMERA_COLUMNS == tuple(DESIGN_CAMERA.split(", "))
+    assert tuple(DESIGN_LOG.split(", ")) == LOG_COLUMNS
+    assert tuple(DESIGN_CAMERA.split(", ")) == CAMERA_COLUMNS
 
 
 def test_number_formatting_is_fixed():

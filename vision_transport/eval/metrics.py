@@ -296,10 +296,20 @@ def curvilinear_positions(scenario: Scenario) -> np.ndarray:
 
 
 def polygon_edges(scenario: Scenario) -> list[tuple[int, int]]:
-    """Edges of the formation polygon (robot indices, 0 = leader), from control."""
+    """Edges (i, j), i < j, of the formation polygon (robot indices, 0 = leader), sorted.
+
+    ``control.constraints.polygon_neighbours`` gives every robot its (previous, next)
+    robot on the polygon of the desired positions; the edges are the distinct pairs
+    (one edge for a leader and one follower).
+    """
     from vision_transport.control.constraints import polygon_neighbours
 
-    return [(int(i), int(j)) for i, j in polygon_neighbours(desired_positions(scenario))]
+    edges = set()
+    for k, pair in enumerate(polygon_neighbours(desired_positions(scenario))):
+        for j in pair:
+            if int(j) != k:
+                edges.add((min(k, int(j)), max(k, int(j))))
+    return sorted(edges)
 
 
 def scale_bounds(scenario: Scenario) -> tuple[float, float]:
@@ -326,15 +336,6 @@ def payload_height(xy: np.ndarray, scenario: Scenario) -> np.ndarray:
     lean = np.nanmax(np.abs(radius - f.suspension_radius_m), axis=1)
     under = f.cable_length_m ** 2 - lean ** 2
     return f.attach_height_m - f.payload_height_m - np.sqrt(np.maximum(under, 0.0))
-
-
-def _parse_expression_fn() -> Any:
-    """``parse_expression`` of the control package (re-exported by control.constraints)."""
-    try:
-        from vision_transport.control.constraints import parse_expression
-    except ImportError:  # defined in control.expressions; constraints re-exports it
-        from vision_transport.control.expressions import parse_expression
-    return parse_expression
 
 
 def _evaluate_expression(expr: Any, v: np.ndarray, omega: np.ndarray, dist: np.ndarray,
@@ -569,7 +570,8 @@ def summarize(run_dir: Path, scenario: Scenario, extra: Mapping[str, Any] | None
     scalable_bad = np.zeros(T, dtype=bool)
     scalable_margins: dict[str, dict[str, float]] = {}
     if scenario.constraints and n:
-        parse_expression = _parse_expression_fn()
+        from vision_transport.control.constraints import parse_expression
+
         for k, cons in enumerate(scenario.constraints):
             expr = parse_expression(cons.expr)
             # The text may carry its own comparison ("expr <= 8"): both bounds apply.

@@ -1,0 +1,31 @@
+"""make_plots writes the paper's figures as PNG files (small synthetic data: fast)."""
+
+from __future__ import annotations
+
+from vision_transport.eval.plots import make_plots
+
+from . import synthetic
+
+EXPECTED = ["trajectories.png", "tracking_errors.png", "obstacle_link_distance.png",
+            "robot_distances.png", "velocities.png", "camera_angles.png",
+            "tag_detections.png"]
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def test_make_plots_writes_every_figure(tmp_path):
+    run = synthetic.write_run(tmp_path / "run")
+    paths = make_plots(run, synthetic.scenario())
+    assert [p.name for p in paths] == EXPECTED
+    for p in paths:
+        assert p.parent == run / "plots"
+        data = p.read_bytes()
+        assert data.startswith(PNG_MAGIC) and len(data) > 5000
+    # Atomic writes leave no temporary files behind.
+    assert sorted(q.name for q in (run / "plots").iterdir()) == sorted(EXPECTED)
+
+
+def test_make_plots_without_camera_or_obstacles(tmp_path):
+    run = synthetic.write_run(tmp_path / "run")
+    (run / "camera.csv").unlink()
+    paths = make_plots(run, synthetic.scenario(obstacles=()))
+    assert all(p.exists() for p in paths) and len(paths) == len(EXPECTED)
