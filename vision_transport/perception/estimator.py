@@ -197,6 +197,16 @@ class LeaderEstimator:
         self._v = (float(leader_v), float(leader_omega), float(own_v), float(own_omega))
         return self.pose()
 
+    def hold_velocities(self, leader_v: float, leader_omega: float, own_v: float,
+                        own_omega: float) -> None:
+        """Replace the velocities held from the last :meth:`update` on.
+
+        A controller learns its own command only after it used the fused belief, so it
+        calls :meth:`update` with the previous command and then re-arms the prediction
+        with the command it actually applies over the coming interval.
+        """
+        self._v = (float(leader_v), float(leader_omega), float(own_v), float(own_omega))
+
     def _fuse(self, z: np.ndarray, t_s: float) -> None:
         if self._m is None or not self.measured:
             # first measurement (a prior is only a prior): take it whole
