@@ -50,9 +50,13 @@ __all__ = [
     "ConstraintSet", "ConstraintState", "ExpressionConstraint", "ExpressionError",
     "Expression", "ScalableConstraint", "build_constraint_set", "desired_distances",
     "dq_a", "dq_b", "dq_c", "dq_margin", "evaluate_constraints", "expression_constraint",
-    "follower_links", "link_distance", "neighbour_robots", "parse_expression",
+    "follower_links", "kind_margins", "link_distance", "neighbour_robots",
+    "parse_expression", "psi_value",
     "polygon_neighbours", "psi_tau", "q_a", "q_b", "q_c", "q_margin",
 ]
+
+_ONES2 = np.ones(2)
+_ONES2.flags.writeable = False  # a constant, not state
 
 KINDS = ("formation_scale", "robot_distance", "sensor_range", "scalable",
          "obstacle_distance", "link_distance")
@@ -114,7 +118,11 @@ def dq_a(g, lower, upper, gamma):
 
 
 def psi_tau(margin: np.ndarray, gamma: np.ndarray, grad: np.ndarray):
-    """Psi_i, tau_i, beta_i and the Q values from one-sided terms (Algorithm 3, lines 1-3).
+    """Psi_i, tau_i and beta_i from one-sided terms (Algorithm 3, lines 1-3).
+
+    Only the active terms (margin < gamma) are touched: the others have P = 1 and zero
+    gradient, so they change neither the products nor the sum. The products over the
+    active terms use prefix and suffix products (no division by P, which is 0 on a bound).
 
     Args:
         margin: (n,) margins x_k to each term's bound (>= 0 satisfied; inf: inactive).
@@ -122,21 +130,34 @@ def psi_tau(margin: np.ndarray, gamma: np.ndarray, grad: np.ndarray):
         grad: (n, 2) gradients of the margins with respect to p_i.
 
     Returns:
-        (psi, tau (2,), beta, Q (n,)) with beta = max_k Q_k (0 for n = 0).
+        (psi, tau (2,), beta) with beta = max_k Q_k (0 for n = 0).
     """
-    n = margin.shape[0]
-    if n == 0:
-        return 0.0, np.zeros(2), 0.0, np.zeros(0)
-    Q = q_margin(margin, gamma)
-    dQ = dq_margin(margin, gamma)
+    act = np.flatnonzero(margin < gamma)
+    m = act.size
+    if m == 0:
+        return 0.0, np.zeros(2), 0.0
+    x = margin[act]
+    g = gamma[act]
+    xc = np.maximum(x, 0.0)  # x < gamma already
+    t = xc - g
+    den = xc + g * g
+    Q = t * t / den
+    dQ = t * (xc + g * (2.0 * g + 1.0)) / (den * den)
+    if m == 1:
+        return float(Q[0]), dQ[0] * grad[act[0]], float(Q[0])
     P = 1.0 - Q
     pre = np.cumprod(P)
     suf = np.cumprod(P[::-1])[::-1]
-    excl = np.ones(n)
+    excl = np.ones(m)
     excl[1:] = pre[:-1]   # prod_{j<k} P_j
     excl[:-1] *= suf[1:]  # times prod_{j>k} P_j
-    tau = (dQ * excl) @ grad
-    return 1.0 - float(pre[-1]), tau, float(Q.max()), Q
+    tau = (dQ * excl) @ grad[act]
+    return 1.0 - float(pre[-1]), tau, float(Q.max())
+
+
+def psi_value(margin: np.ndarray, gamma: np.ndarray) -> float:
+    """Psi_i = 1 - prod_k (1 - Q_k) alone (for checks and finite differences)."""
+    return 1.0 - float(np.prod(1.0 - q_margin(margin, gamma)))
 
 
 # ---------------------------------------------------------------------------------------
@@ -224,27 +245,35 @@ def link_distance(neighbours_link: np.ndarray, obstacles: np.ndarray):
         return math.inf, np.zeros(2)
     A = neighbours_link
     L = A.shape[0]
-    # One matmul for the projections b.a (columns 0..L-1) and the crosses (L..2L-1).
-    M = np.concatenate((A, np.column_stack((-A[:, 1], A[:, 0]))), axis=0)
-    pc = obstacles @ M.T
-    aa = np.einsum("ij,ij->i", A, A)
-    proj, cross = pc[:, :L], pc[:, L:]
-    dist = np.abs(cross) * (1.0 / np.sqrt(aa))
-    dist[(proj <= 0.0) | (proj >= aa)] = math.inf
-    k = int(np.argmin(dist))
-    m, j = divmod(k, L)
-    rho = float(dist[m, j])
-    if rho == math.inf:
+    # One matmul gives, for every point, t = b.a/|a|^2 (rows 0..L-1; the point is in D_ij
+    # iff 0 < t < 1) and the signed distance cross(a, b)/|a| (rows L..2L-1), each a
+    # contiguous row over the M points. Rows with a = 0 (coincident robots) are zeroed.
+    rows = []
+    for ax, ay in A.tolist():
+        na2 = ax * ax + ay * ay
+        inv2 = 1.0 / na2 if na2 > 0.0 else 0.0
+        rows.append((ax * inv2, ay * inv2))
+    for ax, ay in A.tolist():
+        na2 = ax * ax + ay * ay
+        inv = 1.0 / math.sqrt(na2) if na2 > 0.0 else 0.0
+        rows.append((-ay * inv, ax * inv))
+    pc = np.array(rows) @ obstacles.T
+    t = pc[:L]
+    dist = np.where(t * (1.0 - t) > 0.0, np.abs(pc[L:]), math.inf)
+    k = int(dist.argmin())
+    j, m = divmod(k, dist.shape[1])
+    best = float(dist[j, m])
+    if best == math.inf:
         return math.inf, np.zeros(2)
     ax, ay = float(A[j, 0]), float(A[j, 1])
     bx, by = float(obstacles[m, 0]), float(obstacles[m, 1])
     na2 = ax * ax + ay * ay
     na = math.sqrt(na2)
-    s = float(cross[m, j]) / na
+    s = float(pc[L + j, m])
     sg = 1.0 if s >= 0.0 else -1.0
     gx = (ay - by) / na + s * ax / na2
     gy = (bx - ax) / na + s * ay / na2
-    return rho, np.array([sg * gx, sg * gy])
+    return best, np.array([sg * gx, sg * gy])
 
 
 # ---------------------------------------------------------------------------------------
@@ -355,6 +384,9 @@ class ConstraintSet:
     d_l: float
     gamma_l: float
     link_idx: np.ndarray   # indices of Q_i into the neighbour array
+    nb_sbound: np.ndarray  # (K,) sign * bound
+    dist_idx: np.ndarray   # (Kd,) neighbour index of every distance-type term
+    coef_template: np.ndarray  # (Kd,) d margin/d dist, expression part filled per step
     gamma: np.ndarray      # (n,) all widths in term order
     kind_starts: np.ndarray  # start index of every non-empty kind, for reduceat
     kind_names: tuple
@@ -434,9 +466,13 @@ def build_constraint_set(*, desired_dist, link_idx, r_minus: float, r_plus: floa
     for g_ in [gamma_scale, gamma_robot, gamma_obstacle, gamma_link]:
         if not g_ > 0.0:
             raise ValueError("every gamma must be > 0")
+    expr_terms = sum((g.lower.size + g.upper.size) * n_nb for g in groups)
+    dist_idx = np.concatenate([nb_idx, np.tile(j, expr_terms // max(n_nb, 1))]).astype(int)
+    coef_template = np.concatenate([nb_sign, np.zeros(expr_terms)])
     return ConstraintSet(n_nb, nb_idx, nb_bound, nb_sign, nb_gamma, tuple(groups),
                          tuple(python), float(d_o), float(gamma_obstacle), float(d_l),
-                         float(gamma_link), link, gamma, np.array(starts), tuple(names),
+                         float(gamma_link), link, nb_sign * nb_bound, dist_idx,
+                         coef_template, gamma, np.array(starts), tuple(names),
                          int(gamma.size))
 
 
@@ -468,59 +504,81 @@ def evaluate_constraints(cs: ConstraintSet, neighbours: np.ndarray,
         obstacles: (M, 2) obstacle points in the body frame, m (M may be 0).
     """
     nb = neighbours
-    dist = np.sqrt(np.einsum("ij,ij->i", nb, nb))
-    dsafe = np.maximum(dist, 1e-12)
-    unit = nb / dsafe[:, None]  # grad_{p_i} dist_j = -unit_j
-    margins = [cs.nb_sign * (dist[cs.nb_idx] - cs.nb_bound)]
-    # d margin/d p_i = sign * (-unit_j)
-    grads = [unit[cs.nb_idx] * (-cs.nb_sign)[:, None]]
-
+    n = cs.n_nb
+    x, y = nb[:, 0], nb[:, 1]
+    dist = np.sqrt(x * x + y * y)
+    unit = nb / np.maximum(dist, 1e-12)[:, None]  # grad_{p_i} dist_j = -unit_j
+    margin = np.empty(cs.n_terms)
+    grad = np.empty((cs.n_terms, 2))
+    K = cs.nb_idx.size
+    margin[:K] = cs.nb_sign * dist[cs.nb_idx] - cs.nb_sbound
+    Kd = cs.dist_idx.size
+    pos = K
     if cs.groups:
-        n = cs.n_nb
+        coef = cs.coef_template.copy()  # d margin / d dist of every distance-type term
         h = cs.fd_step * np.maximum(dist, 1.0)
         stacked = np.concatenate((dist, dist - h, dist + h))
         inv2h = 0.5 / h
+        n2 = 2 * n
         for grp in cs.groups:
             lo, hi = grp.fn(stacked)
-            lo = np.broadcast_to(lo, stacked.shape)
-            hi = np.broadcast_to(hi, stacked.shape)
-            if grp.lower.size:
-                dlo = (lo[2 * n:] - lo[n:2 * n]) * inv2h
-                margins.append((lo[:n][None, :] - grp.lower[:, None]).ravel())
-                g = -(dlo[:, None] * unit)  # d(lo - lower)/dp_i = dlo * (-unit)
-                grads.append(np.tile(g, (grp.lower.size, 1)))
-            if grp.upper.size:
-                dhi = (hi[2 * n:] - hi[n:2 * n]) * inv2h
-                margins.append((grp.upper[:, None] - hi[:n][None, :]).ravel())
-                g = dhi[:, None] * unit  # d(upper - hi)/dp_i = -dhi * (-unit)
-                grads.append(np.tile(g, (grp.upper.size, 1)))
+            mb = grp.lower.size
+            if mb:  # x = lo - lower, dx/d dist = d lo/d dist
+                dval = (lo[n2:] - lo[n:n2]) * inv2h
+                end = pos + mb * n
+                if mb == 1:
+                    margin[pos:end] = lo[:n] - grp.lower[0]
+                    coef[pos:end] = dval
+                else:
+                    margin[pos:end] = (lo[:n][None, :] - grp.lower[:, None]).ravel()
+                    coef[pos:end] = np.tile(dval, mb)
+                pos = end
+            mb = grp.upper.size
+            if mb:  # x = upper - hi, dx/d dist = -d hi/d dist
+                dval = (hi[n:n2] - hi[n2:]) * inv2h
+                end = pos + mb * n
+                if mb == 1:
+                    margin[pos:end] = grp.upper[0] - hi[:n]
+                    coef[pos:end] = dval
+                else:
+                    margin[pos:end] = (grp.upper[:, None] - hi[:n][None, :]).ravel()
+                    coef[pos:end] = np.tile(dval, mb)
+                pos = end
+        grad[:Kd] = unit[cs.dist_idx] * (-coef)[:, None]
+    else:
+        grad[:Kd] = unit[cs.dist_idx] * (-cs.coef_template)[:, None]
     for sc in cs.python:
         val, gv = sc.value_grad(nb)
         if math.isfinite(sc.lower):
-            margins.append(np.array([val - sc.lower]))
-            grads.append(gv[None, :])
+            margin[pos] = val - sc.lower
+            grad[pos] = gv
+            pos += 1
         if math.isfinite(sc.upper):
-            margins.append(np.array([sc.upper - val]))
-            grads.append(-gv[None, :])
+            margin[pos] = sc.upper - val
+            grad[pos] = -gv
+            pos += 1
 
     # (2b): nearest obstacle point; grad_{p_i} ||p_o|| = -p_o/||p_o||.
     if obstacles.shape[0]:
-        d2 = np.einsum("ij,ij->i", obstacles, obstacles)
-        k = int(np.argmin(d2))
-        rho_o = math.sqrt(float(d2[k]))
+        k = int(((obstacles * obstacles) @ _ONES2).argmin())
+        px, py = float(obstacles[k, 0]), float(obstacles[k, 1])
+        rho_o = math.hypot(px, py)
         if rho_o > 0.0:
-            g_o = -obstacles[k] / rho_o
+            grad[-2, 0] = -px / rho_o
+            grad[-2, 1] = -py / rho_o
         else:
-            g_o = np.zeros(2)
+            grad[-2] = 0.0
     else:
-        rho_o, g_o = math.inf, np.zeros(2)
+        rho_o = math.inf
+        grad[-2] = 0.0
     rho_l, g_l = link_distance(nb[cs.link_idx], obstacles)
-    margins.append(np.array([rho_o - cs.d_o, rho_l - cs.d_l]))
-    grads.append(np.vstack((g_o, g_l)))
-    return ConstraintState(np.concatenate(margins), np.concatenate(grads), dist, rho_o, rho_l)
+    margin[-2] = rho_o - cs.d_o
+    margin[-1] = rho_l - cs.d_l
+    grad[-1] = g_l
+    return ConstraintState(margin, grad, dist, rho_o, rho_l)
 
 
 def kind_margins(cs: ConstraintSet, margin: np.ndarray) -> dict[str, float]:
     """The minimum margin of every constraint kind present, in the kind's units."""
-    mins = np.minimum.reduceat(margin, cs.kind_starts)
-    return {name: float(m) for name, m in zip(cs.kind_names, mins, strict=True)}
+    return dict(zip(cs.kind_names, np.minimum.reduceat(margin, cs.kind_starts).tolist(),
+                    strict=True))

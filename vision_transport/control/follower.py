@@ -156,7 +156,7 @@ class FollowerReference:
         theta_e: heading of ^iO_i^d in the follower body frame, wrapped, rad.
         v_r, omega_r: reference velocities of eq. (8), m/s and rad/s.
         t_a: time the leader passed O_L^i, s.
-        desired_G: O_i^d in G (leader odometry frame), (3,).
+        desired_world: O_i^d in G (leader odometry frame), (3,).
         extrapolated: O_L^i lay before the buffered path.
     """
 
@@ -166,11 +166,11 @@ class FollowerReference:
     v_r: float
     omega_r: float
     t_a: float
-    desired_G: np.ndarray
+    desired_world: np.ndarray
     extrapolated: bool
 
 
-def desired_pose_G(point: PathPoint, q: float) -> np.ndarray:
+def desired_pose_world(point: PathPoint, q: float) -> np.ndarray:
     """O_i^d in G: ``q`` to the left of O_L^i, heading along the path tangent; (3,)."""
     x, y, th = point.pose
     return np.array([x - q * math.sin(th), y + q * math.cos(th), th])
@@ -197,7 +197,7 @@ def follower_reference(traj: LeaderTrajectory, t: float, s: float, q: float,
         ``^i m_l ∘ (leader_pose^-1 ∘ O_i^d)``.
     """
     pt = point_behind(traj, t, s)
-    des_G = desired_pose_G(pt, q)
+    des_G = desired_pose_world(pt, q)
     des_i = compose(leader_rel, relative(pt.leader_pose, des_G))
     v_r, w_r = reference_velocities(pt.v, pt.omega, q)
     return FollowerReference(float(des_i[0]), float(des_i[1]), wrap_angle(float(des_i[2])),

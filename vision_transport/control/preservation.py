@@ -195,7 +195,7 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
     w_n = min(max(w_n, -p.omega_bar), p.omega_bar)
 
     st = evaluate_constraints(p.constraints, obs.neighbours_body, obs.obstacles_body)
-    psi, tau, beta, _ = psi_tau(st.margin, p.constraints.gamma, st.grad)
+    psi, tau, beta = psi_tau(st.margin, p.constraints.gamma, st.grad)
     v_o, w_o = preservation_control(tau, p.k_v, p.k_omega, p.v_bar, p.omega_bar)
     v, w, process = blend(beta, p.beta_t, v_n, w_n, v_o, w_o)
     # The blend of two points of the box is in the box; the clip only absorbs rounding.
