@@ -47,11 +47,22 @@ from typing import Any, TextIO
 
 import numpy as np
 
-LOG_COLUMNS: tuple[str, ...] = (
+DESIGN_LOG_COLUMNS: tuple[str, ...] = (
     "t_s", "robot", "x_m", "y_m", "theta_rad", "v_mps", "omega_radps", "process", "beta",
     "rho_o_m", "rho_l_m", "xe_m", "ye_m", "thetae_rad", "pan_rad",
 )
-"""Columns of ``log.csv``, in order (DESIGN.md)."""
+"""The columns DESIGN.md requires of ``log.csv``, in order."""
+
+EXTRA_LOG_COLUMNS: tuple[str, ...] = (
+    "v_o_mps", "omega_o_radps", "true_xe_m", "true_ye_m", "true_thetae_rad",
+)
+"""Extension columns after the DESIGN ones: Algorithm 3's constraint velocities v_i^o and
+omega_i^o (the paper's Fig. 5), and the tracking errors computed from ground truth (the
+leader's true path and the true relative pose), beside ``xe_m``/``ye_m``/``thetae_rad``,
+which are the follower's own errors from what it sensed."""
+
+LOG_COLUMNS: tuple[str, ...] = DESIGN_LOG_COLUMNS + EXTRA_LOG_COLUMNS
+"""Columns of ``log.csv``, in order."""
 
 CAMERA_COLUMNS: tuple[str, ...] = (
     "t_s", "follower", "frame", "detected", "tag_id", "est_x_m", "est_y_m", "est_theta_rad",
@@ -409,7 +420,8 @@ def json_safe(obj: Any) -> Any:
 
 
 __all__ = [
-    "CAMERA_COLUMNS", "CAMERA_TIMING_COLUMNS", "LOG_COLUMNS", "PROCESSES", "TIMING_COLUMNS",
+    "CAMERA_COLUMNS", "CAMERA_TIMING_COLUMNS", "DESIGN_LOG_COLUMNS", "EXTRA_LOG_COLUMNS",
+    "LOG_COLUMNS", "PROCESSES", "TIMING_COLUMNS",
     "RunWriter", "atomic_write_bytes", "atomic_write_text", "format_camera_row",
     "format_cell", "format_float", "format_log_row", "json_safe",
 ]
