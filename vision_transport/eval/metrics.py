@@ -28,8 +28,9 @@ How the constraints (2a)-(2g) of the paper are checked on the truth, per logged 
 - (2f) sensor range: ``||p_i - p_j|| <= c_max`` for those pairs.
 - (2e) velocity: ``|v| <= v_bar`` and ``|omega| <= omega_bar`` for every robot.
 - (2g) scalable constraints: each ``[[constraints]]`` expression, evaluated with the
-  follower's logged (truth) v and omega and the true distance to every other robot j,
-  against [lower, upper].
+  follower's logged (truth) v and omega and the true distance to every other robot j
+  (``control.constraints.parse_expression(...).evaluate``), against [lower, upper]
+  intersected with any bound written into the expression text itself (``expr <= 8``).
 
 A step violates a constraint when some robot or pair breaks it by more than
 :data:`VIOLATION_TOL`; ``constraint_violations`` counts such steps.
