@@ -129,7 +129,11 @@ def write_run(run_dir: Path, traj: Trajectory | None = None, record_timing: bool
                     rho_l_m=math.inf if follower else None,
                     xe_m=traj.xe[s, r] if follower else None,
                     ye_m=traj.ye[s, r] if follower else None,
-                    thetae_rad=0.0 if follower else None, pan_rad=0.0 if follower else None)
+                    thetae_rad=0.0 if follower else None, pan_rad=0.0 if follower else None,
+                    v_o_mps=0.1 if follower else None, omega_o_radps=-0.1 if follower else None,
+                    # Ground-truth errors: |e| = 1.0 for F1, 0.2 for F2.
+                    true_xe_m=(None, 0.6, 0.2)[r], true_ye_m=(None, 0.8, 0.0)[r],
+                    true_thetae_rad=0.0 if follower else None)
             for f in (1, 2):
                 lost = lost_mask(f)[s]
                 true = (1.0, 1.0 if f == 1 else -1.0, 3.1 if f == 2 else 0.0)

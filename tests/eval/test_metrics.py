@@ -46,7 +46,9 @@ def test_keys_exactly_as_design(base):
                                     "max_abs_omega_radps"]
     assert list(base["followers"]) == ["1", "2"]
     for f in base["followers"].values():
-        assert list(f) == DESIGN_FOLLOWER
+        # DESIGN keys in order, then the documented ground-truth extension.
+        assert list(f) == DESIGN_FOLLOWER + ["true_tracking_error_rms_m",
+                                             "true_final_tracking_error_m"]
         assert list(f["process_fraction"]) == ["normal", "transition", "preservation"]
 
 
@@ -105,6 +107,10 @@ def test_velocity_tracking_and_process(base):
     assert f1["final_tracking_error_m"] == pytest.approx(0.0)
     assert f2["tracking_error_rms_m"] == pytest.approx(0.1)
     assert f2["final_tracking_error_m"] == pytest.approx(0.1)
+    assert (f1["true_tracking_error_rms_m"], f1["true_final_tracking_error_m"]) == \
+        pytest.approx((1.0, 1.0))
+    assert (f2["true_tracking_error_rms_m"], f2["true_final_tracking_error_m"]) == \
+        pytest.approx((0.2, 0.2))
     assert f1["process_fraction"] == pytest.approx(
         {"normal": 0.75, "transition": 0.1, "preservation": 0.15})
     assert f2["process_fraction"] == pytest.approx(
@@ -176,6 +182,7 @@ def test_goal_not_reached_and_no_camera(tmp_path):
     assert s["goal_reached"] is False and math.isnan(s["time_to_goal_s"])
     assert s["camera_frames"] == 0 and math.isnan(s["tag_loss_rate"])
     assert math.isnan(s["followers"]["1"]["tracking_error_rms_m"])
+    assert math.isnan(s["followers"]["1"]["true_tracking_error_rms_m"])
     assert math.isnan(s["real_time_factor"])
 
 

@@ -7,7 +7,8 @@ from vision_transport.eval.plots import make_plots
 from . import synthetic
 
 EXPECTED = ["trajectories.png", "tracking_errors.png", "obstacle_link_distance.png",
-            "robot_distances.png", "velocities.png", "camera_angles.png",
+            "robot_distances.png", "velocities.png", "constraint_velocities.png",
+            "camera_angles.png",
             "tag_detections.png"]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

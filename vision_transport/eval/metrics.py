@@ -2,10 +2,11 @@
 
 :func:`summarize` reads the logs of a run directory back (csv + numpy) and returns the
 content of ``summary.json`` with exactly the keys of DESIGN.md ("A run directory"), plus
-one documented extension, ``constraint_margins``. The controller never sees ground truth;
-these metrics only ever do: every distance below is recomputed from the logged truth
-poses and the scenario's obstacles, not taken from the robots' own (measured)
-``rho_o_m``/``rho_l_m`` columns.
+two documented extensions: ``constraint_margins`` (each constraint's worst value against
+its bound, positive margin = satisfied) and per-follower ground-truth tracking errors.
+The controller never sees ground truth; these metrics only ever do: every distance below
+is recomputed from the logged truth poses and the scenario's obstacles, not taken from
+the robots' own (measured) ``rho_o_m``/``rho_l_m`` columns.
 
 How the constraints (2a)-(2g) of the paper are checked on the truth, per logged step:
 
@@ -49,6 +50,10 @@ Tracking errors: ``tracking_error_rms_m`` and ``final_tracking_error_m`` are
 ``sqrt(xe^2 + ye^2)`` of the logged ``xe_m``/``ye_m``, i.e. the follower's *own* errors
 as its controller computed them from its estimate of the leader; they are not ground
 truth (the desired pose depends on the leader trajectory buffer the follower received).
+Extension: each follower also gets ``true_tracking_error_rms_m`` and
+``true_final_tracking_error_m`` from the log's ``true_xe_m``/``true_ye_m`` columns (the
+runner's ground-truth errors), after the DESIGN keys; NaN/``null`` when those columns are
+absent.
 
 Undefined values (no camera frames, no detections, no obstacles -> ``inf`` distances) are
 written as ``null`` in ``summary.json``.
@@ -511,7 +516,8 @@ def summarize(run_dir: Path, scenario: Scenario, extra: Mapping[str, Any] | None
             ``sim_time_s`` (float, s) -- overrides the default, the last logged t_s.
 
     Returns:
-        dict with the DESIGN keys in DESIGN order plus ``constraint_margins``; floats that
+        dict with the DESIGN keys in DESIGN order plus ``constraint_margins`` (and, per
+        follower, ``true_tracking_error_rms_m``, ``true_final_tracking_error_m``); floats that
         are undefined are NaN/inf here and become ``null`` in ``summary.json``.
 
     Raises:
@@ -649,12 +655,24 @@ def summarize(run_dir: Path, scenario: Scenario, extra: Mapping[str, Any] | None
         info["tracking_error_rms_m"] = _rms(err)
         finite_err = err[~np.isnan(err)]
         info["final_tracking_error_m"] = float(finite_err[-1]) if finite_err.size else math.nan
+        # Extension: the same from the ground-truth errors the runner logs beside them.
+        if "true_xe_m" in log.columns and "true_ye_m" in log.columns:
+            true_err = np.hypot(log["true_xe_m"][:, i], log["true_ye_m"][:, i])
+        else:
+            true_err = np.full(T, math.nan)
+        info["true_tracking_error_rms_m"] = _rms(true_err)
+        finite_true = true_err[~np.isnan(true_err)]
+        info["true_final_tracking_error_m"] = (float(finite_true[-1]) if finite_true.size
+                                               else math.nan)
         proc = log["process"][:, i]
         logged = proc != ""
         total = int(logged.sum())
         info["process_fraction"] = {
             p: (float(np.sum(proc == p)) / total if total else math.nan)
             for p in ("normal", "transition", "preservation")}
+        # DESIGN keys first, in DESIGN order; the extension keys after them.
+        for key in ("true_tracking_error_rms_m", "true_final_tracking_error_m"):
+            info[key] = info.pop(key)
         followers[str(i)] = info
 
     # --- margins (extension) -------------------------------------------------------------

@@ -5,16 +5,17 @@
 - ``trajectories.png``: robot paths in G with the obstacles (cylinders as circles, boxes
   as rotated rectangles), start, goal (with its tolerance circle) and formation-polygon
   snapshots (paper Fig. 3, left);
-- ``tracking_errors.png``: the followers' logged x_e, y_e, theta_e (Figs. 4 right, 5);
+- ``tracking_errors.png``: the followers' logged x_e, y_e, theta_e (Figs. 4 right, 5),
+  with the ground-truth errors (``true_*`` extension columns) dashed where logged;
 - ``obstacle_link_distance.png``: true rho_io with d_o and true rho_il with d_l, the
   robots' own measured values dashed (Fig. 3, right);
 - ``robot_distances.png``: rho_ir^min and rho_ir^max per follower with the bounds rho_c,
   c_max and r- min_j ||c_ij||, r+ max_j ||c_ij|| (Fig. 4, left);
 - ``velocities.png``: v and omega of every robot against +-v_bar, +-omega_bar, with the
-  follower's transition/preservation processes shaded. The paper plots the constraint
-  velocities v_o/omega_o; the DESIGN log has the applied v/omega and the process, so
-  those are plotted (if the log ever gains ``v_o_mps``/``omega_o_radps`` columns they are
-  drawn too);
+  follower's transition/preservation processes shaded (v_o/omega_o dashed);
+- ``constraint_velocities.png``: Algorithm 3's v_i^o and omega_i^o against +-k_v^o and
+  +-k_omega^o (Fig. 5, left), from the log's extension columns ``v_o_mps``/
+  ``omega_o_radps`` (a note says so when the log lacks them);
 - ``camera_angles.png``: pan angles psi_i and the bearings delta_i with +-delta_c;
 - ``tag_detections.png``: detected / lost frames over time per follower (event raster).
 
@@ -142,14 +143,19 @@ def _plot_tracking(path: Path, log: Any) -> Path:
     fig, axes = _new_figure(3, 1, 2.2)
     t = log.t_s
     R = len(log.robots)
+    has_true = all(f"true_{c}" in log.columns for c in ("xe_m", "ye_m", "thetae_rad"))
     for ax, (col, label) in zip(axes[:, 0], (("xe_m", "$x_e$ (m)"), ("ye_m", "$y_e$ (m)"),
                                              ("thetae_rad", r"$\theta_e$ (rad)")), strict=True):
         for k in range(1, R):
             ax.plot(t, log[col][:, k], color=_colour(k), lw=1.0, label=_label(k))
+            if has_true:
+                ax.plot(t, log[f"true_{col}"][:, k], color=_colour(k), lw=0.7, ls="--",
+                        alpha=0.7)
         ax.axhline(0.0, color="0.5", lw=0.6)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-    axes[0, 0].set_title("Follower tracking errors (as computed by each follower)")
+    axes[0, 0].set_title("Follower tracking errors (solid: as each follower computed them"
+                         + (", dashed: ground truth)" if has_true else ")"))
     axes[0, 0].legend(loc="upper right", fontsize=8, ncol=max(1, R - 1))
     axes[-1, 0].set_xlabel("t (s)")
     return _save(fig, path)
@@ -250,6 +256,34 @@ def _plot_velocities(path: Path, log: Any, scenario: Scenario) -> Path:
     return _save(fig, path)
 
 
+def _plot_constraint_velocities(path: Path, log: Any, scenario: Scenario) -> Path:
+    fig, axes = _new_figure(2, 1, 2.6)
+    ax_v, ax_w = axes[0, 0], axes[1, 0]
+    R = len(log.robots)
+    pres = scenario.preservation
+    has_o = "v_o_mps" in log.columns and "omega_o_radps" in log.columns
+    if has_o:
+        for k in range(1, R):
+            ax_v.plot(log.t_s, log["v_o_mps"][:, k], color=_colour(k), lw=1.0, label=_label(k))
+            ax_w.plot(log.t_s, log["omega_o_radps"][:, k], color=_colour(k), lw=1.0,
+                      label=_label(k))
+    else:
+        _note(ax_v, "log.csv has no v_o_mps column")
+        _note(ax_w, "log.csv has no omega_o_radps column")
+    # |v_o| <= k_v^o and |omega_o| <= k_omega^o by construction (Algorithm 3, Fig. 5).
+    for ax, bound, name in ((ax_v, pres.k_v, r"$\pm k_v^o$"),
+                            (ax_w, pres.k_omega, r"$\pm k_\omega^o$")):
+        ax.axhline(bound, color="red", ls=":", lw=1.2, label=name)
+        ax.axhline(-bound, color="red", ls=":", lw=1.2)
+        ax.legend(loc="upper right", fontsize=8, ncol=R)
+        ax.grid(alpha=0.3)
+    ax_v.set_ylabel("$v_i^o$ (m/s)")
+    ax_w.set_ylabel(r"$\omega_i^o$ (rad/s)")
+    ax_w.set_xlabel("t (s)")
+    ax_v.set_title(r"Constraint velocities $v_i^o$, $\omega_i^o$ (Algorithm 3)")
+    return _save(fig, path)
+
+
 def _plot_camera_angles(path: Path, log: Any, camera: dict | None, scenario: Scenario) -> Path:
     fig, axes = _new_figure(2, 1, 2.6)
     ax_p, ax_d = axes[0, 0], axes[1, 0]
@@ -312,7 +346,7 @@ def make_plots(run_dir: Path, scenario: Scenario) -> list[Path]:
     """Write the run's figures under ``run_dir/plots/`` (created) and return their paths.
 
     Needs ``run_dir/log.csv``; ``camera.csv`` is optional (camera figures then say "no
-    camera frames"). The same seven files are written every time, in the order listed in
+    camera frames"). The same eight files are written every time, in the order listed in
     the module docstring.
     """
     run_dir = Path(run_dir)
@@ -328,6 +362,7 @@ def make_plots(run_dir: Path, scenario: Scenario) -> list[Path]:
         _plot_obstacle_link(plots / "obstacle_link_distance.png", log, geo, scenario),
         _plot_robot_distances(plots / "robot_distances.png", log, geo, scenario),
         _plot_velocities(plots / "velocities.png", log, scenario),
+        _plot_constraint_velocities(plots / "constraint_velocities.png", log, scenario),
         _plot_camera_angles(plots / "camera_angles.png", log, camera, scenario),
         _plot_detections(plots / "tag_detections.png", camera, scenario),
     ]
