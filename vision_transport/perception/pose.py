@@ -148,24 +148,40 @@ def solve_tag_pnp(corners_px: np.ndarray, K: np.ndarray, dist: np.ndarray | None
     # divides by sin(pi) and returns NaN or poses tens of degrees off (measured: 140-180 deg
     # rotation error on exact corners, 1-8 deg with 0.3 px noise at 1 m); in the turned
     # frame the same pose is a rotation by the tag's tilt, far from pi.
-    img = np.ascontiguousarray(
-        np.asarray(corners_px, dtype=np.float64).reshape(4, 2)[::-1].reshape(4, 1, 2))
+    c = np.asarray(corners_px, dtype=np.float64).reshape(4, 2)
+    K = np.asarray(K, np.float64)
     dist = np.zeros(5) if dist is None else np.asarray(dist, dtype=np.float64)
+    out = _ippe(obj, c[::-1], K, dist, _R_X_PI)
+    if not out:
+        # IPPE can also return NaN on exact, noise-free corners of a few other poses (a
+        # square root of a rounding-negative number); a 1e-6 px nudge, far below any
+        # measurement noise, moves off that set
+        nudge = 1e-6 * np.array([[1.0, -1.0], [-1.0, -1.0], [-1.0, 1.0], [1.0, 1.0]])
+        out = _ippe(obj, c[::-1] + nudge, K, dist, _R_X_PI)
+    out.sort(key=lambda s: s.reprojection_error_px)
+    return out
+
+
+def _ippe(obj: np.ndarray, img: np.ndarray, K: np.ndarray, dist: np.ndarray,
+          R_frame_tag: np.ndarray) -> list[PnPSolution]:
+    """Finite IPPE_SQUARE solutions for image points ``img`` (4, 2) matched to ``obj``;
+    ``R_frame_tag`` maps tag coordinates to the frame the points were ordered for."""
     try:
-        n, rvecs, tvecs, errs = cv2.solvePnPGeneric(obj, img, np.asarray(K, np.float64), dist,
-                                                    flags=cv2.SOLVEPNP_IPPE_SQUARE)
+        n, rvecs, tvecs, errs = cv2.solvePnPGeneric(
+            obj, np.ascontiguousarray(img.reshape(4, 1, 2)), K, dist,
+            flags=cv2.SOLVEPNP_IPPE_SQUARE)
     except cv2.error:
         return []
     errs = np.asarray(errs, dtype=float).ravel()
     out = []
     for k in range(int(n)):
-        R_turned, _ = cv2.Rodrigues(rvecs[k])
+        rv = np.asarray(rvecs[k], dtype=float)
         t = np.asarray(tvecs[k], dtype=float).reshape(3)
-        if not (np.all(np.isfinite(R_turned)) and np.all(np.isfinite(t)) and t[2] > 0.0
+        if not (np.all(np.isfinite(rv)) and np.all(np.isfinite(t)) and t[2] > 0.0
                 and np.isfinite(errs[k])):
             continue
-        out.append(PnPSolution(R_turned @ _R_X_PI, t, float(errs[k])))
-    out.sort(key=lambda s: s.reprojection_error_px)
+        R, _ = cv2.Rodrigues(rv)
+        out.append(PnPSolution(R @ R_frame_tag, t, float(errs[k])))
     return out
 
 

@@ -27,6 +27,9 @@ REFINEMENTS: dict[str, int] = {
     "none": cv2.aruco.CORNER_REFINE_NONE,
     "subpix": cv2.aruco.CORNER_REFINE_SUBPIX,
     "apriltag": cv2.aruco.CORNER_REFINE_APRILTAG,
+    # SUBPIX, then each side re-fitted as a line through sub-pixel edge crossings
+    # (:func:`refine_corners_by_edges`) and the corners re-intersected
+    "lines": cv2.aruco.CORNER_REFINE_SUBPIX,
 }
 
 #: Default corner refinement; chosen from the measurement recorded in
@@ -104,17 +107,21 @@ class TagDetector:
         t0 = time.perf_counter()
         gray = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
         corners, ids, _rejected = self._detector.detectMarkers(gray)
-        ms = (time.perf_counter() - t0) * 1e3
         if ids is None:
             return []
-        out = []
+        found = []
         for c, i in zip(corners, ids.ravel(), strict=True):
             tag_id = int(i)
             if self.allowed_ids is not None and tag_id not in self.allowed_ids:
                 continue
-            out.append(TagDetection(tag_id=tag_id,
-                                    corners_px=np.asarray(c, dtype=np.float64).reshape(4, 2),
-                                    detect_ms=ms))
+            c = np.asarray(c, dtype=np.float64).reshape(4, 2)
+            if self.refinement == "lines":
+                refined = refine_corners_by_edges(gray, c)
+                if refined is not None:
+                    c = refined
+            found.append((tag_id, c))
+        ms = (time.perf_counter() - t0) * 1e3
+        out = [TagDetection(tag_id=i, corners_px=c, detect_ms=ms) for i, c in found]
         out.sort(key=lambda d: d.tag_id)
         return out
 
@@ -131,3 +138,75 @@ def tag_center_px(detection: TagDetection) -> np.ndarray:
     if abs(x[2]) < 1e-12:
         return c.mean(axis=0)
     return x[:2] / x[2]
+
+
+def refine_corners_by_edges(gray: np.ndarray, corners_px: np.ndarray, half_len_px: float = 3.0,
+                            n_samples: int = 24, trim: float = 0.12) -> np.ndarray | None:
+    """Re-fit the four sides of a detected tag as lines and intersect them.
+
+    Along each side, ``n_samples`` intensity profiles normal to the side (+-half_len_px,
+    bilinear) give the sub-pixel crossing of the half level between the black border and
+    the white quiet zone; a total-least-squares line through the crossings replaces the
+    side. The ends of each side (``trim``) are skipped, where the profile would cross the
+    neighbouring side. Why: cornerSubPix looks at a window around each corner only, and on
+    a small tag it sometimes locks onto a data-bit corner (measured up to 2.3 px error on
+    rendered frames); a line through a whole side averages the aliasing of the edge.
+
+    Args:
+        gray: uint8 image, shape (H, W).
+        corners_px: aruco-order corners, shape (4, 2), px.
+
+    Returns:
+        Refined corners, shape (4, 2), or None where a side has too little contrast or
+        too few crossings (the caller keeps its corners).
+    """
+    g = np.asarray(gray, dtype=np.float32)
+    c = np.asarray(corners_px, dtype=float)
+    centre = c.mean(axis=0)
+    offs = np.linspace(-half_len_px, half_len_px, int(round(8 * half_len_px)) + 1)
+    lines = []
+    for k in range(4):
+        a, b = c[k], c[(k + 1) % 4]
+        d = b - a
+        length = float(np.linalg.norm(d))
+        if length < 6.0:
+            return None
+        d /= length
+        n = np.array([-d[1], d[0]])
+        if np.dot(centre - a, n) > 0.0:
+            n = -n  # outward: black border inside, white quiet zone outside
+        s = np.linspace(trim, 1.0 - trim, n_samples) * length
+        P = a[None, None, :] + s[:, None, None] * d + offs[None, :, None] * n
+        prof = cv2.remap(g, P[..., 0].astype(np.float32), P[..., 1].astype(np.float32),
+                         cv2.INTER_LINEAR)
+        pts = []
+        for j in range(n_samples):
+            pr = prof[j]
+            lo, hi = float(pr[:3].mean()), float(pr[-3:].mean())
+            if hi - lo < 20.0:
+                continue
+            half = 0.5 * (lo + hi)
+            idx = np.flatnonzero((pr[:-1] < half) & (pr[1:] >= half))
+            if idx.size == 0:
+                continue
+            i = int(idx[np.argmin(np.abs(offs[idx]))])
+            t = offs[i] + (half - pr[i]) / (pr[i + 1] - pr[i]) * (offs[i + 1] - offs[i])
+            pts.append(a + s[j] * d + t * n)
+        if len(pts) < 4:
+            return None
+        pts_a = np.array(pts)
+        m = pts_a.mean(axis=0)
+        _, _, vt = np.linalg.svd(pts_a - m)
+        normal = np.array([-vt[0][1], vt[0][0]])
+        lines.append((normal, float(normal @ m)))
+    out = np.empty((4, 2))
+    for k in range(4):
+        (n1, c1), (n2, c2) = lines[(k - 1) % 4], lines[k]
+        A = np.array([n1, n2])
+        if abs(np.linalg.det(A)) < 1e-6:
+            return None
+        out[k] = np.linalg.solve(A, [c1, c2])
+    # a refit that moves a corner far is a failed fit, not a correction
+    if np.max(np.linalg.norm(out - c, axis=1)) > 3.0:
+        return None
+    return out

@@ -8,6 +8,12 @@ are measured from the centre. A beam that hits nothing is ``inf``. If a ray stil
 ``exclude_body`` (a part of the robot sticking out past ``start_radius_m``), that beam is
 cast again from just past the hit, in a second batch (only then).
 
+Cylinders: Bullet ray-tests GEOM_CYLINDER as a faceted solid (measured: range errors up
+to 3.5 mm on a 0.5 m radius cylinder, growing with incidence and resetting per facet).
+A beam whose hit body is a single vertical cylinder (obstacles, robot bodies) gets its
+range replaced by the exact ray-circle intersection, when that lies within
+``_CYLINDER_SNAP_M`` of Bullet's hit; everything else keeps Bullet's range (boxes are exact).
+
 Noise: Gaussian range noise with std ``LidarConfig.noise_std_m`` from the run's numpy
 Generator, added to every finite return.
 """
@@ -27,6 +33,8 @@ from vision_transport.records import LaserScan
 MAX_BATCH = int(getattr(p, "MAX_RAY_INTERSECTION_BATCH_SIZE", 16384))
 #: a recast starts this far past the hit on the excluded body, m.
 _RECAST_EPS_M = 1e-4
+#: a cylinder correction further than this from Bullet's hit is not applied, m.
+_CYLINDER_SNAP_M = 0.02
 
 
 class Lidar:
@@ -56,6 +64,43 @@ class Lidar:
         self.angle_increment = 2.0 * math.pi / n
         self._angles = self.angle_min + self.angle_increment * np.arange(n)
         self._dirs = np.column_stack((np.cos(self._angles), np.sin(self._angles)))
+        self._shape_cache: dict[int, tuple | None] = {}
+
+    def _cylinder_of(self, body: int) -> tuple[np.ndarray, float] | None:
+        """(centre xy in G, radius) if ``body``'s only collision shape is a vertical cylinder."""
+        if body not in self._shape_cache:
+            shapes = p.getCollisionShapeData(body, -1, physicsClientId=self.client)
+            info = None
+            if len(shapes) == 1 and shapes[0][2] == p.GEOM_CYLINDER:
+                R_loc = np.array(p.getMatrixFromQuaternion(shapes[0][6])).reshape(3, 3)
+                if abs(R_loc[2, 2]) > 1.0 - 1e-9:
+                    info = (np.array(shapes[0][5], dtype=float), float(shapes[0][3][1]))
+            self._shape_cache[body] = info
+        info = self._shape_cache[body]
+        if info is None:
+            return None
+        pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=self.client)
+        R = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        if abs(R[2, 2]) < 1.0 - 1e-9:
+            return None
+        centre = np.asarray(pos, dtype=float) + R @ info[0]
+        return centre[:2], info[1]
+
+    def _snap_cylinders(self, origin: np.ndarray, d_world: np.ndarray, ids: np.ndarray,
+                        ranges: np.ndarray) -> None:
+        """Replace ranges on vertical cylinders by the exact ray-circle distance (in place)."""
+        for body in np.unique(ids[np.isfinite(ranges) & (ids >= 0)]):
+            cyl = self._cylinder_of(int(body))
+            if cyl is None:
+                continue
+            k = np.flatnonzero(ids == body)
+            oc = origin - cyl[0]
+            b = d_world[k] @ oc
+            disc = b * b - (oc @ oc - cyl[1] ** 2)
+            with np.errstate(invalid="ignore"):
+                exact = -b - np.sqrt(disc)
+            ok = (disc >= 0.0) & (np.abs(exact - ranges[k]) < _CYLINDER_SNAP_M)
+            ranges[k[ok]] = exact[ok]
 
     def _cast(self, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """rayTestBatch in chunks of MAX_BATCH; returns (hit body ids (N,), fractions (N,))."""
@@ -103,6 +148,9 @@ class Lidar:
                 # a second hit on the own body (a concave part) is dropped rather than
                 # cast again: a robot filters its own silhouette
                 ranges[own[ids2 == exclude_body]] = np.inf
+                ids = ids.copy()
+                ids[own] = ids2
+        self._snap_cylinders(origin, d_world, ids, ranges)
         if self.rng is not None and cfg.noise_std_m > 0.0:
             finite = np.isfinite(ranges)
             ranges[finite] += self.rng.normal(0.0, cfg.noise_std_m, int(finite.sum()))

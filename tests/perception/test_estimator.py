@@ -1,0 +1,62 @@
+"""LeaderEstimator: exact relative prediction for constant velocities, fusion, bearing."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vision_transport.perception.estimator import LeaderEstimator, compose, inverse
+from vision_transport.records import RelativePose
+
+
+def _world_pose(p0, v, w, t):
+    """Closed-form unicycle pose after t with constant (v, w) from p0 in G."""
+    x, y, th = p0
+    if abs(w) < 1e-12:
+        return np.array([x + v * t * math.cos(th), y + v * t * math.sin(th), th])
+    return np.array([x + v / w * (math.sin(th + w * t) - math.sin(th)),
+                     y - v / w * (math.cos(th + w * t) - math.cos(th)), th + w * t])
+
+
+@pytest.mark.parametrize("vl,wl,vf,wf", [(0.5, 0.0, 0.4, 0.0), (0.5, 0.3, 0.6, -0.2),
+                                         (0.0, 0.4, 0.3, 0.4), (0.8, -0.5, 0.0, 0.0)])
+def test_prediction_matches_exact_relative_motion(vl, wl, vf, wf):
+    leader0, follower0 = np.array([1.0, 2.0, 0.3]), np.array([-0.5, 1.0, -0.2])
+    rel0 = compose(inverse(follower0), leader0)
+    meas = RelativePose(*rel0, 0.0, 0, 0.0, 0.0, 0.0)
+    est = LeaderEstimator()
+    est.update(meas, 0.0, vl, wl, vf, wf)
+    for k in range(1, 81):
+        t = 0.05 * k
+        m = est.update(None, t, vl, wl, vf, wf)
+        truth = compose(inverse(_world_pose(follower0, vf, wf, t)), _world_pose(leader0, vl, wl, t))
+        assert m[:2] == pytest.approx(truth[:2], abs=1e-9)
+        assert math.remainder(m[2] - truth[2], 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+    assert est.lost_for_s == pytest.approx(4.0)
+    assert est.lost_updates == 80
+
+
+def test_fusion_gains_and_bearing():
+    est = LeaderEstimator(gain_xy=1.0, gain_theta=0.5)
+    assert est.pose() is None and est.bearing_in_camera(0.0, 0.05) is None
+    assert est.lost_for_s == math.inf
+    est.update(RelativePose(2.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0), 0.0, 0, 0, 0, 0)
+    est.update(RelativePose(2.1, 0.1, 0.2, 0.0, 0, 0.1, 0.0, 0.0), 0.1, 0, 0, 0, 0)
+    assert est.pose() == pytest.approx([2.1, 0.1, 0.1])
+    assert est.lost_for_s == 0.0
+    # a heading jump beyond the gate (the other IPPE branch) does not move the heading
+    est.update(RelativePose(2.1, 0.1, 1.0, 0.0, 0, 0.2, 0.0, 0.0), 0.2, 0, 0, 0, 0)
+    assert est.pose()[2] == pytest.approx(0.1)
+    b = est.bearing_in_camera(pan_rad=0.1, mount_x_m=0.05)
+    assert b == pytest.approx(math.atan2(0.1, 2.1 - 0.05) - 0.1)
+
+
+def test_prior_is_replaced_by_first_measurement():
+    est = LeaderEstimator(initial_pose=np.array([1.0, 0.0, 0.0]))
+    assert est.pose() == pytest.approx([1.0, 0.0, 0.0]) and not est.measured
+    est.update(RelativePose(1.5, 0.2, 0.3, 0.0, 0, 0.0, 0.0, 0.0), 0.0, 0, 0, 0, 0)
+    assert est.pose() == pytest.approx([1.5, 0.2, 0.3])
+    with pytest.raises(ValueError):
+        est.update(None, -1.0, 0, 0, 0, 0)
