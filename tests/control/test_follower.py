@@ -1,0 +1,111 @@
+"""Algorithm 2: the leader trajectory buffer, O_i^d and eq. (8)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from vision_transport.control.follower import (
+    append_sample,
+    empty_trajectory,
+    follower_reference,
+    leader_pose_at,
+    point_behind,
+    velocities_changed,
+)
+from vision_transport.control.geometry import (
+    compose,
+    inverse,
+    inverse_transform_points,
+    relative,
+    transform_points,
+    unicycle_integrate,
+    wrap_angle,
+)
+
+
+def test_wrap_and_se2():
+    assert wrap_angle(math.pi) == pytest.approx(math.pi)
+    assert wrap_angle(-math.pi) == pytest.approx(math.pi)
+    assert wrap_angle(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
+    arr = wrap_angle(np.array([-math.pi, 0.0, 7.0]))
+    assert arr == pytest.approx([math.pi, 0.0, 7.0 - 2 * math.pi])
+    a, b = np.array([1.0, 2.0, 0.7]), np.array([-0.3, 0.5, -2.0])
+    assert compose(a, inverse(a)) == pytest.approx([0, 0, 0], abs=1e-12)
+    assert compose(a, relative(a, b)) == pytest.approx(b)
+    pts = np.array([[1.0, 0.0], [0.0, 2.0]])
+    assert inverse_transform_points(a, transform_points(a, pts)) == pytest.approx(pts)
+    assert transform_points(a, [[0.5, -0.2]])[0] == pytest.approx(compose(a, [0.5, -0.2, 0])[:2])
+
+
+def test_unicycle_exact():
+    x, y, th = unicycle_integrate(0, 0, 0, 1.0, 0.5, 2 * math.pi)  # half circle, radius 2
+    assert (x, y) == pytest.approx((0.0, 4.0), abs=1e-12)
+    assert th == pytest.approx(math.pi)
+    x, y, th = unicycle_integrate(0, 0, 0, 1.0, 0.5, math.pi)  # quarter circle
+    assert (x, y, th) == pytest.approx((2.0, 2.0, math.pi / 2))
+    assert unicycle_integrate(1, 1, 0.3, 2.0, 0.0, 0.5)[:2] == pytest.approx(
+        (1 + math.cos(0.3), 1 + math.sin(0.3)))
+
+
+def test_straight_path_desired_pose():
+    traj = append_sample(empty_trajectory(10), 0.0, (0.0, 0.0, 0.0), 0.5, 0.0)
+    t = 10.0  # leader at x = 5
+    pt = point_behind(traj, t, 2.0)
+    assert pt.pose == pytest.approx([3.0, 0.0, 0.0])
+    assert pt.t_a == pytest.approx(6.0) and not pt.extrapolated
+    # Follower at the exact desired pose (3, 1): the leader is at (2, -1) in its frame.
+    ref = follower_reference(traj, t, 2.0, 1.0, (2.0, -1.0, 0.0))
+    assert (ref.x_e, ref.y_e, ref.theta_e) == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)
+    assert (ref.v_r, ref.omega_r) == (0.5, 0.0)
+    # Follower 0.2 m behind its desired pose.
+    ref = follower_reference(traj, t, 2.0, 1.0, (2.2, -1.0, 0.0))
+    assert (ref.x_e, ref.y_e) == pytest.approx((0.2, 0.0), abs=1e-12)
+
+
+def test_circular_path_desired_pose():
+    v, w, R = 0.5, 0.25, 2.0  # circle about (0, 2)
+    traj = empty_trajectory(50)
+    traj = append_sample(traj, 0.0, (0.0, 0.0, 0.0), v, w)
+    t, s, q = 8.0, 1.5, -0.5
+    pt = point_behind(traj, t, s)
+    phi = w * t - s / R  # angle travelled when the leader passed O_L^i
+    assert pt.pose[:2] == pytest.approx([R * math.sin(phi), R - R * math.cos(phi)], abs=1e-12)
+    assert pt.pose[2] == pytest.approx(phi)
+    ref = follower_reference(traj, t, s, q, (0.0, 0.0, 0.0))
+    r_d = R - q  # q left of the path is towards the centre
+    assert ref.desired_world[:2] == pytest.approx(
+        [r_d * math.sin(phi), R - r_d * math.cos(phi)], abs=1e-12)
+    # eq. (8): v_r = v - w q is the speed of the offset circle.
+    assert ref.v_r == pytest.approx(w * r_d) and ref.omega_r == w
+
+
+def test_piecewise_samples_and_buffer():
+    traj = empty_trajectory(3)
+    assert velocities_changed(traj, 0.5, 0.0)
+    traj = append_sample(traj, 0.0, (0, 0, 0), 1.0, 0.0)
+    assert not velocities_changed(traj, 1.0, 0.0)
+    pose1 = leader_pose_at(traj, 2.0)
+    traj = append_sample(traj, 2.0, pose1, 1.0, math.pi / 2)  # quarter circle radius 2/pi
+    pose2 = leader_pose_at(traj, 3.0)
+    assert pose2 == pytest.approx([2 + 2 / math.pi, 2 / math.pi, math.pi / 2])
+    traj = append_sample(traj, 3.0, pose2, 1.0, 0.0)
+    # 1.5 m behind the pose at t = 3.5: 0.5 m of straight, the whole quarter, 0 m before.
+    pt = point_behind(traj, 3.5, 1.5)
+    assert pt.pose == pytest.approx([2.0, 0.0, 0.0], abs=1e-12)
+    assert pt.t_a == pytest.approx(2.0)
+    traj = append_sample(traj, 4.0, leader_pose_at(traj, 4.0), 1.0, 0.0)
+    assert traj.size == 3  # the oldest sample was dropped
+    # Beyond the buffer (oldest kept sample: t = 2 at (2, 0), heading 0): straight back.
+    pt = point_behind(traj, 4.0, 2.5)
+    assert pt.extrapolated
+    assert pt.pose == pytest.approx([1.5, 0.0, 0.0], abs=1e-12)
+
+
+def test_start_extrapolates_back():
+    traj = append_sample(empty_trajectory(5), 0.0, (0, 0, 0), 0.5, 0.1)
+    ref = follower_reference(traj, 0.0, 2.0, 0.0, (2.0, 0.0, 0.0))
+    assert (ref.x_e, ref.y_e, ref.theta_e) == pytest.approx((0, 0, 0), abs=1e-12)
+    assert ref.v_r == 0.5
+    with pytest.raises(ValueError):
+        append_sample(traj, 0.0, (0, 0, 0), 0.5, 0.1)

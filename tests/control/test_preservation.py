@@ -1,0 +1,153 @@
+"""Tracking law, Algorithm 3, payload geometry, camera pan, import isolation."""
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from vision_transport.control.camera_pan import pan_integrate, pan_rate
+from vision_transport.control.constraints import expression_constraint
+from vision_transport.control.geometry import wrap_angle
+from vision_transport.control.payload import payload_geometry, r_plus_discrepancy
+from vision_transport.control.preservation import (
+    FollowerObservation,
+    blend,
+    follower_step,
+    make_follower_params,
+    preservation_control,
+    sat,
+)
+from vision_transport.control.tracking import check_tracking_bounds, normal_control
+
+SQ = [[1, -1], [1, 1], [2, 0]]
+
+
+def params(index=1, **kw):
+    base = dict(followers_sq=SQ, index=index, v_bar=1.8, omega_bar=1.8, c1=0.4, c2=0.7,
+                c3=0.4, k_v=0.2, k_omega=0.2, beta_t=0.5, r_minus=0.3, r_plus=1.2, rho_c=0.4,
+                c_max=10.0, d_o=0.5, d_l=0.4, gamma_scale=0.2, gamma_robot=0.5,
+                gamma_obstacle=0.8, gamma_link=0.8,
+                expressions=[expression_constraint("v_bar**2 + abs(omega)*dist <= 8"),
+                             expression_constraint("omega_bar + dist**2 <= 8")])
+    base.update(kw)
+    return make_follower_params(**base)
+
+
+NB1 = np.array([[1.0, 1.0], [0.0, 2.0], [-1.0, 1.0]])  # follower 1 in formation
+
+
+def test_normal_tracking_converges():
+    """Follower on a reference unicycle from an initial error: errors go to 0."""
+    vr, wr = 0.5, 0.2
+    ref = np.array([0.0, 0.0, 0.0])
+    fol = np.array([-0.8, 0.6, 0.5])
+    dt = 0.01
+    for _ in range(10000):
+        dx, dy = ref[0] - fol[0], ref[1] - fol[1]
+        c, s = math.cos(fol[2]), math.sin(fol[2])
+        xe, ye = c * dx + s * dy, -s * dx + c * dy
+        the = wrap_angle(ref[2] - fol[2])
+        v, w = normal_control(xe, ye, the, vr, wr, 0.4, 0.7, 0.4)
+        ref += dt * np.array([vr * math.cos(ref[2]), vr * math.sin(ref[2]), wr])
+        fol += dt * np.array([v * c, v * s, w])
+    assert math.hypot(xe, ye) < 1e-3 and abs(the) < 1e-3
+
+
+def test_tracking_bound_check():
+    assert check_tracking_bounds(0.5, 0.4, 1.0, 0.4, 0.7, 0.4, 1.8, 1.8) == []
+    assert len(check_tracking_bounds(1.5, 0.4, 1.0, 0.4, 0.7, 0.4, 1.8, 1.8)) == 2
+
+
+def test_sat_and_preservation_law():
+    assert sat(0.1, 1.0) == 1.0 and sat(-4.0, 2.0) == 0.5
+    # tau straight ahead: back off (v < 0), no turn.
+    v, w = preservation_control(np.array([2.0, 0.0]), 0.2, 0.2, 1.8, 1.8)
+    assert v == pytest.approx(-0.4) and w == 0.0
+    # tau straight behind: the wrapped angle is pi, drive forward.
+    v, w = preservation_control(np.array([-1.0, 0.0]), 0.2, 0.2, 1.8, 1.8)
+    assert v == pytest.approx(0.2) and abs(w) == pytest.approx(0.2 * math.pi)
+    v, w = preservation_control(np.array([100.0, 0.0]), 0.2, 5.0, 1.8, 1.8)
+    assert v == pytest.approx(-1.8)
+    assert blend(0.25, 0.5, 1.0, 1.0, 0.0, -1.0) == (0.5, 0.0, "transition")
+    assert blend(0.0, 0.5, 1.0, 1.0, 0.0, 0.0)[2] == "normal"
+    assert blend(0.7, 0.5, 1.0, 1.0, 0.0, 0.0) == (0.0, 0.0, "preservation")
+
+
+def test_follower_step_processes():
+    p = params()
+    free = follower_step(FollowerObservation(0.1, 0.0, 0.0, 0.5, 0.0, NB1, np.zeros((0, 2))), p)
+    assert free.process == "normal" and free.beta == 0.0 and free.v == free.v_n
+    assert free.rho_o == math.inf and free.bound_ok
+    assert set(free.margins) == {"formation_scale", "robot_distance", "sensor_range",
+                                 "scalable", "obstacle_distance", "link_distance"}
+    near = follower_step(FollowerObservation(0.1, 0.0, 0.0, 0.5, 0.0, NB1,
+                                             np.array([[0.0, -1.15]])), p)
+    assert near.process == "transition" and 0 < near.beta <= 0.5
+    close = follower_step(FollowerObservation(0.1, 0.0, 0.0, 0.5, 0.0, NB1,
+                                              np.array([[0.0, -0.6]])), p)
+    assert close.process == "preservation" and close.v == close.v_o
+    assert close.rho_o == pytest.approx(0.6)
+    # -tau points away from the obstacle at -y.
+    assert close.tau[1] < 0
+
+
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(xe=st.floats(-20, 20), ye=st.floats(-20, 20), the=st.floats(-math.pi, math.pi),
+       vr=st.floats(-3, 3), wr=st.floats(-3, 3),
+       nb=st.lists(st.floats(-4, 4), min_size=6, max_size=6),
+       ob=st.lists(st.floats(-3, 3), min_size=0, max_size=10))
+def test_velocity_bounds_always_hold(xe, ye, the, vr, wr, nb, ob):
+    p = params()
+    obs = np.array(ob[: len(ob) // 2 * 2], dtype=float).reshape(-1, 2)
+    cmd = follower_step(FollowerObservation(xe, ye, the, vr, wr,
+                                            np.array(nb, dtype=float).reshape(3, 2), obs), p)
+    assert abs(cmd.v) <= 1.8 and abs(cmd.omega) <= 1.8
+    assert abs(cmd.v_o) <= 1.8 and abs(cmd.omega_o) <= 1.8
+    assert 0.0 <= cmd.beta <= 1.0 and cmd.process in ("normal", "transition", "preservation")
+
+
+def test_payload_paper_values():
+    g = payload_geometry(l=0.9, d=1.5, h0=0.1, h_min=0.1, R_s=0.3, R_f=1.0)
+    assert g.r_plus == pytest.approx(1.2)
+    assert g.r_minus == pytest.approx(0.3)
+    assert g.h_p_m == pytest.approx(0.834, abs=5e-4)
+    assert g.feasible
+    msg = r_plus_discrepancy(g)
+    assert "1.2" in msg and "1.4" in msg
+    # k0 <= l: R_min = R_s + sqrt(l^2 - k0^2).
+    g = payload_geometry(l=0.9, d=1.0, h0=0.1, h_min=0.1, R_s=0.3, R_f=1.0)
+    assert g.r_min_m == pytest.approx(0.3 + math.sqrt(0.81 - 0.64))
+
+
+def test_camera_pan():
+    assert pan_rate(0.3, 0.5, 0.2, 3.0) == 0.0
+    assert pan_rate(1.0, 0.5, 0.2, 3.0) == pytest.approx(0.1)
+    assert pan_rate(-1.0, 0.5, 0.2, 3.0) == pytest.approx(-0.1)
+    assert pan_rate(100.0, 0.5, 1.0, 3.0) == 3.0
+    assert pan_integrate(2.9, 3.0, 0.1, 2.97) == 2.97
+    assert pan_integrate(0.0, -1.0, 0.1, 2.97) == pytest.approx(-0.1)
+
+
+def test_import_without_pybullet_and_cv2():
+    code = (
+        "import sys\n"
+        "sys.modules['cv2'] = None\n"
+        "sys.modules['pybullet'] = None\n"
+        "import vision_transport.control\n"
+        "import vision_transport.control.geometry, vision_transport.control.leader\n"
+        "import vision_transport.control.follower, vision_transport.control.tracking\n"
+        "import vision_transport.control.constraints, vision_transport.control.expressions\n"
+        "import vision_transport.control.preservation, vision_transport.control.camera_pan\n"
+        "import vision_transport.control.payload\n"
+        "bad = [m for m in ('cv2', 'pybullet', 'pybullet_data', 'matplotlib')\n"
+        "       if sys.modules.get(m) is not None]\n"
+        "assert not bad, bad\n"
+        "print('ok')\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "ok"
