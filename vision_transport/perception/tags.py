@@ -9,7 +9,8 @@ Corner refinement was chosen by measurement (``vision_transport.eval.sensing
 hfov 70 deg, tag 0.16 m, range 0.8-4 m, tilt <= 60 deg, seed 0; see the module docstring of
 :mod:`vision_transport.eval.sensing` for the full table). ``DEFAULT_REFINEMENT`` is the
 method with the best position/heading accuracy at an affordable cost; the numbers are
-recorded next to the constant below.
+recorded next to the constant below. The 5 % of in-FOV poses never detected are the
+far / steeply tilted ones (range > 3 m or tilt near 60 deg); see sensing.csv.
 """
 
 from __future__ import annotations
@@ -32,8 +33,19 @@ REFINEMENTS: dict[str, int] = {
     "lines": cv2.aruco.CORNER_REFINE_SUBPIX,
 }
 
-#: Default corner refinement; chosen from the measurement recorded in
-#: :mod:`vision_transport.eval.sensing` (see its docstring for the numbers).
+#: Default corner refinement, chosen by measurement (sensing-check, 200 PyBullet frames,
+#: seed 0, pixel noise 2, 640x480, hfov 70, tag 0.16 m, no prior; corner RMS against the
+#: projected true corners; position/heading single frame, IPPE flips included):
+#:
+#:     method    detected  corner RMS  position RMS  heading RMS  detect ms
+#:     none      95.0 %    0.826 px    130.7 mm      22.7 deg     1.9
+#:     subpix    95.0 %    0.529 px     96.4 mm      23.0 deg     1.8
+#:     apriltag  79.5 %    0.786 px     96.3 mm      26.6 deg    42.0
+#:     lines     95.0 %    0.467 px    107.4 mm      27.9 deg     4.9
+#:
+#: (320x240: subpix 0.498 px, lines 0.517 px, apriltag detects only 41.5 %.) SUBPIX has
+#: the best pose figures of the fast methods; "lines" wins on corner RMS and removes the
+#: >2 px outliers of cornerSubPix but costs 3 ms more and did not improve the pose.
 DEFAULT_REFINEMENT = "subpix"
 
 #: Families this module can decode, by :class:`vision_transport.config.TagConfig` name.
