@@ -136,6 +136,24 @@ def psi_tau(margin: np.ndarray, gamma: np.ndarray, grad: np.ndarray):
     m = act.size
     if m == 0:
         return 0.0, np.zeros(2), 0.0
+    if m <= 16:
+        # Few active terms (the usual case): plain floats beat numpy's per-call overhead.
+        Qs, dQs = [], []
+        for x, g in zip(margin[act].tolist(), gamma[act].tolist(), strict=True):
+            xc = x if x > 0.0 else 0.0  # x < g already
+            t = xc - g
+            den = xc + g * g
+            Qs.append(t * t / den)
+            dQs.append(t * (xc + g * (2.0 * g + 1.0)) / (den * den))
+        pre = [1.0] * (m + 1)
+        for k in range(m):
+            pre[k + 1] = pre[k] * (1.0 - Qs[k])
+        suf = 1.0
+        w = [0.0] * m
+        for k in range(m - 1, -1, -1):
+            w[k] = dQs[k] * pre[k] * suf  # dQ_k prod_{j<k} P_j prod_{j>k} P_j
+            suf *= 1.0 - Qs[k]
+        return 1.0 - pre[m], np.array(w) @ grad[act], max(Qs)
     x = margin[act]
     g = gamma[act]
     xc = np.maximum(x, 0.0)  # x < gamma already
@@ -143,11 +161,9 @@ def psi_tau(margin: np.ndarray, gamma: np.ndarray, grad: np.ndarray):
     den = xc + g * g
     Q = t * t / den
     dQ = t * (xc + g * (2.0 * g + 1.0)) / (den * den)
-    if m == 1:
-        return float(Q[0]), dQ[0] * grad[act[0]], float(Q[0])
     P = 1.0 - Q
-    pre = np.cumprod(P)
-    suf = np.cumprod(P[::-1])[::-1]
+    pre = P.cumprod()
+    suf = P[::-1].cumprod()[::-1]
     excl = np.ones(m)
     excl[1:] = pre[:-1]   # prod_{j<k} P_j
     excl[:-1] *= suf[1:]  # times prod_{j>k} P_j
@@ -357,6 +373,7 @@ class _ExprGroup:
     """Expression constraints sharing one compiled expression (vectorised over bounds)."""
 
     fn: BoundExpression = field(compare=False)
+    row_lower: tuple  # per row of this group: True for a lower bound (uses lo), else hi
     lower: np.ndarray  # (m_l,) finite lower bounds
     lower_gamma: np.ndarray
     upper: np.ndarray  # (m_u,) finite upper bounds
@@ -387,6 +404,9 @@ class ConstraintSet:
     nb_sbound: np.ndarray  # (K,) sign * bound
     dist_idx: np.ndarray   # (Kd,) neighbour index of every distance-type term
     coef_template: np.ndarray  # (Kd,) d margin/d dist, expression part filled per step
+    row_sign: np.ndarray   # (R,) +1 lower / -1 upper for every (expression, bound) row
+    row_sbound: np.ndarray  # (R,) sign * bound
+    row_bound: np.ndarray  # (R,) bound
     gamma: np.ndarray      # (n,) all widths in term order
     kind_starts: np.ndarray  # start index of every non-empty kind, for reduceat
     kind_names: tuple
@@ -436,7 +456,14 @@ def build_constraint_set(*, desired_dist, link_idx, r_minus: float, r_plus: floa
     for ecs in by_key.values():
         lows = [(e.lower, e.gamma) for e in ecs if math.isfinite(e.lower)]
         ups = [(e.upper, e.gamma) for e in ecs if math.isfinite(e.upper)]
-        grp = _ExprGroup(ecs[0].expression.bind(v_bar, omega_bar),
+        bound = ecs[0].expression.bind(v_bar, omega_bar)
+        if not bound.depends_on_dist:  # a constant: still give arrays, for the row stack
+            c_lo, c_hi = bound(None)
+            bound = BoundExpression(
+                lambda d, c_lo=c_lo, c_hi=c_hi: (np.full(d.shape, c_lo), np.full(d.shape, c_hi)),
+                False)
+        grp = _ExprGroup(bound,
+                         (True,) * len(lows) + (False,) * len(ups),
                          np.array([b for b, _ in lows]), np.array([g for _, g in lows]),
                          np.array([b for b, _ in ups]), np.array([g for _, g in ups]))
         groups.append(grp)
@@ -467,12 +494,17 @@ def build_constraint_set(*, desired_dist, link_idx, r_minus: float, r_plus: floa
         if not g_ > 0.0:
             raise ValueError("every gamma must be > 0")
     expr_terms = sum((g.lower.size + g.upper.size) * n_nb for g in groups)
+    row_sign = np.concatenate([np.concatenate([np.ones(g.lower.size), -np.ones(g.upper.size)])
+                               for g in groups]) if groups else np.zeros(0)
+    row_bound = np.concatenate([np.concatenate([g.lower, g.upper]) for g in groups]) \
+        if groups else np.zeros(0)
     dist_idx = np.concatenate([nb_idx, np.tile(j, expr_terms // max(n_nb, 1))]).astype(int)
     coef_template = np.concatenate([nb_sign, np.zeros(expr_terms)])
     return ConstraintSet(n_nb, nb_idx, nb_bound, nb_sign, nb_gamma, tuple(groups),
                          tuple(python), float(d_o), float(gamma_obstacle), float(d_l),
                          float(gamma_link), link, nb_sign * nb_bound, dist_idx,
-                         coef_template, gamma, np.array(starts), tuple(names),
+                         coef_template, row_sign, row_sign * row_bound, row_bound,
+                         gamma, np.array(starts), tuple(names),
                          int(gamma.size))
 
 
@@ -515,35 +547,22 @@ def evaluate_constraints(cs: ConstraintSet, neighbours: np.ndarray,
     Kd = cs.dist_idx.size
     pos = K
     if cs.groups:
-        coef = cs.coef_template.copy()  # d margin / d dist of every distance-type term
+        # Evaluate every compiled expression once on [d, d - h, d + h]; then every
+        # (expression, bound) row is handled in a few array operations over all rows.
         h = cs.fd_step * np.maximum(dist, 1.0)
         stacked = np.concatenate((dist, dist - h, dist + h))
-        inv2h = 0.5 / h
-        n2 = 2 * n
+        vals = []
         for grp in cs.groups:
             lo, hi = grp.fn(stacked)
-            mb = grp.lower.size
-            if mb:  # x = lo - lower, dx/d dist = d lo/d dist
-                dval = (lo[n2:] - lo[n:n2]) * inv2h
-                end = pos + mb * n
-                if mb == 1:
-                    margin[pos:end] = lo[:n] - grp.lower[0]
-                    coef[pos:end] = dval
-                else:
-                    margin[pos:end] = (lo[:n][None, :] - grp.lower[:, None]).ravel()
-                    coef[pos:end] = np.tile(dval, mb)
-                pos = end
-            mb = grp.upper.size
-            if mb:  # x = upper - hi, dx/d dist = -d hi/d dist
-                dval = (hi[n:n2] - hi[n2:]) * inv2h
-                end = pos + mb * n
-                if mb == 1:
-                    margin[pos:end] = grp.upper[0] - hi[:n]
-                    coef[pos:end] = dval
-                else:
-                    margin[pos:end] = (grp.upper[:, None] - hi[:n][None, :]).ravel()
-                    coef[pos:end] = np.tile(dval, mb)
-                pos = end
+            vals.extend(lo if use_lo else hi for use_lo in grp.row_lower)
+        V = np.vstack(vals)  # (R, 3n)
+        n2 = 2 * n
+        end = K + cs.row_bound.size * n
+        # lower rows: x = lo - bound (sign +1); upper rows: x = bound - hi (sign -1)
+        margin[K:end] = (cs.row_sign[:, None] * V[:, :n] - cs.row_sbound[:, None]).ravel()
+        coef = cs.coef_template.copy()
+        coef[K:end] = ((V[:, n2:] - V[:, n:n2]) * cs.row_sign[:, None] * (0.5 / h)).ravel()
+        pos = end
         grad[:Kd] = unit[cs.dist_idx] * (-coef)[:, None]
     else:
         grad[:Kd] = unit[cs.dist_idx] * (-cs.coef_template)[:, None]

@@ -1,0 +1,195 @@
+"""Controller micro-benchmark: microseconds per leader and follower step.
+
+``vision-transport bench controller`` calls :func:`bench_controller` and prints
+:func:`format_bench`. Everything is timed with ``time.perf_counter_ns`` one call at a
+time, over a pool of pre-generated inputs (a 360-point scan, perturbed neighbours and
+tracking errors, so that all three processes of Algorithm 3 occur), and reported as
+median and interquartile range (plus mean and std, the summary's fields).
+
+Settings: the paper's simulation (Section V-A): 3 followers at (1, -1), (1, 1), (2, 0),
+v_bar = omega_bar = 1.8, the two scalable constraints ``v_bar**2 + abs(omega)*dist <= 8``
+and ``omega_bar + dist**2 <= 8``; the scaling figures add n = 10, 100, 1000 further
+scalable constraints with distinct expressions (each applies to all 3 neighbours, so it
+adds 3 Q terms) and report t(1000)/t(100), which is ~10 for linear complexity.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from vision_transport.control.constraints import expression_constraint
+from vision_transport.control.follower import (
+    append_sample,
+    empty_trajectory,
+    follower_reference,
+    leader_pose_at,
+)
+from vision_transport.control.leader import LeaderParams, leader_step
+from vision_transport.control.payload import payload_geometry
+from vision_transport.control.preservation import (
+    FollowerObservation,
+    follower_step,
+    make_follower_params,
+)
+
+PAPER_SQ = ((1.0, -1.0), (1.0, 1.0), (2.0, 0.0))
+PAPER_EXPRESSIONS = ("v_bar**2 + abs(omega)*dist <= 8", "omega_bar + dist**2 <= 8")
+SCALING_N = (10, 100, 1000)
+TARGET_FOLLOWER_US = 50.0
+TARGET_RATIO = 12.0
+_POOL = 64
+
+
+def _stats(ns: list[int]) -> dict:
+    us = np.asarray(ns, dtype=float) / 1e3
+    q1, med, q3 = np.percentile(us, [25, 50, 75])
+    return {"median": float(med), "iqr": float(q3 - q1), "mean": float(us.mean()),
+            "std": float(us.std()), "n": int(us.size)}
+
+
+def _time(fn, args_pool: list, repeats: int) -> dict:
+    for k in range(min(20, repeats)):  # warm-up: caches, branch predictors
+        fn(*args_pool[k % len(args_pool)])
+    ns = []
+    clock = time.perf_counter_ns
+    for k in range(repeats):
+        args = args_pool[k % len(args_pool)]
+        t0 = clock()
+        fn(*args)
+        ns.append(clock() - t0)
+    return _stats(ns)
+
+
+def _scan(rng: np.random.Generator, beams: int = 360) -> np.ndarray:
+    """A 360-beam scan in a cluttered room: ranges 0.6-6 m, points (beams, 2) in the body."""
+    ang = np.linspace(-math.pi, math.pi, beams, endpoint=False)
+    r = 6.0 - 5.0 * rng.random() * np.abs(np.sin(ang * rng.integers(1, 4) + rng.random() * 6))
+    r = np.clip(r + rng.normal(0.0, 0.05, beams), 0.6, 6.0)
+    return np.column_stack((r * np.cos(ang), r * np.sin(ang)))
+
+
+def _paper_params(extra: int = 0, seed: int = 0):
+    g = payload_geometry(l=0.9, d=1.5, h0=0.1, h_min=0.1, R_s=0.3, R_f=1.0)
+    exprs = [expression_constraint(t) for t in PAPER_EXPRESSIONS]
+    rng = np.random.default_rng(seed + 1)
+    templates = ("{a:.6f}*abs(omega) + dist <= {b:.6f}",
+                 "{a:.6f}*v**2 + dist**2 <= {b:.6f}",
+                 "dist - {a:.6f}*abs(v) >= {c:.6f}")
+    for k in range(extra):
+        a, b, c = rng.uniform(0.01, 0.5), rng.uniform(9.0, 30.0), rng.uniform(0.01, 0.3)
+        exprs.append(expression_constraint(templates[k % 3].format(a=a, b=b, c=c)))
+    return make_follower_params(
+        followers_sq=PAPER_SQ, index=1, v_bar=1.8, omega_bar=1.8, c1=0.4, c2=0.7, c3=0.4,
+        k_v=0.2, k_omega=0.2, beta_t=0.5, r_minus=g.r_minus, r_plus=g.r_plus, rho_c=0.4,
+        c_max=10.0, d_o=0.5, d_l=0.4, gamma_scale=0.2, gamma_robot=0.5, gamma_obstacle=0.8,
+        gamma_link=0.8, expressions=exprs)
+
+
+def _observations(rng: np.random.Generator) -> list:
+    base = np.array([[1.0, 1.0], [0.0, 2.0], [-1.0, 1.0]])  # follower 1 in formation
+    pool = []
+    for _ in range(_POOL):
+        nb = base + rng.normal(0.0, 0.25, base.shape)
+        obs = FollowerObservation(float(rng.normal(0, 0.3)), float(rng.normal(0, 0.3)),
+                                  float(rng.normal(0, 0.2)), 0.5, float(rng.normal(0, 0.2)),
+                                  nb, _scan(rng))
+        pool.append(obs)
+    return pool
+
+
+def bench_controller(repeats: int, seed: int) -> dict:
+    """Time the control core.
+
+    Args:
+        repeats: timed calls per figure (>= 1).
+        seed: seed of the input generator.
+
+    Returns:
+        A JSON-serialisable dict: ``leader_step_us``, ``follower_step_us``,
+        ``follower_reference_us`` and ``scaling`` entries hold median/iqr/mean/std/n in
+        microseconds; ``ratio_1000_100`` = median t(1000)/t(100); ``meets_targets``.
+    """
+    repeats = max(1, int(repeats))
+    rng = np.random.default_rng(seed)
+    lp = LeaderParams()
+    goal = np.array([25.0, 25.0])
+    leader_pool = [(_scan(rng), np.array([rng.uniform(0, 20), rng.uniform(0, 20),
+                                          rng.uniform(-3, 3)]), goal, lp)
+                   for _ in range(_POOL)]
+    leader = _time(leader_step, leader_pool, repeats)
+
+    params = _paper_params(0, seed)
+    obs_pool = _observations(rng)
+    follower = _time(follower_step, [(o, params) for o in obs_pool], repeats)
+    processes = {"normal": 0, "transition": 0, "preservation": 0}
+    for o in obs_pool:
+        processes[follower_step(o, params).process] += 1
+
+    # Algorithm 2 with a full 400-sample buffer of piecewise-constant leader velocities.
+    traj = empty_trajectory(400)
+    t, pose = 0.0, np.zeros(3)
+    for _ in range(400):
+        traj = append_sample(traj, t, pose, 0.5, float(rng.uniform(-0.4, 0.4)))
+        t += 0.05
+        pose = leader_pose_at(traj, t)
+    ref_pool = [(traj, t + 0.01, 1.0 + rng.random(), float(rng.uniform(-1, 1)),
+                 (1.0, 1.0, 0.1)) for _ in range(_POOL)]
+    reference = _time(follower_reference, ref_pool, repeats)
+
+    scaling = {}
+    for n in SCALING_N:
+        p_n = _paper_params(n, seed)
+        st = _time(follower_step, [(o, p_n) for o in obs_pool], repeats)
+        st["constraints_added"] = n
+        st["terms"] = int(p_n.constraints.n_terms)
+        scaling[str(n)] = st
+    ratio = scaling["1000"]["median"] / scaling["100"]["median"]
+    return {
+        "repeats": repeats,
+        "seed": seed,
+        "scan_points": 360,
+        "followers": len(PAPER_SQ),
+        "follower_terms": int(params.constraints.n_terms),
+        "leader_step_us": leader,
+        "follower_step_us": follower,
+        "follower_reference_us": reference,
+        "follower_processes_in_pool": processes,
+        "scaling": scaling,
+        "ratio_1000_100": float(ratio),
+        "targets": {"follower_step_median_us": TARGET_FOLLOWER_US,
+                    "ratio_1000_100": TARGET_RATIO},
+        "meets_targets": {
+            "follower_step_median_us": bool(follower["median"] <= TARGET_FOLLOWER_US),
+            "ratio_1000_100": bool(ratio <= TARGET_RATIO),
+        },
+    }
+
+
+def format_bench(result: dict) -> list[str]:
+    """Human-readable lines of a :func:`bench_controller` result."""
+    def fig(s: dict) -> str:
+        return f"median {s['median']:8.1f} us  IQR {s['iqr']:7.1f} us  (mean {s['mean']:.1f}, " \
+               f"std {s['std']:.1f}, n={s['n']})"
+
+    ok = result["meets_targets"]
+    lines = [
+        f"controller benchmark: {result['repeats']} steps per figure, seed {result['seed']}, "
+        f"{result['scan_points']}-point scan",
+        f"leader step (Algorithm 1):             {fig(result['leader_step_us'])}",
+        f"follower step (Algorithm 3, {result['follower_terms']} terms): "
+        f"{fig(result['follower_step_us'])}  target <= "
+        f"{result['targets']['follower_step_median_us']:g} us: "
+        f"{'met' if ok['follower_step_median_us'] else 'NOT met'}",
+        f"follower reference (Algorithm 2, k=400): {fig(result['follower_reference_us'])}",
+        "processes in the input pool: " + ", ".join(
+            f"{k} {v}" for k, v in result["follower_processes_in_pool"].items()),
+    ]
+    for n, s in result["scaling"].items():
+        lines.append(f"follower step, +{n:>4} constraints ({s['terms']:>4} terms): {fig(s)}")
+    lines.append(f"t(1000)/t(100) = {result['ratio_1000_100']:.2f}  target <= "
+                 f"{result['targets']['ratio_1000_100']:g}: "
+                 f"{'met' if ok['ratio_1000_100'] else 'NOT met'}")
+    return lines
