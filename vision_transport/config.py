@@ -170,6 +170,9 @@ class TagConfig:
     size_m: float = _f(0.16, "m", "edge of the tag's black square", lo=0.01, hi=0.2)
     center_z_m: float = _f(0.32, "m", "height of the tag centre above the ground", lo=0.01,
                            hi=3.0)
+    side_panels: bool = _f(False, "", "also carry tags on the leader's left and right sides")
+    left_id: int = _f(1, "", "tag id of the left panel (with side_panels)", lo=0, hi=586)
+    right_id: int = _f(2, "", "tag id of the right panel (with side_panels)", lo=0, hi=586)
 
 
 @dataclass(frozen=True)
@@ -335,6 +338,8 @@ def validate(sc: Scenario, source: str) -> Scenario:
     if cam.rate_hz > 1.0 / sc.scenario.dt_s + 1e-9:
         raise ConfigError(source, "camera.rate_hz",
                           f"must not exceed the control rate 1/dt = {1.0 / sc.scenario.dt_s:g} Hz")
+    if sc.tag.side_panels and len({sc.tag.id, sc.tag.left_id, sc.tag.right_id}) != 3:
+        raise ConfigError(source, "tag.left_id", "the three leader tags need distinct ids")
     for n, c in enumerate(sc.constraints):
         if not c.lower < c.upper:
             raise ConfigError(source, f"constraints[{n}].upper", "must be greater than lower")

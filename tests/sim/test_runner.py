@@ -1,0 +1,129 @@
+"""The closed loop at low resolution: run directory, determinism, truth isolation, CLI."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from vision_transport.cli import main
+from vision_transport.config import load_scenario
+from vision_transport.eval.metrics import read_log
+from vision_transport.sim import agents as agents_module
+from vision_transport.sim.runner import GroundTruth, TruthSealedError, run_scenario
+
+SHORT = ["camera.width_px=320", "camera.height_px=240", "scenario.duration_s=2.0"]
+
+SUMMARY_KEYS = {
+    "scenario", "seed", "goal_reached", "time_to_goal_s", "sim_time_s", "wall_time_s",
+    "real_time_factor", "steps", "camera_frames", "tag_loss_rate", "min_payload_height_m",
+    "constraint_violations", "controller_step_us", "perception_ms", "leader", "followers",
+}
+FOLLOWER_KEYS = {
+    "tag_loss_rate", "longest_tag_loss_s", "pose_error_rms_m", "heading_error_rms_rad",
+    "min_obstacle_distance_m", "min_link_distance_m", "min_robot_distance_m",
+    "max_robot_distance_m", "max_abs_v_mps", "max_abs_omega_radps", "tracking_error_rms_m",
+    "final_tracking_error_m", "process_fraction",
+}
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    sc = load_scenario("paper-sim", SHORT)
+    summary, run_dir = run_scenario(sc, out, frames_every=5, plots=True, record_timing=False)
+    return sc, summary, run_dir
+
+
+def test_run_directory_is_complete(short_run):
+    sc, summary, run_dir = short_run
+    for name in ("scenario.toml", "camera.yaml", "log.csv", "camera.csv", "summary.json"):
+        assert (run_dir / name).is_file(), name
+    assert not list(run_dir.glob("*.partial"))
+    frames = sorted(p.name for p in (run_dir / "frames").glob("*.png"))
+    assert "f1_000000.png" in frames and "f3_000005.png" in frames
+    plots = {p.name for p in (run_dir / "plots").glob("*.png")}
+    assert len(plots) >= 6
+    on_disk = json.loads((run_dir / "summary.json").read_text())
+    assert set(on_disk) >= SUMMARY_KEYS
+    assert set(on_disk["followers"]) == {"1", "2", "3"}
+    for f in on_disk["followers"].values():
+        assert set(f) >= FOLLOWER_KEYS
+    assert on_disk["steps"] == summary["steps"] == 41
+    # 10 Hz camera for 2 s, 3 followers, frames at t = 0, 0.1, ..., 2.0
+    assert on_disk["camera_frames"] == 3 * 21
+    # The resolved scenario reloads to the same scenario.
+    again = load_scenario(str(run_dir / "scenario.toml"))
+    assert again == sc
+
+
+def test_log_rows_and_followers_sense_the_leader(short_run):
+    _, summary, run_dir = short_run
+    log = read_log(run_dir / "log.csv", n_followers=3)
+    assert log.xy.shape == (41, 4, 2)
+    # the followers see the leader in almost every frame at the start of paper-sim
+    assert summary["tag_loss_rate"] <= 0.2
+    for f in summary["followers"].values():
+        assert f["pose_error_rms_m"] < 0.1
+    text = (run_dir / "log.csv").read_text().splitlines()
+    assert text[0].startswith("t_s,robot,x_m,y_m,theta_rad,v_mps,omega_radps,process,beta,")
+    assert text[1].split(",")[1] == "leader" and text[2].split(",")[1] == "f1"
+
+
+def test_same_seed_same_bytes(short_run, tmp_path):
+    sc, _, run_dir = short_run
+    _, again = run_scenario(sc, tmp_path / "again", plots=False, record_timing=False)
+    for name in ("log.csv", "camera.csv", "scenario.toml"):
+        assert (again / name).read_bytes() == (run_dir / name).read_bytes(), name
+
+
+def test_another_seed_changes_the_noise(short_run, tmp_path):
+    sc, _, run_dir = short_run
+    other = load_scenario("paper-sim", [*SHORT, "scenario.seed=7"])
+    _, d = run_scenario(other, tmp_path / "seed7", plots=False, record_timing=False)
+    assert (d / "camera.csv").read_bytes() != (run_dir / "camera.csv").read_bytes()
+
+
+def test_ground_truth_is_sealed_during_control():
+    truth = GroundTruth(np.zeros((2, 3)))
+    assert truth.poses.shape == (2, 3)
+    with truth.sealed(), pytest.raises(TruthSealedError):
+        _ = truth.poses
+    assert truth.poses.shape == (2, 3)
+
+
+def test_control_path_never_reads_truth(tmp_path, monkeypatch):
+    """Every read of the truth during the control phase raises; count that none happens,
+    and that the agents see only sensor records and messages."""
+    seen_types: set[str] = set()
+    original_step = agents_module.FollowerAgent.step
+
+    def spy(self, t_s, measurement, scan, dt_s):
+        seen_types.update({type(measurement).__name__, type(scan).__name__})
+        return original_step(self, t_s, measurement, scan, dt_s)
+
+    monkeypatch.setattr(agents_module.FollowerAgent, "step", spy)
+    sc = load_scenario("paper-sim", [*SHORT, "scenario.duration_s=1.0"])
+    summary, _ = run_scenario(sc, tmp_path / "r", plots=False)
+    assert summary["steps"] == 21
+    assert seen_types <= {"RelativePose", "NoneType", "LaserScan"}
+    assert "LaserScan" in seen_types and "RelativePose" in seen_types
+    # Agents hold no reference to the simulator or the truth.
+    import inspect
+
+    source = inspect.getsource(agents_module)
+    assert "pybullet" not in source.split('"""', 2)[2]
+    assert "GroundTruth" not in source and "World" not in source
+
+
+def test_cli_run_writes_summary_and_prints_it(tmp_path, capsys):
+    out = tmp_path / "cli"
+    code = main(["run", "open-field", "--out", str(out), "--duration", "1.0", "--no-plots",
+                 "--set", "camera.width_px=320", "--set", "camera.height_px=240"])
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert str(out) in printed
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scenario"] == "open-field"
+    assert not (out / "plots").exists() or not list((out / "plots").glob("*.png"))
