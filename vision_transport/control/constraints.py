@@ -407,6 +407,8 @@ class ConstraintSet:
     row_sign: np.ndarray   # (R,) +1 lower / -1 upper for every (expression, bound) row
     row_sbound: np.ndarray  # (R,) sign * bound
     row_bound: np.ndarray  # (R,) bound
+    row_sign2: np.ndarray  # (R, 1) row_sign as a column (precomputed broadcast shape)
+    row_sbound2: np.ndarray  # (R, 1)
     gamma: np.ndarray      # (n,) all widths in term order
     kind_starts: np.ndarray  # start index of every non-empty kind, for reduceat
     kind_names: tuple
@@ -504,6 +506,7 @@ def build_constraint_set(*, desired_dist, link_idx, r_minus: float, r_plus: floa
                          tuple(python), float(d_o), float(gamma_obstacle), float(d_l),
                          float(gamma_link), link, nb_sign * nb_bound, dist_idx,
                          coef_template, row_sign, row_sign * row_bound, row_bound,
+                         row_sign[:, None].copy(), (row_sign * row_bound)[:, None].copy(),
                          gamma, np.array(starts), tuple(names),
                          int(gamma.size))
 
@@ -537,8 +540,7 @@ def evaluate_constraints(cs: ConstraintSet, neighbours: np.ndarray,
     """
     nb = neighbours
     n = cs.n_nb
-    x, y = nb[:, 0], nb[:, 1]
-    dist = np.sqrt(x * x + y * y)
+    dist = np.hypot(nb[:, 0], nb[:, 1])
     unit = nb / np.maximum(dist, 1e-12)[:, None]  # grad_{p_i} dist_j = -unit_j
     margin = np.empty(cs.n_terms)
     grad = np.empty((cs.n_terms, 2))
@@ -555,13 +557,14 @@ def evaluate_constraints(cs: ConstraintSet, neighbours: np.ndarray,
         for grp in cs.groups:
             lo, hi = grp.fn(stacked)
             vals.extend(lo if use_lo else hi for use_lo in grp.row_lower)
-        V = np.vstack(vals)  # (R, 3n)
+        V = np.array(vals)  # (R, 3n); np.array is ~4x faster than vstack here
         n2 = 2 * n
         end = K + cs.row_bound.size * n
         # lower rows: x = lo - bound (sign +1); upper rows: x = bound - hi (sign -1)
-        margin[K:end] = (cs.row_sign[:, None] * V[:, :n] - cs.row_sbound[:, None]).ravel()
+        sign = cs.row_sign2
+        margin[K:end] = (sign * V[:, :n] - cs.row_sbound2).ravel()
         coef = cs.coef_template.copy()
-        coef[K:end] = ((V[:, n2:] - V[:, n:n2]) * cs.row_sign[:, None] * (0.5 / h)).ravel()
+        coef[K:end] = ((V[:, n2:] - V[:, n:n2]) * (sign * (0.5 / h))).ravel()
         pos = end
         grad[:Kd] = unit[cs.dist_idx] * (-coef)[:, None]
     else:

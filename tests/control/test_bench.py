@@ -1,0 +1,16 @@
+"""The controller benchmark runs and reports its keys (timings are not checked)."""
+
+from vision_transport.eval.bench import bench_controller, format_bench
+
+
+def test_bench_controller_keys():
+    r = bench_controller(repeats=3, seed=1)
+    for key in ("leader_step_us", "follower_step_us", "follower_reference_us", "scaling",
+                "ratio_1000_100", "meets_targets", "follower_terms"):
+        assert key in r
+    for key in ("median", "iqr", "mean", "std", "n"):
+        assert key in r["follower_step_us"]
+    assert set(r["scaling"]) == {"10", "100", "1000"}
+    assert r["scaling"]["1000"]["terms"] == r["follower_terms"] + 3000
+    lines = format_bench(r)
+    assert any("t(1000)/t(100)" in line for line in lines)
