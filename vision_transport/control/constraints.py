@@ -124,6 +124,14 @@ def psi_tau(margin: np.ndarray, gamma: np.ndarray, grad: np.ndarray):
     gradient, so they change neither the products nor the sum. The products over the
     active terms use prefix and suffix products (no division by P, which is 0 on a bound).
 
+    Several terms on or beyond their bounds at once (Q = 1, P = 0 for two or more k): then
+    every term of the product rule holds a zero factor and tau = 0, which would leave the
+    follower with no direction at all exactly when it most needs one (the paper's Theorem 1
+    assumes such states are never reached; with sensing noise they are). There we use
+    tau = sum_{k on bound} dQ_k grad x_k prod_{j not on bound} P_j: each violated term pulls
+    back into the feasible set, weighted by the rest as the product rule weights a single
+    violated term. With exactly one term on its bound this is the product rule itself.
+
     Args:
         margin: (n,) margins x_k to each term's bound (>= 0 satisfied; inf: inactive).
         gamma: (n,) widths gamma_k > 0.
@@ -148,6 +156,15 @@ def psi_tau(margin: np.ndarray, gamma: np.ndarray, grad: np.ndarray):
         pre = [1.0] * (m + 1)
         for k in range(m):
             pre[k + 1] = pre[k] * (1.0 - Qs[k])
+        on_bound = [k for k in range(m) if Qs[k] >= 1.0]
+        if len(on_bound) >= 2:
+            # Every product-rule term holds a zero factor here (see _several_on_bound).
+            rest = 1.0
+            for k in range(m):
+                if Qs[k] < 1.0:
+                    rest *= 1.0 - Qs[k]
+            w = [dQs[k] * rest if Qs[k] >= 1.0 else 0.0 for k in range(m)]
+            return 1.0 - pre[m], np.array(w) @ grad[act], max(Qs)
         suf = 1.0
         w = [0.0] * m
         for k in range(m - 1, -1, -1):
@@ -162,6 +179,11 @@ def psi_tau(margin: np.ndarray, gamma: np.ndarray, grad: np.ndarray):
     Q = t * t / den
     dQ = t * (xc + g * (2.0 * g + 1.0)) / (den * den)
     P = 1.0 - Q
+    on_bound = Q >= 1.0
+    if np.count_nonzero(on_bound) >= 2:
+        rest = float(np.prod(P[~on_bound]))
+        tau = (np.where(on_bound, dQ, 0.0) * rest) @ grad[act]
+        return 1.0, tau, float(Q.max())
     pre = P.cumprod()
     suf = P[::-1].cumprod()[::-1]
     excl = np.ones(m)

@@ -171,7 +171,11 @@ def preservation_control(tau, k_v: float, k_omega: float, v_bar: float,
     e = wrap_angle(-math.atan2(ty, tx))  # theta_i - phi^d with theta_i = 0
     v_hat = -k_v * math.cos(e) * norm
     w_hat = -k_omega * e
-    return sat(v_hat, v_bar) * v_hat, sat(w_hat, omega_bar) * w_hat
+    # sat(x, y) x = y sgn(x) exactly in reals; copysign keeps it exact in floats too
+    # (y / |x| * x can round to one ulp above y).
+    v_o = v_hat if abs(v_hat) <= v_bar else math.copysign(v_bar, v_hat)
+    w_o = w_hat if abs(w_hat) <= omega_bar else math.copysign(omega_bar, w_hat)
+    return v_o, w_o
 
 
 def blend(beta: float, beta_t: float, v_n: float, w_n: float, v_o: float,
