@@ -135,6 +135,8 @@ class PreservationConfig:
                               "(rho_c..c_max, 2c+2f)", lo=0.0, lo_open=True)
     gamma_scale_m: float = _f(0.2, "m", "width of the formation-scale Q (2a); the paper lists "
                               "none", lo=0.0, lo_open=True)
+    heading_mode: str = _f("nearest", "", "omega_o turns to the nearer of +-tau ('nearest') or "
+                           "to +tau as printed ('paper')", choices=("nearest", "paper"))
     gamma_obstacle_m: float = _f(0.8, "m", "width delta_o of the obstacle distance Q", lo=0.0,
                                  lo_open=True)
     gamma_link_m: float = _f(0.8, "m", "width delta_l of the link distance Q", lo=0.0,

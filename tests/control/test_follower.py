@@ -7,6 +7,7 @@ import pytest
 
 from vision_transport.control.follower import (
     append_sample,
+    arc_rate_scale,
     empty_trajectory,
     follower_reference,
     leader_pose_at,
@@ -109,3 +110,24 @@ def test_start_extrapolates_back():
     assert ref.v_r == 0.5
     with pytest.raises(ValueError):
         append_sample(traj, 0.0, (0, 0, 0), 0.5, 0.1)
+
+
+def test_reference_speed_follows_the_leaders_current_speed():
+    """Eq. (8) at constant speed; scaled by |v_l(t)|/|v_l(t_a)| when the leader slows."""
+    traj = empty_trajectory(50)
+    traj = append_sample(traj, 0.0, (0.0, 0.0, 0.0), 0.5, 0.2)
+    # constant velocities: both forms are eq. (8) as printed
+    ref = follower_reference(traj, 5.0, 1.0, -1.0, np.array([1.0, 1.0, 0.0]))
+    assert ref.v_r == pytest.approx(0.5 + 0.2 * 1.0) and ref.omega_r == pytest.approx(0.2)
+    # the leader slows to 0.1 m/s at t = 5 s: O_L^i (1 m back) still lies where it drove 0.5
+    traj = append_sample(traj, 5.0, (1.0, 1.0, 1.0), 0.1, 0.0)
+    printed = follower_reference(traj, 5.5, 1.0, -1.0, np.zeros(3), scale_by_arc_rate=False)
+    scaled = follower_reference(traj, 5.5, 1.0, -1.0, np.zeros(3))
+    assert printed.v_r == pytest.approx(0.7) and printed.omega_r == pytest.approx(0.2)
+    assert scaled.v_r == pytest.approx(0.7 * 0.1 / 0.5)
+    assert scaled.omega_r == pytest.approx(0.2 * 0.1 / 0.5)
+    # the leader stops: so does the desired pose
+    traj = append_sample(traj, 6.0, (1.0, 1.0, 1.0), 0.0, 0.0)
+    stopped = follower_reference(traj, 7.0, 1.0, -1.0, np.zeros(3))
+    assert stopped.v_r == 0.0 and stopped.omega_r == 0.0
+    assert arc_rate_scale(0.3, 0.0) == 0.0

@@ -67,9 +67,20 @@ def test_sat_and_preservation_law():
     # tau straight ahead: back off (v < 0), no turn.
     v, w = preservation_control(np.array([2.0, 0.0]), 0.2, 0.2, 1.8, 1.8)
     assert v == pytest.approx(-0.4) and w == 0.0
-    # tau straight behind: the wrapped angle is pi, drive forward.
-    v, w = preservation_control(np.array([-1.0, 0.0]), 0.2, 0.2, 1.8, 1.8)
+    # tau straight behind: the wrapped angle is pi; as printed, turn around to face tau...
+    v, w = preservation_control(np.array([-1.0, 0.0]), 0.2, 0.2, 1.8, 1.8, "paper")
     assert v == pytest.approx(0.2) and abs(w) == pytest.approx(0.2 * math.pi)
+    # ...or (default) drive forward along -tau without turning.
+    v, w = preservation_control(np.array([-1.0, 0.0]), 0.2, 0.2, 1.8, 1.8)
+    assert v == pytest.approx(0.2) and w == 0.0
+    # tau 3/4 pi to the left: "paper" turns left towards it, "nearest" turns right by pi/4
+    tau = np.array([math.cos(0.75 * math.pi), math.sin(0.75 * math.pi)])
+    _, w_paper = preservation_control(tau, 0.2, 0.2, 1.8, 1.8, "paper")
+    _, w_near = preservation_control(tau, 0.2, 0.2, 1.8, 1.8, "nearest")
+    assert w_paper == pytest.approx(0.2 * 0.75 * math.pi)
+    assert w_near == pytest.approx(-0.2 * 0.25 * math.pi)
+    with pytest.raises(ValueError, match="heading mode"):
+        preservation_control(tau, 0.2, 0.2, 1.8, 1.8, "sideways")
     v, w = preservation_control(np.array([100.0, 0.0]), 0.2, 5.0, 1.8, 1.8)
     assert v == pytest.approx(-1.8)
     assert blend(0.25, 0.5, 1.0, 1.0, 0.0, -1.0) == (0.5, 0.0, "transition")
@@ -151,3 +162,15 @@ def test_import_without_pybullet_and_cv2():
                          timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"
+
+
+@pytest.mark.parametrize("mode", ["paper", "nearest"])
+@given(st.floats(-math.pi, math.pi), st.floats(0.01, 10.0), st.floats(-math.pi, math.pi))
+def test_both_heading_modes_descend_psi(mode, phi, norm, theta):
+    """dPsi/dt = tau . p_dot = v |tau| cos(theta - phi) <= 0 for the unicycle, either mode."""
+    tau_world = norm * np.array([math.cos(phi), math.sin(phi)])
+    c, s_ = math.cos(theta), math.sin(theta)
+    tau_body = np.array([c * tau_world[0] + s_ * tau_world[1],
+                         -s_ * tau_world[0] + c * tau_world[1]])
+    v, _ = preservation_control(tau_body, 0.2, 0.3, 1.8, 1.8, mode)
+    assert v * norm * math.cos(theta - phi) <= 1e-12

@@ -181,8 +181,20 @@ def reference_velocities(v_l: float, omega_l: float, q: float) -> tuple[float, f
     return v_l - omega_l * q, omega_l
 
 
+def arc_rate_scale(v_now: float, v_at: float, eps: float = 1e-9) -> float:
+    """|v_l(t)| / |v_l(t_a)|: how fast O_L^i moves along the path relative to eq. (8).
+
+    O_L^i sits a fixed arc length s behind the leader, so it advances along the path at
+    the leader's *current* speed |v_l(t)|, while its curvature is the path's at t_a,
+    omega_l(t_a)/v_l(t_a). The velocity of O_i^d is therefore eq. (8) scaled by this
+    ratio; at constant leader speed the ratio is 1 and eq. (8) holds as printed. Where
+    the leader did not move at t_a (a turn on the spot), O_L^i does not move either: 0.
+    """
+    return abs(v_now) / abs(v_at) if abs(v_at) > eps else 0.0
+
+
 def follower_reference(traj: LeaderTrajectory, t: float, s: float, q: float,
-                       leader_rel) -> FollowerReference:
+                       leader_rel, scale_by_arc_rate: bool = True) -> FollowerReference:
     """Algorithm 2 lines 3-6 for a follower with desired displacement (s, q).
 
     Args:
@@ -191,6 +203,10 @@ def follower_reference(traj: LeaderTrajectory, t: float, s: float, q: float,
         s: arc length behind the leader, m. q: lateral offset, left positive, m.
         leader_rel: ^i m_l = (x, y, theta), the leader pose measured (or estimated) in
             the follower body frame, (3,).
+        scale_by_arc_rate: scale eq. (8) by :func:`arc_rate_scale` (the exact velocity of
+            O_i^d when the leader's speed changes, e.g. slowing near obstacles or
+            stopping at the goal, where eq. (8) as printed keeps the followers driving at
+            the speed the leader had at t_a, into the leader). False: eq. (8) as printed.
 
     Returns:
         :class:`FollowerReference`; the desired pose in the follower frame is
@@ -200,5 +216,8 @@ def follower_reference(traj: LeaderTrajectory, t: float, s: float, q: float,
     des_G = desired_pose_world(pt, q)
     des_i = compose(leader_rel, relative(pt.leader_pose, des_G))
     v_r, w_r = reference_velocities(pt.v, pt.omega, q)
+    if scale_by_arc_rate:
+        k = arc_rate_scale(float(traj.data[_V, -1]), pt.v)
+        v_r, w_r = k * v_r, k * w_r
     return FollowerReference(float(des_i[0]), float(des_i[1]), wrap_angle(float(des_i[2])),
                              v_r, w_r, pt.t_a, des_G, pt.extrapolated)

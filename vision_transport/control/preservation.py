@@ -5,6 +5,7 @@ gradient tau_i and beta_i = max_k Q_k; then (Algorithm 3)
 
     phi^d = atan2(tau_y, tau_x)
     v^o^  = -k_v cos(theta_i - phi^d) |tau|,    w^o^ = -k_w wrap(theta_i - phi^d)
+    (or, by default, the heading error reduced to (-pi/2, pi/2]: :func:`heading_error`)
     v^o   = sat(v^o^, v_bar) v^o^,              w^o  = sat(w^o^, w_bar) w^o^
 
 with theta_i = 0 (everything is in the follower's own body frame), so theta_i - phi^d is
@@ -66,6 +67,7 @@ class FollowerParams:
         beta_t: threshold beta_t in (0, 1).
         constraints: the precomputed :class:`ConstraintSet`.
         margins: whether :func:`follower_step` reports per-kind minimum margins.
+        heading_mode: how omega^o turns the heading (:func:`heading_error`).
     """
 
     v_bar: float
@@ -78,6 +80,7 @@ class FollowerParams:
     beta_t: float
     constraints: ConstraintSet
     margins: bool = True
+    heading_mode: str = "nearest"
 
 
 def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: float,
@@ -87,7 +90,8 @@ def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: f
                          gamma_robot: float, gamma_obstacle: float, gamma_link: float,
                          expressions: Sequence[ExpressionConstraint] = (),
                          python: Sequence[ScalableConstraint] = (),
-                         margins: bool = True) -> FollowerParams:
+                         margins: bool = True, heading_mode: str = "nearest"
+                         ) -> FollowerParams:
     """FollowerParams for follower ``index`` (1-based) from plain floats.
 
     ``followers_sq`` is (n_f, 2): every follower's (s_m, q_m). The neighbour order of
@@ -102,7 +106,10 @@ def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: f
         rho_c=rho_c, c_max=c_max, d_o=d_o, d_l=d_l, gamma_scale=gamma_scale,
         gamma_robot=gamma_robot, gamma_obstacle=gamma_obstacle, gamma_link=gamma_link,
         v_bar=v_bar, omega_bar=omega_bar, expressions=expressions, python=python)
-    return FollowerParams(v_bar, omega_bar, c1, c2, c3, k_v, k_omega, beta_t, cs, margins)
+    if heading_mode not in HEADING_MODES:
+        raise ValueError(f"unknown heading mode {heading_mode!r}; valid: {HEADING_MODES}")
+    return FollowerParams(v_bar, omega_bar, c1, c2, c3, k_v, k_omega, beta_t, cs, margins,
+                          heading_mode)
 
 
 @dataclass(frozen=True)
@@ -161,16 +168,50 @@ class FollowerCommand:
     margins: dict
 
 
+HEADING_MODES = ("nearest", "paper")
+
+
+def heading_error(theta_minus_phi: float, mode: str = "nearest") -> float:
+    """The angle omega^o steers to zero, rad.
+
+    ``"paper"``: wrap(theta_i - phi^d) to (-pi, pi], as Algorithm 3 prints it. The heading
+    turns to face +tau (the direction in which Psi grows) and v^o backs away from it; when
+    tau points behind the robot (typically: the leader has pulled ahead), the follower
+    first makes a U-turn, during which cos(theta - phi) passes 0 and it barely moves.
+
+    ``"nearest"``: the same difference reduced to (-pi/2, pi/2], i.e. the heading turns
+    to the nearer of +tau and -tau and v^o drives forward or backward along -tau. v^o is
+    the paper's expression in both modes, so dPsi/dt = -k_v cos^2(theta - phi)|tau|^2 <= 0
+    (the Lyapunov argument of Theorem 1) holds in both; "nearest" never turns by more
+    than pi/2. With ideal sensing on open-field, "paper" spends 59 % of the follower steps
+    in the preservation process and breaks the formation; "nearest" spends none (see the
+    README, "Things we settled").
+    """
+    e = wrap_angle(theta_minus_phi)
+    if mode == "paper":
+        return e
+    if mode != "nearest":
+        raise ValueError(f"unknown heading mode {mode!r}; valid: {HEADING_MODES}")
+    if e > 0.5 * math.pi:
+        return e - math.pi
+    if e <= -0.5 * math.pi:
+        return e + math.pi
+    return e
+
+
 def preservation_control(tau, k_v: float, k_omega: float, v_bar: float,
-                         omega_bar: float) -> tuple[float, float]:
-    """(v^o, omega^o) of Algorithm 3 for theta_i = 0 in the body frame."""
+                         omega_bar: float, mode: str = "nearest") -> tuple[float, float]:
+    """(v^o, omega^o) of Algorithm 3 for theta_i = 0 in the body frame.
+
+    ``mode`` selects how omega^o turns the heading (:func:`heading_error`).
+    """
     tx, ty = float(tau[0]), float(tau[1])
     norm = math.hypot(tx, ty)
     if norm == 0.0:
         return 0.0, 0.0
     e = wrap_angle(-math.atan2(ty, tx))  # theta_i - phi^d with theta_i = 0
     v_hat = -k_v * math.cos(e) * norm
-    w_hat = -k_omega * e
+    w_hat = -k_omega * heading_error(e, mode)
     # sat(x, y) x = y sgn(x) exactly in reals; copysign keeps it exact in floats too
     # (y / |x| * x can round to one ulp above y).
     v_o = v_hat if abs(v_hat) <= v_bar else math.copysign(v_bar, v_hat)
@@ -200,7 +241,8 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
 
     st = evaluate_constraints(p.constraints, obs.neighbours_body, obs.obstacles_body)
     psi, tau, beta = psi_tau(st.margin, p.constraints.gamma, st.grad)
-    v_o, w_o = preservation_control(tau, p.k_v, p.k_omega, p.v_bar, p.omega_bar)
+    v_o, w_o = preservation_control(tau, p.k_v, p.k_omega, p.v_bar, p.omega_bar,
+                                    p.heading_mode)
     v, w, process = blend(beta, p.beta_t, v_n, w_n, v_o, w_o)
     # The blend of two points of the box is in the box; the clip only absorbs rounding.
     v = min(max(v, -p.v_bar), p.v_bar)

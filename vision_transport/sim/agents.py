@@ -221,7 +221,8 @@ class FollowerAgent:
             r_plus=geom.r_plus, rho_c=sc.formation.rho_c_m, c_max=sc.formation.c_max_m,
             d_o=pv.d_o_m, d_l=pv.d_l_m, gamma_scale=pv.gamma_scale_m,
             gamma_robot=pv.gamma_robot_m, gamma_obstacle=pv.gamma_obstacle_m,
-            gamma_link=pv.gamma_link_m, expressions=expressions)
+            gamma_link=pv.gamma_link_m, expressions=expressions,
+            heading_mode=pv.heading_mode)
         self.v = 0.0
         self.omega = 0.0
         self.last_measurement: RelativePose | None = None
