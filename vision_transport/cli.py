@@ -75,7 +75,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     out = Path(args.out) if args.out else None
     summary, run_dir = run_scenario(scenario, out_dir=out, frames_every=args.frames,
-                                    plots=not args.no_plots, progress=sys.stderr.isatty())
+                                    plots=not args.no_plots, progress=sys.stderr.isatty(),
+                                    record_timing=not args.no_timing)
     print(f"run directory: {run_dir}")
     for line in format_summary(summary):
         print(line)
@@ -118,6 +119,33 @@ def _cmd_sensing_check(args: argparse.Namespace) -> int:
     return 0
 
 
+def _float_list(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated numbers, got {text!r}") from None
+    if not values:
+        raise argparse.ArgumentTypeError("expected at least one number")
+    return values
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from vision_transport.eval.sweep import format_sweep, run_sweep
+
+    overrides = list(args.set or [])
+    if args.seed is not None:
+        overrides.append(f"scenario.seed={args.seed}")
+    if args.duration is not None:
+        overrides.append(f"scenario.duration_s={args.duration}")
+    points = run_sweep(args.scenario, Path(args.out), args.delta_c, args.k_c, overrides,
+                       jobs=args.jobs)
+    print(f"sweep directory: {args.out}")
+    for line in format_sweep(points):
+        print(line)
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from vision_transport.eval.bench import bench_controller, format_bench
 
@@ -146,7 +174,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--frames", type=_nonneg_int, default=0, metavar="N",
                    help="save every N-th camera frame of every follower (0: none)")
     p.add_argument("--no-plots", action="store_true", help="skip plots/")
+    p.add_argument("--no-timing", action="store_true",
+                   help="leave camera.csv's wall-clock columns empty, so that camera.csv is "
+                        "byte-identical for the same seed (timing.csv keeps them)")
     p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("sweep", help="tag-loss rates over a grid of camera gains delta_c, k_c")
+    p.add_argument("scenario", nargs="?", default="paper-sim",
+                   help="built-in name or path to a .toml file (default paper-sim)")
+    p.add_argument("--delta-c", type=_float_list, required=True, metavar="LIST",
+                   help="dead-zone values delta_c, rad, comma-separated")
+    p.add_argument("--k-c", type=_float_list, required=True, metavar="LIST",
+                   help="gains k_c, 1/s, comma-separated")
+    p.add_argument("--out", default="runs/sweep", help="sweep folder (default runs/sweep)")
+    p.add_argument("--seed", type=_nonneg_int, help="override scenario.seed")
+    p.add_argument("--duration", type=_positive_float, help="override scenario.duration_s, s")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override one key")
+    p.add_argument("--jobs", type=_positive_int, default=1, help="worker processes")
+    p.set_defaults(func=_cmd_sweep)
 
     p = sub.add_parser("scenarios", help="list the built-in scenarios")
     p.set_defaults(func=_cmd_scenarios)
