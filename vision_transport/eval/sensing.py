@@ -6,7 +6,8 @@ the tag centre, the tag centre's bearing inside the FOV, the tag tilted by up to
 from facing the camera), with a few obstacles around (behind and beside the follower,
 never in the line of sight). Each pose is rendered (PyBullet TinyRenderer, Gaussian pixel
 noise from the run's Generator), detected (``perception.tags``), and solved
-(``perception.pose``, single frame, no prior). Then 200 frames without the tag in view
+(``perception.pose``: IPPE_SQUARE starts, ground-plane constrained refinement, single
+frame, no prior). Then 200 frames without the tag in view
 (the leader turned away, or outside the FOV) count false positives, and one noise-free
 lidar scan is compared with analytic distances to the obstacles.
 
@@ -143,15 +144,15 @@ class SensingReport:
             f"{m['refinement']}, seed {m['seed']} -> {self.out_dir}",
             f"detection rate {100 * m['detection_rate']:.1f} % (range <= 3 m & tilt <= 60 deg: "
             f"{100 * m['detection_rate_near']:.1f} %, target >= 99 %: "
-            f"{ok[t['detection_rate_near']]})",
+            f"{ok[t['detection_rate_ok']]})",
             f"position RMS {1000 * m['position_rms_m']:.1f} mm, relative "
             f"{100 * m['position_rel_rms']:.2f} % of range (target 1 % of range + 1 cm: "
-            f"{ok[t['position']]}, {100 * m['position_within_bound']:.1f} % of poses within)",
-            f"heading RMS {m['heading_rms_deg']:.2f} deg (target <= 2 deg: {ok[t['heading']]}); "
+            f"{ok[t['position_ok']]}, {100 * m['position_within_bound']:.1f} % of poses within)",
+            f"heading RMS {m['heading_rms_deg']:.2f} deg (target <= 2 deg: {ok[t['heading_ok']]}); "
             f"with a prior within {m['prior_heading_std_deg']:g} deg: "
             f"{m['heading_rms_with_prior_deg']:.2f} deg",
             f"false positives {m['false_positives']} in {m['false_positive_frames']} frames "
-            f"without the tag (target 0: {ok[t['false_positives']]})",
+            f"without the tag (target 0: {ok[t['false_positives_ok']]})",
             f"render {m['render_ms']:.1f} ms, detect {m['detect_ms']:.2f} ms, "
             f"PnP {m['pnp_ms']:.3f} ms (means per frame)",
             f"lidar max range error {1000 * m['lidar_max_error_m']:.3f} mm over "
@@ -396,12 +397,29 @@ def run_sensing_check(out_dir: Path, n_poses: int = 200, seed: int = 0, width_px
         "lidar_max_error_m": lidar_err, "lidar_beams_compared": int(both.sum()),
         "lidar_beams_mismatched": mismatched,
     }
+    det_ok = bool(metrics["detection_rate_near"] >= TARGET_DETECTION_RATE)
+    # per pose: every detected pose within 1 % of its range + 1 cm
+    pos_ok = bool(pos_err.size and np.all(pos_err <= bound))
+    head_ok = bool(metrics["heading_rms_deg"] <= TARGET_HEADING_RMS_DEG)
+    fp_ok = bool(fp == 0)
     metrics["targets"] = {
-        "detection_rate_near": bool(metrics["detection_rate_near"] >= TARGET_DETECTION_RATE),
+        # the keys of the first version (position: RMS against the RMS of the bounds)
+        "detection_rate_near": det_ok,
         "position": bool(pos_err.size and metrics["position_rms_m"]
                          <= metrics["position_bound_rms_m"]),
-        "heading": bool(metrics["heading_rms_deg"] <= TARGET_HEADING_RMS_DEG),
-        "false_positives": fp == 0,
+        "heading": head_ok,
+        "false_positives": fp_ok,
+        # explicit checks with their thresholds
+        "detection_rate_ok": det_ok,
+        "detection_rate_threshold": TARGET_DETECTION_RATE,
+        "detection_rate_scope": "range <= 3 m and |tilt| <= 60 deg",
+        "position_ok": pos_ok,
+        "position_threshold": "per pose: error <= 0.01 * range_m + 0.01 m",
+        "position_within_bound": metrics["position_within_bound"],
+        "heading_ok": head_ok,
+        "heading_rms_threshold_deg": TARGET_HEADING_RMS_DEG,
+        "false_positives_ok": fp_ok,
+        "false_positives_threshold": 0,
     }
     if compare:
         metrics["refinement_comparison"] = {

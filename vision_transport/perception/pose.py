@@ -218,12 +218,194 @@ def _pose_distance(a: np.ndarray, b: np.ndarray) -> float:
     return abs(wrap_angle(float(a[2] - b[2]))) + float(np.hypot(a[0] - b[0], a[1] - b[1]))
 
 
+# ---------------------------------------------------------------------------------------
+# ground-plane constrained PnP
+
+
+@dataclass(frozen=True)
+class PlanarModel:
+    """The four tag corners as a function of the leader's ground pose (x, y, yaw).
+
+    The camera is level (pan about the body z axis at a known height) and the leader
+    stands on the same flat ground with the tag at a known mount, so the tag's height,
+    roll and pitch in the follower body frame are fixed and only the leader's
+    ``(x, y, yaw)`` in the body frame is unknown. With ``M = K R_cb`` the homogeneous
+    image of corner k is ``h_k = cos(yaw) a_k + sin(yaw) b_k + x M[:, 0] + y M[:, 1] + h0_k``,
+    which makes the projection and its Jacobian a few array operations.
+
+    Attributes:
+        M: ``K R_cb`` (body direction -> homogeneous pixel), shape (3, 3).
+        a, b: the yaw terms of the four corners (TL, TR, BR, BL), shapes (4, 3), px m.
+        h0: the constant terms (corner height, optical centre), shape (4, 3), px m.
+    """
+
+    M: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    h0: np.ndarray
+
+    @classmethod
+    def build(cls, K: np.ndarray, size_m: float, pan_rad: float, mount_x_m: float,
+              mount_z_m: float, mount: TagMount) -> PlanarModel:
+        """From the intrinsics, tag size, pan angle, camera mount and tag mount."""
+        R_bc, t_bc = pan_camera_in_body(pan_rad, mount_x_m, mount_z_m)
+        M = np.asarray(K, dtype=float) @ R_bc.T
+        # corners in the leader frame, shape (4, 3)
+        P_l = tag_object_points(size_m) @ np.asarray(mount.R_lt, float).T \
+            + np.asarray(mount.t_lt, float)
+        px, py, pz = P_l[:, 0:1], P_l[:, 1:2], P_l[:, 2:3]
+        # rot_z(yaw) (px, py) = cos (px, py) + sin (-py, px)
+        a = px * M[:, 0] + py * M[:, 1]
+        b = px * M[:, 1] - py * M[:, 0]
+        h0 = pz * M[:, 2] - M @ t_bc
+        return cls(M, a, b, h0)
+
+    def project(self, xyyaw: np.ndarray, jacobian: bool = False
+                ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+        """Corner pixels of N leader poses.
+
+        Args:
+            xyyaw: leader poses ``[x, y, yaw]`` in the body frame, shape (N, 3) (m, m, rad).
+            jacobian: also return d(uv)/d(x, y, yaw).
+
+        Returns:
+            (uv (N, 4, 2) px, J (N, 4, 2, 3) px per m / rad or None, depth (N, 4) m: the
+            corners' z in the camera frame; <= 0 is behind the camera).
+        """
+        q = np.asarray(xyyaw, dtype=float).reshape(-1, 3)
+        c = np.cos(q[:, 2])[:, None, None]
+        s = np.sin(q[:, 2])[:, None, None]
+        h = (c * self.a + s * self.b + self.h0
+             + q[:, 0, None, None] * self.M[:, 0] + q[:, 1, None, None] * self.M[:, 1])
+        z = h[..., 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv_z = 1.0 / z
+            uv = h[..., :2] * inv_z[..., None]
+            if not jacobian:
+                return uv, None, z
+            # dh/dx = M[:, 0], dh/dy = M[:, 1], dh/dyaw = -sin a + cos b; shape (N, 4, 3, 3)
+            dh = np.empty(h.shape + (3,))
+            dh[..., 0] = self.M[:, 0]
+            dh[..., 1] = self.M[:, 1]
+            dh[..., 2] = c * self.b - s * self.a
+            J = (dh[..., :2, :] - uv[..., None] * dh[..., 2:3, :]) * inv_z[..., None, None]
+        return uv, J, z
+
+
+def _refine_planar_batch(model: PlanarModel, uv_obs: np.ndarray, init: np.ndarray,
+                         max_iter: int = 20, rel_tol: float = 1e-6,
+                         step_tol: float = 5e-5
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """Levenberg-Marquardt on N starting poses at once (shares numpy calls between them).
+
+    Minimises the sum of the 8 squared corner residuals over (x, y, yaw); each start keeps
+    its own damping (Marquardt's diagonal scaling, so m and rad need no weights). Returns
+    ``(xyyaw (N, 3), rms_px (N,))``; rms is inf where a start has a corner behind the
+    camera.
+    """
+    q = np.array(init, dtype=float).reshape(-1, 3)
+    n = q.shape[0]
+    obs = np.asarray(uv_obs, dtype=float).reshape(1, 8)
+    idx = np.arange(3)
+
+    def cost(qq: np.ndarray):
+        uv, J, z = model.project(qq, jacobian=True)
+        r = uv.reshape(n, 8) - obs
+        f = np.sum(r * r, axis=1)
+        bad = ~(np.all(z > 1e-6, axis=1) & np.isfinite(f))
+        f[bad] = np.inf
+        r[bad] = 0.0
+        J = J.reshape(n, 8, 3)
+        J[bad] = 0.0
+        return r, J, f
+
+    r, J, f = cost(q)
+    lam = np.full(n, 1e-3)
+    active = np.isfinite(f)
+    for _ in range(max_iter):
+        if not active.any():
+            break
+        Jt = J.transpose(0, 2, 1)
+        A = Jt @ J
+        g = (Jt @ r[..., None])[..., 0]
+        Ad = A.copy()
+        Ad[:, idx, idx] += lam[:, None] * A[:, idx, idx] + 1e-9
+        Ad[~active] = np.eye(3)
+        step = -np.linalg.solve(Ad, g[..., None])[..., 0]
+        step[~active] = 0.0
+        # done: the linearisation promises (almost) nothing more, or the step is below
+        # step_tol (m, rad: 0.05 mm, 0.003 deg, far below the noise). Why the step test: in
+        # the flat yaw valley of a far, facing tag Gauss-Newton converges only linearly
+        promised = -(2.0 * np.sum(g * step, axis=1)
+                     + np.sum(step * (A @ step[..., None])[..., 0], axis=1))
+        done = active & ((promised <= rel_tol * f + 1e-12)
+                         | (np.max(np.abs(step), axis=1) < step_tol))
+        if np.all(done | ~active):
+            break  # the remaining steps are below tolerance: no need to evaluate them
+        r_new, J_new, f_new = cost(q + step)
+        better = active & (f_new < f)
+        q[better] += step[better]
+        r[better], J[better], f[better] = r_new[better], J_new[better], f_new[better]
+        lam = np.where(better, np.maximum(lam * 0.3, 1e-7), lam * 10.0)
+        active &= ~done & (lam < 1e8)
+    q[:, 2] = np.remainder(q[:, 2] + np.pi, 2.0 * np.pi) - np.pi
+    return q, np.sqrt(f / 8.0)
+
+
+def refine_planar(corners_px: np.ndarray, K: np.ndarray, dist: np.ndarray | None,
+                  size_m: float, pan_rad: float, mount_x_m: float, mount_z_m: float,
+                  mount: TagMount, init_xyyaw: np.ndarray) -> tuple[np.ndarray, float]:
+    """Ground-plane constrained PnP: the leader's (x, y, yaw) from the four tag corners.
+
+    The level pan camera and the vertical tag at a known height on a leader standing on
+    the same flat ground leave 3 unknowns; Levenberg-Marquardt with the analytic Jacobian
+    of the 8 corner residuals fits them, starting from ``init_xyyaw``. With 8 residuals
+    for 3 unknowns the ~0.5 px corner noise of the renderer averages out far better than
+    in 6-DOF IPPE, whose extra roll/pitch freedom absorbs the noise as a yaw error.
+
+    Args:
+        corners_px: aruco-order corners (TL, TR, BR, BL), shape (4, 2), px.
+        K, dist: intrinsics (dist None or zeros: none; otherwise the corners are
+            undistorted to ideal pixels first).
+        size_m: tag edge (black square), m.
+        pan_rad: pan angle psi at the exposure, rad.
+        mount_x_m, mount_z_m: pan axis ahead of the body centre and optical-centre height, m.
+        mount: where the tag sits on the leader.
+        init_xyyaw: start pose ``[x, y, yaw]`` of the leader in the body frame, shape (3,).
+
+    Returns:
+        (xyyaw, rms_px): the refined pose, shape (3,) (m, m, rad, yaw wrapped), and the
+        RMS reprojection error per coordinate over the 8 residuals, px (OpenCV's
+        definition in solvePnPGeneric); inf if a corner ends behind the camera.
+    """
+    model = PlanarModel.build(K, size_m, pan_rad, mount_x_m, mount_z_m, mount)
+    uv = _ideal_pixels(corners_px, K, dist)
+    q, rms = _refine_planar_batch(model, uv, np.asarray(init_xyyaw, float).reshape(1, 3))
+    return q[0], float(rms[0])
+
+
+def _ideal_pixels(corners_px: np.ndarray, K: np.ndarray, dist: np.ndarray | None
+                  ) -> np.ndarray:
+    """Corners as an ideal pinhole with matrix K would see them, shape (4, 2), px."""
+    c = np.asarray(corners_px, dtype=np.float64).reshape(4, 2)
+    if dist is None or not np.any(np.asarray(dist, dtype=float)):
+        return c
+    K = np.asarray(K, np.float64)
+    return cv2.undistortPoints(c.reshape(4, 1, 2), K, np.asarray(dist, np.float64),
+                               P=K).reshape(4, 2)
+
+
 def estimate_leader_pose(detection: TagDetection, K: np.ndarray, dist: np.ndarray | None,
                          size_m: float, pan_rad: float, mount_x_m: float, mount_z_m: float,
                          mount: TagMount, t_s: float = 0.0,
                          prediction: np.ndarray | None = None,
                          ambiguity_ratio: float = 4.0) -> RelativePose | None:
     """The leader's pose in the follower body frame from one tag detection.
+
+    Both IPPE_SQUARE solutions (projected to the ground) and the prediction, if given,
+    start :func:`refine_planar`; the refined pose with the lowest reprojection error wins.
+    Where the prediction is given and the refined errors of distinct minima are within
+    ``ambiguity_ratio`` of the lowest, the minimum nearest the prediction wins instead.
 
     Args:
         detection: the leader's tag in this frame.
@@ -235,30 +417,53 @@ def estimate_leader_pose(detection: TagDetection, K: np.ndarray, dist: np.ndarra
         mount: where the tag sits on the leader (:func:`tag_mount_on_leader`).
         t_s: exposure time, s (copied into the result).
         prediction: the expected leader pose ``[x, y, theta]`` in the body frame, shape
-            (3,), or None. Used only to pick between ambiguous IPPE solutions.
-        ambiguity_ratio: the two solutions are ambiguous when the worse reprojection error
-            is at most this many times the better one.
+            (3,), or None. A starting point of the refinement and the tie-breaker between
+            refined minima whose errors are within ``ambiguity_ratio``.
+        ambiguity_ratio: refined minima are ambiguous when their reprojection error is at
+            most this many times the lowest one (>= 1; 1 disables the prediction's vote).
 
     Returns:
         :class:`RelativePose`, or None if PnP failed (never raises on a bad detection).
-        ``delta_rad`` is the bearing of the tag centre in the camera frame.
+        ``delta_rad`` is the bearing of the tag centre in the camera frame of the chosen
+        pose; ``reprojection_error_px`` its refined RMS error (per coordinate);
+        ``pnp_ms`` covers IPPE, the refinement and the choice.
     """
     t0 = time.perf_counter()
-    sols = solve_tag_pnp(detection.corners_px, K, dist, size_m)
-    if not sols:
+    try:
+        uv = _ideal_pixels(detection.corners_px, K, dist)
+        if not np.all(np.isfinite(uv)):
+            return None
+        sols = solve_tag_pnp(uv, K, None, size_m)
+        inits = [ground_pose(*leader_in_body(s, pan_rad, mount_x_m, mount_z_m, mount))
+                 for s in sols]
+        pred = None
+        if prediction is not None:
+            pred = np.asarray(prediction, dtype=float).reshape(3)
+            if np.all(np.isfinite(pred)):
+                inits.append(pred)
+            else:
+                pred = None
+        if not inits:
+            return None
+        model = PlanarModel.build(K, size_m, pan_rad, mount_x_m, mount_z_m, mount)
+        q, rms = _refine_planar_batch(model, uv, np.array(inits))
+    except (cv2.error, np.linalg.LinAlgError, ValueError):
         return None
-    poses = [ground_pose(*leader_in_body(s, pan_rad, mount_x_m, mount_z_m, mount))
-             for s in sols]
-    pick = 0
-    if (len(sols) == 2 and prediction is not None
-            and sols[1].reprojection_error_px
-            <= ambiguity_ratio * max(sols[0].reprojection_error_px, 1e-9)):
-        pred = np.asarray(prediction, dtype=float)
-        pick = int(np.argmin([_pose_distance(p, pred) for p in poses]))
-    sol, pose = sols[pick], poses[pick]
+    if not np.any(np.isfinite(rms)):
+        return None
+    pick = int(np.argmin(rms))
+    if pred is not None:
+        near = np.flatnonzero(rms <= max(ambiguity_ratio, 1.0) * max(rms[pick], 1e-9))
+        pick = int(near[np.argmin([_pose_distance(q[k], pred) for k in near])])
+    pose = q[pick]
+    # tag centre in the camera frame of the chosen pose, for the bearing
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    t_bt = np.array([c * mount.t_lt[0] - s * mount.t_lt[1] + pose[0],
+                     s * mount.t_lt[0] + c * mount.t_lt[1] + pose[1], mount.t_lt[2]])
+    R_bc, t_bc = pan_camera_in_body(pan_rad, mount_x_m, mount_z_m)
+    t_ct = R_bc.T @ (t_bt - t_bc)
     ms = (time.perf_counter() - t0) * 1e3
     return RelativePose(x_m=float(pose[0]), y_m=float(pose[1]),
                         theta_rad=wrap_angle(float(pose[2])),
-                        delta_rad=camera_bearing(sol.t_ct), tag_id=int(detection.tag_id),
-                        t_s=float(t_s), pnp_ms=ms,
-                        reprojection_error_px=float(sol.reprojection_error_px))
+                        delta_rad=camera_bearing(t_ct), tag_id=int(detection.tag_id),
+                        t_s=float(t_s), pnp_ms=ms, reprojection_error_px=float(rms[pick]))

@@ -9,7 +9,8 @@ Corner refinement was chosen by measurement (``vision_transport.eval.sensing
 hfov 70 deg, tag 0.16 m, range 0.8-4 m, tilt <= 60 deg, seed 0; see the module docstring of
 :mod:`vision_transport.eval.sensing` for the full table). ``DEFAULT_REFINEMENT`` is the
 method with the best position/heading accuracy at an affordable cost; the numbers are
-recorded next to the constant below. The 5 % of in-FOV poses never detected are the
+recorded next to the constant below. The corners are then moved outward by the measured
+bias of the method (:data:`CORNER_BIAS_PX`). The 5 % of in-FOV poses never detected are the
 far / steeply tilted ones (range > 3 m or tilt near 60 deg); see sensing.csv.
 """
 
@@ -47,6 +48,20 @@ REFINEMENTS: dict[str, int] = {
 #: the best pose figures of the fast methods; "lines" wins on corner RMS and removes the
 #: >2 px outliers of cornerSubPix but costs 3 ms more and did not improve the pose.
 DEFAULT_REFINEMENT = "subpix"
+
+#: Measured inward bias of the detected corners on rendered tags, px, removed by
+#: :func:`grow_corners` in :meth:`TagDetector.detect`. Measured (sensing-check poses, seed 0,
+#: 200 frames, corners against ``camera_model.project`` of the true panel corners, error
+#: decomposed along the two outward edge directions at each corner): "none" -0.51 px at
+#: 640x480 and -0.46 px at 320x240 (aruco's contour runs through the centres of the
+#: outermost black pixels, half a pixel inside the edge); "subpix" -0.18 px at 640x480
+#: (-0.12 to -0.20 by tag size 15-60 px) and -0.15 px at 320x240; "lines" +0.02 / +0.09 px
+#: (unbiased, its edge model finds the true edge). A quad shrunk by 2 x 0.18 px on a 24 px
+#: tag (3 m at 640x480) reads 1.5 % too far, more than the 1 % position budget; the
+#: remaining corner error (std 0.33 px per coordinate, edges snapped to the pixel grid by
+#: the renderer, no anti-aliasing) is random and is not corrected. "apriltag" not measured.
+CORNER_BIAS_PX: dict[str, float] = {"none": 0.5, "subpix": 0.17, "apriltag": 0.0,
+                                    "lines": 0.0}
 
 #: Families this module can decode, by :class:`vision_transport.config.TagConfig` name.
 FAMILIES: dict[str, int] = {"tag36h11": cv2.aruco.DICT_APRILTAG_36h11}
@@ -127,10 +142,15 @@ class TagDetector:
             if self.allowed_ids is not None and tag_id not in self.allowed_ids:
                 continue
             c = np.asarray(c, dtype=np.float64).reshape(4, 2)
+            bias = CORNER_BIAS_PX[self.refinement]
             if self.refinement == "lines":
                 refined = refine_corners_by_edges(gray, c)
                 if refined is not None:
                     c = refined
+                else:
+                    bias = CORNER_BIAS_PX["subpix"]  # kept the SUBPIX corners
+            if bias:
+                c = grow_corners(c, bias)
             found.append((tag_id, c))
         ms = (time.perf_counter() - t0) * 1e3
         out = [TagDetection(tag_id=i, corners_px=c, detect_ms=ms) for i, c in found]
@@ -150,6 +170,29 @@ def tag_center_px(detection: TagDetection) -> np.ndarray:
     if abs(x[2]) < 1e-12:
         return c.mean(axis=0)
     return x[:2] / x[2]
+
+
+def grow_corners(corners_px: np.ndarray, offset_px: float) -> np.ndarray:
+    """Move each corner outward by ``offset_px`` along both sides that meet at it.
+
+    Removes a measured inward bias of a corner detector (:data:`CORNER_BIAS_PX`): every
+    side moves outward by about ``offset_px`` (exactly for a rectangle).
+
+    Args:
+        corners_px: quad corners in order around it, shape (4, 2), px.
+        offset_px: outward shift, px (negative shrinks).
+
+    Returns:
+        The moved corners, shape (4, 2), px.
+    """
+    c = np.asarray(corners_px, dtype=float)
+    a = c - np.roll(c, -1, axis=0)
+    b = c - np.roll(c, 1, axis=0)
+    na = np.linalg.norm(a, axis=1, keepdims=True)
+    nb = np.linalg.norm(b, axis=1, keepdims=True)
+    if np.any(na < 1e-9) or np.any(nb < 1e-9):
+        return c.copy()  # degenerate quad: nothing sensible to move
+    return c + offset_px * (a / na + b / nb)
 
 
 def refine_corners_by_edges(gray: np.ndarray, corners_px: np.ndarray, half_len_px: float = 3.0,
