@@ -17,11 +17,19 @@ Frames (``R_ab, t_ab`` maps frame b to frame a, ``x_a = R_ab x_b + t_ab``, as in
 ``R_bl = R_bc R_ct R_lt^T``; the leader pose on the ground is ``(t_bl[0], t_bl[1],
 atan2(R_bl[1, 0], R_bl[0, 0]))``.
 
-IPPE_SQUARE returns two poses; for a vertical tag seen by a level camera at the tag's
-height they differ (almost exactly) by mirroring the tag yaw about the line of sight, so
-at small tilt and long range both reproject equally well. Where the reprojection errors
-are within ``ambiguity_ratio`` the solution nearer the prediction (the estimator's belief)
-wins, else the one with the lower reprojection error.
+IPPE_SQUARE returns two poses (mirror images of each other about the line of sight).
+:func:`estimate_leader_pose` projects both to the ground and refines each, and the
+prediction if given, with :func:`refine_planar`: the level camera and the upright tag at a
+known height leave only the leader's (x, y, yaw), fitted to the 8 corner residuals by
+Levenberg-Marquardt. The lowest refined reprojection error wins; where distinct minima are
+within ``ambiguity_ratio`` of it, the one nearest the prediction wins.
+
+Limit (measured, tests/perception/test_tags_pose.py): the ground constraint rules the
+mirror out only when the camera sits above or below the tag centre (camera 0.28 m above:
+far-range flips 18 % -> 3 % at 0.5 px corner noise). With the camera at the tag's height
+(default config: both 0.32 m) the mirror pose is itself upright on the ground and only
+perspective separates it (0.23 px RMS at 3 m, 30 deg tilt), below the renderer's corner
+noise, so single-frame flips remain at long range and the estimator's prediction decides.
 """
 
 from __future__ import annotations
