@@ -166,7 +166,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="run a scenario headless and write a run directory")
     p.add_argument("scenario", nargs="?", default="paper-sim",
                    help="built-in name or path to a .toml file (default paper-sim)")
-    p.add_argument("--out", help="run directory (default runs/<scenario>-<seed>)")
+    p.add_argument("--out", help="run directory (default runs/<scenario>-seed<seed>)")
     p.add_argument("--seed", type=_nonneg_int, help="override scenario.seed")
     p.add_argument("--duration", type=_positive_float, help="override scenario.duration_s, s")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",

@@ -16,7 +16,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import pybullet as p
 
 from vision_transport.config import CameraConfig
 from vision_transport.errors import VisionTransportError
@@ -27,6 +26,7 @@ from vision_transport.perception.camera_model import (
     pan_camera_in_world,
 )
 from vision_transport.records import Frame
+from vision_transport.sim._pybullet import p
 from vision_transport.sim.world import World
 
 #: TinyRenderer lighting terms (ambient, diffuse, specular coefficients).

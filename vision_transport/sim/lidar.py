@@ -23,11 +23,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pybullet as p
 
 from vision_transport.config import LidarConfig
 from vision_transport.errors import VisionTransportError
 from vision_transport.records import LaserScan
+from vision_transport.sim._pybullet import p
 
 #: pybullet's limit on rays per rayTestBatch call.
 MAX_BATCH = int(getattr(p, "MAX_RAY_INTERSECTION_BATCH_SIZE", 16384))

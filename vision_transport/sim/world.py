@@ -21,7 +21,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-import pybullet as p
 
 from vision_transport.config import (
     CameraConfig,
@@ -34,6 +33,7 @@ from vision_transport.config import (
 )
 from vision_transport.errors import VisionTransportError
 from vision_transport.sim import assets
+from vision_transport.sim._pybullet import p
 
 #: index of ``pan_joint`` in the follower URDF.
 PAN_JOINT_INDEX = 0
