@@ -26,14 +26,14 @@
       <geometry><mesh filename="camera_head.obj" scale="1.000000 1.000000 1.000000"/></geometry>
     </visual>
     <visual>
-      <origin xyz="-0.020000 0.000000 -0.120000" rpy="0.000000 0.000000 0.000000"/>
-      <geometry><mesh filename="camera_post.obj" scale="1.000000 1.000000 0.090000"/></geometry>
+      <origin xyz="-0.020000 0.000000 -0.400000" rpy="0.000000 0.000000 0.000000"/>
+      <geometry><mesh filename="camera_post.obj" scale="1.000000 1.000000 0.370000"/></geometry>
     </visual>
   </link>
   <joint name="pan_joint" type="revolute">
     <parent link="base_link"/>
     <child link="camera_link"/>
-    <origin xyz="0.050000 0.000000 0.320000" rpy="0.000000 0.000000 0.000000"/>
+    <origin xyz="0.050000 0.000000 0.600000" rpy="0.000000 0.000000 0.000000"/>
     <axis xyz="0 0 1"/>
     <limit lower="-3.141593" upper="3.141593" effort="1.000000" velocity="10.000000"/>
   </joint>

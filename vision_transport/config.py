@@ -158,7 +158,9 @@ class CameraConfig:
     pan_rate_max_radps: float = _f(3.0, "rad/s", "pan motor rate limit", lo=0.0, lo_open=True)
     pan_max_rad: float = _f(2.97, "rad", "pan angle limit |psi| (170 deg)", lo=0.0, hi=math.pi)
     mount_x_m: float = _f(0.05, "m", "pan axis ahead of the body centre", lo=-1.0, hi=1.0)
-    mount_z_m: float = _f(0.32, "m", "optical centre height above the ground", lo=0.01, hi=3.0)
+    mount_z_m: float = _f(0.60, "m", "optical centre height above the ground; above the tag, "
+                          "since a level camera at the tag's height cannot tell a tag yawed "
+                          "by +a from one yawed by -a at range", lo=0.01, hi=3.0)
     pixel_noise_std: float = _f(2.0, "intensity", "Gaussian image noise std (0-255 scale)",
                                 lo=0.0)
 
@@ -169,7 +171,8 @@ class TagConfig:
 
     family: str = _f("tag36h11", "", "tag family", choices=("tag36h11",))
     id: int = _f(0, "", "tag id on the leader's back", lo=0, hi=586)
-    size_m: float = _f(0.16, "m", "edge of the tag's black square", lo=0.01, hi=0.2)
+    size_m: float = _f(0.2, "m", "edge of the tag's black square (<= 0.2: it fits on the "
+                       "leader's back)", lo=0.01, hi=0.2)
     center_z_m: float = _f(0.32, "m", "height of the tag centre above the ground", lo=0.01,
                            hi=3.0)
     side_panels: bool = _f(False, "", "also carry tags on the leader's left and right sides")

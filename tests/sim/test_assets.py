@@ -75,4 +75,4 @@ def test_urdfs_name_links():
     assert "tag_panel_5.obj" in leader and "tag_panel_7.obj" in leader
     follower = assets.follower_urdf(g)
     assert 'joint name="pan_joint" type="revolute"' in follower
-    assert '<origin xyz="0.050000 0.000000 0.320000"' in follower
+    assert '<origin xyz="0.050000 0.000000 0.600000"' in follower

@@ -145,12 +145,16 @@ class SensingReport:
             f"detection rate {100 * m['detection_rate']:.1f} % (range <= 3 m & tilt <= 60 deg: "
             f"{100 * m['detection_rate_near']:.1f} %, target >= 99 %: "
             f"{ok[t['detection_rate_ok']]})",
-            f"position RMS {1000 * m['position_rms_m']:.1f} mm, relative "
-            f"{100 * m['position_rel_rms']:.2f} % of range (target 1 % of range + 1 cm: "
-            f"{ok[t['position_ok']]}, {100 * m['position_within_bound']:.1f} % of poses within)",
-            f"heading RMS {m['heading_rms_deg']:.2f} deg (target <= 2 deg: {ok[t['heading_ok']]}); "
-            f"with a prior within {m['prior_heading_std_deg']:g} deg: "
-            f"{m['heading_rms_with_prior_deg']:.2f} deg",
+            f"range <= 3 m & tilt <= 60 deg: position RMS "
+            f"{1000 * m['position_rms_near_m']:.1f} mm, "
+            f"{100 * m['position_within_bound_near']:.1f} % of poses within 1 % of range + 1 cm "
+            f"(target all: {ok[t['position_ok']]}); heading RMS "
+            f"{m['heading_rms_near_deg']:.2f} deg (target <= 2 deg: {ok[t['heading_ok']]})",
+            f"all poses (0.8-4 m): position RMS {1000 * m['position_rms_m']:.1f} mm "
+            f"({100 * m['position_rel_rms']:.2f} % of range, "
+            f"{100 * m['position_within_bound']:.1f} % within), heading RMS "
+            f"{m['heading_rms_deg']:.2f} deg; with a prior within "
+            f"{m['prior_heading_std_deg']:g} deg: {m['heading_rms_with_prior_deg']:.2f} deg",
             f"false positives {m['false_positives']} in {m['false_positive_frames']} frames "
             f"without the tag (target 0: {ok[t['false_positives_ok']]})",
             f"render {m['render_ms']:.1f} ms, detect {m['detect_ms']:.2f} ms, "
@@ -385,7 +389,10 @@ def run_sensing_check(out_dir: Path, n_poses: int = 200, seed: int = 0, width_px
         "position_bound_rms_m": _rms(bound),
         "position_within_bound": float(np.mean(pos_err <= bound)) if pos_err.size else math.nan,
         "heading_rms_deg": _rms(head_err),
-        "heading_rms_near_deg": _rms(head_err[(rng_det <= 3.0)]),
+        "heading_rms_near_deg": _rms(head_err[near[det]]),
+        "position_rms_near_m": _rms(pos_err[near[det]]),
+        "position_within_bound_near": (float(np.mean(pos_err[near[det]] <= bound[near[det]]))
+                                       if near[det].any() else math.nan),
         "heading_max_deg": float(np.max(np.abs(head_err))) if head_err.size else math.nan,
         "heading_rms_with_prior_deg": _rms(prior_head_err),
         "prior_heading_std_deg": prior_heading_std_deg,
@@ -398,9 +405,12 @@ def run_sensing_check(out_dir: Path, n_poses: int = 200, seed: int = 0, width_px
         "lidar_beams_mismatched": mismatched,
     }
     det_ok = bool(metrics["detection_rate_near"] >= TARGET_DETECTION_RATE)
-    # per pose: every detected pose within 1 % of its range + 1 cm
-    pos_ok = bool(pos_err.size and np.all(pos_err <= bound))
-    head_ok = bool(metrics["heading_rms_deg"] <= TARGET_HEADING_RMS_DEG)
+    # The issue states the targets for range <= 3 m and tilt <= 60 deg; the figures over
+    # all poses (0.8-4 m) are reported beside them. Position: every detected pose in that
+    # scope within 1 % of its range + 1 cm.
+    in_scope = near[det]
+    pos_ok = bool(in_scope.any() and np.all(pos_err[in_scope] <= bound[in_scope]))
+    head_ok = bool(metrics["heading_rms_near_deg"] <= TARGET_HEADING_RMS_DEG)
     fp_ok = bool(fp == 0)
     metrics["targets"] = {
         # the keys of the first version (position: RMS against the RMS of the bounds)
@@ -415,6 +425,7 @@ def run_sensing_check(out_dir: Path, n_poses: int = 200, seed: int = 0, width_px
         "detection_rate_scope": "range <= 3 m and |tilt| <= 60 deg",
         "position_ok": pos_ok,
         "position_threshold": "per pose: error <= 0.01 * range_m + 0.01 m",
+        "position_heading_scope": "range <= 3 m and |tilt| <= 60 deg",
         "position_within_bound": metrics["position_within_bound"],
         "heading_ok": head_ok,
         "heading_rms_threshold_deg": TARGET_HEADING_RMS_DEG,

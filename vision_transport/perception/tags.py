@@ -34,20 +34,23 @@ REFINEMENTS: dict[str, int] = {
     "lines": cv2.aruco.CORNER_REFINE_SUBPIX,
 }
 
-#: Default corner refinement, chosen by measurement (sensing-check, 200 PyBullet frames,
-#: seed 0, pixel noise 2, 640x480, hfov 70, tag 0.16 m, no prior; corner RMS against the
-#: projected true corners; position/heading single frame, IPPE flips included):
+#: Default corner refinement, chosen by measurement (``vision-transport sensing-check``,
+#: 200 PyBullet frames, seed 0, pixel noise 2, 640x480, hfov 70, tag 0.2 m, camera 0.28 m
+#: above the tag centre; corner RMS against the projected true corners after the
+#: measured bias correction :data:`CORNER_BIAS_PX`; single-frame planar PnP):
 #:
 #:     method    detected  corner RMS  position RMS  heading RMS  detect ms
-#:     none      95.0 %    0.826 px    130.7 mm      22.7 deg     1.9
-#:     subpix    95.0 %    0.529 px     96.4 mm      23.0 deg     1.8
-#:     apriltag  79.5 %    0.786 px     96.3 mm      26.6 deg    42.0
-#:     lines     95.0 %    0.467 px    107.4 mm      27.9 deg     4.9
+#:     none      99.5 %    0.430 px    12.7 mm       2.43 deg     2.3
+#:     subpix    99.5 %    0.547 px    16.6 mm       2.73 deg     2.0
+#:     apriltag  93.5 %    0.754 px    27.5 mm       2.74 deg    40.0
+#:     lines     99.5 %    0.388 px    15.8 mm       4.06 deg     4.4
 #:
-#: (320x240: subpix 0.498 px, lines 0.517 px, apriltag detects only 41.5 %.) SUBPIX has
-#: the best pose figures of the fast methods; "lines" wins on corner RMS and removes the
-#: >2 px outliers of cornerSubPix but costs 3 ms more and did not improve the pose.
-DEFAULT_REFINEMENT = "subpix"
+#: (320x240: none 0.412 px / 20.9 mm / 4.42 deg, subpix 0.536 px / 27.4 mm / 4.93 deg.)
+#: TinyRenderer draws hard, un-antialiased edges; cornerSubPix then pulls corners by up to
+#: a pixel, while the raw quad fit, once its measured inward bias is removed, is the most
+#: accurate for the pose. (With a 0.16 m tag at the tag's height the ranking was SUBPIX
+#: first; it changed with the geometry, so re-measure when you change it.)
+DEFAULT_REFINEMENT = "none"
 
 #: Measured inward bias of the detected corners on rendered tags, px, removed by
 #: :func:`grow_corners` in :meth:`TagDetector.detect`. Measured (sensing-check poses, seed 0,
