@@ -303,7 +303,7 @@ class RobotGeometry:
     mast_top_m: float = 1.5
     mount_x_m: float = 0.05
     mount_z_m: float = 0.60
-    tag_size_m: float = 0.16
+    tag_size_m: float = 0.2
     tag_center_z_m: float = 0.32
 
     @classmethod
