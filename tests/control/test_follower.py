@@ -131,3 +131,11 @@ def test_reference_speed_follows_the_leaders_current_speed():
     stopped = follower_reference(traj, 7.0, 1.0, -1.0, np.zeros(3))
     assert stopped.v_r == 0.0 and stopped.omega_r == 0.0
     assert arc_rate_scale(0.3, 0.0) == 0.0
+
+
+def test_extrapolated_start_is_straight():
+    """Before the buffered path the reference does not rotate, even if the leader turns."""
+    traj = append_sample(empty_trajectory(10), 0.0, (0.0, 0.0, 0.0), 0.2, 0.3)
+    ref = follower_reference(traj, 1.0, 1.4, -0.5, np.array([1.4, 0.5, 0.0]))
+    assert ref.extrapolated
+    assert ref.omega_r == 0.0 and ref.v_r == pytest.approx(0.2)

@@ -13,8 +13,8 @@ heading theta_l(t_a).
 
 Start-up and short buffers: where the path is shorter than ``s`` (the leader has not yet
 travelled s, or old samples were dropped), the path is extrapolated straight back along
-the heading of the oldest sample, with that sample's velocities (the followers start in
-formation, so this is where they stand).
+the heading of the oldest sample, with that sample's speed and no rotation (the followers
+start in formation, so this is where they stand).
 """
 
 from __future__ import annotations
@@ -132,11 +132,13 @@ def point_behind(traj: LeaderTrajectory, t: float, s: float) -> PathPoint:
         # Before the buffered path: straight back along the oldest heading.
         back = s0 - target
         th0 = float(d[_TH, 0])
-        v0, w0 = float(d[_V, 0]), float(d[_W, 0])
+        v0 = float(d[_V, 0])
         pose = np.array([float(d[_X, 0]) - back * math.cos(th0),
                          float(d[_Y, 0]) - back * math.sin(th0), th0])
         dt_back = back / abs(v0) if abs(v0) > 1e-12 else 0.0
-        return PathPoint(pose, float(d[_T, 0]) - dt_back, v0, w0, leader, True)
+        # The extrapolated path is straight: no rotation there, whatever the leader did
+        # at its first sample (typically turning towards the goal at t = 0).
+        return PathPoint(pose, float(d[_T, 0]) - dt_back, v0, 0.0, leader, True)
     # Last sample whose arc length is <= target: the segment the point lies on. With
     # side="right", zero-length segments (v = 0) resolve to the latest sample.
     k = int(np.searchsorted(d[_S], target, side="right")) - 1

@@ -1,0 +1,25 @@
+"""The README documents every scenario key and the two quick-start commands."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from vision_transport.config import markdown_key_table
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_readme_key_table_is_current():
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert markdown_key_table() in readme, (
+        "README key table is stale: paste vision_transport.config.markdown_key_table()")
+
+
+def test_quick_start_and_ci_use_the_same_test_command():
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    start = readme.index("## Quick start")
+    block = readme[start:readme.index("```", readme.index("```", start) + 3)]
+    assert [ln.strip() for ln in block.splitlines() if ln.strip().startswith("make")] == [
+        "make demo", "make test"]
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+    assert "make test" in ci
