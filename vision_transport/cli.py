@@ -61,14 +61,20 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
-    from vision_transport.config import load_scenario
-
+def _overrides(args: argparse.Namespace) -> list[str]:
+    """``--set`` strings plus ``--seed`` and ``--duration`` as the keys they override."""
     overrides = list(args.set or [])
     if args.seed is not None:
         overrides.append(f"scenario.seed={args.seed}")
     if args.duration is not None:
         overrides.append(f"scenario.duration_s={args.duration}")
+    return overrides
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from vision_transport.config import load_scenario
+
+    overrides = _overrides(args)
     scenario = load_scenario(args.scenario, overrides)
     # Imported after the scenario is checked: bad input fails fast, before pybullet loads.
     from vision_transport.sim.runner import format_summary, run_scenario
@@ -133,11 +139,7 @@ def _float_list(text: str) -> list[float]:
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from vision_transport.eval.sweep import format_sweep, run_sweep
 
-    overrides = list(args.set or [])
-    if args.seed is not None:
-        overrides.append(f"scenario.seed={args.seed}")
-    if args.duration is not None:
-        overrides.append(f"scenario.duration_s={args.duration}")
+    overrides = _overrides(args)
     points = run_sweep(args.scenario, Path(args.out), args.delta_c, args.k_c, overrides,
                        jobs=args.jobs)
     print(f"sweep directory: {args.out}")
