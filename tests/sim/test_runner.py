@@ -78,11 +78,17 @@ def test_same_seed_same_bytes(short_run, tmp_path):
         assert (again / name).read_bytes() == (run_dir / name).read_bytes(), name
 
 
-def test_another_seed_changes_the_noise(short_run, tmp_path):
-    sc, _, run_dir = short_run
-    other = load_scenario("paper-sim", [*SHORT, "scenario.seed=7"])
-    _, d = run_scenario(other, tmp_path / "seed7", plots=False, record_timing=False)
-    assert (d / "camera.csv").read_bytes() != (run_dir / "camera.csv").read_bytes()
+def test_the_seed_drives_every_random_source(tmp_path):
+    """Lossy comms draw from the run's Generator: same seed, same bytes; another seed,
+    other drops and so other logs."""
+    lossy = [*SHORT, "scenario.duration_s=1.5", "comms.drop_rate=0.5"]
+    logs = []
+    for name, seed in (("a", 0), ("b", 0), ("c", 7)):
+        sc = load_scenario("paper-sim", [*lossy, f"scenario.seed={seed}"])
+        _, d = run_scenario(sc, tmp_path / name, plots=False, record_timing=False)
+        logs.append((d / "log.csv").read_bytes() + (d / "camera.csv").read_bytes())
+    assert logs[0] == logs[1]
+    assert logs[0] != logs[2]
 
 
 def test_ground_truth_is_sealed_during_control():

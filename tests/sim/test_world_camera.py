@@ -101,7 +101,7 @@ def test_tag_decodes_at_projected_corners():
         rgb = cam.render().rgb
         R_wt, t_wt = w.link_pose("leader", "tag_back")
         R_cw, t_cw = cam.extrinsics()
-    s = 0.16 / 2
+    s = TagConfig().size_m / 2
     # printed top-left, top-right, bottom-right, bottom-left in the panel link frame
     local = np.array([[0, -s, s], [0, s, s], [0, s, -s], [0, -s, -s]], dtype=float)
     expected = cam.model.project(R_cw, t_cw, local @ R_wt.T + t_wt)
