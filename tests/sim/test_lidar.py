@@ -67,5 +67,5 @@ def test_noise_and_batch_split(client, monkeypatch):
     clean = Lidar(cid, dataclasses.replace(cfg, noise_std_m=0.0), None, 0.2).scan(
         (0.1, 0.0, 0.0), exclude_body=own)
     fin = np.isfinite(clean.ranges) & np.isfinite(a.ranges)
-    d = (a.ranges - clean.ranges)[fin]
+    d = a.ranges[fin] - clean.ranges[fin]
     assert 0.005 < np.std(d) < 0.02
