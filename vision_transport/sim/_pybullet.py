@@ -23,10 +23,22 @@ def _import_quietly():
         with open(os.devnull, "wb") as null:
             os.dup2(null.fileno(), 1)
             import pybullet
+
+            # The banner sits in C stdio's buffer: flush it while fd 1 is still /dev/null.
+            _flush_c_stdout()
     finally:
         os.dup2(saved, 1)
         os.close(saved)
     return pybullet
+
+
+def _flush_c_stdout() -> None:
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):  # no C library to flush through: banner may show
+        pass
 
 
 p = _import_quietly()
