@@ -50,7 +50,7 @@ __all__ = [
     "ConstraintSet", "ConstraintState", "ExpressionConstraint", "ExpressionError",
     "Expression", "ScalableConstraint", "build_constraint_set", "desired_distances",
     "dq_a", "dq_b", "dq_c", "dq_margin", "evaluate_constraints", "expression_constraint",
-    "follower_links", "kind_margins", "link_distance", "neighbour_robots",
+    "follower_links", "follower_terms", "kind_margins", "link_distance", "neighbour_robots",
     "parse_expression", "psi_value",
     "polygon_neighbours", "psi_tau", "q_a", "q_b", "q_c", "q_margin",
 ]
@@ -117,6 +117,55 @@ def dq_a(g, lower, upper, gamma):
 # Psi and tau
 
 
+_FLOAT_TERMS = 64  # psi_tau scans at most this many terms with plain floats
+
+
+def _psi_tau_floats(xs: list, gs: list, rows: list):
+    """psi_tau over the active terms only (margins xs < widths gs, gradient rows), in plain
+    floats: few active terms are the usual case, and numpy's per-call overhead dominates."""
+    m = len(xs)
+    if m == 1:
+        # One active term: psi = Q, tau = dQ grad x, the product rule with no other factor
+        # (the same float operations as the general loop below, without its lists).
+        x, g = xs[0], gs[0]
+        xc = x if x > 0.0 else 0.0
+        t = xc - g
+        den = xc + g * g
+        q = t * t / den
+        dq = t * (xc + g * (2.0 * g + 1.0)) / (den * den)
+        gx, gy = rows[0]
+        return 1.0 - (1.0 - q), np.array([0.0 + dq * gx, 0.0 + dq * gy]), q
+    Qs, dQs = [], []
+    for x, g in zip(xs, gs, strict=True):
+        xc = x if x > 0.0 else 0.0  # x < g already
+        t = xc - g
+        den = xc + g * g
+        Qs.append(t * t / den)
+        dQs.append(t * (xc + g * (2.0 * g + 1.0)) / (den * den))
+    pre = [1.0] * (m + 1)
+    for k in range(m):
+        pre[k + 1] = pre[k] * (1.0 - Qs[k])
+    on_bound = [k for k in range(m) if Qs[k] >= 1.0]
+    if len(on_bound) >= 2:
+        # Every product-rule term holds a zero factor here (see psi_tau).
+        rest = 1.0
+        for k in range(m):
+            if Qs[k] < 1.0:
+                rest *= 1.0 - Qs[k]
+        w = [dQs[k] * rest if Qs[k] >= 1.0 else 0.0 for k in range(m)]
+    else:
+        suf = 1.0
+        w = [0.0] * m
+        for k in range(m - 1, -1, -1):
+            w[k] = dQs[k] * pre[k] * suf  # dQ_k prod_{j<k} P_j prod_{j>k} P_j
+            suf *= 1.0 - Qs[k]
+    tx = ty = 0.0
+    for wk, (gx, gy) in zip(w, rows, strict=True):
+        tx += wk * gx
+        ty += wk * gy
+    return 1.0 - pre[m], np.array([tx, ty]), max(Qs)
+
+
 def psi_tau(margin: np.ndarray, gamma: np.ndarray, grad: np.ndarray):
     """Psi_i, tau_i and beta_i from one-sided terms (Algorithm 3, lines 1-3).
 
@@ -140,37 +189,27 @@ def psi_tau(margin: np.ndarray, gamma: np.ndarray, grad: np.ndarray):
     Returns:
         (psi, tau (2,), beta) with beta = max_k Q_k (0 for n = 0).
     """
-    act = np.flatnonzero(margin < gamma)
-    m = act.size
-    if m == 0:
-        return 0.0, np.zeros(2), 0.0
-    if m <= 16:
-        # Few active terms (the usual case): plain floats beat numpy's per-call overhead.
-        Qs, dQs = [], []
-        for x, g in zip(margin[act].tolist(), gamma[act].tolist(), strict=True):
-            xc = x if x > 0.0 else 0.0  # x < g already
-            t = xc - g
-            den = xc + g * g
-            Qs.append(t * t / den)
-            dQs.append(t * (xc + g * (2.0 * g + 1.0)) / (den * den))
-        pre = [1.0] * (m + 1)
-        for k in range(m):
-            pre[k + 1] = pre[k] * (1.0 - Qs[k])
-        on_bound = [k for k in range(m) if Qs[k] >= 1.0]
-        if len(on_bound) >= 2:
-            # Every product-rule term holds a zero factor here (see _several_on_bound).
-            rest = 1.0
-            for k in range(m):
-                if Qs[k] < 1.0:
-                    rest *= 1.0 - Qs[k]
-            w = [dQs[k] * rest if Qs[k] >= 1.0 else 0.0 for k in range(m)]
-            return 1.0 - pre[m], np.array(w) @ grad[act], max(Qs)
-        suf = 1.0
-        w = [0.0] * m
-        for k in range(m - 1, -1, -1):
-            w[k] = dQs[k] * pre[k] * suf  # dQ_k prod_{j<k} P_j prod_{j>k} P_j
-            suf *= 1.0 - Qs[k]
-        return 1.0 - pre[m], np.array(w) @ grad[act], max(Qs)
+    n = margin.shape[0]
+    if n <= _FLOAT_TERMS:
+        # Few terms (the paper's setting): find the active ones with plain floats too.
+        ml = margin.tolist()
+        gl = gamma.tolist()
+        act_l = [k for k in range(n) if ml[k] < gl[k]]
+        m = len(act_l)
+        if m == 0:
+            return 0.0, np.zeros(2), 0.0
+        if m <= 16:
+            return _psi_tau_floats([ml[k] for k in act_l], [gl[k] for k in act_l],
+                                   grad[act_l].tolist())
+        act = np.array(act_l)
+    else:
+        act = np.flatnonzero(margin < gamma)
+        m = act.size
+        if m == 0:
+            return 0.0, np.zeros(2), 0.0
+        if m <= 16:
+            return _psi_tau_floats(margin[act].tolist(), gamma[act].tolist(),
+                                   grad[act].tolist())
     x = margin[act]
     g = gamma[act]
     xc = np.maximum(x, 0.0)  # x < gamma already
@@ -281,37 +320,45 @@ def link_distance(neighbours_link: np.ndarray, obstacles: np.ndarray):
     """
     if obstacles.shape[0] == 0 or neighbours_link.shape[0] == 0:
         return math.inf, np.zeros(2)
-    A = neighbours_link
-    L = A.shape[0]
+    rho, g = _link_distance(neighbours_link.tolist(), obstacles)
+    return rho, np.array(g)
+
+
+def _link_distance(A: list, obstacles: np.ndarray):
+    """:func:`link_distance` with the link ends as a list of (x, y), M > 0 points, and the
+    gradient as a tuple."""
     # One matmul gives, for every point, t = b.a/|a|^2 (rows 0..L-1; the point is in D_ij
     # iff 0 < t < 1) and the signed distance cross(a, b)/|a| (rows L..2L-1), each a
     # contiguous row over the M points. Rows with a = 0 (coincident robots) are zeroed.
-    rows = []
-    for ax, ay in A.tolist():
+    L = len(A)
+    rows = [None] * (2 * L)
+    for r, (ax, ay) in enumerate(A):
         na2 = ax * ax + ay * ay
-        inv2 = 1.0 / na2 if na2 > 0.0 else 0.0
-        rows.append((ax * inv2, ay * inv2))
-    for ax, ay in A.tolist():
-        na2 = ax * ax + ay * ay
-        inv = 1.0 / math.sqrt(na2) if na2 > 0.0 else 0.0
-        rows.append((-ay * inv, ax * inv))
+        if na2 > 0.0:
+            inv2 = 1.0 / na2
+            inv = 1.0 / math.sqrt(na2)
+            rows[r] = (ax * inv2, ay * inv2)
+            rows[L + r] = (-ay * inv, ax * inv)
+        else:
+            rows[r] = rows[L + r] = (0.0, 0.0)
     pc = np.array(rows) @ obstacles.T
     t = pc[:L]
     dist = np.where(t * (1.0 - t) > 0.0, np.abs(pc[L:]), math.inf)
     k = int(dist.argmin())
-    j, m = divmod(k, dist.shape[1])
-    best = float(dist[j, m])
+    best = dist.item(k)
     if best == math.inf:
-        return math.inf, np.zeros(2)
-    ax, ay = float(A[j, 0]), float(A[j, 1])
-    bx, by = float(obstacles[m, 0]), float(obstacles[m, 1])
+        return math.inf, (0.0, 0.0)
+    M = dist.shape[1]
+    j, m = divmod(k, M)
+    ax, ay = A[j]
+    bx, by = obstacles[m].tolist()
     na2 = ax * ax + ay * ay
     na = math.sqrt(na2)
-    s = float(pc[L + j, m])
+    s = pc.item(k + L * M)  # pc[L + j, m]
     sg = 1.0 if s >= 0.0 else -1.0
     gx = (ay - by) / na + s * ax / na2
     gy = (bx - ax) / na + s * ay / na2
-    return best, np.array([sg * gx, sg * gy])
+    return best, (sg * gx, sg * gy)
 
 
 # ---------------------------------------------------------------------------------------
@@ -436,6 +483,14 @@ class ConstraintSet:
     kind_names: tuple
     n_terms: int
     fd_step: float = 1e-6
+    # Broadcast shapes of the distance-type terms as a (4 + R, n_nb) block (rows: 2a lower,
+    # 2a upper, 2c, 2f, then the expression rows), precomputed for evaluate_constraints.
+    blk_sign: np.ndarray | None = field(default=None, compare=False, repr=False)  # (4+R, 1)
+    blk_sbound: np.ndarray | None = field(default=None, compare=False, repr=False)  # (4+R, n)
+    nb_negsign3: np.ndarray | None = field(default=None, compare=False, repr=False)  # (4,1,1)
+    row_negsign2: np.ndarray | None = field(default=None, compare=False, repr=False)  # (R, 1)
+    blk_negsign: tuple | None = field(default=None, compare=False, repr=False)  # -blk_sign
+    gamma_list: tuple | None = field(default=None, compare=False, repr=False)  # gamma
 
 
 def build_constraint_set(*, desired_dist, link_idx, r_minus: float, r_plus: float,
@@ -524,13 +579,19 @@ def build_constraint_set(*, desired_dist, link_idx, r_minus: float, r_plus: floa
         if groups else np.zeros(0)
     dist_idx = np.concatenate([nb_idx, np.tile(j, expr_terms // max(n_nb, 1))]).astype(int)
     coef_template = np.concatenate([nb_sign, np.zeros(expr_terms)])
+    blk_sign = np.concatenate([[1.0, -1.0, 1.0, -1.0], row_sign])[:, None]
+    blk_sbound = np.vstack([(nb_sign * nb_bound).reshape(4, n_nb),
+                            np.repeat((row_sign * row_bound)[:, None], n_nb, axis=1)])
     return ConstraintSet(n_nb, nb_idx, nb_bound, nb_sign, nb_gamma, tuple(groups),
                          tuple(python), float(d_o), float(gamma_obstacle), float(d_l),
                          float(gamma_link), link, nb_sign * nb_bound, dist_idx,
                          coef_template, row_sign, row_sign * row_bound, row_bound,
                          row_sign[:, None].copy(), (row_sign * row_bound)[:, None].copy(),
                          gamma, np.array(starts), tuple(names),
-                         int(gamma.size))
+                         int(gamma.size), 1e-6, blk_sign, blk_sbound,
+                         np.array([-1.0, 1.0, -1.0, 1.0]).reshape(4, 1, 1),
+                         -row_sign[:, None], tuple((-blk_sign).ravel().tolist()),
+                         tuple(gamma.tolist()))
 
 
 @dataclass(frozen=True)
@@ -560,10 +621,151 @@ def evaluate_constraints(cs: ConstraintSet, neighbours: np.ndarray,
         neighbours: (n_nb, 2) ^i p_j in the follower body frame, leader first, m.
         obstacles: (M, 2) obstacle points in the body frame, m (M may be 0).
     """
-    nb = neighbours
+    margin, grad, dist, rho_o, rho_l = _evaluate(cs, neighbours, obstacles)
+    return ConstraintState(margin, grad, dist, rho_o, rho_l)
+
+
+def _evaluate(cs: ConstraintSet, nb: np.ndarray, obstacles: np.ndarray):
+    """(margin, grad, dist, rho_o, rho_l) of :func:`evaluate_constraints`."""
+    if cs.blk_sign is None:  # a ConstraintSet not made by build_constraint_set
+        return _evaluate_reference(cs, nb, obstacles)
+    core = _margins(cs, nb, obstacles)
+    margin, dist, V, inv2h, py_grads, g_o, g_l, rho_o, rho_l = core
+    n = cs.n_nb
+    grad = np.empty((cs.n_terms, 2))
+    Kd = cs.dist_idx.size
+    if n:
+        unit = nb / np.maximum(dist, 1e-12)[:, None]  # grad_{p_i} dist_j = -unit_j
+        g3 = grad[:Kd].reshape(-1, n, 2)
+        np.multiply(cs.nb_negsign3, unit, out=g3[:4])
+        if V is not None:
+            # d margin/d dist by central differences; grad = -coef * unit
+            negcoef = (V[4:, 2 * n:] - V[4:, n:2 * n]) * (cs.row_negsign2 * np.array(inv2h))
+            np.multiply(negcoef[:, :, None], unit, out=g3[4:])
+    if py_grads:
+        grad[Kd:Kd + len(py_grads)] = py_grads
+    grad[-2] = g_o
+    grad[-1] = g_l
+    return margin, grad, dist, rho_o, rho_l
+
+
+def _margins(cs: ConstraintSet, nb: np.ndarray, obstacles: np.ndarray):
+    """Margins of every term, and what their gradients are made of.
+
+    Returns (margin (n,), dist (n_nb,), V, inv2h, python-term gradients, obstacle and link
+    gradients (2-tuples), rho_o, rho_l); V (4 + R, 3 n_nb) holds the values of the
+    distance-type rows at [d, d - h, d + h] (None without expression constraints) and
+    inv2h the 0.5/h per neighbour.
+    """
     n = cs.n_nb
     dist = np.hypot(nb[:, 0], nb[:, 1])
-    unit = nb / np.maximum(dist, 1e-12)[:, None]  # grad_{p_i} dist_j = -unit_j
+    margin = np.empty(cs.n_terms)
+    Kd = cs.dist_idx.size
+    V = inv2h = None
+    if n:
+        # Every distance-type term is sign * value(dist_j) - sign * bound: one (4 + R, n)
+        # block, rows 2a lower/upper, 2c, 2f (value = dist), then every (expression,
+        # bound) row (value = lo or hi of the expression's interval).
+        if cs.groups:
+            # Evaluate every compiled expression once on [d, d - h, d + h].
+            dl = dist.tolist()
+            fd = cs.fd_step
+            hl = [fd * (d if not d < 1.0 else 1.0) for d in dl]  # fd * np.maximum(d, 1)
+            stacked = np.array(dl + [d - h for d, h in zip(dl, hl, strict=True)]
+                               + [d + h for d, h in zip(dl, hl, strict=True)])
+            vals = [stacked] * 4
+            for grp in cs.groups:
+                lo, hi = grp.fn(stacked)
+                vals.extend(lo if use_lo else hi for use_lo in grp.row_lower)
+            V = np.array(vals)  # (4 + R, 3n); np.array is ~4x faster than vstack here
+            np.subtract(cs.blk_sign * V[:, :n], cs.blk_sbound,
+                        out=margin[:Kd].reshape(-1, n))
+            inv2h = [0.5 / h for h in hl]
+        else:
+            np.subtract(cs.blk_sign * dist, cs.blk_sbound, out=margin[:Kd].reshape(-1, n))
+    py_grads = []
+    pos = Kd
+    for sc in cs.python:
+        val, gv = sc.value_grad(nb)
+        if math.isfinite(sc.lower):
+            margin[pos] = val - sc.lower
+            py_grads.append(gv)
+            pos += 1
+        if math.isfinite(sc.upper):
+            margin[pos] = sc.upper - val
+            py_grads.append(-gv)
+            pos += 1
+
+    # (2b): nearest obstacle point; grad_{p_i} ||p_o|| = -p_o/||p_o||.
+    g_o = g_l = (0.0, 0.0)
+    rho_o = rho_l = math.inf
+    if obstacles.shape[0]:
+        k = int(((obstacles * obstacles) @ _ONES2).argmin())
+        px, py = obstacles[k].tolist()
+        rho_o = math.hypot(px, py)
+        if rho_o > 0.0:
+            g_o = (-px / rho_o, -py / rho_o)
+        link = cs.link_idx
+        if link.size:
+            rho_l, g_l = _link_distance(nb[link].tolist(), obstacles)
+    margin[-2] = rho_o - cs.d_o
+    margin[-1] = rho_l - cs.d_l
+    return margin, dist, V, inv2h, py_grads, g_o, g_l, rho_o, rho_l
+
+
+def follower_terms(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray):
+    """(margin, psi, tau, beta, rho_o, rho_l) of one step: :func:`evaluate_constraints`
+    followed by :func:`psi_tau`, building gradient rows only for the active terms when
+    there are few terms (the follower step's path; the same numbers)."""
+    if cs.blk_sign is None or cs.n_terms > _FLOAT_TERMS:
+        margin, grad, _, rho_o, rho_l = _evaluate(cs, neighbours, obstacles)
+        return (margin, *psi_tau(margin, cs.gamma, grad), rho_o, rho_l)
+    core = _margins(cs, neighbours, obstacles)
+    margin, dist, V, inv2h, py_grads, g_o, g_l, rho_o, rho_l = core
+    ml = margin.tolist()
+    gl = cs.gamma_list
+    act = [k for k in range(len(ml)) if ml[k] < gl[k]]
+    if not act:
+        return margin, 0.0, np.zeros(2), 0.0, rho_o, rho_l
+    if len(act) > 16:
+        grad = _evaluate(cs, neighbours, obstacles)[1]
+        return (margin, *psi_tau(margin, cs.gamma, grad), rho_o, rho_l)
+    n = cs.n_nb
+    Kd = cs.dist_idx.size
+    n_t = len(ml)
+    rows = []
+    nbl = Vl = None
+    for k in act:
+        if k < Kd:
+            if nbl is None:
+                nbl = neighbours.tolist()
+                dl = dist.tolist()
+            r, j = divmod(k, n)
+            d = dl[j]
+            d = d if not d < 1e-12 else 1e-12  # np.maximum(dist, 1e-12)
+            ux, uy = nbl[j][0] / d, nbl[j][1] / d
+            if r < 4:
+                c = cs.blk_negsign[r]
+            else:
+                if Vl is None:
+                    Vl = V.tolist()
+                c = (Vl[r][2 * n + j] - Vl[r][n + j]) * (cs.blk_negsign[r] * inv2h[j])
+            rows.append((c * ux, c * uy))
+        elif k == n_t - 2:
+            rows.append(g_o)
+        elif k == n_t - 1:
+            rows.append(g_l)
+        else:
+            rows.append(tuple(np.asarray(py_grads[k - Kd], dtype=float).ravel().tolist()))
+    psi, tau, beta = _psi_tau_floats([ml[k] for k in act], [gl[k] for k in act], rows)
+    return margin, psi, tau, beta, rho_o, rho_l
+
+
+def _evaluate_reference(cs: ConstraintSet, nb: np.ndarray, obstacles: np.ndarray):
+    """The straightforward evaluation (for a ConstraintSet without the block fields)."""
+    n = cs.n_nb
+    dist = np.hypot(nb[:, 0], nb[:, 1])
+    unit = nb / np.maximum(dist, 1e-12)[:, None]
     margin = np.empty(cs.n_terms)
     grad = np.empty((cs.n_terms, 2))
     K = cs.nb_idx.size
@@ -571,18 +773,15 @@ def evaluate_constraints(cs: ConstraintSet, neighbours: np.ndarray,
     Kd = cs.dist_idx.size
     pos = K
     if cs.groups:
-        # Evaluate every compiled expression once on [d, d - h, d + h]; then every
-        # (expression, bound) row is handled in a few array operations over all rows.
         h = cs.fd_step * np.maximum(dist, 1.0)
         stacked = np.concatenate((dist, dist - h, dist + h))
         vals = []
         for grp in cs.groups:
             lo, hi = grp.fn(stacked)
             vals.extend(lo if use_lo else hi for use_lo in grp.row_lower)
-        V = np.array(vals)  # (R, 3n); np.array is ~4x faster than vstack here
+        V = np.array(vals)
         n2 = 2 * n
         end = K + cs.row_bound.size * n
-        # lower rows: x = lo - bound (sign +1); upper rows: x = bound - hi (sign -1)
         sign = cs.row_sign2
         margin[K:end] = (sign * V[:, :n] - cs.row_sbound2).ravel()
         coef = cs.coef_template.copy()
@@ -601,8 +800,6 @@ def evaluate_constraints(cs: ConstraintSet, neighbours: np.ndarray,
             margin[pos] = sc.upper - val
             grad[pos] = -gv
             pos += 1
-
-    # (2b): nearest obstacle point; grad_{p_i} ||p_o|| = -p_o/||p_o||.
     if obstacles.shape[0]:
         k = int(((obstacles * obstacles) @ _ONES2).argmin())
         px, py = float(obstacles[k, 0]), float(obstacles[k, 1])
@@ -619,7 +816,7 @@ def evaluate_constraints(cs: ConstraintSet, neighbours: np.ndarray,
     margin[-2] = rho_o - cs.d_o
     margin[-1] = rho_l - cs.d_l
     grad[-1] = g_l
-    return ConstraintState(margin, grad, dist, rho_o, rho_l)
+    return margin, grad, dist, rho_o, rho_l
 
 
 def kind_margins(cs: ConstraintSet, margin: np.ndarray) -> dict[str, float]:

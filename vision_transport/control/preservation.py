@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -37,10 +37,9 @@ from vision_transport.control.constraints import (
     ScalableConstraint,
     build_constraint_set,
     desired_distances,
-    evaluate_constraints,
     follower_links,
+    follower_terms,
     kind_margins,
-    psi_tau,
 )
 from vision_transport.control.geometry import wrap_angle
 from vision_transport.control.tracking import normal_control, step_bound_ok
@@ -239,14 +238,30 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
     v_n = min(max(v_n, -p.v_bar), p.v_bar)
     w_n = min(max(w_n, -p.omega_bar), p.omega_bar)
 
-    st = evaluate_constraints(p.constraints, obs.neighbours_body, obs.obstacles_body)
-    psi, tau, beta = psi_tau(st.margin, p.constraints.gamma, st.grad)
+    # evaluate_constraints then psi_tau, with gradient rows for the active terms only
+    margin, psi, tau, beta, rho_o, rho_l = follower_terms(
+        p.constraints, obs.neighbours_body, obs.obstacles_body)
     v_o, w_o = preservation_control(tau, p.k_v, p.k_omega, p.v_bar, p.omega_bar,
                                     p.heading_mode)
     v, w, process = blend(beta, p.beta_t, v_n, w_n, v_o, w_o)
     # The blend of two points of the box is in the box; the clip only absorbs rounding.
     v = min(max(v, -p.v_bar), p.v_bar)
     w = min(max(w, -p.omega_bar), p.omega_bar)
-    margins = kind_margins(p.constraints, st.margin) if p.margins else {}
-    return FollowerCommand(v, w, process, beta, v_n, w_n, v_o, w_o, obs.x_e, obs.y_e,
-                           obs.theta_e, st.rho_o, st.rho_l, psi, tau, bound_ok, margins)
+    margins = kind_margins(p.constraints, margin) if p.margins else {}
+    values = (v, w, process, beta, v_n, w_n, v_o, w_o, obs.x_e, obs.y_e, obs.theta_e, rho_o,
+              rho_l, psi, tau, bound_ok, margins)
+    if not _PLAIN_COMMAND:
+        return FollowerCommand(*values)
+    # The frozen dataclass __init__ sets its 17 fields one object.__setattr__ at a time
+    # (~2 us); filling the instance dict directly gives the identical object in half that.
+    cmd = _new(FollowerCommand)
+    cmd.__dict__.update(zip(_COMMAND_FIELDS, values, strict=True))
+    return cmd
+
+
+_COMMAND_FIELDS = tuple(f.name for f in fields(FollowerCommand))
+# The direct fill is only equivalent while __init__ does nothing but set the fields.
+_PLAIN_COMMAND = (not hasattr(FollowerCommand, "__post_init__")
+                  and "__slots__" not in vars(FollowerCommand)
+                  and all(f.init for f in fields(FollowerCommand)))
+_new = object.__new__
