@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -248,20 +248,5 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
     v = min(max(v, -p.v_bar), p.v_bar)
     w = min(max(w, -p.omega_bar), p.omega_bar)
     margins = kind_margins(p.constraints, margin) if p.margins else {}
-    values = (v, w, process, beta, v_n, w_n, v_o, w_o, obs.x_e, obs.y_e, obs.theta_e, rho_o,
-              rho_l, psi, tau, bound_ok, margins)
-    if not _PLAIN_COMMAND:
-        return FollowerCommand(*values)
-    # The frozen dataclass __init__ sets its 17 fields one object.__setattr__ at a time
-    # (~2 us); filling the instance dict directly gives the identical object in half that.
-    cmd = _new(FollowerCommand)
-    cmd.__dict__.update(zip(_COMMAND_FIELDS, values, strict=True))
-    return cmd
-
-
-_COMMAND_FIELDS = tuple(f.name for f in fields(FollowerCommand))
-# The direct fill is only equivalent while __init__ does nothing but set the fields.
-_PLAIN_COMMAND = (not hasattr(FollowerCommand, "__post_init__")
-                  and "__slots__" not in vars(FollowerCommand)
-                  and all(f.init for f in fields(FollowerCommand)))
-_new = object.__new__
+    return FollowerCommand(v, w, process, beta, v_n, w_n, v_o, w_o, obs.x_e, obs.y_e,
+                           obs.theta_e, rho_o, rho_l, psi, tau, bound_ok, margins)
