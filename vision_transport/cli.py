@@ -77,7 +77,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     overrides = _overrides(args)
     scenario = load_scenario(args.scenario, overrides)
     # Imported after the scenario is checked: bad input fails fast, before pybullet loads.
+    from vision_transport.sim.agents import scenario_warnings
     from vision_transport.sim.runner import format_summary, run_scenario
+
+    for text in scenario_warnings(scenario):
+        print(f"vision-transport: warning: {args.scenario}: {text}", file=sys.stderr)
 
     out = Path(args.out) if args.out else None
     summary, run_dir = run_scenario(scenario, out_dir=out, frames_every=args.frames,

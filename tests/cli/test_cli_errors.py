@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 
@@ -71,3 +72,15 @@ def test_module_entry_point_reports_without_traceback(tmp_path):
     assert proc.stderr.count("\n") == 1
     assert "camera.hfov_deg" in proc.stderr and str(bad) in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_broken_paper_condition_is_a_warning_not_silence(tmp_path, capsys):
+    out = tmp_path / "warn"
+    code = main(["run", "open-field", "--out", str(out), "--duration", "0.2", "--no-plots",
+                 "--set", "leader.d_o_m=0.5", "--set", "camera.width_px=160",
+                 "--set", "camera.height_px=120"])
+    assert code == 0
+    err = capsys.readouterr().err
+    assert "warning" in err and "d_o = 0.5" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert any("d_o = 0.5" in w for w in summary["warnings"])

@@ -43,7 +43,12 @@ from vision_transport.control.geometry import (
     inverse_transform_points,
     unicycle_integrate,
 )
-from vision_transport.control.leader import LeaderCommand, LeaderParams, leader_step
+from vision_transport.control.leader import (
+    LeaderCommand,
+    LeaderParams,
+    check_leader_params,
+    leader_step,
+)
 from vision_transport.control.payload import PayloadGeometry, payload_geometry
 from vision_transport.control.preservation import (
     FollowerCommand,
@@ -51,6 +56,7 @@ from vision_transport.control.preservation import (
     follower_step,
     make_follower_params,
 )
+from vision_transport.control.tracking import check_tracking_bounds
 from vision_transport.perception.estimator import LeaderEstimator
 from vision_transport.perception.pose import TagMount, estimate_leader_pose
 from vision_transport.perception.scan import obstacle_points
@@ -72,6 +78,25 @@ def formation_geometry(sc: Scenario) -> PayloadGeometry:
     f = sc.formation
     return payload_geometry(f.cable_length_m, f.attach_height_m, f.payload_height_m,
                             f.h_min_m, f.suspension_radius_m, f.formation_radius_m)
+
+
+def scenario_warnings(sc: Scenario) -> list[str]:
+    """Parameter conditions of the paper that the scenario breaks (empty if none).
+
+    Section III-A's v~/w~ < d_o < d_t - 2 v~/w~ < d_r - 2 v~/w~ for the leader, and
+    Section IV-A's velocity bounds of the normal tracking law. Reported, not enforced: a
+    user may study what happens when they fail.
+    """
+    ld, lim, tr = sc.leader, sc.limits, sc.tracking
+    out = check_leader_params(ld.v_tilde_mps, ld.omega_tilde_radps, ld.d_o_m, ld.d_t_m,
+                              sc.lidar.range_m, lim.v_bar_mps, lim.omega_bar_radps)
+    q_max = max(abs(f.q_m) for f in sc.followers)
+    out += check_tracking_bounds(ld.v_tilde_mps, ld.omega_tilde_radps, q_max, tr.c1, tr.c2,
+                                 tr.c3, lim.v_bar_mps, lim.omega_bar_radps)
+    geom = formation_geometry(sc)
+    if not geom.feasible:
+        out.append(f"payload geometry infeasible (R_f outside [R_min, l + R_s]): {geom}")
+    return out
 
 
 def followers_sq(sc: Scenario) -> np.ndarray:

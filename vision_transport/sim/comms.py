@@ -20,17 +20,20 @@ from typing import Any
 
 import numpy as np
 
+from vision_transport.control.follower import LeaderTrajectory
+
 
 @dataclass(frozen=True)
 class TrajectoryMessage:
     """The leader's broadcast T_l(t).
 
     Attributes:
-        samples: float64, shape (k, 6): columns t_s, x_m, y_m, theta_rad, v_mps,
-            omega_radps, in the leader's odometry frame, oldest first.
+        samples: the immutable buffer of the last k samples g_l = (t, x, y, theta, v,
+            omega) in the leader's odometry frame, oldest first
+            (:class:`~vision_transport.control.follower.LeaderTrajectory`).
     """
 
-    samples: np.ndarray
+    samples: LeaderTrajectory
 
 
 @dataclass(frozen=True)

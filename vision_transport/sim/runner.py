@@ -41,7 +41,12 @@ from vision_transport.eval.metrics import format_summary_lines, summarize
 from vision_transport.eval.rundir import RunWriter
 from vision_transport.perception.camera_model import rot_z, write_camera_yaml
 from vision_transport.perception.pose import tag_mount_from_link_pose
-from vision_transport.sim.agents import FollowerAgent, LeaderAgent, formation_geometry
+from vision_transport.sim.agents import (
+    FollowerAgent,
+    LeaderAgent,
+    formation_geometry,
+    scenario_warnings,
+)
 from vision_transport.sim.camera import PanCamera
 from vision_transport.sim.comms import Network
 from vision_transport.sim.lidar import Lidar
@@ -308,6 +313,7 @@ def run_scenario(sc: Scenario, out_dir: Path | None = None, frames_every: int = 
             from vision_transport.eval.plots import make_plots
 
             make_plots(run_dir, sc)
+        summary["warnings"] = scenario_warnings(sc)
         summary["wall_time_s"] = time.perf_counter() - wall0
         sim_time = summary.get("sim_time_s") or 0.0
         summary["real_time_factor"] = sim_time / summary["wall_time_s"]
