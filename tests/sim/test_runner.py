@@ -133,3 +133,22 @@ def test_cli_run_writes_summary_and_prints_it(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scenario"] == "open-field"
     assert not (out / "plots").exists() or not list((out / "plots").glob("*.png"))
+
+
+def test_a_python_scalable_constraint_takes_part(tmp_path):
+    """A constraint given from Python enters every follower's Psi: one that is violated
+    from the start puts the followers in the preservation process."""
+    from vision_transport.control.constraints import ScalableConstraint
+
+    # the leader must be at least 5 m away: false at the start (1.4-2 m)
+    far = ScalableConstraint(g=lambda p, nb: float(np.hypot(*(nb[0] - p))), lower=5.0,
+                             gamma=0.5, name="leader far")
+    sc = load_scenario("open-field", [*SHORT, "scenario.duration_s=0.3"])
+    _, d = run_scenario(sc, tmp_path / "py", plots=False, constraints=[far])
+    log = (d / "log.csv").read_text().splitlines()[1:]
+    processes = {row.split(",")[7] for row in log if row.split(",")[1] != "leader"}
+    assert processes == {"preservation"}
+    _, d0 = run_scenario(sc, tmp_path / "base", plots=False)
+    log0 = (d0 / "log.csv").read_text().splitlines()[1:]
+    assert {row.split(",")[7] for row in log0 if row.split(",")[1] != "leader"} <= {
+        "normal", "transition"}

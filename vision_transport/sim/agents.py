@@ -21,13 +21,18 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from vision_transport.config import Scenario
 from vision_transport.control.camera_pan import pan_integrate, pan_rate
-from vision_transport.control.constraints import expression_constraint, neighbour_robots
+from vision_transport.control.constraints import (
+    ScalableConstraint,
+    expression_constraint,
+    neighbour_robots,
+)
 from vision_transport.control.follower import (
     FollowerReference,
     LeaderTrajectory,
@@ -214,10 +219,13 @@ class FollowerAgent:
         tag_mounts: where each of the leader's tags sits on it, by tag id (the back tag
             first); from the asset geometry, a calibration known before the run.
         initial_pan_rad: pan angle at start, rad.
+        python_constraints: scalable constraints given from Python (2g), beside the
+            scenario's ``[[constraints]]``.
     """
 
     def __init__(self, sc: Scenario, number: int, K: np.ndarray, dist: np.ndarray | None,
-                 tag_mounts: dict[int, TagMount], initial_pan_rad: float) -> None:
+                 tag_mounts: dict[int, TagMount], initial_pan_rad: float,
+                 python_constraints: Sequence[ScalableConstraint] = ()) -> None:
         self.number = number
         fc = sc.followers[number - 1]
         self.s_m, self.q_m = fc.s_m, fc.q_m
@@ -247,7 +255,7 @@ class FollowerAgent:
             d_o=pv.d_o_m, d_l=pv.d_l_m, gamma_scale=pv.gamma_scale_m,
             gamma_robot=pv.gamma_robot_m, gamma_obstacle=pv.gamma_obstacle_m,
             gamma_link=pv.gamma_link_m, expressions=expressions,
-            heading_mode=pv.heading_mode)
+            python=tuple(python_constraints), heading_mode=pv.heading_mode)
         self.v = 0.0
         self.omega = 0.0
         self.last_measurement: RelativePose | None = None

@@ -21,13 +21,14 @@ from __future__ import annotations
 import contextlib
 import math
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from vision_transport.config import Scenario, dump_toml
+from vision_transport.control.constraints import ScalableConstraint
 from vision_transport.control.follower import (
     LeaderTrajectory,
     append_sample,
@@ -125,8 +126,8 @@ def _fmt_opt(x: float | None) -> float | None:
 
 
 def run_scenario(sc: Scenario, out_dir: Path | None = None, frames_every: int = 0,
-                 plots: bool = True, progress: bool = False,
-                 record_timing: bool = True) -> tuple[dict[str, Any], Path]:
+                 plots: bool = True, progress: bool = False, record_timing: bool = True,
+                 constraints: Sequence[ScalableConstraint] = ()) -> tuple[dict[str, Any], Path]:
     """Run one scenario headless and write its run directory.
 
     Args:
@@ -137,6 +138,8 @@ def run_scenario(sc: Scenario, out_dir: Path | None = None, frames_every: int = 
         progress: show a progress bar on stderr.
         record_timing: fill camera.csv's wall-clock columns (False makes camera.csv
             byte-identical across runs with the same seed; timing.csv has them anyway).
+        constraints: extra scalable constraints (2g) from Python, for every follower
+            (:class:`~vision_transport.control.constraints.ScalableConstraint`).
 
     Returns:
         (the summary dict, the run directory).
@@ -182,7 +185,7 @@ def run_scenario(sc: Scenario, out_dir: Path | None = None, frames_every: int = 
                                                    *world.link_pose("leader", link))
                   for tag_id, link in panels.items()}
         leader = LeaderAgent(sc)
-        followers = [FollowerAgent(sc, k, K, dist, mounts, initial_pan(sc, k))
+        followers = [FollowerAgent(sc, k, K, dist, mounts, initial_pan(sc, k), constraints)
                      for k in range(1, n_f + 1)]
 
         n_steps = int(math.floor(sc.scenario.duration_s / dt + 1e-9))
