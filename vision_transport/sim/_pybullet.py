@@ -1,8 +1,10 @@
-"""pybullet, imported once without its build-time banner on stdout.
+"""pybullet, imported once without its build-time banner.
 
-The C extension prints "pybullet build time: ..." straight to file descriptor 1 when it
-is first imported, which would land in the middle of the CLI's output (and of any
-script that pipes it). The banner is diverted to /dev/null for the import only.
+The C extension prints "pybullet build time: ..." through C stdio when it is first
+imported, which would land in the middle of the CLI's output (and of any script that
+pipes it). File descriptors 1 and 2 are pointed at /dev/null for the import only, and
+C stdio is flushed before they are restored. Import errors are Python exceptions and
+still propagate.
 """
 
 from __future__ import annotations
@@ -11,34 +13,37 @@ import os
 import sys
 
 
+def _flush_c_stdio() -> None:
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):  # no C library to flush through: the banner may show
+        pass
+
+
 def _import_quietly():
     try:
         sys.stdout.flush()
-        saved = os.dup(1)
-    except (OSError, ValueError):  # no real fd 1 (e.g. an embedded interpreter)
+        sys.stderr.flush()
+        saved = (os.dup(1), os.dup(2))
+    except (OSError, ValueError):  # no real fds 1/2 (e.g. an embedded interpreter)
         import pybullet
 
         return pybullet
     try:
         with open(os.devnull, "wb") as null:
             os.dup2(null.fileno(), 1)
+            os.dup2(null.fileno(), 2)
             import pybullet
 
-            # The banner sits in C stdio's buffer: flush it while fd 1 is still /dev/null.
-            _flush_c_stdout()
+            _flush_c_stdio()
     finally:
-        os.dup2(saved, 1)
-        os.close(saved)
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        os.close(saved[0])
+        os.close(saved[1])
     return pybullet
-
-
-def _flush_c_stdout() -> None:
-    try:
-        import ctypes
-
-        ctypes.CDLL(None).fflush(None)
-    except (OSError, AttributeError):  # no C library to flush through: banner may show
-        pass
 
 
 p = _import_quietly()
