@@ -152,3 +152,15 @@ def test_a_python_scalable_constraint_takes_part(tmp_path):
     log0 = (d0 / "log.csv").read_text().splitlines()[1:]
     assert {row.split(",")[7] for row in log0 if row.split(",")[1] != "leader"} <= {
         "normal", "transition"}
+
+
+def test_side_panels_are_detected_with_their_own_ids(tmp_path):
+    """With tag.side_panels the leader carries tags 1 (left) and 2 (right) as well; a
+    follower at the leader's side (F1 placed 1 m right, level with it) sees the right one."""
+    sc = load_scenario("open-field", [*SHORT, "scenario.duration_s=0.3", "tag.side_panels=true",
+                                      "followers[0].s_m=0.05", "followers[0].q_m=-1.2"])
+    _, d = run_scenario(sc, tmp_path / "side", plots=False)
+    rows = [r.split(",") for r in (d / "camera.csv").read_text().splitlines()[1:]]
+    ids = {(int(r[1]), r[4]) for r in rows if r[3] == "1"}
+    assert (1, "2") in ids          # F1 sees the right-hand panel
+    assert (3, "0") in ids          # F3, straight behind, the back one

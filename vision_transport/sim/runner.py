@@ -121,10 +121,6 @@ def _payload_pose(sc: Scenario, poses: np.ndarray) -> tuple[float, float, float,
     return float(cx), float(cy), float(max(z, 0.05)), float(poses[0, 2])
 
 
-def _fmt_opt(x: float | None) -> float | None:
-    return None if x is None or not math.isfinite(x) else x
-
-
 def run_scenario(sc: Scenario, out_dir: Path | None = None, frames_every: int = 0,
                  plots: bool = True, progress: bool = False, record_timing: bool = True,
                  constraints: Sequence[ScalableConstraint] = ()) -> tuple[dict[str, Any], Path]:
@@ -169,10 +165,8 @@ def run_scenario(sc: Scenario, out_dir: Path | None = None, frames_every: int = 
         cams = [PanCamera(world, k) for k in range(1, n_f + 1)]
         K = cams[0].K
         dist = np.zeros(5)
-        yaml_tmp = run_dir / "camera.yaml"
-        write_camera_yaml(yaml_tmp, K, dist, sc.camera.width_px, sc.camera.height_px,
+        write_camera_yaml(run_dir / "camera.yaml", K, dist, sc.camera.width_px, sc.camera.height_px,
                           sc.tag.size_m)
-        radii = [sc.leader.body_radius_m] + [f.body_radius_m for f in sc.followers]
         lidars = [Lidar(world, sc.lidar, lidar_rng[r]) for r in range(n_f + 1)]
         body_ids = [world.body_id(name) for name in names]
 
@@ -321,7 +315,6 @@ def run_scenario(sc: Scenario, out_dir: Path | None = None, frames_every: int = 
         sim_time = summary.get("sim_time_s") or 0.0
         summary["real_time_factor"] = sim_time / summary["wall_time_s"]
         writer.write_summary(summary)
-    del radii
     return summary, run_dir
 
 
