@@ -161,34 +161,33 @@ def _plot_tracking(path: Path, log: Any) -> Path:
     return _save(fig, path)
 
 
+def _truth_and_measured(ax: Any, t: np.ndarray, truth: np.ndarray, measured: np.ndarray,
+                        robots: range, bound: float, bound_label: str, ylabel: str,
+                        scenario: Scenario) -> None:
+    """One panel: each robot's true (solid) and measured (dashed) distance, and its bound."""
+    for k in robots:
+        ax.plot(t, _finite(truth[:, k]), color=_colour(k), lw=1.1, label=_label(k))
+        ax.plot(t, _finite(measured[:, k]), color=_colour(k), lw=0.7, ls="--", alpha=0.6)
+    ax.axhline(bound, color="red", ls=":", lw=1.2, label=bound_label)
+    ax.set_ylabel(ylabel)
+    if not scenario.obstacles:
+        _note(ax, "no obstacles")
+    ax.legend(loc="upper right", fontsize=8, ncol=len(robots) + 1)
+    ax.grid(alpha=0.3)
+
+
 def _plot_obstacle_link(path: Path, log: Any, geo: Any, scenario: Scenario) -> Path:
     fig, axes = _new_figure(2, 1, 2.8)
     t = log.t_s
     R = len(log.robots)
     pres = scenario.preservation
-    ax = axes[0, 0]
-    for k in range(R):
-        ax.plot(t, _finite(geo.rho_o[:, k]), color=_colour(k), lw=1.1, label=_label(k))
-        ax.plot(t, _finite(log["rho_o_m"][:, k]), color=_colour(k), lw=0.7, ls="--", alpha=0.6)
-    ax.axhline(pres.d_o_m, color="red", ls=":", lw=1.2, label="$d_o$")
-    ax.set_ylabel(r"$\rho_{io}$ (m)")
-    ax.set_title(r"Obstacle distance $\rho_{io}$ and link distance $\rho_{il}$ "
-                 "(solid: truth, dashed: measured)")
-    if not scenario.obstacles:
-        _note(ax, "no obstacles")
-    ax.legend(loc="upper right", fontsize=8, ncol=R + 1)
-    ax.grid(alpha=0.3)
-    ax = axes[1, 0]
-    for k in range(1, R):
-        ax.plot(t, _finite(geo.rho_l[:, k]), color=_colour(k), lw=1.1, label=_label(k))
-        ax.plot(t, _finite(log["rho_l_m"][:, k]), color=_colour(k), lw=0.7, ls="--", alpha=0.6)
-    ax.axhline(pres.d_l_m, color="red", ls=":", lw=1.2, label="$d_l$")
-    ax.set_ylabel(r"$\rho_{il}$ (m)")
-    ax.set_xlabel("t (s)")
-    if not scenario.obstacles:
-        _note(ax, "no obstacles")
-    ax.legend(loc="upper right", fontsize=8, ncol=R)
-    ax.grid(alpha=0.3)
+    _truth_and_measured(axes[0, 0], t, geo.rho_o, log["rho_o_m"], range(R), pres.d_o_m,
+                        "$d_o$", r"$\rho_{io}$ (m)", scenario)
+    axes[0, 0].set_title(r"Obstacle distance $\rho_{io}$ and link distance $\rho_{il}$ "
+                         "(solid: truth, dashed: measured)")
+    _truth_and_measured(axes[1, 0], t, geo.rho_l, log["rho_l_m"], range(1, R), pres.d_l_m,
+                        "$d_l$", r"$\rho_{il}$ (m)", scenario)
+    axes[1, 0].set_xlabel("t (s)")
     return _save(fig, path)
 
 
