@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from vision_transport.perception.estimator import LeaderEstimator, compose, inverse
+from vision_transport.control.geometry import compose, inverse
+from vision_transport.perception.estimator import LeaderEstimator
 from vision_transport.records import RelativePose
 
 

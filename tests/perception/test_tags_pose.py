@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
+from vision_transport.control.geometry import wrap_angle
 from vision_transport.perception.camera_model import intrinsics_from_fov, pan_camera_in_body
 from vision_transport.perception.pose import (
     PlanarModel,
@@ -18,7 +19,6 @@ from vision_transport.perception.pose import (
     solve_tag_pnp,
     tag_mount_on_leader,
     tag_object_points,
-    wrap_angle,
 )
 from vision_transport.perception.tags import TagDetector, grow_corners, tag_center_px
 from vision_transport.records import TagDetection

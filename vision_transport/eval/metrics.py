@@ -71,6 +71,7 @@ from typing import Any
 import numpy as np
 
 from vision_transport.config import ObstacleConfig, Scenario
+from vision_transport.control.geometry import wrap_angle
 from vision_transport.eval.rundir import (
     CAMERA_NAME,
     LOG_NAME,
@@ -389,12 +390,6 @@ def _mean_std(samples: Any) -> tuple[float, float]:
     return float(a.mean()), float(a.std())
 
 
-def _wrap(a: np.ndarray) -> np.ndarray:
-    """Angles wrapped to (-pi, pi]."""
-    w = np.mod(a + math.pi, 2 * math.pi) - math.pi
-    return np.where(w == -math.pi, math.pi, w)
-
-
 def longest_run(mask: np.ndarray) -> int:
     """Length of the longest run of True in a 1-D bool array."""
     best = cur = 0
@@ -638,7 +633,7 @@ def summarize(run_dir: Path, scenario: Scenario, extra: Mapping[str, Any] | None
             ds = sel & detected
             ex = camera["est_x_m"][ds] - camera["true_x_m"][ds]
             ey = camera["est_y_m"][ds] - camera["true_y_m"][ds]
-            eth = _wrap(camera["est_theta_rad"][ds] - camera["true_theta_rad"][ds])
+            eth = wrap_angle(camera["est_theta_rad"][ds] - camera["true_theta_rad"][ds])
             info["pose_error_rms_m"] = _rms(np.hypot(ex, ey))
             info["heading_error_rms_rad"] = _rms(eth)
         else:

@@ -41,6 +41,7 @@ from vision_transport.config import (
     ObstacleConfig,
     TagConfig,
 )
+from vision_transport.control.geometry import wrap_angle
 from vision_transport.eval.rundir import atomic_write_bytes, atomic_write_text, json_safe
 from vision_transport.perception.camera_model import project, write_camera_yaml
 from vision_transport.perception.pose import (
@@ -49,7 +50,6 @@ from vision_transport.perception.pose import (
     estimate_leader_pose,
     tag_mount_from_link_pose,
     tag_object_points,
-    wrap_angle,
 )
 from vision_transport.perception.tags import DEFAULT_REFINEMENT, REFINEMENTS, TagDetector
 

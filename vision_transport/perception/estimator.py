@@ -30,47 +30,17 @@ import math
 
 import numpy as np
 
+from vision_transport.control.geometry import compose, inverse, unicycle_integrate, wrap_angle
 from vision_transport.records import RelativePose
 
 
-def _wrap(a: float) -> float:
-    w = math.remainder(a, 2.0 * math.pi)
-    return math.pi if w == -math.pi else w
-
-
 def unicycle_increment(v_mps: float, omega_radps: float, dt_s: float) -> np.ndarray:
-    """Exact displacement ``(dx, dy, dtheta)`` of a unicycle in its own start frame.
+    """Exact displacement ``(dx, dy, dtheta)`` of a unicycle in its own start frame, (3,).
 
-    Args:
-        v_mps, omega_radps: constant velocities over the step.
-        dt_s: step, s (may be 0).
-
-    Returns:
-        shape (3,): m, m, rad.
+    Eq. (1) integrated from the origin (:func:`~vision_transport.control.geometry.
+    unicycle_integrate`); dt_s may be 0.
     """
-    dth = omega_radps * dt_s
-    if abs(dth) < 1e-9:
-        # second-order series of the arc: exact to O(dth^2) relative error
-        dx = v_mps * dt_s * (1.0 - dth * dth / 6.0)
-        dy = v_mps * dt_s * (0.5 * dth)
-    else:
-        r = v_mps / omega_radps
-        dx = r * math.sin(dth)
-        dy = r * (1.0 - math.cos(dth))
-    return np.array([dx, dy, dth])
-
-
-def compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """SE(2) composition ``a * b`` of poses (x, y, theta), shape (3,)."""
-    c, s = math.cos(a[2]), math.sin(a[2])
-    return np.array([a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1],
-                     _wrap(a[2] + b[2])])
-
-
-def inverse(a: np.ndarray) -> np.ndarray:
-    """SE(2) inverse of a pose (x, y, theta), shape (3,)."""
-    c, s = math.cos(a[2]), math.sin(a[2])
-    return np.array([-c * a[0] - s * a[1], s * a[0] - c * a[1], _wrap(-a[2])])
+    return np.array(unicycle_integrate(0.0, 0.0, 0.0, v_mps, omega_radps, dt_s))
 
 
 class LeaderEstimator:
@@ -151,7 +121,7 @@ class LeaderEstimator:
         x, y, th = self._m
         px = x + target_x_m * math.cos(th)
         py = y + target_x_m * math.sin(th)
-        return _wrap(math.atan2(py, px - mount_x_m) - pan_rad)
+        return wrap_angle(math.atan2(py, px - mount_x_m) - pan_rad)
 
     # -- updates -----------------------------------------------------------------------
 
@@ -213,7 +183,7 @@ class LeaderEstimator:
             self._m = z.copy()
         else:
             innov = z - self._m
-            innov[2] = _wrap(float(innov[2]))
+            innov[2] = wrap_angle(float(innov[2]))
             fresh = self.lost_for_s <= self.gate_max_age_s
             g_th = self.gain_theta
             if fresh and abs(innov[2]) > self.gate_theta_rad and self._n_gated < self.gate_max_run:
@@ -224,6 +194,6 @@ class LeaderEstimator:
             else:
                 self._n_gated = 0
             self._m = self._m + np.array([self.gain_xy, self.gain_xy, g_th]) * innov
-            self._m[2] = _wrap(float(self._m[2]))
+            self._m[2] = wrap_angle(float(self._m[2]))
         self._t_meas = t_s
         self._n_meas += 1

@@ -41,6 +41,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from vision_transport.control.geometry import wrap_angle
 from vision_transport.perception.camera_model import pan_camera_in_body
 from vision_transport.records import RelativePose, TagDetection
 
@@ -53,12 +54,6 @@ R_LEADER_TAG.setflags(write=False)
 
 #: Half-turn about x: coordinates in the tag frame -> the turned-over frame solved for.
 _R_X_PI = np.diag([1.0, -1.0, -1.0])
-
-
-def wrap_angle(a: float) -> float:
-    """Wrap an angle to (-pi, pi], rad."""
-    w = math.remainder(a, 2.0 * math.pi)
-    return math.pi if w == -math.pi else w
 
 
 def tag_object_points(size_m: float) -> np.ndarray:
