@@ -259,6 +259,8 @@ class FollowerAgent:
         self.v = 0.0
         self.omega = 0.0
         self.last_measurement: RelativePose | None = None
+        # This follower's pose in G from the last step (leader broadcast and m_l), (3,).
+        self._self_G: np.ndarray | None = None
 
     # -- perception ----------------------------------------------------------------------
 
@@ -320,10 +322,11 @@ class FollowerAgent:
         m_l = self.estimator.pose()
         t0 = time.perf_counter_ns()
         command = reference = None
+        self._self_G = None
         if m_l is not None and self.trajectory is not None and self.trajectory.size:
             leader_G = leader_pose_at(self.trajectory, t_s)
             # G <- body of this follower, from the leader's broadcast pose and m_l.
-            self_G = compose(leader_G, inverse(m_l))
+            self_G = self._self_G = compose(leader_G, inverse(m_l))
             nb = np.zeros((len(self._neighbours), 2))
             for k, r in enumerate(self._neighbours):
                 if r == 0:
@@ -359,12 +362,11 @@ class FollowerAgent:
         return FollowerOutput(command, reference, rate, delta, step_us)
 
     def share(self, t_s: float) -> PoseShare | None:
-        """This follower's position in G for the others, or None without a belief."""
-        m_l = self.estimator.pose()
-        if m_l is None or self.trajectory is None or self.trajectory.size == 0:
+        """This follower's position in G as :meth:`step` found it at ``t_s``, for the
+        others; None without a belief or a leader broadcast."""
+        if self._self_G is None:
             return None
-        self_G = compose(leader_pose_at(self.trajectory, t_s), inverse(m_l))
-        return PoseShare(self.number, t_s, float(self_G[0]), float(self_G[1]))
+        return PoseShare(self.number, t_s, float(self._self_G[0]), float(self._self_G[1]))
 
     def integrate(self, pan_rate_radps: float, dt_s: float) -> None:
         """Turn the pan motor over ``dt_s`` (rate- and angle-limited)."""
