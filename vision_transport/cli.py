@@ -77,8 +77,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     overrides = _overrides(args)
     scenario = load_scenario(args.scenario, overrides)
     # Imported after the scenario is checked: bad input fails fast, before pybullet loads.
-    from vision_transport.sim.agents import scenario_warnings
-    from vision_transport.sim.runner import format_summary, run_scenario
+    from vision_transport.eval.metrics import format_summary_lines
+    from vision_transport.onboard.params import scenario_warnings
+    from vision_transport.studies.run import run_scenario
 
     for text in scenario_warnings(scenario):
         print(f"vision-transport: warning: {args.scenario}: {text}", file=sys.stderr)
@@ -88,21 +89,22 @@ def _cmd_run(args: argparse.Namespace) -> int:
                                     plots=not args.no_plots, progress=sys.stderr.isatty(),
                                     record_timing=not args.no_timing)
     print(f"run directory: {run_dir}")
-    for line in format_summary(summary):
+    for line in format_summary_lines(summary):
         print(line)
     return 0
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     from vision_transport.config import load_scenario
-    from vision_transport.sim.runner import format_summary, run_scenario
+    from vision_transport.eval.metrics import format_summary_lines
+    from vision_transport.studies.run import run_scenario
 
     scenario = load_scenario("paper-sim")
     out = Path(args.out) if args.out else Path("runs") / "demo-paper-sim"
     summary, run_dir = run_scenario(scenario, out_dir=out, frames_every=0, plots=True,
                                     progress=sys.stderr.isatty())
     print(f"run directory: {run_dir}")
-    for line in format_summary(summary):
+    for line in format_summary_lines(summary):
         print(line)
     return 0
 
@@ -141,7 +143,7 @@ def _float_list(text: str) -> list[float]:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from vision_transport.eval.sweep import format_sweep, run_sweep
+    from vision_transport.studies.sweep import format_sweep, run_sweep
 
     overrides = _overrides(args)
     points = run_sweep(args.scenario, Path(args.out), args.delta_c, args.k_c, overrides,

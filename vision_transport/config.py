@@ -90,7 +90,7 @@ class FollowerConfig:
 
 @dataclass(frozen=True)
 class FormationConfig:
-    """``[formation]``: cable and payload geometry (eq. 1-2) and distance bounds."""
+    """``[formation]``: cable and payload geometry (Section II-B) and distance bounds."""
 
     cable_length_m: float = _f(0.9, "m", "cable length l", lo=0.0, lo_open=True)
     attach_height_m: float = _f(1.5, "m", "cable attachment height d on each robot", lo=0.0,
@@ -212,7 +212,7 @@ class ConstraintConfig:
     """``[[constraints]]``: a scalable constraint (2g) lower <= expr <= upper."""
 
     name: str = _f("scalable", "", "label in logs and summary")
-    expr: str = _f("0", "", "expression in the safe grammar of control.constraints")
+    expr: str = _f("0", "", "expression in the safe grammar of control.expressions")
     lower: float = _f(-math.inf, "", "lower bound delta^- (-inf: none)")
     upper: float = _f(math.inf, "", "upper bound delta^+ (inf: none)")
     gamma: float = _f(0.5, "", "width gamma of its Q function", lo=0.0, lo_open=True)

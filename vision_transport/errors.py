@@ -26,3 +26,7 @@ class ConfigError(VisionTransportError):
         self.problem = problem
         where = f"{self.source}: {key}: " if key else f"{self.source}: "
         super().__init__(where + problem)
+
+
+class TruthSealedError(VisionTransportError):
+    """Ground truth was read (or written) while the robots' software runs."""

@@ -4,8 +4,14 @@ render -> :class:`Frame` -> detect -> :class:`TagDetection` -> PnP -> :class:`Re
 -> estimator -> controller; lidar -> :class:`LaserScan` -> scan filter -> obstacle points.
 A lost tag is ``None`` where a :class:`TagDetection` or :class:`RelativePose` would be.
 
-numpy only, so every subpackage (``control`` excepted, which takes plain arrays) may
-import it.
+One closed-loop step of :class:`~vision_transport.sim.simulation.Simulation` yields a
+:class:`StepRecord`, which keeps apart what the robots sensed and did
+(:class:`SensorRecords`, :class:`LeaderStep`, :class:`FollowerStep`) and what was true
+(:class:`TruthRecord`), so a consumer (the run writer, loss causes, video) needs no
+access to the simulator's internals.
+
+numpy and :mod:`vision_transport.control` types only: the ground floor that every
+layer above ``control`` may import.
 """
 
 from __future__ import annotations
@@ -13,6 +19,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from vision_transport.control.leader import LeaderCommand
+from vision_transport.control.preservation import FollowerCommand
 
 
 @dataclass(frozen=True)
@@ -26,6 +35,9 @@ class Frame:
         rgb: image, uint8, shape (H, W, 3), row 0 at the top, RGB order.
         pan_rad: pan angle psi_i at the exposure, rad (0 ahead, positive left).
         render_ms: wall time spent rendering, ms.
+        window_px: the rendered window (x0, y0, w, h) in full-frame pixels (``rgb`` is
+            ``full[y0:y0 + h, x0:x0 + w]``), or None for the full frame.
+        noise_ms: wall time spent adding pixel noise, ms (0 without noise).
     """
 
     t_s: float
@@ -34,6 +46,8 @@ class Frame:
     rgb: np.ndarray
     pan_rad: float
     render_ms: float
+    window_px: tuple[int, int, int, int] | None = None
+    noise_ms: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -115,3 +129,99 @@ class LaserScan:
         r = self.ranges[ok]
         a = self.angles[ok]
         return np.column_stack((r * np.cos(a), r * np.sin(a)))
+
+
+@dataclass(frozen=True)
+class SensorRecords:
+    """What the robots' sensors gave in one step.
+
+    Attributes:
+        scans: one :class:`LaserScan` per robot, the leader first, then f1, f2, ...
+        frames: one entry per follower: its camera :class:`Frame`, or None when the camera
+            was not due this step.
+    """
+
+    scans: tuple[LaserScan, ...]
+    frames: tuple[Frame | None, ...]
+
+
+@dataclass(frozen=True)
+class LeaderStep:
+    """What the leader's software did in one step.
+
+    Attributes:
+        command: Algorithm 1's output (v_l, omega_l, rho_lo, branch).
+        broadcast: whether T_l(t) was sent this step.
+        step_us: wall time of Algorithm 1, microseconds.
+    """
+
+    command: LeaderCommand
+    broadcast: bool
+    step_us: float
+
+
+@dataclass(frozen=True)
+class FollowerStep:
+    """What follower i's software saw and did in one step (no ground truth).
+
+    Attributes:
+        number: follower number, 1-based.
+        frame: this step's camera frame, or None (camera not due).
+        measurement: the leader pose from that frame alone, or None (no frame, or the tag
+            was not found).
+        detect_ms: wall time of the detection, ms (nan without a frame).
+        command: Algorithm 3's output, or None (no belief or no leader broadcast yet;
+            the follower then stands still).
+        v_mps, omega_radps: the velocities applied over the coming step, m/s, rad/s.
+        pan_rad: pan angle at this step, before the motor turns, rad.
+        pan_rate_radps: the camera law's omega_i^c, rad/s.
+        delta_rad: the bearing the camera law used (measured, else predicted), or None.
+        step_us: wall time of Algorithms 2 and 3, microseconds.
+    """
+
+    number: int
+    frame: Frame | None
+    measurement: RelativePose | None
+    detect_ms: float
+    command: FollowerCommand | None
+    v_mps: float
+    omega_radps: float
+    pan_rad: float
+    pan_rate_radps: float
+    delta_rad: float | None
+    step_us: float
+
+
+@dataclass(frozen=True)
+class TruthRecord:
+    """The true state at the step's time (read-only arrays).
+
+    Attributes:
+        poses: (n_robots, 3) true (x, y, theta) in G, row 0 the leader, m and rad.
+        relative: (n_followers, 3) the leader's true pose in each follower's body frame.
+    """
+
+    poses: np.ndarray
+    relative: np.ndarray
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One closed-loop step of the simulation.
+
+    Attributes:
+        index: step number, 0-based. t_s: its time, s.
+        sensors: what the sensors gave. leader, followers: what the software did.
+        truth: what was true (never seen by the software).
+        goal_reached: the leader is (or was, at an earlier step) within the goal tolerance.
+        done: this is the last step of the run (settled at the goal, or the duration).
+    """
+
+    index: int
+    t_s: float
+    sensors: SensorRecords
+    leader: LeaderStep
+    followers: tuple[FollowerStep, ...]
+    truth: TruthRecord
+    goal_reached: bool
+    done: bool

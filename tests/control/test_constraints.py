@@ -7,18 +7,22 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from vision_transport.control.constraints import (
+from vision_transport.control.constraint_set import (
     ScalableConstraint,
     build_constraint_set,
+    evaluate_constraints,
+    expression_constraint,
+    link_distance,
+)
+from vision_transport.control.formation import (
     desired_distances,
+    follower_links,
+    polygon_neighbours,
+)
+from vision_transport.control.qfunc import (
     dq_a,
     dq_b,
     dq_c,
-    evaluate_constraints,
-    expression_constraint,
-    follower_links,
-    link_distance,
-    polygon_neighbours,
     psi_tau,
     psi_value,
     q_a,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vision_transport.control.constraints import psi_tau
+from vision_transport.control.qfunc import psi_tau
 
 
 def test_single_violated_term_is_the_product_rule():

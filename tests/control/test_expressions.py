@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from vision_transport.control.constraints import (
+from vision_transport.control.constraint_set import (
     ExpressionError,
     expression_constraint,
     parse_expression,

@@ -1,21 +1,19 @@
-"""The follower step's fast paths give the numbers of the straightforward evaluation."""
+"""The follower step's fast paths give the numbers of the reference evaluation."""
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
+import pytest
 
-from vision_transport.control.constraints import (
+from vision_transport.control.constraint_set import (
     ScalableConstraint,
     build_constraint_set,
-    desired_distances,
     evaluate_constraints,
     expression_constraint,
-    follower_links,
     follower_terms,
-    psi_tau,
 )
+from vision_transport.control.formation import desired_distances, follower_links
+from vision_transport.control.qfunc import psi_tau
 
 
 def _set(python=()):
@@ -30,8 +28,9 @@ def _set(python=()):
         expressions=ex, python=python)
 
 
-def _psi_tau_reference(margin, gamma, grad):
-    """Algorithm 3 over every term, with numpy and the several-on-bound rule."""
+def _psi_tau_oracle(margin, gamma, grad):
+    """Algorithm 3 over every term, with numpy, np.delete and the several-on-bound rule
+    (independent of both methods of psi_tau)."""
     xc = np.clip(margin, 0.0, gamma)
     den = xc + gamma * gamma
     Q = (xc - gamma) ** 2 / den
@@ -50,19 +49,18 @@ def test_fast_paths_match_reference():
                             gamma=0.3)
     rng = np.random.default_rng(11)
     for cs in (_set(), _set([sc])):
-        ref_cs = dataclasses.replace(cs, blk_sign=None)  # the reference evaluation
         for k in range(300):
             nb = np.array([[1.0, 1.0], [0.0, 2.0], [-1.0, 1.0]]) + rng.normal(0, 0.5, (3, 2))
             obs = rng.uniform(-3, 3, (int(rng.integers(0, 60)), 2))
             if k % 7 == 0 and obs.shape[0]:
                 obs[0] = 0.5 * nb[0]
             a = evaluate_constraints(cs, nb, obs)
-            b = evaluate_constraints(ref_cs, nb, obs)
+            b = evaluate_constraints(cs, nb, obs, method="reference")
             np.testing.assert_allclose(a.margin, b.margin, rtol=1e-12, atol=1e-12)
             np.testing.assert_allclose(a.grad, b.grad, rtol=1e-12, atol=1e-12)
             assert (a.rho_o, a.rho_l) == (b.rho_o, b.rho_l)
             psi, tau, beta = psi_tau(a.margin, cs.gamma, a.grad)
-            r_psi, r_tau, r_beta = _psi_tau_reference(a.margin, cs.gamma, a.grad)
+            r_psi, r_tau, r_beta = _psi_tau_oracle(a.margin, cs.gamma, a.grad)
             assert abs(psi - r_psi) <= 1e-12 and abs(beta - r_beta) <= 1e-12
             np.testing.assert_allclose(tau, r_tau, rtol=1e-9, atol=1e-12)
             margin, f_psi, f_tau, f_beta, rho_o, rho_l = follower_terms(cs, nb, obs)
@@ -84,7 +82,20 @@ def test_psi_tau_float_and_numpy_paths_agree():
         big = (np.concatenate([margin, np.full(pad, 5.0)]),
                np.concatenate([gamma, np.full(pad, 0.5)]), np.vstack([grad, np.ones((pad, 2))]))
         a, b = psi_tau(margin, gamma, grad), psi_tau(*big)
-        r = _psi_tau_reference(margin, gamma, grad)
-        for x, y, z in zip(a, b, r, strict=True):
+        r = _psi_tau_oracle(margin, gamma, grad)
+        ref = psi_tau(*big, method="reference")
+        for x, y, z, w in zip(a, b, r, ref, strict=True):
             np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12)
             np.testing.assert_allclose(x, z, rtol=1e-9, atol=1e-12)
+            np.testing.assert_allclose(w, z, rtol=1e-9, atol=1e-12)
+
+
+def test_unknown_method_names_the_valid_ones():
+    cs = _set()
+    nb = np.array([[1.0, 1.0], [0.0, 2.0], [-1.0, 1.0]])
+    obs = np.zeros((0, 2))
+    for call in (lambda: psi_tau(np.zeros(1), np.ones(1), np.zeros((1, 2)), method="slow"),
+                 lambda: evaluate_constraints(cs, nb, obs, method="slow"),
+                 lambda: follower_terms(cs, nb, obs, method="slow")):
+        with pytest.raises(ValueError, match="'fast', 'reference'"):
+            call()

@@ -10,16 +10,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vision_transport.control.camera_pan import pan_integrate, pan_rate
-from vision_transport.control.constraints import expression_constraint
+from vision_transport.control.constraint_set import expression_constraint
 from vision_transport.control.geometry import wrap_angle
+from vision_transport.control.leader import PROCESS_LEADER
 from vision_transport.control.payload import payload_geometry, r_plus_discrepancy
 from vision_transport.control.preservation import (
+    PROCESSES,
     FollowerObservation,
     blend,
     follower_step,
     make_follower_params,
     preservation_control,
-    sat,
 )
 from vision_transport.control.tracking import check_tracking_bounds, normal_control
 
@@ -62,8 +63,7 @@ def test_tracking_bound_check():
     assert len(check_tracking_bounds(1.5, 0.4, 1.0, 0.4, 0.7, 0.4, 1.8, 1.8)) == 2
 
 
-def test_sat_and_preservation_law():
-    assert sat(0.1, 1.0) == 1.0 and sat(-4.0, 2.0) == 0.5
+def test_preservation_law():
     # tau straight ahead: back off (v < 0), no turn.
     v, w = preservation_control(np.array([2.0, 0.0]), 0.2, 0.2, 1.8, 1.8)
     assert v == pytest.approx(-0.4) and w == 0.0
@@ -118,7 +118,29 @@ def test_velocity_bounds_always_hold(xe, ye, the, vr, wr, nb, ob):
                                             np.array(nb, dtype=float).reshape(3, 2), obs), p)
     assert abs(cmd.v) <= 1.8 and abs(cmd.omega) <= 1.8
     assert abs(cmd.v_o) <= 1.8 and abs(cmd.omega_o) <= 1.8
-    assert 0.0 <= cmd.beta <= 1.0 and cmd.process in ("normal", "transition", "preservation")
+    assert 0.0 <= cmd.beta <= 1.0 and cmd.process in PROCESSES
+
+
+def test_process_names():
+    assert PROCESSES == ("normal", "transition", "preservation")
+    assert PROCESS_LEADER == "leader" and PROCESS_LEADER not in PROCESSES
+
+
+def test_follower_step_reference_method():
+    fast, ref = params(), params(method="reference")
+    assert (fast.method, ref.method) == ("fast", "reference")
+    rng = np.random.default_rng(4)
+    for _ in range(100):
+        obs = FollowerObservation(*rng.normal(0, 0.3, 3), 0.5, float(rng.normal(0, 0.2)),
+                                  NB1 + rng.normal(0, 0.3, NB1.shape),
+                                  rng.uniform(-2, 2, (int(rng.integers(0, 20)), 2)))
+        a, b = follower_step(obs, fast), follower_step(obs, ref)
+        assert a.process == b.process and a.margins.keys() == b.margins.keys()
+        for x, y in ((a.v, b.v), (a.omega, b.omega), (a.beta, b.beta), (a.psi, b.psi)):
+            assert x == pytest.approx(y, rel=1e-9, abs=1e-9)
+        np.testing.assert_allclose(a.tau, b.tau, rtol=1e-9, atol=1e-9)
+    with pytest.raises(ValueError, match="'fast', 'reference'"):
+        params(method="slow")
 
 
 def test_payload_paper_values():
@@ -144,24 +166,29 @@ def test_camera_pan():
 
 
 def test_import_without_pybullet_and_cv2():
+    """Every control module imports with neither pybullet nor cv2, and pulls in nothing
+    beyond the standard library, numpy/scipy, vision_transport.errors and control itself."""
     code = (
-        "import sys\n"
-        "sys.modules['cv2'] = None\n"
-        "sys.modules['pybullet'] = None\n"
-        "import vision_transport.control\n"
-        "import vision_transport.control.geometry, vision_transport.control.leader\n"
-        "import vision_transport.control.follower, vision_transport.control.tracking\n"
-        "import vision_transport.control.constraints, vision_transport.control.expressions\n"
-        "import vision_transport.control.preservation, vision_transport.control.camera_pan\n"
-        "import vision_transport.control.payload\n"
-        "bad = [m for m in ('cv2', 'pybullet', 'pybullet_data', 'matplotlib')\n"
-        "       if sys.modules.get(m) is not None]\n"
+        "import importlib, pkgutil, sys\n"
+        "for m in ('cv2', 'pybullet', 'pybullet_data', 'matplotlib'):\n"
+        "    sys.modules[m] = None\n"
+        "before = set(sys.modules)\n"
+        "import vision_transport.control as c\n"
+        "names = [m.name for m in pkgutil.iter_modules(c.__path__)]\n"
+        "for n in names:\n"
+        "    importlib.import_module('vision_transport.control.' + n)\n"
+        "ok_top = set(sys.stdlib_module_names) | {'numpy', 'scipy'}\n"
+        "ours = {'vision_transport', 'vision_transport.errors'}\n"
+        "bad = sorted(m for m in set(sys.modules) - before if sys.modules[m] is not None\n"
+        "             and not m.startswith('vision_transport.control')\n"
+        "             and m not in ours and m.split('.')[0] not in ok_top\n"
+        "             and not m.startswith('_'))\n"
         "assert not bad, bad\n"
-        "print('ok')\n")
+        "print(len(names))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=60)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "ok"
+    assert int(out.stdout.strip()) >= 13
 
 
 @pytest.mark.parametrize("mode", ["paper", "nearest"])

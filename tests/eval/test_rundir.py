@@ -10,15 +10,13 @@ import numpy as np
 import pytest
 
 from vision_transport.eval.rundir import (
-    CAMERA_COLUMNS,
-    EXTRA_LOG_COLUMNS,
-    LOG_COLUMNS,
     RunWriter,
     atomic_write_text,
     format_cell,
     format_float,
     format_log_row,
 )
+from vision_transport.eval.schema import CAMERA_COLUMNS, EXTRA_LOG_COLUMNS, LOG_COLUMNS
 
 from . import synthetic
 

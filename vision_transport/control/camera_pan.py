@@ -14,6 +14,8 @@ import math
 def pan_rate(delta: float, delta_c: float, k_c: float, rate_max: float) -> float:
     """Pan rate command omega_c, rad/s, clipped to [-rate_max, rate_max].
 
+    Paper: Section III-B
+
     Args:
         delta: bearing of the leader in the camera frame, rad (positive left).
         delta_c: dead zone, rad (>= 0). k_c: gain, 1/s. rate_max: motor rate limit, rad/s.

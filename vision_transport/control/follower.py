@@ -2,7 +2,8 @@
 
 The leader broadcasts samples g_l = (p_l, theta_l, v_l, omega_l) in its odometry frame
 (= G) only when its velocities change; between samples its velocities are constant, so
-the follower reconstructs every intermediate pose exactly by integrating eq. (1).
+the follower reconstructs every intermediate pose exactly by integrating the unicycle
+kinematics, eq. (1).
 
 :class:`LeaderTrajectory` is an immutable buffer of the last k samples; it also stores the
 cumulative arc length at every sample so that finding O_L^i, the point ``s`` behind the
@@ -62,6 +63,8 @@ def append_sample(traj: LeaderTrajectory, t: float, pose, v: float,
                   omega: float) -> LeaderTrajectory:
     """A new buffer with sample g_l(t) = (pose (3,) in G, v m/s, omega rad/s) appended.
 
+    Paper: Section III-B
+
     The oldest sample is dropped when the buffer is full. Samples must come in increasing
     time. The arc length grows by |v_prev| (t - t_prev) (exact for constant velocities).
     """
@@ -82,7 +85,11 @@ def append_sample(traj: LeaderTrajectory, t: float, pose, v: float,
 
 def velocities_changed(traj: LeaderTrajectory, v: float, omega: float,
                        tol: float = 1e-9) -> bool:
-    """Whether the leader must send a sample: empty buffer or (v, omega) differ by > tol."""
+    """Whether the leader must send a sample: empty buffer or (v, omega) differ by > tol
+    (the leader transmits only when its velocities change).
+
+    Paper: Section III-B
+    """
     if traj.size == 0:
         return True
     last = traj.data[:, -1]
@@ -118,7 +125,11 @@ class PathPoint:
 
 
 def point_behind(traj: LeaderTrajectory, t: float, s: float) -> PathPoint:
-    """O_L^i: the point ``s`` metres behind the leader along its path at time t (Alg. 2)."""
+    """O_L^i: the point ``s`` metres behind the leader along its path at time t, and t_a,
+    the time the leader passed it (Algorithm 2, line 4).
+
+    Paper: Section III-B
+    """
     if traj.size == 0:
         raise ValueError("the leader trajectory buffer is empty")
     d = traj.data
@@ -179,7 +190,10 @@ def desired_pose_world(point: PathPoint, q: float) -> np.ndarray:
 
 
 def reference_velocities(v_l: float, omega_l: float, q: float) -> tuple[float, float]:
-    """Eq. (8): v_r = v_l(t_a) - omega_l(t_a) q, omega_r = omega_l(t_a)."""
+    """Eq. (8): v_r = v_l(t_a) - omega_l(t_a) q, omega_r = omega_l(t_a).
+
+    Paper: eq. (8)
+    """
     return v_l - omega_l * q, omega_l
 
 
@@ -197,7 +211,10 @@ def arc_rate_scale(v_now: float, v_at: float, eps: float = 1e-9) -> float:
 
 def follower_reference(traj: LeaderTrajectory, t: float, s: float, q: float,
                        leader_rel, scale_by_arc_rate: bool = True) -> FollowerReference:
-    """Algorithm 2 lines 3-6 for a follower with desired displacement (s, q).
+    """Algorithm 2 lines 3-6 for a follower with desired displacement (s, q); the
+    reference velocities come from eq. (8) (:func:`reference_velocities`).
+
+    Paper: Algorithm 2
 
     Args:
         traj: the leader trajectory buffer received so far.

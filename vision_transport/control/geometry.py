@@ -76,7 +76,10 @@ def _sinc(u: float) -> float:
 
 def unicycle_integrate(x: float, y: float, theta: float, v: float, omega: float,
                        dt: float) -> tuple[float, float, float]:
-    """Exact solution of eq. (1) with constant (v, omega) over dt seconds.
+    """Exact solution of the unicycle kinematics, eq. (1), with constant (v, omega) over
+    dt seconds.
+
+    Paper: eq. (1)
 
     The chord of the arc is ``v dt sinc(omega dt / 2)`` long at the mean heading
     ``theta + omega dt / 2``; this form is exact for every omega, including 0.

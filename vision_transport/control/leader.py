@@ -25,6 +25,10 @@ import numpy as np
 
 from vision_transport.control.geometry import wrap_angle
 
+#: The ``process`` of the leader's rows in the log (the followers' are
+#: :data:`.preservation.PROCESSES`).
+PROCESS_LEADER = "leader"
+
 #: Branch numbers of :class:`LeaderCommand`: 0 at the goal, 1-4 the four cases of Alg. 1.
 BRANCH_AT_GOAL = 0
 BRANCH_FREE = 1
@@ -84,7 +88,10 @@ class LeaderCommand:
 
 
 def speed_scale(rho_lo: float, d_o: float, d_t: float) -> float:
-    """phi(rho_lo) of eq. (5): 1 at or beyond d_t, 0 below d_o, linear in between."""
+    """phi(rho_lo) of eq. (5): 1 at or beyond d_t, 0 below d_o, linear in between.
+
+    Paper: eq. (5)
+    """
     if rho_lo >= d_t:
         return 1.0
     if rho_lo < d_o:
@@ -102,7 +109,9 @@ def check_leader_params(v_tilde: float, omega_tilde: float, d_o: float, d_t: flo
                         omega_bar: float | None = None) -> list[str]:
     """Check v~/w~ < d_o < d_t - 2 v~/w~ < d_r - 2 v~/w~ (Section III-A).
 
-    Also v~ <= v_bar and w~ <= omega_bar when those are given (eq. 2e).
+    Paper: Section III-A
+
+    Also v~ <= v_bar and w~ <= omega_bar when those are given (the velocity box).
 
     Returns:
         One message per failing inequality; empty if all hold.
@@ -125,7 +134,10 @@ def check_leader_params(v_tilde: float, omega_tilde: float, d_o: float, d_t: flo
 
 
 def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams) -> LeaderCommand:
-    """One step of Algorithm 1.
+    """One step of Algorithm 1: the speed scaling phi (:func:`speed_scale`), the flag F
+    from the prediction of eq. (6), and the four branches.
+
+    Paper: Algorithm 1, eq. (6)
 
     Args:
         points_body: obstacle points O_l in the leader body frame, (M, 2), m; M may be 0.

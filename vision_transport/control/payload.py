@@ -1,14 +1,18 @@
-"""Payload geometry: safe payload height and formation scale bounds, eq. (1)-(2).
+"""Payload geometry: safe payload height and formation scale bounds (Section II-B).
 
 The cables (length l) hang from every robot at height d to a payload of height h_0 whose
 suspension points lie on a circle of radius R_s; the robots sit on the formation circle
-of radius R_f. The payload's lowest point is then at (Section II-B, the first display)
+of radius R_f. The payload's lowest point is then at (Section II-B, the payload-clearance
+display; .tex label eq200, printed as the paper's second equation)
 
     h_p = d - h_0 - sqrt(l^2 - (R_f - R_s)^2)  >=  h_min,
 
-and the formation may scale between R_min and l + R_s (eq. 2), with
-k_0 = d - h_0 - h_min and R_min = R_s if k_0 > l, else R_s + sqrt(l^2 - k_0^2).
-The scale ratios of constraint (2a) are r+ = (l + R_s)/R_f and r- = R_min/R_f.
+and the formation may scale between R_min and l + R_s (the display after it; .tex label
+eq2, printed as the third equation), with k_0 = d - h_0 - h_min and R_min = R_s if
+k_0 > l, else R_s + sqrt(l^2 - k_0^2). The scale ratios of the formation-scale
+constraint (:func:`.constraint_set.formation_scale_2a`) are r+ = (l + R_s)/R_f and
+r- = R_min/R_f. (Eq. (1) is the unicycle kinematics, :mod:`.geometry`; these two displays
+are cited by section here because their label and printed numbers differ.)
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class PayloadGeometry:
-    """Results of eq. (1)-(2).
+    """Results of the payload-clearance and scale-bound displays of Section II-B.
 
     Attributes:
         r_min_m: R_min, the smallest formation radius that keeps h_p >= h_min, m.
@@ -42,7 +46,10 @@ class PayloadGeometry:
 
 
 def payload_height(l: float, d: float, h0: float, R_s: float, R_f: float) -> float:
-    """h_p = d - h_0 - sqrt(l^2 - (R_f - R_s)^2), m; nan if |R_f - R_s| > l."""
+    """h_p = d - h_0 - sqrt(l^2 - (R_f - R_s)^2), m; nan if |R_f - R_s| > l.
+
+    Paper: Section II-B
+    """
     under = l * l - (R_f - R_s) ** 2
     if under < 0.0:
         return math.nan
@@ -51,7 +58,10 @@ def payload_height(l: float, d: float, h0: float, R_s: float, R_f: float) -> flo
 
 def payload_geometry(l: float, d: float, h0: float, h_min: float, R_s: float,
                      R_f: float) -> PayloadGeometry:
-    """Eq. (1)-(2) from the cable geometry (all lengths in metres).
+    """R_min, l + R_s, r+, r- and h_p from the cable geometry (all lengths in metres): the
+    scale bounds of Section II-B.
+
+    Paper: Section II-B
 
     Args:
         l: cable length. d: attachment height on each robot. h0: payload height.

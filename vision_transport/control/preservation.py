@@ -8,9 +8,10 @@ gradient tau_i and beta_i = max_k Q_k; then (Algorithm 3)
     (or, by default, the heading error reduced to (-pi/2, pi/2]: :func:`heading_error`)
     v^o   = sat(v^o^, v_bar) v^o^,              w^o  = sat(w^o^, w_bar) w^o^
 
-with theta_i = 0 (everything is in the follower's own body frame), so theta_i - phi^d is
-wrap(-phi^d) (wrapped, as DESIGN.md settles). The process follows beta_i:
-beta = 0 normal; 0 < beta <= beta_t the blend ((beta_t - beta) u^n + beta u^o)/beta_t;
+with sat(x, y) = 1 if |x| <= y, else sgn(x) y / x, so that sat(x, y) x = y sgn(x) outside
+the box, and theta_i = 0 (everything is in the follower's own body frame), so
+theta_i - phi^d is wrap(-phi^d) (wrapped, as DESIGN.md settles). The process follows
+beta_i: beta = 0 normal; 0 < beta <= beta_t the blend ((beta_t - beta) u^n + beta u^o)/beta_t;
 beta > beta_t preservation (u^o). The normal law's output is clipped to the velocity box
 too, so |v| <= v_bar and |w| <= w_bar hold in every process (the blend of two points of
 the box stays in the box); ``bound_ok`` reports whether the Section IV-A check
@@ -31,28 +32,27 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vision_transport.control.constraints import (
+from vision_transport.control.constraint_set import (
     ConstraintSet,
     ExpressionConstraint,
     ScalableConstraint,
     build_constraint_set,
-    desired_distances,
-    follower_links,
     follower_terms,
     kind_margins,
+    velocity_2e,
 )
+from vision_transport.control.formation import desired_distances, follower_links
 from vision_transport.control.geometry import wrap_angle
+from vision_transport.control.qfunc import check_method
 from vision_transport.control.tracking import normal_control, step_bound_ok
 
 PROCESS_NORMAL = "normal"
 PROCESS_TRANSITION = "transition"
 PROCESS_PRESERVATION = "preservation"
-
-
-def sat(x: float, y: float) -> float:
-    """sat(x, y) of Algorithm 3: 1 if |x| <= y, else sgn(x) y / x (= y/|x| >= 0)."""
-    ax = abs(x)
-    return 1.0 if ax <= y else y / ax
+#: The three processes of a follower, in the paper's order: the one source of truth for
+#: their names (the log's ``process`` column; the leader's rows say
+#: :data:`.leader.PROCESS_LEADER`).
+PROCESSES = (PROCESS_NORMAL, PROCESS_TRANSITION, PROCESS_PRESERVATION)
 
 
 @dataclass(frozen=True)
@@ -60,13 +60,16 @@ class FollowerParams:
     """Constants of follower i's controller (build with :func:`make_follower_params`).
 
     Attributes:
-        v_bar, omega_bar: velocity bounds (2e), m/s, rad/s.
+        v_bar, omega_bar: velocity bounds (the box of :func:`.constraint_set.velocity_2e`),
+            m/s, rad/s.
         c1, c2, c3: normal tracking gains (m/s, 1/m, rad/s).
         k_v, k_omega: preservation gains k_v^o (m/s), k_omega^o (1/s).
         beta_t: threshold beta_t in (0, 1).
         constraints: the precomputed :class:`ConstraintSet`.
         margins: whether :func:`follower_step` reports per-kind minimum margins.
         heading_mode: how omega^o turns the heading (:func:`heading_error`).
+        method: how the constraint terms are evaluated, ``"fast"`` or ``"reference"``
+            (:func:`.constraint_set.follower_terms`; the same numbers up to rounding).
     """
 
     v_bar: float
@@ -80,6 +83,7 @@ class FollowerParams:
     constraints: ConstraintSet
     margins: bool = True
     heading_mode: str = "nearest"
+    method: str = "fast"
 
 
 def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: float,
@@ -89,15 +93,19 @@ def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: f
                          gamma_robot: float, gamma_obstacle: float, gamma_link: float,
                          expressions: Sequence[ExpressionConstraint] = (),
                          python: Sequence[ScalableConstraint] = (),
-                         margins: bool = True, heading_mode: str = "nearest"
-                         ) -> FollowerParams:
+                         margins: bool = True, heading_mode: str = "nearest",
+                         method: str = "fast") -> FollowerParams:
     """FollowerParams for follower ``index`` (1-based) from plain floats.
 
     ``followers_sq`` is (n_f, 2): every follower's (s_m, q_m). The neighbour order of
     :class:`FollowerObservation` is then leader, then the other followers by index
-    (:func:`.constraints.neighbour_robots`); Q_i comes from the formation polygon.
-    The runner maps PreservationConfig, TrackingConfig, LimitsConfig, FormationConfig and
-    ConstraintConfig (via :func:`.constraints.expression_constraint`) onto these.
+    (:func:`.formation.neighbour_robots`); Q_i comes from the formation polygon
+    (:func:`.formation.follower_links`). The runner maps PreservationConfig,
+    TrackingConfig, LimitsConfig, FormationConfig and ConstraintConfig (via
+    :func:`.constraint_set.expression_constraint`) onto these.
+
+    Raises:
+        ValueError: unknown ``heading_mode`` or ``method``.
     """
     cs = build_constraint_set(
         desired_dist=desired_distances(followers_sq, index),
@@ -107,8 +115,9 @@ def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: f
         v_bar=v_bar, omega_bar=omega_bar, expressions=expressions, python=python)
     if heading_mode not in HEADING_MODES:
         raise ValueError(f"unknown heading mode {heading_mode!r}; valid: {HEADING_MODES}")
+    check_method(method)
     return FollowerParams(v_bar, omega_bar, c1, c2, c3, k_v, k_omega, beta_t, cs, margins,
-                          heading_mode)
+                          heading_mode, method)
 
 
 @dataclass(frozen=True)
@@ -137,8 +146,8 @@ class FollowerCommand:
     """Output of :func:`follower_step`.
 
     Attributes:
-        v, omega: the command, m/s and rad/s, within (2e).
-        process: "normal", "transition" or "preservation".
+        v, omega: the command, m/s and rad/s, within the velocity box.
+        process: one of :data:`PROCESSES`.
         beta: beta_i. psi: Psi_i.
         v_n, omega_n: normal law (clipped to the box). v_o, omega_o: preservation law.
         x_e, y_e, theta_e: tracking errors, m, m, rad.
@@ -200,9 +209,13 @@ def heading_error(theta_minus_phi: float, mode: str = "nearest") -> float:
 
 def preservation_control(tau, k_v: float, k_omega: float, v_bar: float,
                          omega_bar: float, mode: str = "nearest") -> tuple[float, float]:
-    """(v^o, omega^o) of Algorithm 3 for theta_i = 0 in the body frame.
+    """(v^o, omega^o) of Algorithm 3, lines 4-7, for theta_i = 0 in the body frame.
 
-    ``mode`` selects how omega^o turns the heading (:func:`heading_error`).
+    Paper: Section IV-B
+
+    ``mode`` selects how omega^o turns the heading (:func:`heading_error`). The saturation
+    sat(x, y) x applies where the margin of the velocity box is negative
+    (:func:`.constraint_set.velocity_2e`).
     """
     tx, ty = float(tau[0]), float(tau[1])
     norm = math.hypot(tx, ty)
@@ -212,15 +225,22 @@ def preservation_control(tau, k_v: float, k_omega: float, v_bar: float,
     v_hat = -k_v * math.cos(e) * norm
     w_hat = -k_omega * heading_error(e, mode)
     # sat(x, y) x = y sgn(x) exactly in reals; copysign keeps it exact in floats too
-    # (y / |x| * x can round to one ulp above y).
-    v_o = v_hat if abs(v_hat) <= v_bar else math.copysign(v_bar, v_hat)
-    w_o = w_hat if abs(w_hat) <= omega_bar else math.copysign(omega_bar, w_hat)
+    # (y / |x| * x can round to one ulp above y). A margin y - |x| >= 0 iff |x| <= y.
+    margin_v, margin_w = velocity_2e(v_hat, w_hat, v_bar, omega_bar)
+    v_o = v_hat if margin_v >= 0.0 else math.copysign(v_bar, v_hat)
+    w_o = w_hat if margin_w >= 0.0 else math.copysign(omega_bar, w_hat)
     return v_o, w_o
 
 
 def blend(beta: float, beta_t: float, v_n: float, w_n: float, v_o: float,
           w_o: float) -> tuple[float, float, str]:
-    """The three processes of Algorithm 3: (v, omega, process name)."""
+    """The three processes of Algorithm 3, lines 8-16: (v, omega, process name).
+
+    Paper: Section IV-C
+
+    beta = 0 normal tracking, 0 < beta <= beta_t the transition blend, beta > beta_t
+    constraint preservation.
+    """
     if beta <= 0.0:
         return v_n, w_n, PROCESS_NORMAL
     if beta <= beta_t:
@@ -230,7 +250,10 @@ def blend(beta: float, beta_t: float, v_n: float, w_n: float, v_o: float,
 
 
 def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerCommand:
-    """One step of Algorithm 3 for follower i (tracking law + constraint preservation)."""
+    """One step of Algorithm 3 for follower i (tracking law + constraint preservation).
+
+    Paper: Algorithm 3
+    """
     p = params
     v_n, w_n = normal_control(obs.x_e, obs.y_e, obs.theta_e, obs.v_r, obs.omega_r,
                               p.c1, p.c2, p.c3)
@@ -240,7 +263,7 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
 
     # evaluate_constraints then psi_tau, with gradient rows for the active terms only
     margin, psi, tau, beta, rho_o, rho_l = follower_terms(
-        p.constraints, obs.neighbours_body, obs.obstacles_body)
+        p.constraints, obs.neighbours_body, obs.obstacles_body, p.method)
     v_o, w_o = preservation_control(tau, p.k_v, p.k_omega, p.v_bar, p.omega_bar,
                                     p.heading_mode)
     v, w, process = blend(beta, p.beta_t, v_n, w_n, v_o, w_o)

@@ -18,7 +18,10 @@ import math
 
 def normal_control(x_e: float, y_e: float, theta_e: float, v_r: float, omega_r: float,
                    c1: float, c2: float, c3: float) -> tuple[float, float]:
-    """(v^n, omega^n) of the normal tracking process, m/s and rad/s."""
+    """(v^n, omega^n) of the normal tracking process, m/s and rad/s.
+
+    Paper: Section IV-A
+    """
     root = math.sqrt(1.0 + x_e * x_e + y_e * y_e)
     half = 0.5 * theta_e
     sh, ch = math.sin(half), math.cos(half)
@@ -29,7 +32,8 @@ def normal_control(x_e: float, y_e: float, theta_e: float, v_r: float, omega_r: 
 
 def step_bound_ok(v_r: float, omega_r: float, c1: float, c2: float, c3: float,
                   v_bar: float, omega_bar: float) -> bool:
-    """Whether this step's reference keeps the law inside (2e) whatever the errors are.
+    """Whether this step's reference keeps the law inside the velocity box whatever the
+    errors are.
 
     |v_r| + c1 <= v_bar and |omega_r| + c2 |v_r| + c3 <= omega_bar.
     """
@@ -40,6 +44,8 @@ def step_bound_ok(v_r: float, omega_r: float, c1: float, c2: float, c3: float,
 def check_tracking_bounds(v_tilde: float, omega_tilde: float, q_max: float, c1: float,
                           c2: float, c3: float, v_bar: float, omega_bar: float) -> list[str]:
     """Section IV-A design check: v~ + w~|q| + c1 <= v_bar and w~ + c2 v~ + c3 <= w_bar.
+
+    Paper: Section IV-A
 
     The second uses c2 (v~ + w~|q|), the true bound of |v_r|; the paper prints c2 v~.
 

@@ -6,37 +6,33 @@ time, over a pool of pre-generated inputs (a 360-point scan, perturbed neighbour
 tracking errors, so that all three processes of Algorithm 3 occur), and reported as
 median and interquartile range (plus mean and std, the summary's fields).
 
-Settings: the paper's simulation (Section V-A): 3 followers at (1, -1), (1, 1), (2, 0),
-v_bar = omega_bar = 1.8, the two scalable constraints ``v_bar**2 + abs(omega)*dist <= 8``
-and ``omega_bar + dist**2 <= 8``; the scaling figures add n = 10, 100, 1000 further
-scalable constraints with distinct expressions (each applies to all 3 neighbours, so it
-adds 3 Q terms) and report t(1000)/t(100), which is ~10 for linear complexity.
+Settings: the ``paper-sim`` scenario (Section V-A: 3 followers at (1, -1), (1, 1),
+(2, 0), the two scalable constraints ``v_bar**2 + abs(omega)*dist <= 8`` and
+``omega_bar + dist**2 <= 8``), follower 1, parameters from
+:mod:`vision_transport.onboard.params` as in a run; the scaling figures add n = 10,
+100, 1000 further scalable constraints with distinct expressions (each applies to all 3
+neighbours, so it adds 3 Q terms) and report t(1000)/t(100), which is ~10 for linear complexity.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
-from vision_transport.control.constraints import expression_constraint
+from vision_transport.config import ConstraintConfig, load_scenario
 from vision_transport.control.follower import (
     append_sample,
     empty_trajectory,
     follower_reference,
     leader_pose_at,
 )
-from vision_transport.control.leader import LeaderParams, leader_step
-from vision_transport.control.payload import payload_geometry
-from vision_transport.control.preservation import (
-    FollowerObservation,
-    follower_step,
-    make_follower_params,
-)
+from vision_transport.control.leader import leader_step
+from vision_transport.control.preservation import FollowerObservation, follower_step
+from vision_transport.onboard.params import follower_params, leader_params
 
-PAPER_SQ = ((1.0, -1.0), (1.0, 1.0), (2.0, 0.0))
-PAPER_EXPRESSIONS = ("v_bar**2 + abs(omega)*dist <= 8", "omega_bar + dist**2 <= 8")
 SCALING_N = (10, 100, 1000)
 TARGET_FOLLOWER_US = 50.0
 TARGET_RATIO = 12.0
@@ -72,20 +68,19 @@ def _scan(rng: np.random.Generator, beams: int = 360) -> np.ndarray:
 
 
 def _paper_params(extra: int = 0, seed: int = 0):
-    g = payload_geometry(l=0.9, d=1.5, h0=0.1, h_min=0.1, R_s=0.3, R_f=1.0)
-    exprs = [expression_constraint(t) for t in PAPER_EXPRESSIONS]
+    """Follower 1's parameters in paper-sim (:mod:`vision_transport.onboard.params`),
+    with ``extra`` further scalable constraints of distinct expressions."""
+    sc = load_scenario("paper-sim")
     rng = np.random.default_rng(seed + 1)
     templates = ("{a:.6f}*abs(omega) + dist <= {b:.6f}",
                  "{a:.6f}*v**2 + dist**2 <= {b:.6f}",
                  "dist - {a:.6f}*abs(v) >= {c:.6f}")
+    added = []
     for k in range(extra):
         a, b, c = rng.uniform(0.01, 0.5), rng.uniform(9.0, 30.0), rng.uniform(0.01, 0.3)
-        exprs.append(expression_constraint(templates[k % 3].format(a=a, b=b, c=c)))
-    return make_follower_params(
-        followers_sq=PAPER_SQ, index=1, v_bar=1.8, omega_bar=1.8, c1=0.4, c2=0.7, c3=0.4,
-        k_v=0.2, k_omega=0.2, beta_t=0.5, r_minus=g.r_minus, r_plus=g.r_plus, rho_c=0.4,
-        c_max=10.0, d_o=0.5, d_l=0.4, gamma_scale=0.2, gamma_robot=0.5, gamma_obstacle=0.8,
-        gamma_link=0.8, expressions=exprs)
+        added.append(ConstraintConfig(name=f"extra {k}",
+                                      expr=templates[k % 3].format(a=a, b=b, c=c)))
+    return follower_params(replace(sc, constraints=sc.constraints + tuple(added)), 1)
 
 
 def _observations(rng: np.random.Generator) -> list:
@@ -114,8 +109,9 @@ def bench_controller(repeats: int, seed: int) -> dict:
     """
     repeats = max(1, int(repeats))
     rng = np.random.default_rng(seed)
-    lp = LeaderParams()
-    goal = np.array([25.0, 25.0])
+    sc = load_scenario("paper-sim")
+    lp = leader_params(sc)
+    goal = np.array([sc.goal.x_m, sc.goal.y_m])
     leader_pool = [(_scan(rng), np.array([rng.uniform(0, 20), rng.uniform(0, 20),
                                           rng.uniform(-3, 3)]), goal, lp)
                    for _ in range(_POOL)]
@@ -151,7 +147,7 @@ def bench_controller(repeats: int, seed: int) -> dict:
         "repeats": repeats,
         "seed": seed,
         "scan_points": 360,
-        "followers": len(PAPER_SQ),
+        "followers": len(sc.followers),
         "follower_terms": int(params.constraints.n_terms),
         "leader_step_us": leader,
         "follower_step_us": follower,

@@ -34,17 +34,22 @@ from typing import Any
 import numpy as np
 
 from vision_transport.config import Scenario
-from vision_transport.eval.metrics import (
-    curvilinear_positions,
-    read_camera,
-    read_log,
-    scale_bounds,
-    truth_geometry,
+from vision_transport.control.preservation import PROCESS_PRESERVATION, PROCESS_TRANSITION
+from vision_transport.eval.geometry import curvilinear_positions, scale_bounds, truth_geometry
+from vision_transport.eval.logs import read_camera, read_log
+from vision_transport.eval.rundir import atomic_write_bytes
+from vision_transport.eval.schema import (
+    CAMERA_NAME,
+    CONSTRAINT_VELOCITY_COLUMNS,
+    LOG_NAME,
+    TRACKING_ERROR_COLUMNS,
+    TRUE_TRACKING_ERROR_COLUMNS,
 )
-from vision_transport.eval.rundir import CAMERA_NAME, LOG_NAME, atomic_write_bytes
 
 _DPI = 110
-_PROCESS_SHADE = {"transition": ("#f2c14e", 0.25), "preservation": ("#d1495b", 0.22)}
+_PROCESS_SHADE = {PROCESS_TRANSITION: ("#f2c14e", 0.25),
+                  PROCESS_PRESERVATION: ("#d1495b", 0.22)}
+_TRACKING_LABELS = ("$x_e$ (m)", "$y_e$ (m)", r"$\theta_e$ (rad)")
 
 
 def _colour(k: int) -> str:
@@ -64,6 +69,11 @@ def _finite(a: np.ndarray) -> np.ndarray:
     """Non-finite values to NaN (matplotlib leaves gaps at NaN, not at inf)."""
     a = np.asarray(a, dtype=float)
     return np.where(np.isfinite(a), a, np.nan)
+
+
+def _has_columns(log: Any, columns: tuple[str, ...]) -> bool:
+    """Whether the log has every one of ``columns`` (extension columns may be absent)."""
+    return all(c in log.columns for c in columns)
 
 
 def _new_figure(rows: int, cols: int, height_per_row: float, width: float = 8.0,
@@ -143,13 +153,14 @@ def _plot_tracking(path: Path, log: Any) -> Path:
     fig, axes = _new_figure(3, 1, 2.2)
     t = log.t_s
     R = len(log.robots)
-    has_true = all(f"true_{c}" in log.columns for c in ("xe_m", "ye_m", "thetae_rad"))
-    for ax, (col, label) in zip(axes[:, 0], (("xe_m", "$x_e$ (m)"), ("ye_m", "$y_e$ (m)"),
-                                             ("thetae_rad", r"$\theta_e$ (rad)")), strict=True):
+    has_true = _has_columns(log, TRUE_TRACKING_ERROR_COLUMNS)
+    for ax, col, true_col, label in zip(axes[:, 0], TRACKING_ERROR_COLUMNS,
+                                        TRUE_TRACKING_ERROR_COLUMNS, _TRACKING_LABELS,
+                                        strict=True):
         for k in range(1, R):
             ax.plot(t, log[col][:, k], color=_colour(k), lw=1.0, label=_label(k))
             if has_true:
-                ax.plot(t, log[f"true_{col}"][:, k], color=_colour(k), lw=0.7, ls="--",
+                ax.plot(t, log[true_col][:, k], color=_colour(k), lw=0.7, ls="--",
                         alpha=0.7)
         ax.axhline(0.0, color="0.5", lw=0.6)
         ax.set_ylabel(label)
@@ -229,7 +240,7 @@ def _plot_velocities(path: Path, log: Any, scenario: Scenario) -> Path:
     fig, axes = _new_figure(R, 2, 1.8, width=10.0)
     t = log.t_s
     lim = scenario.limits
-    has_o = "v_o_mps" in log.columns and "omega_o_radps" in log.columns
+    has_o = _has_columns(log, CONSTRAINT_VELOCITY_COLUMNS)
     for k in range(R):
         ax_v, ax_w = axes[k, 0], axes[k, 1]
         ax_v.plot(t, log["v_mps"][:, k], color=_colour(k), lw=1.0, label="v")
@@ -260,7 +271,7 @@ def _plot_constraint_velocities(path: Path, log: Any, scenario: Scenario) -> Pat
     ax_v, ax_w = axes[0, 0], axes[1, 0]
     R = len(log.robots)
     pres = scenario.preservation
-    has_o = "v_o_mps" in log.columns and "omega_o_radps" in log.columns
+    has_o = _has_columns(log, CONSTRAINT_VELOCITY_COLUMNS)
     if has_o:
         for k in range(1, R):
             ax_v.plot(log.t_s, log["v_o_mps"][:, k], color=_colour(k), lw=1.0, label=_label(k))

@@ -15,15 +15,17 @@ whose presence means the run finished. :class:`RunWriter` keeps that promise:
   and any summary it wrote are removed, so a failed run never leaves ``summary.json``
   or a final CSV behind.
 
-Number formatting is fixed (``.6f`` for poses, velocities and distances, ``.3f`` for
-wall-clock timings, ``inf``/``-inf`` for infinities, the empty string for a missing value
-or NaN, no negative zero), so the same rows always give the same bytes.
+File names, column orders and each column's cell format come from
+:mod:`vision_transport.eval.schema`. Number formatting is fixed (``.6f`` for poses,
+velocities and distances, ``.3f`` for wall-clock timings, ``inf``/``-inf`` for infinities,
+the empty string for a missing value or NaN, no negative zero), so the same rows always
+give the same bytes.
 
 Determinism and wall-clock timing (an extension of DESIGN.md):
     ``camera.csv`` carries the DESIGN columns ``render_ms`` and ``detect_ms``, but wall
     time differs from one run to the next, so a file holding it cannot be byte-identical
     across two runs with the same seed. Every frame's timings are therefore *always*
-    written to a separate ``timing.csv`` (:data:`TIMING_COLUMNS`, which is explicitly
+    written to a separate ``timing.csv`` (``schema.TIMING_COLUMNS``, which is explicitly
     outside the determinism contract), and the two timing columns of ``camera.csv`` are
     filled only when ``record_timing=True`` (the default, so a user reading
     ``camera.csv`` sees them). With ``record_timing=False`` those two columns are left
@@ -47,54 +49,28 @@ from typing import Any, TextIO
 
 import numpy as np
 
-DESIGN_LOG_COLUMNS: tuple[str, ...] = (
-    "t_s", "robot", "x_m", "y_m", "theta_rad", "v_mps", "omega_radps", "process", "beta",
-    "rho_o_m", "rho_l_m", "xe_m", "ye_m", "thetae_rad", "pan_rad",
+from vision_transport.eval.schema import (
+    CAMERA_COLUMNS,
+    CAMERA_NAME,
+    CAMERA_TIMING_COLUMNS,
+    CAMERA_YAML_NAME,
+    FLOAT_DIGITS,
+    INT,
+    LOG_COLUMNS,
+    LOG_NAME,
+    LOG_PROCESSES,
+    MS,
+    MS_DIGITS,
+    SCENARIO_NAME,
+    STREAMED_FILES,
+    SUMMARY_NAME,
+    TEXT,
+    TIMING_COLUMNS,
+    TIMING_NAME,
+    column_format,
 )
-"""The columns DESIGN.md requires of ``log.csv``, in order."""
 
-EXTRA_LOG_COLUMNS: tuple[str, ...] = (
-    "v_o_mps", "omega_o_radps", "true_xe_m", "true_ye_m", "true_thetae_rad",
-)
-"""Extension columns after the DESIGN ones: Algorithm 3's constraint velocities v_i^o and
-omega_i^o (the paper's Fig. 5), and the tracking errors computed from ground truth (the
-leader's true path and the true relative pose), beside ``xe_m``/``ye_m``/``thetae_rad``,
-which are the follower's own errors from what it sensed."""
-
-LOG_COLUMNS: tuple[str, ...] = DESIGN_LOG_COLUMNS + EXTRA_LOG_COLUMNS
-"""Columns of ``log.csv``, in order."""
-
-CAMERA_COLUMNS: tuple[str, ...] = (
-    "t_s", "follower", "frame", "detected", "tag_id", "est_x_m", "est_y_m", "est_theta_rad",
-    "true_x_m", "true_y_m", "true_theta_rad", "pan_rad", "delta_rad", "omega_cam_radps",
-    "render_ms", "detect_ms",
-)
-"""Columns of ``camera.csv``, in order (DESIGN.md)."""
-
-CAMERA_TIMING_COLUMNS: tuple[str, ...] = ("render_ms", "detect_ms")
-"""The wall-clock columns of ``camera.csv``; empty when ``record_timing=False``."""
-
-TIMING_COLUMNS: tuple[str, ...] = ("t_s", "follower", "frame", "render_ms", "detect_ms",
-                                   "pnp_ms")
-"""Columns of ``timing.csv`` (extension): per-frame wall times, ms; never deterministic."""
-
-PROCESSES: tuple[str, ...] = ("normal", "transition", "preservation", "leader")
-"""Valid values of the ``process`` column of ``log.csv``."""
-
-LOG_NAME = "log.csv"
-CAMERA_NAME = "camera.csv"
-TIMING_NAME = "timing.csv"
-SUMMARY_NAME = "summary.json"
-SCENARIO_NAME = "scenario.toml"
-CAMERA_YAML_NAME = "camera.yaml"
 PARTIAL_SUFFIX = ".partial"
-
-# Columns written with fewer digits because they are wall-clock milliseconds.
-_MS_COLUMNS = frozenset({"render_ms", "detect_ms", "pnp_ms"})
-# Columns holding integers (1-based follower number, frame counter, tag id, 0/1 flag).
-_INT_COLUMNS = frozenset({"follower", "frame", "tag_id", "detected"})
-# Columns holding text.
-_TEXT_COLUMNS = frozenset({"robot", "process"})
 _FRAME_RE = re.compile(r"^f\d+_\d+\.png$")
 
 
@@ -136,7 +112,7 @@ def atomic_write_text(path: Path | str, text: str) -> Path:
 # Formatting
 
 
-def format_float(value: Any, digits: int = 6) -> str:
+def format_float(value: Any, digits: int = FLOAT_DIGITS) -> str:
     """Fixed-point text of a number: ``""`` for None/NaN, ``inf``/``-inf``, no ``-0``."""
     if value is None:
         return ""
@@ -156,17 +132,18 @@ def format_cell(column: str, value: Any) -> str:
     """Text of one CSV cell of ``column`` (see the module docstring for the rules)."""
     if value is None:
         return ""
-    if column in _TEXT_COLUMNS:
+    kind = column_format(column)
+    if kind == TEXT:
         return str(value)
-    if column in _INT_COLUMNS:
+    if kind == INT:
         if isinstance(value, bool | np.bool_):
             return "1" if value else "0"
         if isinstance(value, float) and math.isnan(value):
             return ""
         return str(int(value))
-    if column in _MS_COLUMNS:
-        return format_float(value, 3)
-    return format_float(value, 6)
+    if kind == MS:
+        return format_float(value, MS_DIGITS)
+    return format_float(value, FLOAT_DIGITS)
 
 
 def _format_row(columns: tuple[str, ...], values: Mapping[str, Any], what: str) -> str:
@@ -185,8 +162,8 @@ def format_log_row(values: Mapping[str, Any]) -> str:
     if values.get("t_s") is None or not values.get("robot"):
         raise ValueError("log row: t_s and robot are required")
     process = values.get("process")
-    if process is not None and process not in PROCESSES:
-        raise ValueError(f"log row: process {process!r} is not one of {PROCESSES}")
+    if process is not None and process not in LOG_PROCESSES:
+        raise ValueError(f"log row: process {process!r} is not one of {LOG_PROCESSES}")
     return _format_row(LOG_COLUMNS, values, "log row")
 
 
@@ -251,8 +228,7 @@ class RunWriter:
         self._unlink(self.run_dir / SUMMARY_NAME)
         if self.clean:
             self._remove_previous_run()
-        for name, header in ((LOG_NAME, LOG_COLUMNS), (CAMERA_NAME, CAMERA_COLUMNS),
-                             (TIMING_NAME, TIMING_COLUMNS)):
+        for name, header in STREAMED_FILES.items():
             fh = open(self._partial(name), "w", encoding="utf-8", newline="")  # noqa: SIM115
             fh.write(",".join(header) + "\n")
             self._files[name] = fh
@@ -297,26 +273,28 @@ class RunWriter:
     # -- rows -----------------------------------------------------------------------------
 
     def log_row(self, **values: Any) -> None:
-        """Append one ``log.csv`` row (columns :data:`LOG_COLUMNS`; missing ones empty).
+        """Append one ``log.csv`` row; missing columns are empty.
 
+        Columns :data:`~vision_transport.eval.schema.LOG_COLUMNS`.
         ``robot`` is ``"leader"`` or ``"f1"``, ``"f2"``, ...; ``process`` one of
-        :data:`PROCESSES`. Floats in SI units as named by the column.
+        :data:`~vision_transport.eval.schema.LOG_PROCESSES`. Floats in SI units as named by
+        the column.
         """
         self._stream(LOG_NAME).write(format_log_row(values))
 
     def camera_row(self, **values: Any) -> None:
         """Append one ``camera.csv`` row, and its wall times to ``timing.csv``.
 
-        Columns :data:`CAMERA_COLUMNS` plus the optional ``pnp_ms`` (timing.csv only).
+        Columns :data:`~vision_transport.eval.schema.CAMERA_COLUMNS` plus the optional
+        ``pnp_ms`` (timing.csv only).
         ``follower`` is the 1-based follower number (int), ``frame`` that follower's frame
         counter, ``detected`` a bool (written 1/0); ``tag_id`` and the ``est_*`` values
         are None when nothing was detected.
         """
         pnp_ms = values.pop("pnp_ms", None)
         self._stream(CAMERA_NAME).write(format_camera_row(values, self.record_timing))
-        timing = {"t_s": values["t_s"], "follower": values["follower"],
-                  "frame": values.get("frame"), "render_ms": values.get("render_ms"),
-                  "detect_ms": values.get("detect_ms"), "pnp_ms": pnp_ms}
+        timing = {c: values.get(c) for c in TIMING_COLUMNS}
+        timing["pnp_ms"] = pnp_ms
         self._stream(TIMING_NAME).write(_format_row(TIMING_COLUMNS, timing, "timing row"))
 
     # -- other files ----------------------------------------------------------------------
@@ -375,7 +353,7 @@ class RunWriter:
             path.unlink()
 
     def _remove_previous_run(self) -> None:
-        for name in (LOG_NAME, CAMERA_NAME, TIMING_NAME):
+        for name in STREAMED_FILES:
             self._unlink(self.run_dir / name)
             self._unlink(self._partial(name))
         self._unlink(self.run_dir / SCENARIO_NAME)
@@ -394,7 +372,7 @@ class RunWriter:
             with contextlib.suppress(OSError):
                 fh.close()
         self._files.clear()
-        for name in (LOG_NAME, CAMERA_NAME, TIMING_NAME):
+        for name in STREAMED_FILES:
             self._unlink(self._partial(name))
             if self._finished:
                 self._unlink(self.run_dir / name)
@@ -420,8 +398,6 @@ def json_safe(obj: Any) -> Any:
 
 
 __all__ = [
-    "CAMERA_COLUMNS", "CAMERA_TIMING_COLUMNS", "DESIGN_LOG_COLUMNS", "EXTRA_LOG_COLUMNS",
-    "LOG_COLUMNS", "PROCESSES", "TIMING_COLUMNS",
-    "RunWriter", "atomic_write_bytes", "atomic_write_text", "format_camera_row",
+    "PARTIAL_SUFFIX", "RunWriter", "atomic_write_bytes", "atomic_write_text", "format_camera_row",
     "format_cell", "format_float", "format_log_row", "json_safe",
 ]

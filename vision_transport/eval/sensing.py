@@ -42,7 +42,23 @@ from vision_transport.config import (
     TagConfig,
 )
 from vision_transport.control.geometry import wrap_angle
+from vision_transport.eval.geometry import analytic_ranges
 from vision_transport.eval.rundir import atomic_write_bytes, atomic_write_text, json_safe
+from vision_transport.eval.schema import (
+    CAMERA_YAML_NAME,
+    SENSING_COLUMNS,
+    SENSING_CSV_NAME,
+    SENSING_JSON_NAME,
+)
+from vision_transport.eval.sensing_stats import (
+    SensingRecords,
+    mean_times,
+    pose_errors,
+    pose_statistics,
+    refinement_comparison,
+    rms,
+    targets,
+)
 from vision_transport.perception.camera_model import project, write_camera_yaml
 from vision_transport.perception.pose import (
     R_LINK_TAG,
@@ -61,60 +77,6 @@ CHECK_OBSTACLES: tuple[ObstacleConfig, ...] = (
     ObstacleConfig(shape="box", x_m=-2.0, y_m=-4.0, size_x_m=1.2, size_y_m=0.6, yaw_rad=0.4),
     ObstacleConfig(shape="box", x_m=-4.2, y_m=0.3, size_x_m=0.5, size_y_m=1.5, yaw_rad=-0.7),
 )
-
-#: targets of the check (issue 2).
-TARGET_DETECTION_RATE = 0.99
-TARGET_HEADING_RMS_DEG = 2.0
-
-CSV_COLUMNS = ("pose", "range_m", "tilt_deg", "bearing_deg", "pan_rad", "true_x_m",
-               "true_y_m", "true_theta_rad", "detected", "tag_id", "est_x_m", "est_y_m",
-               "est_theta_rad", "position_error_m", "heading_error_deg", "corner_rms_px",
-               "reprojection_px", "render_ms", "detect_ms", "pnp_ms")
-
-
-# ---------------------------------------------------------------------------------------
-# analytic lidar distances
-
-
-def ray_distance_cylinder(origin: np.ndarray, dirs: np.ndarray, ob: ObstacleConfig
-                          ) -> np.ndarray:
-    """Distance along unit rays ``origin + s * dirs`` to a cylinder's circle, shape (N,), m.
-
-    ``inf`` where the ray misses (or the origin is inside).
-    """
-    oc = np.asarray(origin, float) - np.array([ob.x_m, ob.y_m])
-    b = dirs @ oc
-    c = oc @ oc - ob.radius_m ** 2
-    disc = b * b - c
-    with np.errstate(invalid="ignore"):
-        s = -b - np.sqrt(disc)
-    return np.where((disc >= 0.0) & (s > 0.0), s, np.inf)
-
-
-def ray_distance_box(origin: np.ndarray, dirs: np.ndarray, ob: ObstacleConfig) -> np.ndarray:
-    """Distance along unit rays to a yawed box's rectangle (slab method), shape (N,), m."""
-    c, s = math.cos(ob.yaw_rad), math.sin(ob.yaw_rad)
-    R = np.array([[c, -s], [s, c]])
-    o = R.T @ (np.asarray(origin, float) - np.array([ob.x_m, ob.y_m]))
-    d = dirs @ R  # rows: R^T d
-    half = np.array([ob.size_x_m / 2.0, ob.size_y_m / 2.0])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t1 = (-half - o) / d
-        t2 = (half - o) / d
-    t_near = np.nanmax(np.minimum(t1, t2), axis=1)
-    t_far = np.nanmin(np.maximum(t1, t2), axis=1)
-    return np.where((t_near <= t_far) & (t_near > 0.0), t_near, np.inf)
-
-
-def analytic_ranges(origin: np.ndarray, angles_world: np.ndarray,
-                    obstacles: tuple[ObstacleConfig, ...] | list[ObstacleConfig]) -> np.ndarray:
-    """Nearest obstacle along each ray from ``origin`` (2,), angles in G, shape (N,), m."""
-    dirs = np.column_stack((np.cos(angles_world), np.sin(angles_world)))
-    best = np.full(dirs.shape[0], np.inf)
-    for ob in obstacles:
-        f = ray_distance_cylinder if ob.shape == "cylinder" else ray_distance_box
-        best = np.minimum(best, f(origin, dirs, ob))
-    return best
 
 
 # ---------------------------------------------------------------------------------------
@@ -170,11 +132,6 @@ class SensingReport:
         return lines
 
 
-def _rms(a) -> float:
-    a = np.asarray(a, dtype=float)
-    return float(np.sqrt(np.mean(a * a))) if a.size else math.nan
-
-
 def _png_bytes(rgb: np.ndarray) -> bytes:
     ok, buf = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
     if not ok:
@@ -206,6 +163,234 @@ def _place(rng: np.random.Generator, cam_xy: np.ndarray, pan: float, range_m: fl
                                                     heading))
 
 
+# ---------------------------------------------------------------------------------------
+# the check, step by step
+
+
+@dataclass
+class _Check:
+    """What the check runs with: configs, detectors, and (once the world is up) the rig.
+
+    ``methods`` are the corner refinements run on every frame (``refinement`` among
+    them); ``any_id`` accepts every tag id (false positives of any id).
+    """
+
+    out_dir: Path
+    tag: TagConfig
+    cam_cfg: CameraConfig
+    lidar_cfg: LidarConfig
+    refinement: str
+    methods: list[str]
+    detectors: dict[str, TagDetector]
+    any_id: TagDetector
+    obj: np.ndarray
+    half_fov: float
+    save_frames: bool
+    prior_heading_std_deg: float
+    world: Any = None
+    camera: Any = None
+    mount: TagMount | None = None
+
+
+def _setup(out_dir: Path, tag: TagConfig, width_px: int, height_px: int, hfov_deg: float,
+           refinement: str, compare: bool, save_frames: bool,
+           prior_heading_std_deg: float) -> _Check:
+    """Configs and detectors (the main refinement plus, with ``compare``, every other)."""
+    methods = list(REFINEMENTS) if compare else [refinement]
+    if refinement not in methods:
+        methods.append(refinement)
+    return _Check(
+        out_dir=out_dir, tag=tag,
+        cam_cfg=CameraConfig(width_px=int(width_px), height_px=int(height_px),
+                             hfov_deg=float(hfov_deg)),
+        lidar_cfg=LidarConfig(), refinement=refinement, methods=methods,
+        detectors={m: TagDetector(tag.family, allowed_ids=[tag.id], refinement=m)
+                   for m in methods},
+        any_id=TagDetector(tag.family, allowed_ids=None, refinement=refinement),
+        obj=tag_object_points(tag.size_m), half_fov=math.radians(hfov_deg) / 2.0,
+        save_frames=save_frames, prior_heading_std_deg=prior_heading_std_deg)
+
+
+def _mount_rig(check: _Check, world: Any) -> None:
+    """Follower at the origin of G facing +x; its camera; the leader's tag mount."""
+    from vision_transport.sim.camera import PanCamera
+
+    check.world = world
+    check.camera = PanCamera(world, "f1")
+    world.set_robot_pose("f1", 0.0, 0.0, 0.0)
+    world.set_robot_pose("leader", 0.0, 0.0, 0.0)
+    check.mount = tag_mount_from_link_pose(np.eye(3), np.zeros(3),
+                                           *world.link_pose("leader", "tag_back"))
+
+
+def _random_pan(rng: np.random.Generator, check: _Check) -> tuple[float, np.ndarray]:
+    """Turn the follower's camera to a random pan in [-1, 1] rad; (pan, camera xy)."""
+    pan = float(rng.uniform(-1.0, 1.0))
+    check.world.set_pan("f1", pan)
+    return pan, np.array([check.cam_cfg.mount_x_m, 0.0])
+
+
+def _in_view_placement(rng: np.random.Generator, check: _Check) -> _Placement:
+    """A random pan, and the leader 0.8-4 m away, its tag inside the FOV, tilt +-60 deg."""
+    pan, cam_xy = _random_pan(rng, check)
+    # bearing margin: the tag's half-width at the nearest range stays inside the FOV
+    margin = math.atan2(0.6 * check.tag.size_m, 0.8)
+    range_m = float(rng.uniform(0.8, 4.0))
+    bearing = float(rng.uniform(-check.half_fov + margin, check.half_fov - margin))
+    tilt = float(rng.uniform(-math.radians(60.0), math.radians(60.0)))
+    return _place(rng, cam_xy, pan, range_m, bearing, tilt, check.mount)
+
+
+def _out_of_view_placement(rng: np.random.Generator, check: _Check, k: int) -> _Placement:
+    """Even k: in the FOV, tag facing away (tilt 120..240 deg); odd k: facing the camera
+    but outside the FOV."""
+    pan, cam_xy = _random_pan(rng, check)
+    half_fov = check.half_fov
+    if k % 2 == 0:
+        range_m = float(rng.uniform(0.8, 4.0))
+        bearing = float(rng.uniform(-half_fov, half_fov))
+        tilt = float(rng.uniform(math.radians(120), math.radians(240)))
+    else:
+        side = 1.0 if rng.uniform() < 0.5 else -1.0
+        range_m = float(rng.uniform(0.8, 4.0))
+        bearing = side * float(rng.uniform(half_fov + 0.35, half_fov + 1.2))
+        tilt = float(rng.uniform(-1.0, 1.0))
+    return _place(rng, cam_xy, pan, range_m, bearing, tilt, check.mount)
+
+
+def _true_corners_px(check: _Check) -> np.ndarray:
+    """The tag's corners projected from the placed panel link (truth), (4, 2) px."""
+    R_wk, t_wk = check.world.link_pose("leader", "tag_back")
+    corners_w = check.obj @ (R_wk @ R_LINK_TAG).T + t_wk
+    R_cw, t_cw = check.camera.extrinsics()
+    return project(check.camera.K, R_cw, t_cw, corners_w)
+
+
+def _estimate(check: _Check, d: Any, pan: float, **kwargs: Any) -> Any:
+    """Single-frame PnP of a detection (no distortion), or None."""
+    cam = check.cam_cfg
+    return estimate_leader_pose(d, check.camera.K, None, check.tag.size_m, pan, cam.mount_x_m,
+                                cam.mount_z_m, check.mount, **kwargs)
+
+
+def _pose_row(i: int, pl: _Placement, truth: np.ndarray, d: Any, est: Any,
+              true_uv: np.ndarray, render_ms: float, rec: dict[str, list]) -> dict[str, Any]:
+    """One ``sensing.csv`` row: placement, truth, the main refinement's results."""
+    return {
+        "pose": i, "range_m": pl.range_m, "tilt_deg": math.degrees(pl.tilt_rad),
+        "bearing_deg": math.degrees(pl.bearing_rad), "pan_rad": pl.pan_rad,
+        "true_x_m": truth[0], "true_y_m": truth[1], "true_theta_rad": truth[2],
+        "detected": int(est is not None),
+        "tag_id": "" if d is None else d.tag_id,
+        "est_x_m": "" if est is None else est.x_m,
+        "est_y_m": "" if est is None else est.y_m,
+        "est_theta_rad": "" if est is None else est.theta_rad,
+        "position_error_m": "" if est is None else rec["pos"][-1],
+        "heading_error_deg": "" if est is None else rec["head"][-1],
+        "corner_rms_px": "" if d is None else rms(
+            np.linalg.norm(d.corners_px - true_uv, axis=1)),
+        "reprojection_px": "" if est is None else est.reprojection_error_px,
+        "render_ms": render_ms,
+        "detect_ms": rec["ms"][-1],
+        "pnp_ms": "" if est is None else est.pnp_ms,
+    }
+
+
+def _detect_and_solve(check: _Check, method: str, frame: Any, pan: float,
+                      truth: np.ndarray, true_uv: np.ndarray, rec: dict[str, list]
+                      ) -> tuple[Any, Any]:
+    """Detect with one refinement and solve PnP; record its errors; (detection, estimate)."""
+    dets = check.detectors[method].detect(frame.rgb)
+    d = dets[0] if dets else None
+    rec["det"].append(d is not None)
+    rec["ms"].append(dets[0].detect_ms if dets else math.nan)
+    est = None if d is None else _estimate(check, d, pan, t_s=frame.t_s)
+    if d is not None:
+        rec["corner"].extend(np.linalg.norm(d.corners_px - true_uv, axis=1))
+    if est is not None:
+        rec["pos"].append(math.hypot(est.x_m - truth[0], est.y_m - truth[1]))
+        rec["head"].append(math.degrees(wrap_angle(est.theta_rad - truth[2])))
+    return d, est
+
+
+def _measure_pose(rng: np.random.Generator, check: _Check, records: SensingRecords, i: int
+                  ) -> None:
+    """Place the leader in view, render, then detect and solve with every refinement."""
+    pl = _in_view_placement(rng, check)
+    check.world.set_robot_pose("leader", *pl.leader)
+    frame = check.camera.render(t_s=float(i), rng=rng)
+    records.render_ms.append(frame.render_ms)
+    if check.save_frames:
+        atomic_write_bytes(check.out_dir / "frames" / f"pose_{i:04d}.png",
+                           _png_bytes(frame.rgb))
+    true_uv = _true_corners_px(check)
+    truth = np.array(pl.leader)
+    prior = truth + np.array([0.0, 0.0, math.radians(
+        rng.normal(0.0, check.prior_heading_std_deg))])
+    row: dict[str, Any] = {}
+    for m in check.methods:
+        rec = records.per_method[m]
+        d, est = _detect_and_solve(check, m, frame, pl.pan_rad, truth, true_uv, rec)
+        if m != check.refinement:
+            continue
+        if est is not None:
+            records.pnp_ms.append(est.pnp_ms)
+            withp = _estimate(check, d, pl.pan_rad, prediction=prior)
+            records.prior_head_err.append(math.degrees(wrap_angle(withp.theta_rad - truth[2])))
+        row = _pose_row(i, pl, truth, d, est, true_uv, frame.render_ms, rec)
+    records.rows.append(row)
+
+
+def _false_positives(rng: np.random.Generator, check: _Check, first_t: int,
+                     n_frames: int) -> tuple[int, int]:
+    """Detections in frames without the tag in view: (of the leader's id, of any id)."""
+    fp = fp_any = 0
+    for k in range(n_frames):
+        pl = _out_of_view_placement(rng, check, k)
+        check.world.set_robot_pose("leader", *pl.leader)
+        frame = check.camera.render(t_s=float(first_t + k), rng=rng)
+        fp += len(check.detectors[check.refinement].detect(frame.rgb))
+        fp_any += len(check.any_id.detect(frame.rgb))
+    return fp, fp_any
+
+
+def _lidar_check(check: _Check) -> dict[str, Any]:
+    """One noise-free scan against analytic distances (leader parked far away)."""
+    from vision_transport.sim.lidar import Lidar
+
+    world, lidar_cfg = check.world, check.lidar_cfg
+    world.set_robot_pose("leader", 0.0, -60.0, 0.0)
+    lidar = Lidar(world, dataclasses.replace(lidar_cfg, noise_std_m=0.0), rng=None,
+                  start_radius_m=world.follower_configs[0].body_radius_m)
+    fpose = (0.3, -0.2, 0.35)
+    world.set_robot_pose("f1", *fpose)
+    scan = lidar.scan(fpose, exclude_body=world.body_id("f1"))
+    truth_r = analytic_ranges(np.array(fpose[:2]), scan.angles + fpose[2], CHECK_OBSTACLES)
+    truth_r[truth_r > lidar_cfg.range_m] = np.inf
+    both = np.isfinite(truth_r) & np.isfinite(scan.ranges)
+    mismatched = int(np.sum(np.isfinite(truth_r) != np.isfinite(scan.ranges)))
+    lidar_err = float(np.max(np.abs(scan.ranges[both] - truth_r[both]))) if both.any() \
+        else math.nan
+    return {"lidar_max_error_m": lidar_err, "lidar_beams_compared": int(both.sum()),
+            "lidar_beams_mismatched": mismatched}
+
+
+def _write_outputs(check: _Check, records: SensingRecords, metrics: dict[str, Any]) -> None:
+    """``sensing.csv``, ``sensing.json`` and ``camera.yaml``, each atomically."""
+    out_dir = check.out_dir
+    buf = io.StringIO()
+    wr = csv.DictWriter(buf, fieldnames=SENSING_COLUMNS, lineterminator="\n")
+    wr.writeheader()
+    for r in records.rows:
+        wr.writerow({k: (f"{v:.6f}" if isinstance(v, float) else v) for k, v in r.items()})
+    atomic_write_text(out_dir / SENSING_CSV_NAME, buf.getvalue())
+    atomic_write_text(out_dir / SENSING_JSON_NAME,
+                      json.dumps(json_safe(metrics), indent=2, sort_keys=True) + "\n")
+    # the sizes as the caller gave them (they are in sensing.json too)
+    write_camera_yaml(out_dir / CAMERA_YAML_NAME, check.camera.K, np.zeros(5),
+                      metrics["width_px"], metrics["height_px"], check.tag.size_m)
+
+
 def run_sensing_check(out_dir: Path, n_poses: int = 200, seed: int = 0, width_px: int = 640,
                       height_px: int = 480, hfov_deg: float = 70.0,
                       tag: TagConfig | None = None, refinement: str = DEFAULT_REFINEMENT,
@@ -231,8 +416,6 @@ def run_sensing_check(out_dir: Path, n_poses: int = 200, seed: int = 0, width_px
         :class:`SensingReport`.
     """
     # pybullet is imported here so that importing this module stays light
-    from vision_transport.sim.camera import PanCamera
-    from vision_transport.sim.lidar import Lidar
     from vision_transport.sim.world import World
 
     out_dir = Path(out_dir)
@@ -241,217 +424,31 @@ def run_sensing_check(out_dir: Path, n_poses: int = 200, seed: int = 0, width_px
         (out_dir / "frames").mkdir(exist_ok=True)
     rng = np.random.default_rng(seed)
     tag = tag or TagConfig()
-    cam_cfg = CameraConfig(width_px=int(width_px), height_px=int(height_px),
-                           hfov_deg=float(hfov_deg))
-    lidar_cfg = LidarConfig()
-    half_fov = math.radians(hfov_deg) / 2.0
-    methods = list(REFINEMENTS) if compare else [refinement]
-    if refinement not in methods:
-        methods.append(refinement)
-    detectors = {m: TagDetector(tag.family, allowed_ids=[tag.id], refinement=m)
-                 for m in methods}
-    any_id = TagDetector(tag.family, allowed_ids=None, refinement=refinement)
-    obj = tag_object_points(tag.size_m)
-
-    rows: list[dict[str, Any]] = []
-    per_method: dict[str, dict[str, list]] = {m: {"det": [], "corner": [], "pos": [],
-                                                  "head": [], "ms": []} for m in methods}
-    prior_head_err: list[float] = []
-    render_ms: list[float] = []
-    pnp_ms: list[float] = []
-    with World(camera=cam_cfg, tag=tag, followers=1, obstacles=CHECK_OBSTACLES,
-               lidar=lidar_cfg, with_payload=False) as world:
-        camera = PanCamera(world, "f1")
-        K = camera.K
-        world.set_robot_pose("f1", 0.0, 0.0, 0.0)
-        world.set_robot_pose("leader", 0.0, 0.0, 0.0)
-        mount = tag_mount_from_link_pose(np.eye(3), np.zeros(3),
-                                         *world.link_pose("leader", "tag_back"))
-        mx, mz = cam_cfg.mount_x_m, cam_cfg.mount_z_m
-        # bearing margin: the tag's half-width at the nearest range stays inside the FOV
-        margin = math.atan2(0.6 * tag.size_m, 0.8)
+    check = _setup(out_dir, tag, width_px, height_px, hfov_deg, refinement, compare,
+                   save_frames, prior_heading_std_deg)
+    records = SensingRecords.for_methods(check.methods)
+    with World(camera=check.cam_cfg, tag=tag, followers=1, obstacles=CHECK_OBSTACLES,
+               lidar=check.lidar_cfg, with_payload=False) as world:
+        _mount_rig(check, world)
         for i in range(n_poses):
-            pan = float(rng.uniform(-1.0, 1.0))
-            world.set_pan("f1", pan)
-            cam_xy = np.array([mx, 0.0])
-            pl = _place(rng, cam_xy, pan, float(rng.uniform(0.8, 4.0)),
-                        float(rng.uniform(-half_fov + margin, half_fov - margin)),
-                        float(rng.uniform(-math.radians(60.0), math.radians(60.0))), mount)
-            world.set_robot_pose("leader", *pl.leader)
-            frame = camera.render(t_s=float(i), rng=rng)
-            render_ms.append(frame.render_ms)
-            if save_frames:
-                atomic_write_bytes(out_dir / "frames" / f"pose_{i:04d}.png",
-                                   _png_bytes(frame.rgb))
-            # truth: corners projected from the placed panel link
-            R_wk, t_wk = world.link_pose("leader", "tag_back")
-            corners_w = obj @ (R_wk @ R_LINK_TAG).T + t_wk
-            R_cw, t_cw = camera.extrinsics()
-            true_uv = project(K, R_cw, t_cw, corners_w)
-            truth = np.array(pl.leader)
-            prior = truth + np.array([0.0, 0.0, math.radians(
-                rng.normal(0.0, prior_heading_std_deg))])
-            row: dict[str, Any] = {}
-            for m in methods:
-                dets = detectors[m].detect(frame.rgb)
-                d = dets[0] if dets else None
-                rec = per_method[m]
-                rec["det"].append(d is not None)
-                rec["ms"].append(dets[0].detect_ms if dets else math.nan)
-                est = (None if d is None else
-                       estimate_leader_pose(d, K, None, tag.size_m, pan, mx, mz, mount,
-                                            t_s=frame.t_s))
-                if d is not None:
-                    rec["corner"].extend(np.linalg.norm(d.corners_px - true_uv, axis=1))
-                if est is not None:
-                    rec["pos"].append(math.hypot(est.x_m - truth[0], est.y_m - truth[1]))
-                    rec["head"].append(math.degrees(wrap_angle(est.theta_rad - truth[2])))
-                if m != refinement:
-                    continue
-                if est is not None:
-                    pnp_ms.append(est.pnp_ms)
-                    withp = estimate_leader_pose(d, K, None, tag.size_m, pan, mx, mz, mount,
-                                                 prediction=prior)
-                    prior_head_err.append(math.degrees(wrap_angle(withp.theta_rad - truth[2])))
-                row = {
-                    "pose": i, "range_m": pl.range_m, "tilt_deg": math.degrees(pl.tilt_rad),
-                    "bearing_deg": math.degrees(pl.bearing_rad), "pan_rad": pan,
-                    "true_x_m": truth[0], "true_y_m": truth[1], "true_theta_rad": truth[2],
-                    "detected": int(est is not None),
-                    "tag_id": "" if d is None else d.tag_id,
-                    "est_x_m": "" if est is None else est.x_m,
-                    "est_y_m": "" if est is None else est.y_m,
-                    "est_theta_rad": "" if est is None else est.theta_rad,
-                    "position_error_m": "" if est is None else rec["pos"][-1],
-                    "heading_error_deg": "" if est is None else rec["head"][-1],
-                    "corner_rms_px": "" if d is None else _rms(
-                        np.linalg.norm(d.corners_px - true_uv, axis=1)),
-                    "reprojection_px": "" if est is None else est.reprojection_error_px,
-                    "render_ms": frame.render_ms,
-                    "detect_ms": rec["ms"][-1],
-                    "pnp_ms": "" if est is None else est.pnp_ms,
-                }
-            rows.append(row)
+            _measure_pose(rng, check, records, i)
+        fp, fp_any = _false_positives(rng, check, n_poses, n_false_positive_frames)
+        lidar = _lidar_check(check)
 
-        # false positives: the tag out of view (turned away, or outside the FOV)
-        fp = fp_any = 0
-        for k in range(n_false_positive_frames):
-            pan = float(rng.uniform(-1.0, 1.0))
-            world.set_pan("f1", pan)
-            cam_xy = np.array([mx, 0.0])
-            if k % 2 == 0:   # in the FOV, tag facing away (tilt 120..240 deg)
-                pl = _place(rng, cam_xy, pan, float(rng.uniform(0.8, 4.0)),
-                            float(rng.uniform(-half_fov, half_fov)),
-                            float(rng.uniform(math.radians(120), math.radians(240))), mount)
-            else:            # tag facing the camera but outside the FOV
-                side = 1.0 if rng.uniform() < 0.5 else -1.0
-                pl = _place(rng, cam_xy, pan, float(rng.uniform(0.8, 4.0)),
-                            side * float(rng.uniform(half_fov + 0.35, half_fov + 1.2)),
-                            float(rng.uniform(-1.0, 1.0)), mount)
-            world.set_robot_pose("leader", *pl.leader)
-            frame = camera.render(t_s=float(n_poses + k), rng=rng)
-            fp += len(detectors[refinement].detect(frame.rgb))
-            fp_any += len(any_id.detect(frame.rgb))
-
-        # lidar: one noise-free scan against analytic distances (leader parked far away)
-        world.set_robot_pose("leader", 0.0, -60.0, 0.0)
-        lidar = Lidar(world, dataclasses.replace(lidar_cfg, noise_std_m=0.0), rng=None,
-                      start_radius_m=world.follower_configs[0].body_radius_m)
-        fpose = (0.3, -0.2, 0.35)
-        world.set_robot_pose("f1", *fpose)
-        scan = lidar.scan(fpose, exclude_body=world.body_id("f1"))
-        truth_r = analytic_ranges(np.array(fpose[:2]), scan.angles + fpose[2], CHECK_OBSTACLES)
-        truth_r[truth_r > lidar_cfg.range_m] = np.inf
-        both = np.isfinite(truth_r) & np.isfinite(scan.ranges)
-        mismatched = int(np.sum(np.isfinite(truth_r) != np.isfinite(scan.ranges)))
-        lidar_err = float(np.max(np.abs(scan.ranges[both] - truth_r[both]))) if both.any() \
-            else math.nan
-
-    # ---- metrics
-    main = per_method[refinement]
-    det = np.array(main["det"], dtype=bool)
-    ranges = np.array([r["range_m"] for r in rows])
-    tilts = np.abs(np.array([r["tilt_deg"] for r in rows]))
-    near = (ranges <= 3.0) & (tilts <= 60.0)
-    pos_err = np.array([r["position_error_m"] for r in rows if r["detected"]], dtype=float)
-    head_err = np.array([r["heading_error_deg"] for r in rows if r["detected"]], dtype=float)
-    rng_det = ranges[det]
-    bound = 0.01 * rng_det + 0.01
+    errors = pose_errors(records, refinement)
     metrics: dict[str, Any] = {
         "n_poses": n_poses, "seed": seed, "width_px": width_px, "height_px": height_px,
         "hfov_deg": hfov_deg, "tag_size_m": tag.size_m, "tag_id": tag.id,
-        "refinement": refinement, "pixel_noise_std": cam_cfg.pixel_noise_std,
-        "detection_rate": float(det.mean()) if det.size else math.nan,
-        "detection_rate_near": float(det[near].mean()) if near.any() else math.nan,
-        "n_near": int(near.sum()),
-        "position_rms_m": _rms(pos_err),
-        "position_rel_rms": _rms(pos_err / rng_det) if pos_err.size else math.nan,
-        "position_bound_rms_m": _rms(bound),
-        "position_within_bound": float(np.mean(pos_err <= bound)) if pos_err.size else math.nan,
-        "heading_rms_deg": _rms(head_err),
-        "heading_rms_near_deg": _rms(head_err[near[det]]),
-        "position_rms_near_m": _rms(pos_err[near[det]]),
-        "position_within_bound_near": (float(np.mean(pos_err[near[det]] <= bound[near[det]]))
-                                       if near[det].any() else math.nan),
-        "heading_max_deg": float(np.max(np.abs(head_err))) if head_err.size else math.nan,
-        "heading_rms_with_prior_deg": _rms(prior_head_err),
-        "prior_heading_std_deg": prior_heading_std_deg,
+        "refinement": refinement, "pixel_noise_std": check.cam_cfg.pixel_noise_std,
+        **pose_statistics(errors, records, prior_heading_std_deg),
         "false_positives": int(fp), "false_positives_any_id": int(fp_any),
         "false_positive_frames": int(n_false_positive_frames),
-        "render_ms": float(np.mean(render_ms)) if render_ms else math.nan,
-        "detect_ms": float(np.nanmean(main["ms"])) if det.any() else math.nan,
-        "pnp_ms": float(np.mean(pnp_ms)) if pnp_ms else math.nan,
-        "lidar_max_error_m": lidar_err, "lidar_beams_compared": int(both.sum()),
-        "lidar_beams_mismatched": mismatched,
+        **mean_times(records, refinement), **lidar,
     }
-    det_ok = bool(metrics["detection_rate_near"] >= TARGET_DETECTION_RATE)
-    # The issue states the targets for range <= 3 m and tilt <= 60 deg; the figures over
-    # all poses (0.8-4 m) are reported beside them. Position: every detected pose in that
-    # scope within 1 % of its range + 1 cm.
-    in_scope = near[det]
-    pos_ok = bool(in_scope.any() and np.all(pos_err[in_scope] <= bound[in_scope]))
-    head_ok = bool(metrics["heading_rms_near_deg"] <= TARGET_HEADING_RMS_DEG)
-    fp_ok = bool(fp == 0)
-    metrics["targets"] = {
-        # the keys of the first version (position: RMS against the RMS of the bounds)
-        "detection_rate_near": det_ok,
-        "position": bool(pos_err.size and metrics["position_rms_m"]
-                         <= metrics["position_bound_rms_m"]),
-        "heading": head_ok,
-        "false_positives": fp_ok,
-        # explicit checks with their thresholds
-        "detection_rate_ok": det_ok,
-        "detection_rate_threshold": TARGET_DETECTION_RATE,
-        "detection_rate_scope": "range <= 3 m and |tilt| <= 60 deg",
-        "position_ok": pos_ok,
-        "position_threshold": "per pose: error <= 0.01 * range_m + 0.01 m",
-        "position_heading_scope": "range <= 3 m and |tilt| <= 60 deg",
-        "position_within_bound": metrics["position_within_bound"],
-        "heading_ok": head_ok,
-        "heading_rms_threshold_deg": TARGET_HEADING_RMS_DEG,
-        "false_positives_ok": fp_ok,
-        "false_positives_threshold": 0,
-    }
+    metrics["targets"] = targets(errors, metrics)
     if compare:
-        metrics["refinement_comparison"] = {
-            m: {"detection_rate": float(np.mean(r["det"])),
-                "corner_rms_px": _rms(r["corner"]),
-                "position_rms_m": _rms(r["pos"]),
-                "heading_rms_deg": _rms(r["head"]),
-                "detect_ms": float(np.nanmean(r["ms"])) if any(r["det"]) else math.nan}
-            for m, r in per_method.items()}
-
-    # ---- files
-    buf = io.StringIO()
-    wr = csv.DictWriter(buf, fieldnames=CSV_COLUMNS, lineterminator="\n")
-    wr.writeheader()
-    for r in rows:
-        wr.writerow({k: (f"{v:.6f}" if isinstance(v, float) else v) for k, v in r.items()})
-    atomic_write_text(out_dir / "sensing.csv", buf.getvalue())
-    atomic_write_text(out_dir / "sensing.json",
-                      json.dumps(json_safe(metrics), indent=2, sort_keys=True) + "\n")
-    write_camera_yaml(out_dir / "camera.yaml", K, np.zeros(5), width_px, height_px,
-                      tag.size_m)
+        metrics["refinement_comparison"] = refinement_comparison(records.per_method)
+    _write_outputs(check, records, metrics)
     return SensingReport(out_dir=out_dir, metrics=metrics)
 
 
@@ -472,5 +469,4 @@ def compare_refinements(out_dir: Path, n_poses: int = 200, seed: int = 0,
     return out
 
 
-__all__ = ["SensingReport", "analytic_ranges", "compare_refinements", "ray_distance_box",
-           "ray_distance_cylinder", "run_sensing_check"]
+__all__ = ["CHECK_OBSTACLES", "SensingReport", "compare_refinements", "run_sensing_check"]

@@ -239,6 +239,12 @@ class CameraModel:
         return gl_projection_from_k(self.K, self.width_px, self.height_px, self.near_m,
                                     self.far_m)
 
+    def window_projection_matrix(self, window) -> list[float]:
+        """:func:`gl_window_projection` of ``window = (x0, y0, w, h)`` (checked to lie in
+        the image, :func:`check_window`), column-major list of 16 floats."""
+        win = check_window(window, self.width_px, self.height_px)
+        return gl_window_projection(self.K, win, self.near_m, self.far_m)
+
     def project(self, R_cw: np.ndarray, t_cw: np.ndarray, points_world: np.ndarray
                 ) -> np.ndarray:
         """:func:`project` with this camera's K."""
@@ -317,3 +323,61 @@ def read_camera_yaml(path: Path) -> CameraYaml:
     finally:
         fs.release()
     return CameraYaml(K, dist, width, height, tag, rms)
+
+
+def check_window(window, width_px: int, height_px: int) -> tuple[int, int, int, int]:
+    """Validate a window ``(x0, y0, w, h)`` of a ``width_px`` x ``height_px`` image.
+
+    The window covers pixel columns ``x0 .. x0 + w - 1`` and rows ``y0 .. y0 + h - 1``
+    (``image[y0:y0 + h, x0:x0 + w]``), all integers, and must lie inside the image.
+
+    Returns:
+        The window as a tuple of 4 Python ints.
+
+    Raises:
+        VisionTransportError: a non-integer value, an empty window or one leaving the image.
+    """
+    vals = tuple(window)
+    if len(vals) != 4 or any(isinstance(v, bool) or int(v) != v for v in vals):
+        raise VisionTransportError(f"a window is 4 integers (x0, y0, w, h), got {window!r}")
+    x0, y0, w, h = (int(v) for v in vals)
+    if w < 1 or h < 1 or x0 < 0 or y0 < 0 or x0 + w > width_px or y0 + h > height_px:
+        raise VisionTransportError(f"window {window!r} is empty or leaves the "
+                                   f"{width_px}x{height_px} image")
+    return x0, y0, w, h
+
+
+def window_intrinsics(K: np.ndarray, window) -> np.ndarray:
+    """Camera matrix of the sub-image ``window = (x0, y0, w, h)`` of an image with matrix K.
+
+    A pixel (u, v) of the full image is (u - x0, v - y0) in the window: the principal point
+    moves by the (integer) offset, the focal lengths stay. Shape (3, 3).
+    """
+    x0, y0 = int(window[0]), int(window[1])
+    Kw = np.array(K, dtype=float)
+    Kw[0, 2] -= x0
+    Kw[1, 2] -= y0
+    return Kw
+
+
+def gl_window_projection(K: np.ndarray, window, near_m: float, far_m: float) -> list[float]:
+    """Off-axis OpenGL projection that renders only ``window = (x0, y0, w, h)`` of the image.
+
+    The frustum of the same camera (same view matrix, same K) cut down to the window's
+    pixels: :func:`gl_projection_from_k` of :func:`window_intrinsics` at the window size,
+    so TinyRenderer's half-pixel offset (:data:`TINY_RENDERER_OFFSET_PX`) is handled the
+    same way. With integer offsets the window samples the same pixel centres as the full
+    frame, so a render with it equals the crop ``full[y0:y0 + h, x0:x0 + w]`` (measured:
+    ``tests/sim/test_window_render.py``). The window is not checked against the image
+    size here (see :func:`check_window`).
+
+    Args:
+        K: camera matrix of the full image, shape (3, 3) (skew 0).
+        window: (x0, y0, w, h), integer pixels of the full image.
+        near_m, far_m: clip planes, m.
+
+    Returns:
+        The 4x4 matrix, column-major, as a list of 16 floats (for ``getCameraImage``).
+    """
+    w, h = int(window[2]), int(window[3])
+    return gl_projection_from_k(window_intrinsics(K, window), w, h, near_m, far_m)

@@ -122,23 +122,38 @@ class TagDetector:
             params = make_detector_parameters(refinement)
         self._detector = cv2.aruco.ArucoDetector(dictionary, params)
 
-    def detect(self, image: np.ndarray) -> list[TagDetection]:
-        """Detect tags in one image.
+    def detect(self, image: np.ndarray, offset_px=(0, 0), pad_px: int = 0
+               ) -> list[TagDetection]:
+        """Detect tags in one image (a full frame, or a window of one).
 
         Args:
             image: uint8, shape (H, W, 3) in RGB order (as in ``records.Frame.rgb``) or
                 (H, W) grey.
+            offset_px: (x0, y0), where ``image``'s pixel (0, 0) sits in the full frame
+                (``Frame.window_px[:2]`` of a window), px, integers; added to the corners.
+            pad_px: width of a replicated border (``cv2.BORDER_REPLICATE``) put around the
+                image before detection, px: aruco sometimes misses a tag well inside an
+                unpadded window (measured; a 16 px border removed every miss). The
+                border is subtracted from the corners again.
 
         Returns:
             One :class:`TagDetection` per accepted marker, sorted by tag id; empty list if
-            none. ``detect_ms`` is the wall time of the whole call (colour conversion
-            included), the same value on every detection of the frame.
+            none. Corners are in full-frame pixels (image pixels + ``offset_px``).
+            ``detect_ms`` is the wall time of the whole call (colour conversion and
+            padding included), the same value on every detection of the frame. With the
+            default arguments the result is that of the historical single-image call.
         """
         t0 = time.perf_counter()
         gray = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
+        pad = int(pad_px)
+        if pad < 0:
+            raise ValueError(f"pad_px must be >= 0, got {pad_px}")
+        if pad:
+            gray = cv2.copyMakeBorder(gray, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
         corners, ids, _rejected = self._detector.detectMarkers(gray)
         if ids is None:
             return []
+        shift = np.array([int(offset_px[0]) - pad, int(offset_px[1]) - pad], dtype=np.float64)
         found = []
         for c, i in zip(corners, ids.ravel(), strict=True):
             tag_id = int(i)
@@ -154,6 +169,8 @@ class TagDetector:
                     bias = CORNER_BIAS_PX["subpix"]  # kept the SUBPIX corners
             if bias:
                 c = grow_corners(c, bias)
+            if shift.any():
+                c = c + shift
             found.append((tag_id, c))
         ms = (time.perf_counter() - t0) * 1e3
         out = [TagDetection(tag_id=i, corners_px=c, detect_ms=ms) for i, c in found]

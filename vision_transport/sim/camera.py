@@ -6,6 +6,14 @@ The camera pose comes from the follower's placed base pose and pan joint in the
 matrix from the analytic K (:class:`~vision_transport.perception.camera_model.CameraModel`),
 so a world point lands where ``camera_model.project`` puts it.
 
+Windows: :meth:`PanCamera.render_window` renders only a sub-image ``(x0, y0, w, h)`` of the
+same exposure through the off-axis projection of
+:func:`~vision_transport.perception.camera_model.gl_window_projection` (same view matrix,
+same lighting); it equals the crop of the full frame (measured: 0 of 2.9e6 pixels differ at
+320x240, 2 of 8.9e6 at 640x480, single pixels on a triangle edge). Pixel noise is drawn
+for the rendered pixels only (:func:`add_pixel_noise`, float32; :func:`legacy_pixel_noise`
+is the historical float64 path, still the default of :meth:`PanCamera.render`).
+
 Lighting: shadows off and a light from above and behind the camera, with strong ambient
 and diffuse terms and no specular highlight, so a tag facing the camera is evenly lit
 and contrasty from any follower position.
@@ -21,6 +29,7 @@ from vision_transport.config import CameraConfig
 from vision_transport.errors import VisionTransportError
 from vision_transport.perception.camera_model import (
     CameraModel,
+    check_window,
     gl_view_matrix,
     invert_pose,
     pan_camera_in_world,
@@ -73,20 +82,19 @@ class PanCamera:
         """Current extrinsics camera <- world (R_cw, t_cw), for ``camera_model.project``."""
         return invert_pose(*self.pose_world())
 
-    def render_rgb(self) -> tuple[np.ndarray, float]:
-        """Render without noise.
+    def _get_image(self, w: int, h: int, projection: list[float]) -> tuple[np.ndarray, float]:
+        """getCameraImage of w x h px with ``projection`` from the current camera pose.
 
         Returns:
-            (rgb uint8 (H, W, 3) with row 0 at the top, render wall time in ms).
+            (rgb uint8 (h, w, 3) with row 0 at the top, render wall time in ms).
         """
         cid = self.world._require_open()
-        w, h = self.model.width_px, self.model.height_px
         R_wc, t_wc = self.pose_world()
         view = gl_view_matrix(R_wc, t_wc)
         # light from above/behind the camera: a tag that faces the camera faces the light
         light_dir = (-R_wc[:, 2] + np.array([0.0, 0.0, 1.0])).tolist()
         t0 = time.perf_counter()
-        out = p.getCameraImage(w, h, viewMatrix=view, projectionMatrix=self._projection,
+        out = p.getCameraImage(w, h, viewMatrix=view, projectionMatrix=projection,
                                renderer=p.ER_TINY_RENDERER, flags=p.ER_NO_SEGMENTATION_MASK,
                                shadow=0, lightDirection=light_dir,
                                lightAmbientCoeff=LIGHT_AMBIENT,
@@ -97,23 +105,127 @@ class PanCamera:
         render_ms = (time.perf_counter() - t0) * 1e3
         return rgb, render_ms
 
-    def render(self, t_s: float = 0.0, rng: np.random.Generator | None = None) -> Frame:
-        """Render one frame; the frame counter advances by one.
+    def render_rgb(self) -> tuple[np.ndarray, float]:
+        """Render the full frame without noise.
+
+        Returns:
+            (rgb uint8 (H, W, 3) with row 0 at the top, render wall time in ms).
+        """
+        return self._get_image(self.model.width_px, self.model.height_px, self._projection)
+
+    def render_window(self, window) -> tuple[np.ndarray, float]:
+        """Render only ``window = (x0, y0, w, h)`` of the full frame, without noise.
+
+        Same camera pose, lighting and K as :meth:`render_rgb`; the projection is the
+        off-axis frustum of the window
+        (:func:`~vision_transport.perception.camera_model.gl_window_projection`), so the
+        result equals ``render_rgb()[0][y0:y0 + h, x0:x0 + w]`` (measured in
+        ``tests/sim/test_window_render.py``).
+
+        Args:
+            window: (x0, y0, w, h), integer full-frame pixels, inside the image.
+
+        Returns:
+            (rgb uint8 (h, w, 3) with row 0 at the top, render wall time in ms).
+
+        Raises:
+            VisionTransportError: the window is not 4 integers or leaves the image.
+        """
+        x0, y0, w, h = check_window(window, self.model.width_px, self.model.height_px)
+        return self._get_image(w, h, self.model.window_projection_matrix((x0, y0, w, h)))
+
+    def render(self, t_s: float = 0.0, rng: np.random.Generator | None = None, *,
+               window=None, noise: str = "legacy", same_exposure: bool = False) -> Frame:
+        """Render one frame (the full frame, or a window of it).
+
+        With the defaults this is the historical path, byte for byte.
 
         Args:
             t_s: simulation time of the exposure, s.
             rng: source of Gaussian pixel noise (std ``config.pixel_noise_std``); None or a
                 zero std gives a noise-free image.
+            window: None for the full frame, or (x0, y0, w, h) in integer full-frame pixels
+                (:meth:`render_window`); ``Frame.window_px`` records it.
+            noise: ``"legacy"`` (float64 draws, :func:`legacy_pixel_noise`) or ``"fast"``
+                (float32 draws, :func:`add_pixel_noise`); either only for the pixels
+                rendered, from ``rng``.
+            same_exposure: False: a new exposure, the frame counter advances by one.
+                True: render the exposure of the previous call again (e.g. the full-frame
+                fallback after a window that missed the tag): the frame gets the previous
+                call's index and the counter does not advance.
 
         Returns:
-            A :class:`Frame` (rgb uint8 (H, W, 3), row 0 at the top).
+            A :class:`Frame` (rgb uint8 (H, W, 3) or (h, w, 3) for a window, row 0 at the
+            top).
+
+        Raises:
+            VisionTransportError: unknown ``noise``, a bad window, or ``same_exposure``
+                before any exposure.
         """
-        rgb, render_ms = self.render_rgb()
+        if noise not in NOISE_MODES:
+            raise VisionTransportError(f"unknown noise mode {noise!r}; valid: "
+                                       f"{', '.join(NOISE_MODES)}")
+        if same_exposure and self._index == 0:
+            raise VisionTransportError("same_exposure=True before the first exposure")
+        if window is None:
+            rgb, render_ms = self.render_rgb()
+            window_px = None
+        else:
+            rgb, render_ms = self.render_window(window)
+            window_px = tuple(int(v) for v in window)
         std = self.config.pixel_noise_std
+        noise_ms = 0.0
         if rng is not None and std > 0.0:
-            noisy = rgb.astype(np.float32) + rng.normal(0.0, std, rgb.shape).astype(np.float32)
-            rgb = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
-        frame = Frame(t_s=float(t_s), follower=self.number, index=self._index, rgb=rgb,
-                      pan_rad=self.world.pan(self.name), render_ms=render_ms)
-        self._index += 1
+            t0 = time.perf_counter()
+            rgb = NOISE_MODES[noise](rgb, std, rng)
+            noise_ms = (time.perf_counter() - t0) * 1e3
+        index = self._index - 1 if same_exposure else self._index
+        frame = Frame(t_s=float(t_s), follower=self.number, index=index, rgb=rgb,
+                      pan_rad=self.world.pan(self.name), render_ms=render_ms,
+                      window_px=window_px, noise_ms=noise_ms)
+        if not same_exposure:
+            self._index += 1
         return frame
+
+
+def legacy_pixel_noise(rgb: np.ndarray, std: float, rng: np.random.Generator) -> np.ndarray:
+    """The historical pixel noise: float64 normals of std ``std`` per channel, rounded.
+
+    Args:
+        rgb: uint8 image, any shape.
+        std: noise std, grey levels (0-255 scale).
+        rng: noise source; draws ``rgb.size`` float64 normals.
+
+    Returns:
+        A new uint8 array of ``rgb``'s shape.
+    """
+    noisy = rgb.astype(np.float32) + rng.normal(0.0, std, rgb.shape).astype(np.float32)
+    return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+
+
+def add_pixel_noise(rgb: np.ndarray, std: float, rng: np.random.Generator) -> np.ndarray:
+    """Gaussian pixel noise drawn in float32 for the given pixels only.
+
+    Each channel value gets ``std * N(0, 1)`` (``rng.standard_normal(..., float32)``,
+    one draw per value in C order), is rounded to the nearest integer and clipped to
+    [0, 255]. Same ``rng`` state, same bytes; the stream differs from
+    :func:`legacy_pixel_noise`.
+
+    Args:
+        rgb: uint8 image (a window or a full frame), any shape.
+        std: noise std, grey levels (0-255 scale), >= 0.
+        rng: noise source; draws ``rgb.size`` float32 normals.
+
+    Returns:
+        A new uint8 array of ``rgb``'s shape.
+    """
+    buf = rng.standard_normal(rgb.shape, dtype=np.float32)
+    buf *= np.float32(std)
+    buf += rgb
+    np.rint(buf, out=buf)
+    np.clip(buf, 0.0, 255.0, out=buf)
+    return buf.astype(np.uint8)
+
+
+#: pixel-noise functions by the name :meth:`PanCamera.render` takes.
+NOISE_MODES = {"legacy": legacy_pixel_noise, "fast": add_pixel_noise}

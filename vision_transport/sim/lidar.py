@@ -6,7 +6,9 @@ the beams cover [-pi, pi)), in the plane ``z = LidarConfig.height_m``. Rays star
 robot's own body is never the first hit) and end at ``range_m`` from the centre; ranges
 are measured from the centre. A beam that hits nothing is ``inf``. If a ray still hits
 ``exclude_body`` (a part of the robot sticking out past ``start_radius_m``), that beam is
-cast again from just past the hit, in a second batch (only then).
+cast again from just past the hit, in a second batch (only then). :func:`scan_all` casts
+the rays of all robots' lidars in one batch (and their recasts in a second one), with the
+same results as one :meth:`Lidar.scan` per robot.
 
 Cylinders: Bullet ray-tests GEOM_CYLINDER as a faceted solid (measured: range errors up
 to 3.5 mm on a 0.5 m radius cylinder, growing with incidence and resetting per facet).
@@ -21,6 +23,7 @@ Generator, added to every finite return.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -102,16 +105,54 @@ class Lidar:
             ok = (disc >= 0.0) & (np.abs(exact - ranges[k]) < _CYLINDER_SNAP_M)
             ranges[k[ok]] = exact[ok]
 
-    def _cast(self, starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """rayTestBatch in chunks of MAX_BATCH; returns (hit body ids (N,), fractions (N,))."""
+    def _cast(self, starts: np.ndarray, ends: np.ndarray, num_threads: int = 1
+              ) -> tuple[np.ndarray, np.ndarray]:
+        """rayTestBatch in chunks of MAX_BATCH; returns (hit body ids (N,), fractions (N,)).
+
+        ``num_threads`` is rayTestBatch's ``numThreads`` (1, its default: single core; 0:
+        Bullet decides); each ray's result is the same either way.
+        """
         ids = np.empty(starts.shape[0], dtype=np.int64)
         fr = np.empty(starts.shape[0], dtype=float)
+        extra = {} if num_threads == 1 else {"numThreads": int(num_threads)}
         for k0 in range(0, starts.shape[0], MAX_BATCH):
             k1 = min(k0 + MAX_BATCH, starts.shape[0])
-            res = p.rayTestBatch(starts[k0:k1], ends[k0:k1], physicsClientId=self.client)
+            res = p.rayTestBatch(starts[k0:k1], ends[k0:k1], physicsClientId=self.client,
+                                 **extra)
             ids[k0:k1] = [r[0] for r in res]
             fr[k0:k1] = [r[2] for r in res]
         return ids, fr
+
+    def _rays(self, pose_xy_theta) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                            np.ndarray]:
+        """Rays of a scan from ``(x, y, theta)``: (origin (2,), d_world (N, 2), z (N, 1),
+        starts (N, 3), ends (N, 3))."""
+        x, y, th = (float(v) for v in pose_xy_theta)
+        cfg = self.config
+        c, s = math.cos(th), math.sin(th)
+        d_world = self._dirs @ np.array([[c, s], [-s, c]])  # rotate body dirs by theta
+        n = d_world.shape[0]
+        z = np.full((n, 1), cfg.height_m)
+        origin = np.array([x, y])
+        r0 = self.start_radius_m
+        starts = np.hstack((origin + r0 * d_world, z))
+        ends = np.hstack((origin + cfg.range_m * d_world, z))
+        return origin, d_world, z, starts, ends
+
+    def _finish(self, origin: np.ndarray, d_world: np.ndarray, ids: np.ndarray,
+                ranges: np.ndarray, t_s: float) -> LaserScan:
+        """Cylinder correction, noise (drawn from ``self.rng``) and the record."""
+        cfg = self.config
+        self._snap_cylinders(origin, d_world, ids, ranges)
+        if self.rng is not None and cfg.noise_std_m > 0.0:
+            finite = np.isfinite(ranges)
+            ranges[finite] += self.rng.normal(0.0, cfg.noise_std_m, int(finite.sum()))
+            ranges[finite] = np.maximum(ranges[finite], 0.0)
+        return LaserScan(t_s=float(t_s), angle_min=self.angle_min,
+                         angle_max=float(self._angles[-1]),
+                         angle_increment=self.angle_increment,
+                         range_min=self.start_radius_m,
+                         range_max=float(cfg.range_m), ranges=ranges)
 
     def scan(self, pose_xy_theta, t_s: float = 0.0, exclude_body: int | None = None
              ) -> LaserScan:
@@ -126,16 +167,9 @@ class Lidar:
         Returns:
             :class:`LaserScan` with ``ranges`` shape (beams,), m, ``inf`` for no return.
         """
-        x, y, th = (float(v) for v in pose_xy_theta)
         cfg = self.config
-        c, s = math.cos(th), math.sin(th)
-        d_world = self._dirs @ np.array([[c, s], [-s, c]])  # rotate body dirs by theta
-        n = d_world.shape[0]
-        z = np.full((n, 1), cfg.height_m)
-        origin = np.array([x, y])
+        origin, d_world, z, starts, ends = self._rays(pose_xy_theta)
         r0 = self.start_radius_m
-        starts = np.hstack((origin + r0 * d_world, z))
-        ends = np.hstack((origin + cfg.range_m * d_world, z))
         ids, fr = self._cast(starts, ends)
         ranges = np.where(ids >= 0, r0 + fr * (cfg.range_m - r0), np.inf)
         if exclude_body is not None:
@@ -150,12 +184,88 @@ class Lidar:
                 ranges[own[ids2 == exclude_body]] = np.inf
                 ids = ids.copy()
                 ids[own] = ids2
-        self._snap_cylinders(origin, d_world, ids, ranges)
-        if self.rng is not None and cfg.noise_std_m > 0.0:
-            finite = np.isfinite(ranges)
-            ranges[finite] += self.rng.normal(0.0, cfg.noise_std_m, int(finite.sum()))
-            ranges[finite] = np.maximum(ranges[finite], 0.0)
-        return LaserScan(t_s=float(t_s), angle_min=self.angle_min,
-                         angle_max=float(self._angles[-1]),
-                         angle_increment=self.angle_increment, range_min=r0,
-                         range_max=float(cfg.range_m), ranges=ranges)
+        return self._finish(origin, d_world, ids, ranges, t_s)
+
+
+def scan_all(lidars: Sequence[Lidar], poses, t_s: float = 0.0,
+             exclude_bodies: Sequence[int | None] | None = None,
+             num_threads: int = 1) -> list[LaserScan]:
+    """The scans of several robots' lidars with one ``rayTestBatch`` per pass.
+
+    Equal to ``[lid.scan(pose, t_s, exclude_body=b) for lid, pose, b in ...]``, array for
+    array: the rays are the same, each ray's result does not depend on the other rays of
+    its batch, the own-body recasts of all robots go in one second batch (only if there
+    are any), and the cylinder correction and the noise follow per robot, in robot order,
+    from each lidar's own Generator (so a Generator shared by lidars also gives the same
+    draws). Batches longer than :data:`MAX_BATCH` are split.
+
+    Args:
+        lidars: one :class:`Lidar` per robot, all in the same physics client.
+        poses: robot poses (x, y, theta) in G, shape (R, 3) or a sequence of triples.
+        t_s: scan time, s.
+        exclude_bodies: per robot, the pybullet id of its own body or None; None: no
+            exclusions.
+        num_threads: rayTestBatch's ``numThreads``: 1 (default) single core, 0 lets
+            Bullet use every core (measured: same results, 1.8x faster ray casts on 2
+            cores).
+
+    Returns:
+        One :class:`LaserScan` per lidar, in order.
+
+    Raises:
+        VisionTransportError: lengths differ or the lidars are in different clients.
+    """
+    lidars = list(lidars)
+    poses = list(poses)
+    bodies = [None] * len(lidars) if exclude_bodies is None else list(exclude_bodies)
+    if not (len(poses) == len(bodies) == len(lidars)):
+        raise VisionTransportError(f"scan_all: {len(lidars)} lidars, {len(poses)} poses, "
+                                   f"{len(bodies)} exclude bodies")
+    if not lidars:
+        return []
+    if len({lid.client for lid in lidars}) != 1:
+        raise VisionTransportError("scan_all: the lidars are in different physics clients")
+    rays = [lid._rays(pose) for lid, pose in zip(lidars, poses, strict=True)]
+    sizes = [r[3].shape[0] for r in rays]
+    bounds = np.concatenate(([0], np.cumsum(sizes)))
+    ids_all, fr_all = lidars[0]._cast(np.vstack([r[3] for r in rays]),
+                                      np.vstack([r[4] for r in rays]), num_threads)
+    ids = [ids_all[bounds[k]:bounds[k + 1]] for k in range(len(lidars))]
+    ranges = []
+    for k, lid in enumerate(lidars):
+        fr = fr_all[bounds[k]:bounds[k + 1]]
+        r0, rng_m = lid.start_radius_m, lid.config.range_m
+        ranges.append(np.where(ids[k] >= 0, r0 + fr * (rng_m - r0), np.inf))
+    _recast_own(lidars, rays, bodies, ids, ranges, num_threads)
+    return [lid._finish(r[0], r[1], ids[k], ranges[k], t_s)
+            for k, (lid, r) in enumerate(zip(lidars, rays, strict=True))]
+
+
+def _recast_own(lidars: list[Lidar], rays: list[tuple], bodies: list[int | None],
+                ids: list[np.ndarray], ranges: list[np.ndarray], num_threads: int = 1) -> None:
+    """The own-body recasts of :meth:`Lidar.scan` for all robots in one batch (in place)."""
+    own = []
+    for k, body in enumerate(bodies):
+        own.append(np.flatnonzero(ids[k] == body) if body is not None
+                   else np.empty(0, dtype=np.int64))
+    if not any(o.size for o in own):
+        return
+    r_own, st, en = [], [], []
+    for k, o in enumerate(own):
+        origin, d_world, z, _starts, ends = rays[k]
+        r = ranges[k][o] + _RECAST_EPS_M
+        r_own.append(r)
+        st.append(np.hstack((origin + r[:, None] * d_world[o], z[o])))
+        en.append(ends[o])
+    ids2_all, fr2_all = lidars[0]._cast(np.vstack(st), np.vstack(en), num_threads)
+    pos = 0
+    for k, o in enumerate(own):
+        if not o.size:
+            continue
+        ids2, fr2 = ids2_all[pos:pos + o.size], fr2_all[pos:pos + o.size]
+        pos += o.size
+        rng_m = lidars[k].config.range_m
+        ranges[k][o] = np.where(ids2 >= 0, r_own[k] + fr2 * (rng_m - r_own[k]), np.inf)
+        ranges[k][o[ids2 == bodies[k]]] = np.inf
+        ids[k] = ids[k].copy()
+        ids[k][o] = ids2

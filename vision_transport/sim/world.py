@@ -223,11 +223,6 @@ class World:
         """``("leader", "f1", "f2", ...)``."""
         return tuple(self._robots)
 
-    @property
-    def follower_names(self) -> tuple[str, ...]:
-        """``("f1", "f2", ...)``."""
-        return tuple(n for n in self._robots if n != "leader")
-
     def body_id(self, name: str) -> int:
         """Pybullet body id of robot ``name`` ("leader", "f1", ...)."""
         self._require_open()
@@ -236,11 +231,6 @@ class World:
         except KeyError:
             raise VisionTransportError(
                 f"no robot {name!r} (robots: {', '.join(self._robots)})") from None
-
-    @property
-    def robot_body_ids(self) -> dict[str, int]:
-        """Robot name -> body id."""
-        return dict(self._robots)
 
     @property
     def obstacle_body_ids(self) -> tuple[int, ...]:

@@ -17,6 +17,7 @@ from typing import Any
 
 from vision_transport.config import load_scenario
 from vision_transport.eval.rundir import atomic_write_text, json_safe
+from vision_transport.studies.run import run_scenario
 
 SWEEP_COLUMNS = ("delta_c_rad", "k_c", "tag_loss_rate", "worst_follower_tag_loss_rate",
                  "longest_tag_loss_s", "goal_reached", "time_to_goal_s", "violations",
@@ -45,8 +46,6 @@ class SweepPoint:
 
 def _run_one(args: tuple[str, list[str], float, float, str]) -> SweepPoint:
     """Worker: run the scenario with one gain pair (module-level so it pickles)."""
-    from vision_transport.sim.runner import run_scenario
-
     spec, overrides, delta_c, k_c, run_dir = args
     sc = load_scenario(spec, [*overrides, f"camera.delta_c_rad={delta_c!r}",
                               f"camera.k_c={k_c!r}"])

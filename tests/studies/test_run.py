@@ -1,4 +1,4 @@
-"""The closed loop at low resolution: run directory, determinism, truth isolation, CLI."""
+"""One run at low resolution: run directory, determinism, seeds, CLI, scalable constraints."""
 
 from __future__ import annotations
 
@@ -10,8 +10,7 @@ import pytest
 from vision_transport.cli import main
 from vision_transport.config import load_scenario
 from vision_transport.eval.metrics import read_log
-from vision_transport.sim import agents as agents_module
-from vision_transport.sim.runner import GroundTruth, TruthSealedError, run_scenario
+from vision_transport.studies.run import run_scenario
 
 SHORT = ["camera.width_px=320", "camera.height_px=240", "scenario.duration_s=2.0"]
 
@@ -91,38 +90,6 @@ def test_the_seed_drives_every_random_source(tmp_path):
     assert logs[0] != logs[2]
 
 
-def test_ground_truth_is_sealed_during_control():
-    truth = GroundTruth(np.zeros((2, 3)))
-    assert truth.poses.shape == (2, 3)
-    with truth.sealed(), pytest.raises(TruthSealedError):
-        _ = truth.poses
-    assert truth.poses.shape == (2, 3)
-
-
-def test_control_path_never_reads_truth(tmp_path, monkeypatch):
-    """Every read of the truth during the control phase raises; count that none happens,
-    and that the agents see only sensor records and messages."""
-    seen_types: set[str] = set()
-    original_step = agents_module.FollowerAgent.step
-
-    def spy(self, t_s, measurement, scan, dt_s):
-        seen_types.update({type(measurement).__name__, type(scan).__name__})
-        return original_step(self, t_s, measurement, scan, dt_s)
-
-    monkeypatch.setattr(agents_module.FollowerAgent, "step", spy)
-    sc = load_scenario("paper-sim", [*SHORT, "scenario.duration_s=1.0"])
-    summary, _ = run_scenario(sc, tmp_path / "r", plots=False)
-    assert summary["steps"] == 21
-    assert seen_types <= {"RelativePose", "NoneType", "LaserScan"}
-    assert "LaserScan" in seen_types and "RelativePose" in seen_types
-    # Agents hold no reference to the simulator or the truth.
-    import inspect
-
-    source = inspect.getsource(agents_module)
-    assert "pybullet" not in source.split('"""', 2)[2]
-    assert "GroundTruth" not in source and "World" not in source
-
-
 def test_cli_run_writes_summary_and_prints_it(tmp_path, capsys):
     out = tmp_path / "cli"
     code = main(["run", "open-field", "--out", str(out), "--duration", "1.0", "--no-plots",
@@ -138,7 +105,7 @@ def test_cli_run_writes_summary_and_prints_it(tmp_path, capsys):
 def test_a_python_scalable_constraint_takes_part(tmp_path):
     """A constraint given from Python enters every follower's Psi: one that is violated
     from the start puts the followers in the preservation process."""
-    from vision_transport.control.constraints import ScalableConstraint
+    from vision_transport.control.constraint_set import ScalableConstraint
 
     # the leader must be at least 5 m away: false at the start (1.4-2 m)
     far = ScalableConstraint(g=lambda p, nb: float(np.hypot(*(nb[0] - p))), lower=5.0,

@@ -1,25 +1,15 @@
-"""The robots' on-board software: what runs on the leader and on each follower.
+"""Follower i's on-board software: Algorithms 2 and 3 and the camera law.
 
-An agent sees only its own sensor records (:class:`~vision_transport.records.LaserScan`,
-:class:`~vision_transport.records.Frame`), the messages it received and its own
-odometry and pan encoder. It never holds a reference to the simulator or to ground
-truth; :mod:`vision_transport.sim.runner` hands it records and applies its commands.
-No pybullet here.
-
-Leader (Algorithm 1): scan -> robot points removed with the followers' shared positions
--> :func:`~vision_transport.control.leader.leader_step` -> (v_l, omega_l); it appends a
-sample to T_l(t) when its velocities change and broadcasts the buffer.
-
-Follower (Algorithms 2 and 3): frame -> AprilTag -> IPPE PnP -> leader estimator ->
-neighbour positions (leader from the estimate, the other followers from their shared
-positions) -> scan filter -> desired pose and reference velocities (Algorithm 2) ->
+frame -> AprilTag -> IPPE PnP -> leader estimator -> neighbour positions (leader from the
+estimate, the other followers from their shared positions) -> scan filter -> desired pose
+and reference velocities (Algorithm 2) ->
 :func:`~vision_transport.control.preservation.follower_step` -> (v_i, omega_i); the camera
-law of Algorithm 2 turns the pan motor.
+law of Algorithm 2 turns the pan motor. The agent never holds a reference to the
+simulator or to ground truth.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -28,91 +18,31 @@ import numpy as np
 
 from vision_transport.config import Scenario
 from vision_transport.control.camera_pan import pan_integrate, pan_rate
-from vision_transport.control.constraints import (
-    ScalableConstraint,
-    expression_constraint,
-    neighbour_robots,
-)
+from vision_transport.control.constraint_set import ScalableConstraint
 from vision_transport.control.follower import (
-    FollowerReference,
     LeaderTrajectory,
-    append_sample,
-    empty_trajectory,
     follower_reference,
     leader_pose_at,
-    velocities_changed,
 )
-from vision_transport.control.geometry import (
-    compose,
-    inverse,
-    inverse_transform_points,
-    unicycle_integrate,
-)
-from vision_transport.control.leader import (
-    LeaderCommand,
-    LeaderParams,
-    check_leader_params,
-    leader_step,
-)
-from vision_transport.control.payload import PayloadGeometry, payload_geometry
+from vision_transport.control.formation import desired_offset, neighbour_robots
+from vision_transport.control.geometry import compose, inverse, inverse_transform_points
 from vision_transport.control.preservation import (
     FollowerCommand,
     FollowerObservation,
     follower_step,
-    make_follower_params,
 )
-from vision_transport.control.tracking import check_tracking_bounds
+from vision_transport.onboard.leader import ROBOT_POINT_MARGIN_M
+from vision_transport.onboard.messages import PoseShare, TrajectoryMessage
+from vision_transport.onboard.params import (
+    desired_relative_leader,
+    follower_params,
+    followers_sq,
+)
 from vision_transport.perception.estimator import LeaderEstimator
 from vision_transport.perception.pose import TagMount, estimate_leader_pose
 from vision_transport.perception.scan import obstacle_points
 from vision_transport.perception.tags import TagDetector
 from vision_transport.records import Frame, LaserScan, RelativePose
-from vision_transport.sim.comms import PoseShare, TrajectoryMessage
-
-#: Extra radius around an estimated robot position inside which lidar points are taken
-#: to belong to that robot, m (covers estimate error and the body's outline).
-ROBOT_POINT_MARGIN_M = 0.15
-
-#: The leader re-broadcasts T_l at least this often even when its velocities do not
-#: change, so a dropped message heals, s.
-KEEPALIVE_S = 1.0
-
-
-def formation_geometry(sc: Scenario) -> PayloadGeometry:
-    """Eq. (1)-(2) for the scenario's cable geometry."""
-    f = sc.formation
-    return payload_geometry(f.cable_length_m, f.attach_height_m, f.payload_height_m,
-                            f.h_min_m, f.suspension_radius_m, f.formation_radius_m)
-
-
-def scenario_warnings(sc: Scenario) -> list[str]:
-    """Parameter conditions of the paper that the scenario breaks (empty if none).
-
-    Section III-A's v~/w~ < d_o < d_t - 2 v~/w~ < d_r - 2 v~/w~ for the leader, and
-    Section IV-A's velocity bounds of the normal tracking law. Reported, not enforced: a
-    user may study what happens when they fail.
-    """
-    ld, lim, tr = sc.leader, sc.limits, sc.tracking
-    out = check_leader_params(ld.v_tilde_mps, ld.omega_tilde_radps, ld.d_o_m, ld.d_t_m,
-                              sc.lidar.range_m, lim.v_bar_mps, lim.omega_bar_radps)
-    q_max = max(abs(f.q_m) for f in sc.followers)
-    out += check_tracking_bounds(ld.v_tilde_mps, ld.omega_tilde_radps, q_max, tr.c1, tr.c2,
-                                 tr.c3, lim.v_bar_mps, lim.omega_bar_radps)
-    geom = formation_geometry(sc)
-    if not geom.feasible:
-        out.append(f"payload geometry infeasible (R_f outside [R_min, l + R_s]): {geom}")
-    return out
-
-
-def followers_sq(sc: Scenario) -> np.ndarray:
-    """Desired curvilinear displacements (s_k, q_k) of the followers, shape (n_f, 2), m."""
-    return np.array([[f.s_m, f.q_m] for f in sc.followers], dtype=float).reshape(-1, 2)
-
-
-def desired_relative_leader(s_m: float, q_m: float) -> np.ndarray:
-    """The leader's pose in follower i's body frame in the desired formation on a straight
-    path, (3,): (s, -q, 0). The followers start in formation, so this is their prior."""
-    return np.array([s_m, -q_m, 0.0])
 
 
 def _quad_area_px(corners: np.ndarray) -> float:
@@ -121,89 +51,18 @@ def _quad_area_px(corners: np.ndarray) -> float:
     return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
 
 
-class LeaderAgent:
-    """The leader's on-board software (Algorithm 1 and the T_l broadcast).
-
-    Args:
-        sc: the scenario.
-
-    Attributes:
-        odom: the leader's own dead-reckoned pose in G, (3,); G is defined by the leader's
-            start, so it starts at the origin.
-        trajectory: T_l(t), the last ``leader.buffer_length`` samples.
-    """
-
-    def __init__(self, sc: Scenario) -> None:
-        ld = sc.leader
-        self.params = LeaderParams(
-            v_tilde=ld.v_tilde_mps, omega_tilde=ld.omega_tilde_radps, d_o=ld.d_o_m,
-            d_t=ld.d_t_m, predict_s=ld.predict_s, goal_deadband_rad=ld.goal_deadband_rad,
-            goal_tolerance_m=sc.goal.tolerance_m)
-        self.goal = np.array([sc.goal.x_m, sc.goal.y_m])
-        self.odom = np.zeros(3)
-        self.trajectory: LeaderTrajectory = empty_trajectory(ld.buffer_length)
-        self._radii = np.array([f.body_radius_m for f in sc.followers])
-        # Follower k's formation slot in the leader frame on a straight path, (n_f, 2).
-        self._slots = np.array([[-f.s_m, f.q_m] for f in sc.followers]).reshape(-1, 2)
-        self._shared: dict[int, PoseShare] = {}
-        self._last_sent_s = -math.inf
-        self.last_command: LeaderCommand | None = None
-        self.step_us = 0.0
-
-    def receive(self, messages: list) -> None:
-        """Take the followers' shared positions (in G)."""
-        for msg in messages:
-            if isinstance(msg, PoseShare):
-                self._shared[msg.sender] = msg
-
-    def step(self, t_s: float, scan: LaserScan) -> tuple[LeaderCommand, TrajectoryMessage | None]:
-        """One control step at ``t_s``: returns the command and the broadcast (or None)."""
-        t0 = time.perf_counter_ns()
-        robots_body = np.empty((len(self._slots), 2))
-        for k, slot in enumerate(self._slots):
-            share = self._shared.get(k + 1)
-            if share is None:
-                # Not heard from yet: it stands at its formation slot (the start).
-                robots_body[k] = slot
-            else:
-                robots_body[k] = inverse_transform_points(
-                    self.odom, np.array([[share.x_m, share.y_m]]))[0]
-        points = obstacle_points(scan, robots_body, self._radii, ROBOT_POINT_MARGIN_M)
-        cmd = leader_step(points, self.odom, self.goal, self.params)
-        self.step_us = (time.perf_counter_ns() - t0) / 1e3
-        message = None
-        changed = velocities_changed(self.trajectory, cmd.v_mps, cmd.omega_radps)
-        if changed:
-            self.trajectory = append_sample(self.trajectory, t_s, self.odom, cmd.v_mps,
-                                            cmd.omega_radps)
-        if changed or t_s - self._last_sent_s >= KEEPALIVE_S - 1e-9:
-            message = TrajectoryMessage(self.trajectory)
-            self._last_sent_s = t_s
-        self.last_command = cmd
-        return cmd, message
-
-    def integrate(self, dt_s: float) -> None:
-        """Dead-reckon the commanded velocities over ``dt_s`` (exact unicycle, eq. 1)."""
-        cmd = self.last_command
-        if cmd is not None:
-            self.odom = np.array(unicycle_integrate(*self.odom, cmd.v_mps, cmd.omega_radps,
-                                                    dt_s))
-
-
 @dataclass(frozen=True)
 class FollowerOutput:
     """What a follower did in one step (for logs and the camera law).
 
     Attributes:
         command: Algorithm 3's output.
-        reference: Algorithm 2's output, or None before the first leader broadcast.
         pan_rate_radps: omega_i^c of the camera law.
         delta_rad: the bearing the camera law used (measured, else predicted), or None.
         step_us: wall time of Algorithms 2 and 3, microseconds.
     """
 
     command: FollowerCommand | None
-    reference: FollowerReference | None
     pan_rate_radps: float
     delta_rad: float | None
     step_us: float
@@ -243,22 +102,9 @@ class FollowerAgent:
         self._neighbours = neighbour_robots(len(sc.followers), number)
         self._radii = np.array([sc.leader.body_radius_m]
                                + [f.body_radius_m for f in sc.followers])
-        geom = formation_geometry(sc)
-        pv, lim, tr = sc.preservation, sc.limits, sc.tracking
-        expressions = tuple(expression_constraint(c.expr, c.lower, c.upper, c.gamma, c.name)
-                            for c in sc.constraints)
-        self.params = make_follower_params(
-            followers_sq=followers_sq(sc), index=number, v_bar=lim.v_bar_mps,
-            omega_bar=lim.omega_bar_radps, c1=tr.c1, c2=tr.c2, c3=tr.c3, k_v=pv.k_v,
-            k_omega=pv.k_omega, beta_t=pv.beta_t, r_minus=geom.r_minus,
-            r_plus=geom.r_plus, rho_c=sc.formation.rho_c_m, c_max=sc.formation.c_max_m,
-            d_o=pv.d_o_m, d_l=pv.d_l_m, gamma_scale=pv.gamma_scale_m,
-            gamma_robot=pv.gamma_robot_m, gamma_obstacle=pv.gamma_obstacle_m,
-            gamma_link=pv.gamma_link_m, expressions=expressions,
-            python=tuple(python_constraints), heading_mode=pv.heading_mode)
+        self.params = follower_params(sc, number, python_constraints)
         self.v = 0.0
         self.omega = 0.0
-        self.last_measurement: RelativePose | None = None
         # This follower's pose in G from the last step (leader broadcast and m_l), (3,).
         self._self_G: np.ndarray | None = None
 
@@ -314,14 +160,12 @@ class FollowerAgent:
             dt_s: control period, s (for the pan motor).
         """
         v_l, w_l = self._leader_velocities()
-        if measurement is not None:
-            self.last_measurement = measurement
         # The velocities held over the coming interval are not known yet; the estimator
         # is propagated with those of the last one and re-armed below.
         self.estimator.update(measurement, t_s, v_l, w_l, self.v, self.omega)
         m_l = self.estimator.pose()
         t0 = time.perf_counter_ns()
-        command = reference = None
+        command = None
         self._self_G = None
         if m_l is not None and self.trajectory is not None and self.trajectory.size:
             leader_G = leader_pose_at(self.trajectory, t_s)
@@ -337,7 +181,7 @@ class FollowerAgent:
                                                                           share.y_m]]))[0]
                 else:
                     # Not heard from yet: assume it holds its formation slot.
-                    nb[k] = self._desired_neighbour(r)
+                    nb[k] = desired_offset(self._sq, self.number, r)
             # Robots not heard from yet are filtered at their formation slot too.
             points = obstacle_points(scan, nb, self._radii[self._neighbours],
                                      ROBOT_POINT_MARGIN_M)
@@ -359,7 +203,7 @@ class FollowerAgent:
         rate = 0.0 if delta is None else pan_rate(delta, self.camera.delta_c_rad,
                                                   self.camera.k_c,
                                                   self.camera.pan_rate_max_radps)
-        return FollowerOutput(command, reference, rate, delta, step_us)
+        return FollowerOutput(command, rate, delta, step_us)
 
     def share(self, t_s: float) -> PoseShare | None:
         """This follower's position in G as :meth:`step` found it at ``t_s``, for the
@@ -371,9 +215,3 @@ class FollowerAgent:
     def integrate(self, pan_rate_radps: float, dt_s: float) -> None:
         """Turn the pan motor over ``dt_s`` (rate- and angle-limited)."""
         self.pan_rad = pan_integrate(self.pan_rad, pan_rate_radps, dt_s, self.camera.pan_max_rad)
-
-    def _desired_neighbour(self, r: int) -> np.ndarray:
-        """Robot r's desired position in this follower's frame on a straight path, (2,)."""
-        own = np.array([-self.s_m, self.q_m])
-        other = np.zeros(2) if r == 0 else np.array([-self._sq[r - 1, 0], self._sq[r - 1, 1]])
-        return other - own

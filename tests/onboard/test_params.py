@@ -1,0 +1,57 @@
+"""onboard.params: the one Scenario -> control-parameter adapter."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vision_transport.config import load_scenario
+from vision_transport.control.formation import desired_distances
+from vision_transport.onboard.params import (
+    follower_params,
+    followers_sq,
+    formation_geometry,
+    initial_pan,
+    leader_params,
+    scenario_warnings,
+)
+
+
+@pytest.fixture(scope="module")
+def paper_sim():
+    return load_scenario("paper-sim")
+
+
+def test_follower_params_carry_every_scenario_group(paper_sim):
+    sc = paper_sim
+    p = follower_params(sc, 3)
+    assert (p.v_bar, p.omega_bar) == (sc.limits.v_bar_mps, sc.limits.omega_bar_radps)
+    assert (p.c1, p.c2, p.c3) == (sc.tracking.c1, sc.tracking.c2, sc.tracking.c3)
+    assert (p.k_v, p.k_omega, p.beta_t) == (sc.preservation.k_v, sc.preservation.k_omega,
+                                           sc.preservation.beta_t)
+    cs = p.constraints
+    geom = formation_geometry(sc)
+    # (2a) bounds are r-/r+ times the desired distances of follower 3 (leader first)
+    dd = desired_distances(followers_sq(sc), 3)
+    np.testing.assert_allclose(dd, [2.0, math.hypot(1, 1), math.hypot(1, 1)])
+    np.testing.assert_allclose(cs.desired_dist, dd)
+    assert (cs.r_minus, cs.r_plus) == (geom.r_minus, geom.r_plus)
+    assert (cs.rho_c, cs.c_max) == (sc.formation.rho_c_m, sc.formation.c_max_m)
+    assert cs.d_o == sc.preservation.d_o_m and cs.d_l == sc.preservation.d_l_m
+    assert len(cs.groups) == len(sc.constraints)  # the paper's two scalable constraints
+
+
+def test_leader_params_and_setup_knowledge(paper_sim):
+    lp = leader_params(paper_sim)
+    assert lp.d_o == paper_sim.leader.d_o_m and lp.goal_tolerance_m == paper_sim.goal.tolerance_m
+    # follower 1 at (s, q) = (1, -1): the leader is ahead and to its left
+    assert 0.0 < initial_pan(paper_sim, 1) < math.pi / 2
+    assert initial_pan(paper_sim, 3) == 0.0
+    assert scenario_warnings(paper_sim) == []
+
+
+def test_warnings_name_the_broken_condition():
+    sc = load_scenario("paper-sim", ["leader.d_o_m=0.5"])
+    assert any("d_o" in w for w in scenario_warnings(sc))

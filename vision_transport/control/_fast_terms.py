@@ -1,0 +1,298 @@
+"""The fast evaluation of a :class:`~.constraint_set.ConstraintSet` (the follower step's).
+
+Internal to :mod:`.constraint_set`, which selects it with ``method="fast"`` (the default)
+and documents what every term means; ``method="reference"`` is the same numbers composed
+plainly from the per-constraint functions there. This module holds the block form that
+the follower step runs every control period: every distance-type term (the formation
+scale bounds, robot distance, sensor range and every (expression, bound) row) as one
+(4 + R, n_nb) numpy block, expressions evaluated once per distinct AST, gradient rows built
+only for the active terms, and plain floats where numpy's per-call overhead would
+dominate. Its float operations, and their order, are what the simulation logs are made of:
+change them and the logs change.
+
+It also builds those blocks for :func:`~.constraint_set.build_constraint_set`, and holds
+the two kernels the per-constraint functions share with it (the nearest obstacle point and
+the link distance), so that both methods run the very same floats there.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from vision_transport.control.expressions import BoundExpression
+from vision_transport.control.qfunc import (
+    _FLOAT_ACTIVE,
+    _FLOAT_TERMS,
+    _psi_tau_fast,
+    _psi_tau_floats,
+)
+
+if TYPE_CHECKING:
+    from vision_transport.control.constraint_set import ConstraintSet
+    from vision_transport.control.expressions import ExpressionConstraint
+
+_ONES2 = np.ones(2)
+_ONES2.flags.writeable = False  # a constant, not state
+
+
+def nearest_obstacle(obstacles: np.ndarray):
+    """(rho, (gx, gy)): the nearest of M > 0 obstacle points (body frame) and the gradient
+    -p_o/||p_o|| of its distance with respect to p_i ((0, 0) for a point at the origin)."""
+    k = int(((obstacles * obstacles) @ _ONES2).argmin())
+    px, py = obstacles[k].tolist()
+    rho = math.hypot(px, py)
+    if rho > 0.0:
+        return rho, (-px / rho, -py / rho)
+    return rho, (0.0, 0.0)
+
+
+def link_distance_kernel(A: list, obstacles: np.ndarray):
+    """:func:`~.constraint_set.link_distance` with the link ends as a list of (x, y),
+    M > 0 points, and the gradient as a tuple."""
+    # One matmul gives, for every point, t = b.a/|a|^2 (rows 0..L-1; the point is in D_ij
+    # iff 0 < t < 1) and the signed distance cross(a, b)/|a| (rows L..2L-1), each a
+    # contiguous row over the M points. Rows with a = 0 (coincident robots) are zeroed.
+    L = len(A)
+    rows = [None] * (2 * L)
+    for r, (ax, ay) in enumerate(A):
+        na2 = ax * ax + ay * ay
+        if na2 > 0.0:
+            inv2 = 1.0 / na2
+            inv = 1.0 / math.sqrt(na2)
+            rows[r] = (ax * inv2, ay * inv2)
+            rows[L + r] = (-ay * inv, ax * inv)
+        else:
+            rows[r] = rows[L + r] = (0.0, 0.0)
+    pc = np.array(rows) @ obstacles.T
+    t = pc[:L]
+    dist = np.where(t * (1.0 - t) > 0.0, np.abs(pc[L:]), math.inf)
+    k = int(dist.argmin())
+    best = dist.item(k)
+    if best == math.inf:
+        return math.inf, (0.0, 0.0)
+    M = dist.shape[1]
+    j, m = divmod(k, M)
+    ax, ay = A[j]
+    bx, by = obstacles[m].tolist()
+    na2 = ax * ax + ay * ay
+    na = math.sqrt(na2)
+    s = pc.item(k + L * M)  # pc[L + j, m]
+    sg = 1.0 if s >= 0.0 else -1.0
+    gx = (ay - by) / na + s * ax / na2
+    gy = (bx - ax) / na + s * ay / na2
+    return best, (sg * gx, sg * gy)
+
+
+# ---------------------------------------------------------------------------------------
+# The precomputed blocks (build_constraint_set)
+
+
+@dataclass(frozen=True)
+class _ExprGroup:
+    """Expression constraints sharing one compiled expression (vectorised over bounds)."""
+
+    fn: BoundExpression = field(compare=False)
+    row_lower: tuple  # per row of this group: True for a lower bound (uses lo), else hi
+    lower: np.ndarray  # (m_l,) finite lower bounds
+    lower_gamma: np.ndarray
+    upper: np.ndarray  # (m_u,) finite upper bounds
+    upper_gamma: np.ndarray
+
+
+def expression_groups(expressions, v_bar: float, omega_bar: float):
+    """(groups, expression_rows): expression constraints grouped by their AST so that
+    equal expressions are evaluated once, and the (constraint, is_lower) rows in term
+    order."""
+    by_key: dict[str, list[ExpressionConstraint]] = {}
+    for ec in expressions:
+        by_key.setdefault(ec.expression.key, []).append(ec)
+    groups, rows = [], []
+    for ecs in by_key.values():
+        lows = [e for e in ecs if math.isfinite(e.lower)]
+        ups = [e for e in ecs if math.isfinite(e.upper)]
+        bound = ecs[0].expression.bind(v_bar, omega_bar)
+        if not bound.depends_on_dist:  # a constant: still give arrays, for the row stack
+            c_lo, c_hi = bound(None)
+            bound = BoundExpression(
+                lambda d, c_lo=c_lo, c_hi=c_hi: (np.full(d.shape, c_lo), np.full(d.shape, c_hi)),
+                False)
+        groups.append(_ExprGroup(bound, (True,) * len(lows) + (False,) * len(ups),
+                                 np.array([e.lower for e in lows]),
+                                 np.array([e.gamma for e in lows]),
+                                 np.array([e.upper for e in ups]),
+                                 np.array([e.gamma for e in ups])))
+        rows.extend([(e, True) for e in lows] + [(e, False) for e in ups])
+    return tuple(groups), tuple(rows)
+
+
+def scalable_gamma(groups, python, n_nb: int) -> np.ndarray:
+    """Widths of the scalable terms in term order."""
+    parts = []
+    for grp in groups:
+        # Term layout of a group: lower bounds x neighbours, then upper bounds x neighbours.
+        parts.append(np.repeat(grp.lower_gamma, n_nb))
+        parts.append(np.repeat(grp.upper_gamma, n_nb))
+    py_gamma = []
+    for sc in python:
+        if math.isfinite(sc.lower):
+            py_gamma.append(sc.gamma)
+        if math.isfinite(sc.upper):
+            py_gamma.append(sc.gamma)
+    if not (parts or py_gamma):
+        return np.zeros(0)
+    return np.concatenate(parts + [np.array(py_gamma, dtype=float)])
+
+
+def distance_blocks(dd, groups, r_minus, r_plus, rho_c, c_max):
+    """(blk_sign (4 + R, 1), blk_sbound (4 + R, n_nb), row_negsign2 (R, 1)) of the fast
+    evaluation: rows scale lower/upper, robot distance, sensor range, expression rows."""
+    n_nb = dd.size
+    ones = np.ones(n_nb)
+    nb_bound = np.concatenate([r_minus * dd, r_plus * dd, rho_c * ones, c_max * ones])
+    nb_sign = np.concatenate([ones, -ones, ones, -ones])
+    if groups:
+        row_sign = np.concatenate([np.concatenate([np.ones(g.lower.size),
+                                                   -np.ones(g.upper.size)]) for g in groups])
+        row_bound = np.concatenate([np.concatenate([g.lower, g.upper]) for g in groups])
+    else:
+        row_sign = row_bound = np.zeros(0)
+    blk_sign = np.concatenate([[1.0, -1.0, 1.0, -1.0], row_sign])[:, None]
+    blk_sbound = np.vstack([(nb_sign * nb_bound).reshape(4, n_nb),
+                            np.repeat((row_sign * row_bound)[:, None], n_nb, axis=1)])
+    return blk_sign, blk_sbound, -row_sign[:, None]
+
+
+# ---------------------------------------------------------------------------------------
+# Evaluation
+
+
+def evaluate_fast(cs: ConstraintSet, nb: np.ndarray, obstacles: np.ndarray):
+    """(margin, grad, dist, rho_o, rho_l) of ``evaluate_constraints(..., method="fast")``."""
+    core = _margins(cs, nb, obstacles)
+    margin, dist, V, inv2h, py_grads, g_o, g_l, rho_o, rho_l = core
+    n = cs.n_nb
+    grad = np.empty((cs.n_terms, 2))
+    Kd = cs.n_dist
+    if n:
+        unit = nb / np.maximum(dist, 1e-12)[:, None]  # grad_{p_i} dist_j = -unit_j
+        g3 = grad[:Kd].reshape(-1, n, 2)
+        np.multiply(cs.nb_negsign3, unit, out=g3[:4])
+        if V is not None:
+            # d margin/d dist by central differences; grad = -coef * unit
+            negcoef = (V[4:, 2 * n:] - V[4:, n:2 * n]) * (cs.row_negsign2 * np.array(inv2h))
+            np.multiply(negcoef[:, :, None], unit, out=g3[4:])
+    if py_grads:
+        grad[Kd:Kd + len(py_grads)] = py_grads
+    grad[-2] = g_o
+    grad[-1] = g_l
+    return margin, grad, dist, rho_o, rho_l
+
+
+def _margins(cs: ConstraintSet, nb: np.ndarray, obstacles: np.ndarray):
+    """Margins of every term, and what their gradients are made of.
+
+    Returns (margin (n,), dist (n_nb,), V, inv2h, python-term gradients, obstacle and link
+    gradients (2-tuples), rho_o, rho_l); V (4 + R, 3 n_nb) holds the values of the
+    distance-type rows at [d, d - h, d + h] (None without expression constraints) and
+    inv2h the 0.5/h per neighbour.
+    """
+    n = cs.n_nb
+    dist = np.hypot(nb[:, 0], nb[:, 1])
+    margin = np.empty(cs.n_terms)
+    Kd = cs.n_dist
+    V = inv2h = None
+    if n:
+        # Every distance-type term is sign * value(dist_j) - sign * bound: one (4 + R, n)
+        # block, rows scale lower/upper, robot distance, sensor range (value = dist), then
+        # every (expression, bound) row (value = lo or hi of the expression's interval).
+        if cs.groups:
+            # Evaluate every compiled expression once on [d, d - h, d + h].
+            dl = dist.tolist()
+            fd = cs.fd_step
+            hl = [fd * (d if not d < 1.0 else 1.0) for d in dl]  # fd * np.maximum(d, 1)
+            stacked = np.array(dl + [d - h for d, h in zip(dl, hl, strict=True)]
+                               + [d + h for d, h in zip(dl, hl, strict=True)])
+            vals = [stacked] * 4
+            for grp in cs.groups:
+                lo, hi = grp.fn(stacked)
+                vals.extend(lo if use_lo else hi for use_lo in grp.row_lower)
+            V = np.array(vals)  # (4 + R, 3n); np.array is ~4x faster than vstack here
+            np.subtract(cs.blk_sign * V[:, :n], cs.blk_sbound,
+                        out=margin[:Kd].reshape(-1, n))
+            inv2h = [0.5 / h for h in hl]
+        else:
+            np.subtract(cs.blk_sign * dist, cs.blk_sbound, out=margin[:Kd].reshape(-1, n))
+    py_grads = []
+    pos = Kd
+    for sc in cs.python:
+        val, gv = sc.value_grad(nb)
+        if math.isfinite(sc.lower):
+            margin[pos] = val - sc.lower
+            py_grads.append(gv)
+            pos += 1
+        if math.isfinite(sc.upper):
+            margin[pos] = sc.upper - val
+            py_grads.append(-gv)
+            pos += 1
+
+    g_o = g_l = (0.0, 0.0)
+    rho_o = rho_l = math.inf
+    if obstacles.shape[0]:
+        rho_o, g_o = nearest_obstacle(obstacles)
+        link = cs.link_idx
+        if link.size:
+            rho_l, g_l = link_distance_kernel(nb[link].tolist(), obstacles)
+    margin[-2] = rho_o - cs.d_o
+    margin[-1] = rho_l - cs.d_l
+    return margin, dist, V, inv2h, py_grads, g_o, g_l, rho_o, rho_l
+
+
+def follower_terms_fast(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray):
+    """``follower_terms(..., method="fast")``: :func:`evaluate_fast` then the fast
+    ``psi_tau``, building gradient rows only for the active terms when there are few."""
+    if cs.n_terms > _FLOAT_TERMS:
+        margin, grad, _, rho_o, rho_l = evaluate_fast(cs, neighbours, obstacles)
+        return (margin, *_psi_tau_fast(margin, cs.gamma, grad), rho_o, rho_l)
+    core = _margins(cs, neighbours, obstacles)
+    margin, dist, V, inv2h, py_grads, g_o, g_l, rho_o, rho_l = core
+    ml = margin.tolist()
+    gl = cs.gamma_list
+    act = [k for k in range(len(ml)) if ml[k] < gl[k]]
+    if not act:
+        return margin, 0.0, np.zeros(2), 0.0, rho_o, rho_l
+    if len(act) > _FLOAT_ACTIVE:
+        grad = evaluate_fast(cs, neighbours, obstacles)[1]
+        return (margin, *_psi_tau_fast(margin, cs.gamma, grad), rho_o, rho_l)
+    n = cs.n_nb
+    Kd = cs.n_dist
+    n_t = len(ml)
+    rows = []
+    nbl = Vl = None
+    for k in act:
+        if k < Kd:
+            if nbl is None:
+                nbl = neighbours.tolist()
+                dl = dist.tolist()
+            r, j = divmod(k, n)
+            d = dl[j]
+            d = d if not d < 1e-12 else 1e-12  # np.maximum(dist, 1e-12)
+            ux, uy = nbl[j][0] / d, nbl[j][1] / d
+            if r < 4:
+                c = cs.blk_negsign[r]
+            else:
+                if Vl is None:
+                    Vl = V.tolist()
+                c = (Vl[r][2 * n + j] - Vl[r][n + j]) * (cs.blk_negsign[r] * inv2h[j])
+            rows.append((c * ux, c * uy))
+        elif k == n_t - 2:
+            rows.append(g_o)
+        elif k == n_t - 1:
+            rows.append(g_l)
+        else:
+            rows.append(tuple(np.asarray(py_grads[k - Kd], dtype=float).ravel().tolist()))
+    psi, tau, beta = _psi_tau_floats([ml[k] for k in act], [gl[k] for k in act], rows)
+    return margin, psi, tau, beta, rho_o, rho_l

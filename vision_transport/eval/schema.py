@@ -1,0 +1,159 @@
+"""The schema of a run directory's logs: file names, column orders, cell formats.
+
+One module names the columns of ``log.csv``, ``camera.csv`` and ``timing.csv`` (DESIGN.md,
+"A run directory" and "Extensions already in the code"), and how each column's cells
+are written and read back. The writer (:mod:`vision_transport.eval.rundir`), the reader
+(:mod:`vision_transport.eval.logs`), the metrics and the plots all take them from here.
+
+Cell formats (:func:`column_format`):
+
+- :data:`TEXT`: written as given, read back as text (``robot``, ``process``);
+- :data:`INT`: integers, bools as ``1``/``0`` (``follower``, ``frame``, ``tag_id``,
+  ``detected``);
+- :data:`MS`: wall-clock milliseconds, :data:`MS_DIGITS` decimals;
+- :data:`FLOAT`: everything else, :data:`FLOAT_DIGITS` decimals.
+
+The columns that name a robot (:data:`ROBOT_COLUMNS`: ``robot`` holds ``leader``/``f1``...,
+``follower`` the 1-based follower number) are read back as text and turned into numbers
+with :func:`follower_number`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from types import MappingProxyType
+
+from vision_transport.control.leader import PROCESS_LEADER
+from vision_transport.control.preservation import PROCESSES
+
+# ---------------------------------------------------------------------------------------
+# File names
+
+LOG_NAME = "log.csv"
+CAMERA_NAME = "camera.csv"
+TIMING_NAME = "timing.csv"
+SUMMARY_NAME = "summary.json"
+SCENARIO_NAME = "scenario.toml"
+CAMERA_YAML_NAME = "camera.yaml"
+SENSING_CSV_NAME = "sensing.csv"
+SENSING_JSON_NAME = "sensing.json"
+
+# ---------------------------------------------------------------------------------------
+# log.csv
+
+DESIGN_LOG_COLUMNS: tuple[str, ...] = (
+    "t_s", "robot", "x_m", "y_m", "theta_rad", "v_mps", "omega_radps", "process", "beta",
+    "rho_o_m", "rho_l_m", "xe_m", "ye_m", "thetae_rad", "pan_rad",
+)
+"""The columns DESIGN.md requires of ``log.csv``, in order."""
+
+TRACKING_ERROR_COLUMNS: tuple[str, ...] = ("xe_m", "ye_m", "thetae_rad")
+"""The follower's own tracking errors (from what it sensed), among the DESIGN columns."""
+
+CONSTRAINT_VELOCITY_COLUMNS: tuple[str, ...] = ("v_o_mps", "omega_o_radps")
+"""Extension: Algorithm 3's constraint velocities v_i^o and omega_i^o (the paper's Fig. 5)."""
+
+TRUE_TRACKING_ERROR_COLUMNS: tuple[str, ...] = tuple(
+    f"true_{c}" for c in TRACKING_ERROR_COLUMNS)
+"""Extension: the tracking errors computed from ground truth (the leader's true path and
+the true relative pose), beside :data:`TRACKING_ERROR_COLUMNS`."""
+
+EXTRA_LOG_COLUMNS: tuple[str, ...] = CONSTRAINT_VELOCITY_COLUMNS + TRUE_TRACKING_ERROR_COLUMNS
+"""Extension columns of ``log.csv``, after the DESIGN ones."""
+
+LOG_COLUMNS: tuple[str, ...] = DESIGN_LOG_COLUMNS + EXTRA_LOG_COLUMNS
+"""Columns of ``log.csv``, in order."""
+
+LEADER_ROBOT = "leader"
+"""The ``robot`` value of the leader's rows; follower k's rows say :func:`robot_name` (k)."""
+
+LOG_PROCESSES: tuple[str, ...] = (*PROCESSES, PROCESS_LEADER)
+"""Valid values of the ``process`` column: a follower's Algorithm 3 process, or the
+leader's; the names are the control package's."""
+
+# ---------------------------------------------------------------------------------------
+# camera.csv and timing.csv
+
+CAMERA_COLUMNS: tuple[str, ...] = (
+    "t_s", "follower", "frame", "detected", "tag_id", "est_x_m", "est_y_m", "est_theta_rad",
+    "true_x_m", "true_y_m", "true_theta_rad", "pan_rad", "delta_rad", "omega_cam_radps",
+    "render_ms", "detect_ms",
+)
+"""Columns of ``camera.csv``, in order (DESIGN.md)."""
+
+CAMERA_TIMING_COLUMNS: tuple[str, ...] = ("render_ms", "detect_ms")
+"""The wall-clock columns of ``camera.csv``; empty when the writer does not record timing."""
+
+TIMING_COLUMNS: tuple[str, ...] = ("t_s", "follower", "frame", "render_ms", "detect_ms",
+                                   "pnp_ms")
+"""Columns of ``timing.csv`` (extension): per-frame wall times, ms; never deterministic."""
+
+STREAMED_FILES: Mapping[str, tuple[str, ...]] = MappingProxyType({
+    LOG_NAME: LOG_COLUMNS, CAMERA_NAME: CAMERA_COLUMNS, TIMING_NAME: TIMING_COLUMNS})
+"""The CSV logs a run streams, file name -> columns, in the order they are opened."""
+
+# ---------------------------------------------------------------------------------------
+# sensing.csv (``vision-transport sensing-check``)
+
+SENSING_COLUMNS: tuple[str, ...] = (
+    "pose", "range_m", "tilt_deg", "bearing_deg", "pan_rad", "true_x_m", "true_y_m",
+    "true_theta_rad", "detected", "tag_id", "est_x_m", "est_y_m", "est_theta_rad",
+    "position_error_m", "heading_error_deg", "corner_rms_px", "reprojection_px",
+    "render_ms", "detect_ms", "pnp_ms",
+)
+"""Columns of the sensing check's ``sensing.csv``, one row per leader pose, in order."""
+
+# ---------------------------------------------------------------------------------------
+# Cell formats
+
+TEXT = "text"
+INT = "int"
+MS = "ms"
+FLOAT = "float"
+FLOAT_DIGITS = 6
+"""Decimals of a :data:`FLOAT` cell (poses, velocities, distances)."""
+MS_DIGITS = 3
+"""Decimals of an :data:`MS` cell (wall-clock milliseconds)."""
+
+COLUMN_FORMATS: Mapping[str, str] = MappingProxyType({
+    "robot": TEXT, "process": TEXT,
+    "follower": INT, "frame": INT, "tag_id": INT, "detected": INT,
+    "render_ms": MS, "detect_ms": MS, "pnp_ms": MS,
+})
+"""Format of every run-log column that is not :data:`FLOAT`."""
+
+ROBOT_COLUMNS = frozenset({"robot", "follower"})
+"""Columns that name a robot; read back as text (``leader``, ``f2`` or ``2``)."""
+
+
+def column_format(column: str) -> str:
+    """:data:`TEXT`, :data:`INT`, :data:`MS` or :data:`FLOAT` (the default) for a column."""
+    return COLUMN_FORMATS.get(column, FLOAT)
+
+
+def read_as_text(column: str) -> bool:
+    """Whether a reader keeps ``column``'s cells as text (else float, NaN for empty)."""
+    return column in ROBOT_COLUMNS or column_format(column) == TEXT
+
+
+def robot_name(index: int) -> str:
+    """``robot`` value of robot index ``index``: 0 -> ``leader``, k -> ``fk``."""
+    return LEADER_ROBOT if index == 0 else f"f{int(index)}"
+
+
+def follower_number(text: str) -> int:
+    """``"f2"`` or ``"2"`` -> 2."""
+    return int(text[1:]) if text[:1] in ("f", "F") else int(float(text))
+
+
+__all__ = [
+    "CAMERA_COLUMNS", "CAMERA_NAME", "CAMERA_TIMING_COLUMNS", "CAMERA_YAML_NAME",
+    "COLUMN_FORMATS", "CONSTRAINT_VELOCITY_COLUMNS", "DESIGN_LOG_COLUMNS",
+    "EXTRA_LOG_COLUMNS", "FLOAT", "FLOAT_DIGITS", "INT", "LEADER_ROBOT", "LOG_COLUMNS",
+    "LOG_NAME", "LOG_PROCESSES", "MS", "MS_DIGITS", "ROBOT_COLUMNS", "SCENARIO_NAME",
+    "SENSING_COLUMNS", "SENSING_CSV_NAME", "SENSING_JSON_NAME", "STREAMED_FILES",
+    "SUMMARY_NAME", "TEXT",
+    "TIMING_COLUMNS", "TIMING_NAME", "TRACKING_ERROR_COLUMNS",
+    "TRUE_TRACKING_ERROR_COLUMNS", "column_format", "follower_number", "read_as_text",
+    "robot_name",
+]

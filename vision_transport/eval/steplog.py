@@ -1,0 +1,130 @@
+"""Step records in, log rows out: what a run directory's ``log.csv`` and ``camera.csv``
+hold for each :class:`~vision_transport.records.StepRecord`.
+
+The ground-truth tracking errors (``true_xe_m``, ``true_ye_m``, ``true_thetae_rad``)
+are computed here, from the truth records and the leader's commands: the leader's true
+path is sampled whenever its commanded velocities change, exactly as its own T_l(t) is,
+and Algorithm 2's desired pose is taken on that path with the true relative pose.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+from vision_transport.config import Scenario
+from vision_transport.control.follower import (
+    FollowerReference,
+    LeaderTrajectory,
+    append_sample,
+    empty_trajectory,
+    follower_reference,
+    velocities_changed,
+)
+from vision_transport.control.leader import PROCESS_LEADER
+from vision_transport.records import FollowerStep, StepRecord
+
+#: Capacity of the leader's true-path buffer (samples); a run appends one per change of
+#: the leader's velocities.
+TRUE_PATH_CAPACITY = 100_000
+
+
+class RowSink(Protocol):
+    """Where rows go (:class:`~vision_transport.eval.rundir.RunWriter` is one)."""
+
+    def log_row(self, **values: Any) -> None: ...
+
+    def camera_row(self, **values: Any) -> None: ...
+
+    def save_frame(self, follower: int, frame: int, rgb: Any) -> Any: ...
+
+
+class TrueTracking:
+    """Algorithm 2's tracking errors on ground truth, step by step.
+
+    Args:
+        sc: the scenario (the followers' (s, q)).
+    """
+
+    def __init__(self, sc: Scenario) -> None:
+        self._sq = [(f.s_m, f.q_m) for f in sc.followers]
+        self._path: LeaderTrajectory = empty_trajectory(TRUE_PATH_CAPACITY)
+
+    def update(self, record: StepRecord) -> list[FollowerReference]:
+        """The true desired pose of every follower at ``record.t_s`` (one per follower)."""
+        cmd = record.leader.command
+        t, poses = record.t_s, record.truth.poses
+        if velocities_changed(self._path, cmd.v_mps, cmd.omega_radps):
+            self._path = append_sample(self._path, t, poses[0], cmd.v_mps, cmd.omega_radps)
+        return [follower_reference(self._path, t, s, q, record.truth.relative[k])
+                for k, (s, q) in enumerate(self._sq)]
+
+
+class StepLogger:
+    """Writes the rows of every step to a :class:`RowSink` and keeps the controller's
+    wall times for the summary.
+
+    Args:
+        sc: the scenario.
+        sink: where the rows go.
+        frames_every: save every N-th frame of every follower (0: none).
+    """
+
+    def __init__(self, sc: Scenario, sink: RowSink, frames_every: int = 0) -> None:
+        self._sink = sink
+        self._frames_every = int(frames_every)
+        self._true = TrueTracking(sc)
+        self.leader_step_us: list[float] = []
+        self.follower_step_us: list[float] = []
+
+    def write(self, record: StepRecord) -> None:
+        """Log one step: a row per robot, a camera row per frame, frames as asked."""
+        self.leader_step_us.append(record.leader.step_us)
+        lcmd, poses, t = record.leader.command, record.truth.poses, record.t_s
+        self._sink.log_row(t_s=t, robot="leader", x_m=poses[0, 0], y_m=poses[0, 1],
+                           theta_rad=poses[0, 2], v_mps=lcmd.v_mps,
+                           omega_radps=lcmd.omega_radps, process=PROCESS_LEADER,
+                           rho_o_m=lcmd.rho_lo_m)
+        refs = self._true.update(record)
+        for k, fs in enumerate(record.followers):
+            if fs.command is not None:
+                self.follower_step_us.append(fs.step_us)
+            self._sink.log_row(**follower_row(t, poses[k + 1], fs, refs[k]))
+            if fs.frame is not None:
+                self._sink.camera_row(**camera_row(t, fs, record.truth.relative[k]))
+                if self._frames_every and fs.frame.index % self._frames_every == 0:
+                    self._sink.save_frame(fs.number, fs.frame.index, fs.frame.rgb)
+
+    def timing(self) -> dict[str, list[float]]:
+        """The controller wall times, microseconds, as :func:`summarize` takes them."""
+        return {"leader_step_us": self.leader_step_us,
+                "follower_step_us": self.follower_step_us}
+
+
+def follower_row(t: float, pose: Any, fs: FollowerStep, true_ref: FollowerReference
+                 ) -> dict[str, Any]:
+    """One follower's ``log.csv`` row: truth pose, what it did, true tracking errors."""
+    row: dict[str, Any] = dict(
+        t_s=t, robot=f"f{fs.number}", x_m=pose[0], y_m=pose[1], theta_rad=pose[2],
+        v_mps=fs.v_mps, omega_radps=fs.omega_radps, pan_rad=fs.pan_rad,
+        true_xe_m=true_ref.x_e, true_ye_m=true_ref.y_e, true_thetae_rad=true_ref.theta_e)
+    c = fs.command
+    if c is not None:
+        row.update(process=c.process, beta=c.beta, rho_o_m=c.rho_o, rho_l_m=c.rho_l,
+                   xe_m=c.x_e, ye_m=c.y_e, thetae_rad=c.theta_e, v_o_mps=c.v_o,
+                   omega_o_radps=c.omega_o)
+    return row
+
+
+def camera_row(t: float, fs: FollowerStep, true_rel: Any) -> dict[str, Any]:
+    """One frame's ``camera.csv`` row (and its ``timing.csv`` wall times)."""
+    frame, meas = fs.frame, fs.measurement
+    assert frame is not None
+    return dict(
+        t_s=t, follower=fs.number, frame=frame.index, detected=meas is not None,
+        tag_id=meas.tag_id if meas is not None else None,
+        est_x_m=meas.x_m if meas else None, est_y_m=meas.y_m if meas else None,
+        est_theta_rad=meas.theta_rad if meas else None,
+        true_x_m=true_rel[0], true_y_m=true_rel[1], true_theta_rad=true_rel[2],
+        pan_rad=frame.pan_rad, delta_rad=fs.delta_rad, omega_cam_radps=fs.pan_rate_radps,
+        render_ms=frame.render_ms, detect_ms=fs.detect_ms,
+        pnp_ms=meas.pnp_ms if meas else None)

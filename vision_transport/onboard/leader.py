@@ -1,0 +1,103 @@
+"""The leader's on-board software: Algorithm 1 and the T_l(t) broadcast.
+
+scan -> robot points removed at the followers' shared positions ->
+:func:`~vision_transport.control.leader.leader_step` -> (v_l, omega_l); a sample is
+appended to T_l(t) when the velocities change, and the buffer is broadcast.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from vision_transport.config import Scenario
+from vision_transport.control.follower import (
+    LeaderTrajectory,
+    append_sample,
+    empty_trajectory,
+    velocities_changed,
+)
+from vision_transport.control.formation import formation_slots
+from vision_transport.control.geometry import inverse_transform_points, unicycle_integrate
+from vision_transport.control.leader import LeaderCommand, leader_step
+from vision_transport.onboard.messages import PoseShare, TrajectoryMessage
+from vision_transport.onboard.params import followers_sq, leader_params
+from vision_transport.perception.scan import obstacle_points
+from vision_transport.records import LaserScan
+
+#: Extra radius around an estimated robot position inside which lidar points are taken
+#: to belong to that robot, m (covers estimate error and the body's outline).
+ROBOT_POINT_MARGIN_M = 0.15
+
+#: The leader re-broadcasts T_l at least this often even when its velocities do not
+#: change, so a dropped message heals, s.
+KEEPALIVE_S = 1.0
+
+
+class LeaderAgent:
+    """The leader's on-board software (Algorithm 1 and the T_l broadcast).
+
+    Args:
+        sc: the scenario.
+
+    Attributes:
+        odom: the leader's own dead-reckoned pose in G, (3,); G is defined by the leader's
+            start, so it starts at the origin.
+        trajectory: T_l(t), the last ``leader.buffer_length`` samples.
+        last_command: the command of the last :meth:`step`, or None before the first.
+        step_us: wall time of the last Algorithm 1 step, microseconds.
+    """
+
+    def __init__(self, sc: Scenario) -> None:
+        self.params = leader_params(sc)
+        self.goal = np.array([sc.goal.x_m, sc.goal.y_m])
+        self.odom = np.zeros(3)
+        self.trajectory: LeaderTrajectory = empty_trajectory(sc.leader.buffer_length)
+        self._radii = np.array([f.body_radius_m for f in sc.followers])
+        # Follower k's formation slot in the leader frame on a straight path, (n_f, 2).
+        self._slots = formation_slots(followers_sq(sc))[1:]
+        self._shared: dict[int, PoseShare] = {}
+        self._last_sent_s = -math.inf
+        self.last_command: LeaderCommand | None = None
+        self.step_us = 0.0
+
+    def receive(self, messages: list) -> None:
+        """Take the followers' shared positions (in G)."""
+        for msg in messages:
+            if isinstance(msg, PoseShare):
+                self._shared[msg.sender] = msg
+
+    def step(self, t_s: float, scan: LaserScan) -> tuple[LeaderCommand, TrajectoryMessage | None]:
+        """One control step at ``t_s``: returns the command and the broadcast (or None)."""
+        t0 = time.perf_counter_ns()
+        robots_body = np.empty((len(self._slots), 2))
+        for k, slot in enumerate(self._slots):
+            share = self._shared.get(k + 1)
+            if share is None:
+                # Not heard from yet: it stands at its formation slot (the start).
+                robots_body[k] = slot
+            else:
+                robots_body[k] = inverse_transform_points(
+                    self.odom, np.array([[share.x_m, share.y_m]]))[0]
+        points = obstacle_points(scan, robots_body, self._radii, ROBOT_POINT_MARGIN_M)
+        cmd = leader_step(points, self.odom, self.goal, self.params)
+        self.step_us = (time.perf_counter_ns() - t0) / 1e3
+        message = None
+        changed = velocities_changed(self.trajectory, cmd.v_mps, cmd.omega_radps)
+        if changed:
+            self.trajectory = append_sample(self.trajectory, t_s, self.odom, cmd.v_mps,
+                                            cmd.omega_radps)
+        if changed or t_s - self._last_sent_s >= KEEPALIVE_S - 1e-9:
+            message = TrajectoryMessage(self.trajectory)
+            self._last_sent_s = t_s
+        self.last_command = cmd
+        return cmd, message
+
+    def integrate(self, dt_s: float) -> None:
+        """Dead-reckon the commanded velocities over ``dt_s`` (exact unicycle step)."""
+        cmd = self.last_command
+        if cmd is not None:
+            self.odom = np.array(unicycle_integrate(*self.odom, cmd.v_mps, cmd.omega_radps,
+                                                    dt_s))

@@ -1,0 +1,98 @@
+"""The one adapter from a :class:`~vision_transport.config.Scenario` to the control
+parameters: the leader's (Algorithm 1), each follower's (Algorithms 2-3, with the
+constraint set (2a)-(2g)), the payload geometry (Section II-B) and the setup knowledge the robots
+start with. The agents, the benchmarks and the tests all build their parameters here.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from vision_transport.config import Scenario
+from vision_transport.control.constraint_set import ScalableConstraint, expression_constraint
+from vision_transport.control.leader import LeaderParams, check_leader_params
+from vision_transport.control.payload import PayloadGeometry, payload_geometry
+from vision_transport.control.preservation import FollowerParams, make_follower_params
+from vision_transport.control.tracking import check_tracking_bounds
+
+
+def formation_geometry(sc: Scenario) -> PayloadGeometry:
+    """R_min, r-, r+ and the payload height h_p (Section II-B) for the scenario's cables."""
+    f = sc.formation
+    return payload_geometry(f.cable_length_m, f.attach_height_m, f.payload_height_m,
+                            f.h_min_m, f.suspension_radius_m, f.formation_radius_m)
+
+
+def followers_sq(sc: Scenario) -> np.ndarray:
+    """Desired curvilinear displacements (s_k, q_k) of the followers, shape (n_f, 2), m."""
+    return np.array([[f.s_m, f.q_m] for f in sc.followers], dtype=float).reshape(-1, 2)
+
+
+def leader_params(sc: Scenario) -> LeaderParams:
+    """Algorithm 1's constants from ``[leader]`` and ``[goal]``."""
+    ld = sc.leader
+    return LeaderParams(
+        v_tilde=ld.v_tilde_mps, omega_tilde=ld.omega_tilde_radps, d_o=ld.d_o_m,
+        d_t=ld.d_t_m, predict_s=ld.predict_s, goal_deadband_rad=ld.goal_deadband_rad,
+        goal_tolerance_m=sc.goal.tolerance_m)
+
+
+def follower_params(sc: Scenario, number: int,
+                    python_constraints: Sequence[ScalableConstraint] = (),
+                    margins: bool = True) -> FollowerParams:
+    """Follower ``number``'s (1-based) controller constants and constraint set.
+
+    Maps ``[limits]`` (2e), ``[tracking]``, ``[preservation]``, ``[formation]`` (2a, 2c,
+    2f; r- and r+ from :func:`formation_geometry`) and ``[[constraints]]`` plus
+    ``python_constraints`` (2g) onto :func:`~vision_transport.control.preservation.
+    make_follower_params`.
+    """
+    geom = formation_geometry(sc)
+    pv, lim, tr = sc.preservation, sc.limits, sc.tracking
+    expressions = tuple(expression_constraint(c.expr, c.lower, c.upper, c.gamma, c.name)
+                        for c in sc.constraints)
+    return make_follower_params(
+        followers_sq=followers_sq(sc), index=number, v_bar=lim.v_bar_mps,
+        omega_bar=lim.omega_bar_radps, c1=tr.c1, c2=tr.c2, c3=tr.c3, k_v=pv.k_v,
+        k_omega=pv.k_omega, beta_t=pv.beta_t, r_minus=geom.r_minus,
+        r_plus=geom.r_plus, rho_c=sc.formation.rho_c_m, c_max=sc.formation.c_max_m,
+        d_o=pv.d_o_m, d_l=pv.d_l_m, gamma_scale=pv.gamma_scale_m,
+        gamma_robot=pv.gamma_robot_m, gamma_obstacle=pv.gamma_obstacle_m,
+        gamma_link=pv.gamma_link_m, expressions=expressions,
+        python=tuple(python_constraints), margins=margins, heading_mode=pv.heading_mode)
+
+
+def scenario_warnings(sc: Scenario) -> list[str]:
+    """Parameter conditions of the paper that the scenario breaks (empty if none).
+
+    Section III-A's v~/w~ < d_o < d_t - 2 v~/w~ < d_r - 2 v~/w~ for the leader, and
+    Section IV-A's velocity bounds of the normal tracking law. Reported, not enforced: a
+    user may study what happens when they fail.
+    """
+    ld, lim, tr = sc.leader, sc.limits, sc.tracking
+    out = check_leader_params(ld.v_tilde_mps, ld.omega_tilde_radps, ld.d_o_m, ld.d_t_m,
+                              sc.lidar.range_m, lim.v_bar_mps, lim.omega_bar_radps)
+    q_max = max(abs(f.q_m) for f in sc.followers)
+    out += check_tracking_bounds(ld.v_tilde_mps, ld.omega_tilde_radps, q_max, tr.c1, tr.c2,
+                                 tr.c3, lim.v_bar_mps, lim.omega_bar_radps)
+    geom = formation_geometry(sc)
+    if not geom.feasible:
+        out.append(f"payload geometry infeasible (R_f outside [R_min, l + R_s]): {geom}")
+    return out
+
+
+def desired_relative_leader(s_m: float, q_m: float) -> np.ndarray:
+    """The leader's pose in follower i's body frame in the desired formation on a straight
+    path, (3,): (s, -q, 0). The followers start in formation, so this is their prior."""
+    return np.array([s_m, -q_m, 0.0])
+
+
+def initial_pan(sc: Scenario, number: int) -> float:
+    """Pan angle pointing at the leader's slot in the desired formation, rad (setup
+    knowledge, not truth: the camera is aimed once before the start)."""
+    f = sc.followers[number - 1]
+    psi = math.atan2(-f.q_m, f.s_m - sc.camera.mount_x_m)
+    return max(-sc.camera.pan_max_rad, min(sc.camera.pan_max_rad, psi))

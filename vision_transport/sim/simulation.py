@@ -1,0 +1,293 @@
+"""The closed loop as a library: :class:`Simulation` steps the world, the sensors, the
+network and the robots' software, and yields a typed record per step. It writes no files.
+
+One step of ``dt_s`` at time t (the unicycle kinematics of Section II, integrated
+exactly):
+
+1. *Sense* (truth readable): the bodies are placed at their true poses; every robot's
+   lidar scans; every follower whose camera is due renders a frame.
+2. *Control* (truth sealed: reading :class:`GroundTruth` raises
+   :class:`~vision_transport.errors.TruthSealedError`, and no truth is in scope):
+   messages due by t are delivered; the leader runs Algorithm 1 and broadcasts T_l(t);
+   each follower detects the tag, solves PnP, updates its estimator, runs Algorithms 2
+   and 3 and the camera law, and shares its position estimate.
+3. *Act* (truth readable again): the robots and pan motors move by the commands over dt.
+
+The run ends ``scenario.settle_s`` after the leader reaches the goal, or at
+``scenario.duration_s``. Usage::
+
+    with Simulation(load_scenario("paper-sim")) as sim:
+        while not sim.done:
+            record = sim.step()
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Iterator, Sequence
+
+import numpy as np
+
+from vision_transport.config import Scenario
+from vision_transport.control.constraint_set import ScalableConstraint
+from vision_transport.control.geometry import relative, unicycle_integrate
+from vision_transport.errors import TruthSealedError, VisionTransportError
+from vision_transport.onboard.follower import FollowerAgent
+from vision_transport.onboard.leader import LeaderAgent
+from vision_transport.onboard.params import formation_geometry, initial_pan
+from vision_transport.perception.camera_model import rot_z
+from vision_transport.perception.pose import TagMount, tag_mount_from_link_pose
+from vision_transport.records import (
+    FollowerStep,
+    LeaderStep,
+    SensorRecords,
+    StepRecord,
+    TruthRecord,
+)
+from vision_transport.sim.camera import PanCamera
+from vision_transport.sim.lidar import Lidar
+from vision_transport.sim.network import Network
+from vision_transport.sim.world import World
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    """A read-only copy of ``a``."""
+    out = np.array(a, dtype=float)
+    out.flags.writeable = False
+    return out
+
+
+class GroundTruth:
+    """The simulator's true state; unreadable while sealed.
+
+    Attributes:
+        poses: (n_robots, 3) true (x, y, theta) in G, row 0 the leader; reading gives a
+            read-only copy, so nothing handed out can change (or outlive the seal as) the
+            state itself.
+    """
+
+    def __init__(self, poses: np.ndarray) -> None:
+        self._poses = np.array(poses, dtype=float)
+        self._sealed = False
+
+    @property
+    def poses(self) -> np.ndarray:
+        if self._sealed:
+            raise TruthSealedError("ground truth read during the control phase")
+        return _frozen(self._poses)
+
+    @poses.setter
+    def poses(self, value: np.ndarray) -> None:
+        if self._sealed:
+            raise TruthSealedError("ground truth written during the control phase")
+        self._poses = np.array(value, dtype=float)
+
+    @contextlib.contextmanager
+    def sealed(self) -> Iterator[None]:
+        """Make the truth unreadable inside the ``with`` block."""
+        self._sealed = True
+        try:
+            yield
+        finally:
+            self._sealed = False
+
+
+def initial_poses(sc: Scenario) -> np.ndarray:
+    """True start poses (n_robots, 3): the leader at the origin of G heading +x, follower
+    k at (-s_k, q_k) plus its configured initial error."""
+    rows = [[0.0, 0.0, 0.0]]
+    for f in sc.followers:
+        rows.append([-f.s_m + f.dx0_m, f.q_m + f.dy0_m, f.dtheta0_rad])
+    return np.array(rows)
+
+
+def payload_pose(sc: Scenario, poses: np.ndarray) -> tuple[float, float, float, float]:
+    """Where to draw the payload: over the robots' centroid at the height h_p of Section II-B,
+    (x_m, y_m, z_m, yaw_rad)."""
+    geom = formation_geometry(sc)
+    cx, cy = poses[:, :2].mean(axis=0)
+    z = geom.h_p_m + 0.5 * sc.formation.payload_height_m
+    return float(cx), float(cy), float(max(z, 0.05)), float(poses[0, 2])
+
+
+class Simulation:
+    """One scenario's closed loop (a context manager; one PyBullet client, ``p.DIRECT``).
+
+    Args:
+        scenario: the resolved scenario.
+        constraints: extra scalable constraints (2g) from Python, for every follower.
+
+    Attributes:
+        scenario: the scenario. names: ("leader", "f1", ...).
+        dt_s: control period, s. n_steps: the last step index the duration allows.
+        K: (3, 3) camera matrix of the followers' cameras. dist: (5,) distortion.
+        tag_mounts: where each of the leader's tags sits on it, by tag id.
+        truth: the sealed :class:`GroundTruth`.
+    """
+
+    def __init__(self, scenario: Scenario, constraints: Sequence[ScalableConstraint] = ()
+                 ) -> None:
+        sc = self.scenario = scenario
+        self._constraints = tuple(constraints)
+        self.n_followers = len(sc.followers)
+        self.names = ("leader",) + tuple(f"f{k}" for k in range(1, self.n_followers + 1))
+        self.dt_s = sc.scenario.dt_s
+        self.n_steps = int(math.floor(sc.scenario.duration_s / self.dt_s + 1e-9))
+        self._period_s = 1.0 / sc.camera.rate_hz
+        side_ids = (sc.tag.left_id, sc.tag.right_id) if sc.tag.side_panels else None
+        self._world = World(camera=sc.camera, tag=sc.tag, followers=sc.followers,
+                            obstacles=sc.obstacles, leader=sc.leader, lidar=sc.lidar,
+                            formation=sc.formation, side_tag_ids=side_ids)
+        self._world.open()
+        try:
+            self._body_ids = [self._world.body_id(n) for n in self.names]
+            self.tag_mounts = self._calibrate_mounts(side_ids)
+            self.K = PanCamera(self._world, 1).K
+            self.dist = np.zeros(5)
+            self.reset()
+        except BaseException:
+            self._world.close()
+            raise
+
+    # -- lifecycle ---------------------------------------------------------------------
+
+    def __enter__(self) -> Simulation:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Disconnect the PyBullet client (idempotent)."""
+        self._world.close()
+
+    def _calibrate_mounts(self, side_ids: tuple[int, int] | None) -> dict[int, TagMount]:
+        """Tag placement on the leader, read once off the built robot (a calibration
+        known before the run)."""
+        tag = self.scenario.tag
+        self._world.set_robot_pose("leader", 0.0, 0.0, 0.0)
+        panels = {tag.id: "tag_back"}
+        if side_ids is not None:
+            panels.update({side_ids[0]: "tag_left", side_ids[1]: "tag_right"})
+        return {tag_id: tag_mount_from_link_pose(rot_z(0.0), np.zeros(3),
+                                                 *self._world.link_pose("leader", link))
+                for tag_id, link in panels.items()}
+
+    def reset(self, seed: int | None = None) -> None:
+        """Start over at t = 0 with fresh sensors, network and agents.
+
+        Args:
+            seed: seed of every noise source (None: the scenario's seed). Independent
+                streams per source, so adding a sensor does not shift the others.
+        """
+        sc, n_f = self.scenario, self.n_followers
+        self.seed = sc.scenario.seed if seed is None else int(seed)
+        seeds = np.random.SeedSequence(self.seed).spawn(2 * n_f + 2)
+        self._lidars = [Lidar(self._world, sc.lidar, np.random.default_rng(seeds[r]))
+                        for r in range(n_f + 1)]
+        self._camera_rng = [np.random.default_rng(s) for s in seeds[n_f + 1: 2 * n_f + 1]]
+        self._net = Network(sc.comms.latency_s, sc.comms.drop_rate,
+                            np.random.default_rng(seeds[-1]))
+        self._cams = [PanCamera(self._world, k) for k in range(1, n_f + 1)]
+        self.truth = GroundTruth(initial_poses(sc))
+        self._leader = LeaderAgent(sc)
+        self._followers = [FollowerAgent(sc, k, self.K, self.dist, self.tag_mounts,
+                                         initial_pan(sc, k), self._constraints)
+                           for k in range(1, n_f + 1)]
+        self._index = 0
+        self._frames_taken = 0
+        self._goal_t: float | None = None
+        self.done = False
+
+    # -- the step --------------------------------------------------------------------------
+
+    def step(self) -> StepRecord:
+        """Advance one control period: sense, control (truth sealed), act."""
+        if self.done:
+            raise VisionTransportError("the run is over: call reset() before step()")
+        t = self._index * self.dt_s
+        sensors = self._sense(t)
+        # Nothing true is in scope here: _sense keeps its poses to itself, and the truth
+        # record is taken after the control phase (the poses only change in _act).
+        with self.truth.sealed():
+            leader, followers = self._control(t, sensors)
+        truth = self._truth_record()
+        goal_reached, self.done = self._check_end(t, truth.poses)
+        if not self.done:
+            self._act(leader, followers)
+        record = StepRecord(self._index, t, sensors, leader, followers, truth,
+                            goal_reached, self.done)
+        self._index += 1
+        return record
+
+    def _truth_record(self) -> TruthRecord:
+        """The true poses and the leader's true pose in each follower's frame."""
+        poses = self.truth.poses
+        rel = [relative(poses[k], poses[0]) for k in range(1, self.n_followers + 1)]
+        return TruthRecord(poses, _frozen(np.reshape(rel, (-1, 3))))
+
+    def _sense(self, t: float) -> SensorRecords:
+        """Place the bodies at the truth, scan every lidar, render the cameras due."""
+        poses = self.truth.poses
+        world = self._world
+        for r, name in enumerate(self.names):
+            world.set_robot_pose(name, *poses[r])
+        for agent in self._followers:
+            world.set_pan(f"f{agent.number}", agent.pan_rad)
+        world.set_payload_pose(*payload_pose(self.scenario, poses))
+        scans = tuple(lidar.scan(poses[r], t, exclude_body=self._body_ids[r])
+                      for r, lidar in enumerate(self._lidars))
+        frames: tuple = (None,) * self.n_followers
+        if t + 1e-9 >= self._frames_taken * self._period_s:
+            frames = tuple(cam.render(t, self._camera_rng[k]) for k, cam in enumerate(self._cams))
+            self._frames_taken += 1
+        return SensorRecords(scans, frames)
+
+    def _control(self, t: float, sensors: SensorRecords
+                 ) -> tuple[LeaderStep, tuple[FollowerStep, ...]]:
+        """The robots' software on sensor records and messages only (truth sealed)."""
+        net, names = self._net, self.names
+        inbox = net.deliver(t)
+        self._leader.receive(inbox.pop("leader", []))
+        lcmd, broadcast = self._leader.step(t, sensors.scans[0])
+        if broadcast is not None:
+            net.send(t, list(names[1:]), broadcast)
+        # What the followers shared last step, then (zero latency) T_l(t).
+        for dst, msgs in net.deliver(t).items():
+            inbox.setdefault(dst, []).extend(msgs)
+        steps = []
+        for k, agent in enumerate(self._followers):
+            agent.receive(inbox.get(f"f{agent.number}", []))
+            frame = sensors.frames[k]
+            meas, dms = agent.perceive(frame) if frame is not None else (None, math.nan)
+            out = agent.step(t, meas, sensors.scans[k + 1], self.dt_s)
+            steps.append(FollowerStep(agent.number, frame, meas, dms, out.command, agent.v,
+                                      agent.omega, agent.pan_rad, out.pan_rate_radps,
+                                      out.delta_rad, out.step_us))
+        for agent in self._followers:
+            share = agent.share(t)
+            if share is not None:
+                net.send(t, [n for n in names if n != f"f{agent.number}"], share)
+        return LeaderStep(lcmd, broadcast is not None, self._leader.step_us), tuple(steps)
+
+    def _check_end(self, t: float, poses: np.ndarray) -> tuple[bool, bool]:
+        """(goal reached by now, this is the last step)."""
+        sc = self.scenario
+        if self._goal_t is None and math.hypot(poses[0, 0] - sc.goal.x_m,
+                                               poses[0, 1] - sc.goal.y_m) <= sc.goal.tolerance_m:
+            self._goal_t = t
+        settled = self._goal_t is not None and t >= self._goal_t + sc.scenario.settle_s - 1e-9
+        return self._goal_t is not None, settled or self._index >= self.n_steps
+
+    def _act(self, leader: LeaderStep, followers: tuple[FollowerStep, ...]) -> None:
+        """Move the robots and pan motors by the commands over dt (exact unicycle)."""
+        dt = self.dt_s
+        new = np.array(self.truth.poses)
+        cmd = leader.command
+        new[0] = unicycle_integrate(*new[0], cmd.v_mps, cmd.omega_radps, dt)
+        for k, (agent, fs) in enumerate(zip(self._followers, followers, strict=True)):
+            new[k + 1] = unicycle_integrate(*new[k + 1], fs.v_mps, fs.omega_radps, dt)
+            agent.integrate(fs.pan_rate_radps, dt)
+        self._leader.integrate(dt)
+        self.truth.poses = new
