@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from vision_transport.sim import assets
+from vision_transport.sim import assets, urdf
 
 
 def test_rebuild_matches_committed(tmp_path):
@@ -69,10 +69,10 @@ def test_panel_side():
 
 def test_urdfs_name_links():
     g = assets.RobotGeometry()
-    leader = assets.leader_urdf(g, 5, (6, 7))
+    leader = urdf.leader_urdf(g, 5, (6, 7))
     for name in ("base_link", "lidar_link", "tag_back", "tag_left", "tag_right"):
         assert f'<link name="{name}">' in leader
     assert "tag_panel_5.obj" in leader and "tag_panel_7.obj" in leader
-    follower = assets.follower_urdf(g)
+    follower = urdf.follower_urdf(g)
     assert 'joint name="pan_joint" type="revolute"' in follower
     assert '<origin xyz="0.050000 0.000000 0.600000"' in follower

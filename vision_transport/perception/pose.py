@@ -25,11 +25,12 @@ Levenberg-Marquardt. The lowest refined reprojection error wins; where distinct 
 within ``ambiguity_ratio`` of it, the one nearest the prediction wins.
 
 Limit (measured, tests/perception/test_tags_pose.py): the ground constraint rules the
-mirror out only when the camera sits above or below the tag centre (camera 0.28 m above:
-far-range flips 18 % -> 3 % at 0.5 px corner noise). With the camera at the tag's height
-(default config: both 0.32 m) the mirror pose is itself upright on the ground and only
-perspective separates it (0.23 px RMS at 3 m, 30 deg tilt), below the renderer's corner
-noise, so single-frame flips remain at long range and the estimator's prediction decides.
+mirror out only when the camera sits above or below the tag centre. The default config
+puts the camera 0.28 m above it (``camera.mount_z_m`` 0.6 m, ``tag.center_z_m`` 0.32 m):
+far-range flips drop from 18 % to 3 % at 0.5 px corner noise. With the camera at the
+tag's height the mirror pose is itself upright on the ground and only perspective
+separates it (0.23 px RMS at 3 m, 30 deg tilt), below the renderer's corner noise, so
+single-frame flips remain at long range and the estimator's prediction decides.
 """
 
 from __future__ import annotations

@@ -13,11 +13,6 @@ import numpy as np
 from vision_transport.records import LaserScan
 
 
-def scan_points(scan: LaserScan) -> np.ndarray:
-    """Returns of a scan in the body frame, float64, shape (M, 2), m (no-return dropped)."""
-    return scan.points()
-
-
 def remove_robot_points(points: np.ndarray, robot_xy: np.ndarray,
                         body_radius_m: float | np.ndarray, margin_m: float = 0.1
                         ) -> np.ndarray:
@@ -53,7 +48,7 @@ def obstacle_points(scan: LaserScan, robot_xy: np.ndarray | None = None,
             shape (K, 2), m, or None.
         body_radius_m, margin_m: see :func:`remove_robot_points`.
     """
-    pts = scan_points(scan)
+    pts = scan.points()
     if robot_xy is None:
         return pts
     return remove_robot_points(pts, robot_xy, body_radius_m, margin_m)

@@ -5,13 +5,12 @@ are in aruco order (top-left, top-right, bottom-right, bottom-left of the tag as
 which is the order :mod:`vision_transport.perception.pose` hands to SOLVEPNP_IPPE_SQUARE.
 
 Corner refinement was chosen by measurement (``vision_transport.eval.sensing
-.compare_corner_refinements``, PyBullet-rendered frames of the leader's tag panel, 640x480,
-hfov 70 deg, tag 0.16 m, range 0.8-4 m, tilt <= 60 deg, seed 0; see the module docstring of
-:mod:`vision_transport.eval.sensing` for the full table). ``DEFAULT_REFINEMENT`` is the
-method with the best position/heading accuracy at an affordable cost; the numbers are
+.compare_refinements``, PyBullet-rendered frames of the leader's tag panel, 640x480,
+hfov 70 deg, tag 0.2 m, range 0.8-4 m, tilt <= 60 deg, seed 0). ``DEFAULT_REFINEMENT`` is
+the method with the best position/heading accuracy at an affordable cost; the numbers are
 recorded next to the constant below. The corners are then moved outward by the measured
-bias of the method (:data:`CORNER_BIAS_PX`). The 5 % of in-FOV poses never detected are the
-far / steeply tilted ones (range > 3 m or tilt near 60 deg); see sensing.csv.
+bias of the method (:data:`CORNER_BIAS_PX`). The 0.5 % of in-FOV poses never detected are
+the far / steeply tilted ones (range > 3 m or tilt near 60 deg); see sensing.csv.
 """
 
 from __future__ import annotations
