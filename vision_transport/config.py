@@ -163,6 +163,12 @@ class CameraConfig:
                           "by +a from one yawed by -a at range", lo=0.01, hi=3.0)
     pixel_noise_std: float = _f(2.0, "intensity", "Gaussian image noise std (0-255 scale)",
                                 lo=0.0)
+    render_mode: str = _f("window", "", "render only a window around the predicted tag "
+                          "panels, falling back to the full frame when it misses ('window'), "
+                          "or always the full frame ('full')", choices=("window", "full"))
+    window_lost_frames: int = _f(3, "frames", "after this many frames in a row without a "
+                                 "detection, render full frames until the tag is found",
+                                 lo=0)
 
 
 @dataclass(frozen=True)

@@ -137,12 +137,14 @@ class SensorRecords:
 
     Attributes:
         scans: one :class:`LaserScan` per robot, the leader first, then f1, f2, ...
-        frames: one entry per follower: its camera :class:`Frame`, or None when the camera
-            was not due this step.
+        frames: one entry per follower: its camera :class:`Frame` as first rendered (a
+            window in window mode), or None when the camera was not due this step.
+        lidar_ms: wall time of all the scans, ms.
     """
 
     scans: tuple[LaserScan, ...]
     frames: tuple[Frame | None, ...]
+    lidar_ms: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -166,10 +168,11 @@ class FollowerStep:
 
     Attributes:
         number: follower number, 1-based.
-        frame: this step's camera frame, or None (camera not due).
+        frame: the camera frame the measurement came from (the window, or the full frame
+            rendered after a window missed), or None (camera not due).
         measurement: the leader pose from that frame alone, or None (no frame, or the tag
             was not found).
-        detect_ms: wall time of the detection, ms (nan without a frame).
+        detect_ms: wall time of the detection(s), ms (nan without a frame).
         command: Algorithm 3's output, or None (no belief or no leader broadcast yet;
             the follower then stands still).
         v_mps, omega_radps: the velocities applied over the coming step, m/s, rad/s.
@@ -177,6 +180,13 @@ class FollowerStep:
         pan_rate_radps: the camera law's omega_i^c, rad/s.
         delta_rad: the bearing the camera law used (measured, else predicted), or None.
         step_us: wall time of Algorithms 2 and 3, microseconds.
+        window_px: the window (x0, y0, w, h) rendered first this step, or None (a full
+            frame, or no frame).
+        fallback: the window missed and the same exposure was rendered in full.
+        render_ms, noise_ms: wall time of rendering and pixel noise of this exposure, all
+            renders together, ms (0 without a frame).
+        display_frame: the full image of this exposure where the simulation was asked to
+            keep one (``Simulation(full_frames_every=N)``), else None.
     """
 
     number: int
@@ -190,6 +200,11 @@ class FollowerStep:
     pan_rate_radps: float
     delta_rad: float | None
     step_us: float
+    window_px: tuple[int, int, int, int] | None = None
+    fallback: bool = False
+    render_ms: float = 0.0
+    noise_ms: float = 0.0
+    display_frame: Frame | None = None
 
 
 @dataclass(frozen=True)

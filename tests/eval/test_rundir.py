@@ -29,7 +29,9 @@ DESIGN_CAMERA = ("t_s, follower, frame, detected, tag_id, est_x_m, est_y_m, est_
 
 def test_column_orders_match_design():
     assert tuple(DESIGN_LOG.split(", ")) == LOG_COLUMNS[:len(DESIGN_LOG.split(", "))]
-    assert tuple(DESIGN_CAMERA.split(", ")) == CAMERA_COLUMNS
+    design = tuple(DESIGN_CAMERA.split(", "))
+    assert CAMERA_COLUMNS[:len(design)] == design
+    assert CAMERA_COLUMNS[len(design):] == ("window_px", "fallback")  # extensions after
 
 
 def test_number_formatting_is_fixed():
@@ -78,8 +80,8 @@ def test_success_gives_final_files_and_summary_last(tmp_path):
                                                              "d": [3]}
     assert (run / "log.csv").read_text().splitlines()[0] == ",".join(LOG_COLUMNS)
     cam = (run / "camera.csv").read_text().splitlines()
-    assert cam[1] == "0.000000,1,0,0,,,,,,,,,,,1.000,2.000"
-    assert (run / "timing.csv").read_text().splitlines()[1] == "0.000000,1,0,1.000,2.000,"
+    assert cam[1] == "0.000000,1,0,0,,,,,,,,,,,1.000,2.000,,"
+    assert (run / "timing.csv").read_text().splitlines()[1] == "0.000000,1,0,1.000,2.000,,,,"
 
 
 def test_exception_leaves_no_summary_and_no_csv(tmp_path):

@@ -14,7 +14,7 @@ from vision_transport.perception.pose import estimate_leader_pose, tag_mount_fro
 from vision_transport.perception.tags import TagDetector
 from vision_transport.perception.window import panels_from_mounts, predict_window
 from vision_transport.sim.assets import panel_side_m
-from vision_transport.sim.camera import PanCamera, add_pixel_noise, legacy_pixel_noise
+from vision_transport.sim.camera import PanCamera, add_pixel_noise
 from vision_transport.sim.world import World
 
 CAM = CameraConfig(width_px=320, height_px=240, pixel_noise_std=0.0)
@@ -189,19 +189,17 @@ def test_render_window_frame_and_counter(scene):
     assert f0.window_px == (100, 60, 96, 80) and f0.rgb.shape == (80, 96, 3)
     assert f0b.window_px is None and f1.window_px is None and f1.rgb.shape == (240, 320, 3)
     assert _differing_pixels(f0.rgb, f0b.rgb, f0.window_px) <= 2
-    with pytest.raises(VisionTransportError):
-        cam.render(noise="other")
 
 
-def test_default_render_is_legacy_noise(scene):
+def test_noise_is_drawn_for_the_rendered_pixels_only(scene):
     w, _cam, _mounts_, _panels = scene
     cam = PanCamera(w, 1, CameraConfig(width_px=320, height_px=240, pixel_noise_std=2.0))
     w.set_robot_pose("leader", 1.5, 0.0, 0.0)
     clean, _ = cam.render_rgb()
     frame = cam.render(rng=np.random.default_rng(7))
-    expected = legacy_pixel_noise(clean, 2.0, np.random.default_rng(7))
+    expected = add_pixel_noise(clean, 2.0, np.random.default_rng(7))
     assert frame.rgb.tobytes() == expected.tobytes() and frame.noise_ms > 0.0
-    fast = cam.render(rng=np.random.default_rng(7), noise="fast", window=(10, 20, 64, 48))
+    fast = cam.render(rng=np.random.default_rng(7), window=(10, 20, 64, 48))
     assert fast.rgb.tobytes() == add_pixel_noise(clean[20:68, 10:74], 2.0,
                                                  np.random.default_rng(7)).tobytes()
 

@@ -77,15 +77,17 @@ leader's; the names are the control package's."""
 CAMERA_COLUMNS: tuple[str, ...] = (
     "t_s", "follower", "frame", "detected", "tag_id", "est_x_m", "est_y_m", "est_theta_rad",
     "true_x_m", "true_y_m", "true_theta_rad", "pan_rad", "delta_rad", "omega_cam_radps",
-    "render_ms", "detect_ms",
+    "render_ms", "detect_ms", "window_px", "fallback",
 )
-"""Columns of ``camera.csv``, in order (DESIGN.md)."""
+"""Columns of ``camera.csv``, in order: DESIGN.md's, then the extension ``window_px``
+(pixels of the window rendered first, w x h; 0 for a full frame) and ``fallback`` (1 when
+that window missed and the same exposure was rendered and detected in full)."""
 
 CAMERA_TIMING_COLUMNS: tuple[str, ...] = ("render_ms", "detect_ms")
 """The wall-clock columns of ``camera.csv``; empty when the writer does not record timing."""
 
 TIMING_COLUMNS: tuple[str, ...] = ("t_s", "follower", "frame", "render_ms", "detect_ms",
-                                   "pnp_ms")
+                                   "pnp_ms", "noise_ms", "window_px", "fallback")
 """Columns of ``timing.csv`` (extension): per-frame wall times, ms; never deterministic."""
 
 STREAMED_FILES: Mapping[str, tuple[str, ...]] = MappingProxyType({
@@ -117,8 +119,8 @@ MS_DIGITS = 3
 
 COLUMN_FORMATS: Mapping[str, str] = MappingProxyType({
     "robot": TEXT, "process": TEXT,
-    "follower": INT, "frame": INT, "tag_id": INT, "detected": INT,
-    "render_ms": MS, "detect_ms": MS, "pnp_ms": MS,
+    "follower": INT, "frame": INT, "tag_id": INT, "detected": INT, "window_px": INT,
+    "fallback": INT, "render_ms": MS, "detect_ms": MS, "pnp_ms": MS, "noise_ms": MS,
 })
 """Format of every run-log column that is not :data:`FLOAT`."""
 

@@ -92,7 +92,8 @@ class StepLogger:
             if fs.frame is not None:
                 self._sink.camera_row(**camera_row(t, fs, record.truth.relative[k]))
                 if self._frames_every and fs.frame.index % self._frames_every == 0:
-                    self._sink.save_frame(fs.number, fs.frame.index, fs.frame.rgb)
+                    shown = fs.display_frame or fs.frame
+                    self._sink.save_frame(fs.number, shown.index, shown.rgb)
 
     def timing(self) -> dict[str, list[float]]:
         """The controller wall times, microseconds, as :func:`summarize` takes them."""
@@ -126,5 +127,6 @@ def camera_row(t: float, fs: FollowerStep, true_rel: Any) -> dict[str, Any]:
         est_theta_rad=meas.theta_rad if meas else None,
         true_x_m=true_rel[0], true_y_m=true_rel[1], true_theta_rad=true_rel[2],
         pan_rad=frame.pan_rad, delta_rad=fs.delta_rad, omega_cam_radps=fs.pan_rate_radps,
-        render_ms=frame.render_ms, detect_ms=fs.detect_ms,
-        pnp_ms=meas.pnp_ms if meas else None)
+        render_ms=fs.render_ms, detect_ms=fs.detect_ms,
+        window_px=fs.window_px[2] * fs.window_px[3] if fs.window_px else 0,
+        fallback=fs.fallback, pnp_ms=meas.pnp_ms if meas else None, noise_ms=fs.noise_ms)

@@ -42,7 +42,13 @@ from vision_transport.perception.estimator import LeaderEstimator
 from vision_transport.perception.pose import TagMount, estimate_leader_pose
 from vision_transport.perception.scan import obstacle_points
 from vision_transport.perception.tags import TagDetector
+from vision_transport.perception.window import Panel, predict_window
 from vision_transport.records import Frame, LaserScan, RelativePose
+
+#: Replicated border put around every image before detection, px: aruco sometimes misses
+#: a tag well inside an unpadded window (measured, 5 of 29 at 160x160); 16 px removed
+#: every miss, and the full frame is padded alike so that both find the same tags.
+DETECT_PAD_PX = 16
 
 
 def _quad_area_px(corners: np.ndarray) -> float:
@@ -80,11 +86,14 @@ class FollowerAgent:
         initial_pan_rad: pan angle at start, rad.
         python_constraints: scalable constraints given from Python (2g), beside the
             scenario's ``[[constraints]]``.
+        panels: the leader's tag panels (their outlines, for where to look next); without
+            them the camera always delivers full frames.
     """
 
     def __init__(self, sc: Scenario, number: int, K: np.ndarray, dist: np.ndarray | None,
                  tag_mounts: dict[int, TagMount], initial_pan_rad: float,
-                 python_constraints: Sequence[ScalableConstraint] = ()) -> None:
+                 python_constraints: Sequence[ScalableConstraint] = (),
+                 panels: Sequence[Panel] = ()) -> None:
         self.number = number
         fc = sc.followers[number - 1]
         self.s_m, self.q_m = fc.s_m, fc.q_m
@@ -103,6 +112,10 @@ class FollowerAgent:
         self._radii = np.array([sc.leader.body_radius_m]
                                + [f.body_radius_m for f in sc.followers])
         self.params = follower_params(sc, number, python_constraints)
+        self.panels = tuple(panels)
+        # Frames in a row whose full image showed no tag (a missed window alone does not
+        # count: its full-frame fallback decides).
+        self.lost_frames = 0
         self.v = 0.0
         self.omega = 0.0
         # This follower's pose in G from the last step (leader broadcast and m_l), (3,).
@@ -110,15 +123,38 @@ class FollowerAgent:
 
     # -- perception ----------------------------------------------------------------------
 
+    def window_request(self, t_s: float) -> tuple[int, int, int, int] | None:
+        """Where the camera should look at ``t_s``: the image window (x0, y0, w, h) around
+        the leader's tag panels predicted by this follower's own estimator
+        (:func:`~vision_transport.perception.window.predict_window`), or None for the
+        full frame (``camera.render_mode = "full"``, no belief, no panels, the window
+        would leave the image, or the tag lost for ``camera.window_lost_frames`` frames:
+        a window that is sure to miss only adds cost)."""
+        cam = self.camera
+        if cam.render_mode != "window" or not self.panels or (
+                self.lost_frames >= cam.window_lost_frames):
+            return None
+        pose = self.estimator.predicted(t_s)
+        if pose is None:
+            return None
+        return predict_window(self.K, cam.width_px, cam.height_px, self.pan_rad,
+                              cam.mount_x_m, cam.mount_z_m, pose, self.panels)
+
     def perceive(self, frame: Frame) -> tuple[RelativePose | None, float]:
-        """Detect the leader's tag in ``frame`` and solve PnP.
+        """Detect the leader's tag in ``frame`` (a full frame or a window of one) and
+        solve PnP.
 
         Returns:
             (the leader pose from this frame alone or None, detection wall time in ms).
         """
         t0 = time.perf_counter()
-        detections = self.detector.detect(frame.rgb)
+        offset = frame.window_px[:2] if frame.window_px is not None else (0, 0)
+        detections = self.detector.detect(frame.rgb, offset_px=offset, pad_px=DETECT_PAD_PX)
         detect_ms = (time.perf_counter() - t0) * 1e3
+        if detections:
+            self.lost_frames = 0
+        elif frame.window_px is None:
+            self.lost_frames += 1
         if not detections:
             return None, detect_ms
         # With several of the leader's tags in view, the one covering the most pixels

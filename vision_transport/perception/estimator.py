@@ -123,6 +123,18 @@ class LeaderEstimator:
         py = y + target_x_m * math.sin(th)
         return wrap_angle(math.atan2(py, px - mount_x_m) - pan_rad)
 
+    def predicted(self, t_s: float) -> np.ndarray | None:
+        """The belief propagated to ``t_s`` with the velocities held since the last
+        update, without changing it, shape (3,), or None with no belief."""
+        if self._m is None:
+            return None
+        if self._t is None or t_s <= self._t:
+            return self._m.copy()
+        dt = float(t_s) - self._t
+        v_l, w_l, v_f, w_f = self._v
+        return compose(compose(inverse(unicycle_increment(v_f, w_f, dt)), self._m),
+                       unicycle_increment(v_l, w_l, dt))
+
     # -- updates -----------------------------------------------------------------------
 
     def predict_to(self, t_s: float) -> None:

@@ -11,8 +11,8 @@ same exposure through the off-axis projection of
 :func:`~vision_transport.perception.camera_model.gl_window_projection` (same view matrix,
 same lighting); it equals the crop of the full frame (measured: 0 of 2.9e6 pixels differ at
 320x240, 2 of 8.9e6 at 640x480, single pixels on a triangle edge). Pixel noise is drawn
-for the rendered pixels only (:func:`add_pixel_noise`, float32; :func:`legacy_pixel_noise`
-is the historical float64 path, still the default of :meth:`PanCamera.render`).
+for the rendered pixels only (:func:`add_pixel_noise`, float32), from the camera's own
+Generator.
 
 Lighting: shadows off and a light from above and behind the camera, with strong ambient
 and diffuse terms and no specular highlight, so a tag facing the camera is evenly lit
@@ -65,6 +65,11 @@ class PanCamera:
         self.model = CameraModel.from_config(self.config)
         self._projection = self.model.projection_matrix()
         self._index = 0
+
+    @property
+    def next_index(self) -> int:
+        """Index the next new exposure will get (the number of exposures so far)."""
+        return self._index
 
     @property
     def K(self) -> np.ndarray:  # noqa: N802 (K is the standard name)
@@ -135,7 +140,7 @@ class PanCamera:
         return self._get_image(w, h, self.model.window_projection_matrix((x0, y0, w, h)))
 
     def render(self, t_s: float = 0.0, rng: np.random.Generator | None = None, *,
-               window=None, noise: str = "legacy", same_exposure: bool = False) -> Frame:
+               window=None, same_exposure: bool = False) -> Frame:
         """Render one frame (the full frame, or a window of it).
 
         With the defaults this is the historical path, byte for byte.
@@ -146,9 +151,6 @@ class PanCamera:
                 zero std gives a noise-free image.
             window: None for the full frame, or (x0, y0, w, h) in integer full-frame pixels
                 (:meth:`render_window`); ``Frame.window_px`` records it.
-            noise: ``"legacy"`` (float64 draws, :func:`legacy_pixel_noise`) or ``"fast"``
-                (float32 draws, :func:`add_pixel_noise`); either only for the pixels
-                rendered, from ``rng``.
             same_exposure: False: a new exposure, the frame counter advances by one.
                 True: render the exposure of the previous call again (e.g. the full-frame
                 fallback after a window that missed the tag): the frame gets the previous
@@ -162,9 +164,6 @@ class PanCamera:
             VisionTransportError: unknown ``noise``, a bad window, or ``same_exposure``
                 before any exposure.
         """
-        if noise not in NOISE_MODES:
-            raise VisionTransportError(f"unknown noise mode {noise!r}; valid: "
-                                       f"{', '.join(NOISE_MODES)}")
         if same_exposure and self._index == 0:
             raise VisionTransportError("same_exposure=True before the first exposure")
         if window is None:
@@ -177,7 +176,7 @@ class PanCamera:
         noise_ms = 0.0
         if rng is not None and std > 0.0:
             t0 = time.perf_counter()
-            rgb = NOISE_MODES[noise](rgb, std, rng)
+            rgb = add_pixel_noise(rgb, std, rng)
             noise_ms = (time.perf_counter() - t0) * 1e3
         index = self._index - 1 if same_exposure else self._index
         frame = Frame(t_s=float(t_s), follower=self.number, index=index, rgb=rgb,
@@ -188,28 +187,12 @@ class PanCamera:
         return frame
 
 
-def legacy_pixel_noise(rgb: np.ndarray, std: float, rng: np.random.Generator) -> np.ndarray:
-    """The historical pixel noise: float64 normals of std ``std`` per channel, rounded.
-
-    Args:
-        rgb: uint8 image, any shape.
-        std: noise std, grey levels (0-255 scale).
-        rng: noise source; draws ``rgb.size`` float64 normals.
-
-    Returns:
-        A new uint8 array of ``rgb``'s shape.
-    """
-    noisy = rgb.astype(np.float32) + rng.normal(0.0, std, rgb.shape).astype(np.float32)
-    return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
-
-
 def add_pixel_noise(rgb: np.ndarray, std: float, rng: np.random.Generator) -> np.ndarray:
     """Gaussian pixel noise drawn in float32 for the given pixels only.
 
     Each channel value gets ``std * N(0, 1)`` (``rng.standard_normal(..., float32)``,
     one draw per value in C order), is rounded to the nearest integer and clipped to
-    [0, 255]. Same ``rng`` state, same bytes; the stream differs from
-    :func:`legacy_pixel_noise`.
+    [0, 255]. Same ``rng`` state, same bytes.
 
     Args:
         rgb: uint8 image (a window or a full frame), any shape.
@@ -225,7 +208,3 @@ def add_pixel_noise(rgb: np.ndarray, std: float, rng: np.random.Generator) -> np
     np.rint(buf, out=buf)
     np.clip(buf, 0.0, 255.0, out=buf)
     return buf.astype(np.uint8)
-
-
-#: pixel-noise functions by the name :meth:`PanCamera.render` takes.
-NOISE_MODES = {"legacy": legacy_pixel_noise, "fast": add_pixel_noise}

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import time
 from collections.abc import Iterator, Sequence
 
 import numpy as np
@@ -38,15 +39,19 @@ from vision_transport.onboard.leader import LeaderAgent
 from vision_transport.onboard.params import formation_geometry, initial_pan
 from vision_transport.perception.camera_model import rot_z
 from vision_transport.perception.pose import TagMount, tag_mount_from_link_pose
+from vision_transport.perception.window import panels_from_mounts
 from vision_transport.records import (
     FollowerStep,
+    Frame,
     LeaderStep,
+    RelativePose,
     SensorRecords,
     StepRecord,
     TruthRecord,
 )
+from vision_transport.sim.assets import panel_side_m
 from vision_transport.sim.camera import PanCamera
-from vision_transport.sim.lidar import Lidar
+from vision_transport.sim.lidar import Lidar, scan_all
 from vision_transport.sim.network import Network
 from vision_transport.sim.world import World
 
@@ -117,6 +122,9 @@ class Simulation:
     Args:
         scenario: the resolved scenario.
         constraints: extra scalable constraints (2g) from Python, for every follower.
+        full_frames_every: render every N-th exposure of every follower as a full frame
+            whatever ``camera.render_mode`` says (0: none), so frames saved or shown
+            (``run --frames N``, video) are whole images.
 
     Attributes:
         scenario: the scenario. names: ("leader", "f1", ...).
@@ -126,10 +134,11 @@ class Simulation:
         truth: the sealed :class:`GroundTruth`.
     """
 
-    def __init__(self, scenario: Scenario, constraints: Sequence[ScalableConstraint] = ()
-                 ) -> None:
+    def __init__(self, scenario: Scenario, constraints: Sequence[ScalableConstraint] = (),
+                 full_frames_every: int = 0) -> None:
         sc = self.scenario = scenario
         self._constraints = tuple(constraints)
+        self._full_every = int(full_frames_every)
         self.n_followers = len(sc.followers)
         self.names = ("leader",) + tuple(f"f{k}" for k in range(1, self.n_followers + 1))
         self.dt_s = sc.scenario.dt_s
@@ -143,6 +152,8 @@ class Simulation:
         try:
             self._body_ids = [self._world.body_id(n) for n in self.names]
             self.tag_mounts = self._calibrate_mounts(side_ids)
+            self.panels = panels_from_mounts(self.tag_mounts.values(),
+                                             panel_side_m(sc.tag.size_m))
             self.K = PanCamera(self._world, 1).K
             self.dist = np.zeros(5)
             self.reset()
@@ -183,17 +194,20 @@ class Simulation:
         """
         sc, n_f = self.scenario, self.n_followers
         self.seed = sc.scenario.seed if seed is None else int(seed)
-        seeds = np.random.SeedSequence(self.seed).spawn(2 * n_f + 2)
+        # Children by index: lidars 0..n_f, cameras, the network, then the noise of the
+        # full frames rendered only to be shown (so saving frames changes no result).
+        seeds = np.random.SeedSequence(self.seed).spawn(3 * n_f + 2)
         self._lidars = [Lidar(self._world, sc.lidar, np.random.default_rng(seeds[r]))
                         for r in range(n_f + 1)]
         self._camera_rng = [np.random.default_rng(s) for s in seeds[n_f + 1: 2 * n_f + 1]]
         self._net = Network(sc.comms.latency_s, sc.comms.drop_rate,
-                            np.random.default_rng(seeds[-1]))
+                            np.random.default_rng(seeds[2 * n_f + 1]))
+        self._display_rng = [np.random.default_rng(s) for s in seeds[2 * n_f + 2:]]
         self._cams = [PanCamera(self._world, k) for k in range(1, n_f + 1)]
         self.truth = GroundTruth(initial_poses(sc))
         self._leader = LeaderAgent(sc)
         self._followers = [FollowerAgent(sc, k, self.K, self.dist, self.tag_mounts,
-                                         initial_pan(sc, k), self._constraints)
+                                         initial_pan(sc, k), self._constraints, self.panels)
                            for k in range(1, n_f + 1)]
         self._index = 0
         self._frames_taken = 0
@@ -236,13 +250,49 @@ class Simulation:
         for agent in self._followers:
             world.set_pan(f"f{agent.number}", agent.pan_rad)
         world.set_payload_pose(*payload_pose(self.scenario, poses))
-        scans = tuple(lidar.scan(poses[r], t, exclude_body=self._body_ids[r])
-                      for r, lidar in enumerate(self._lidars))
+        t0 = time.perf_counter()
+        scans = tuple(scan_all(self._lidars, poses, t, self._body_ids, num_threads=0))
+        lidar_ms = (time.perf_counter() - t0) * 1e3
         frames: tuple = (None,) * self.n_followers
         if t + 1e-9 >= self._frames_taken * self._period_s:
-            frames = tuple(cam.render(t, self._camera_rng[k]) for k, cam in enumerate(self._cams))
+            frames = tuple(self._expose(k, t) for k in range(self.n_followers))
             self._frames_taken += 1
-        return SensorRecords(scans, frames)
+        return SensorRecords(scans, frames, lidar_ms)
+
+    def _expose(self, k: int, t: float) -> Frame:
+        """Follower k's new exposure: the window its software asks for, or in full."""
+        return self._cams[k].render(t, self._camera_rng[k],
+                                    window=self._followers[k].window_request(t))
+
+    def _display_frame(self, k: int, frame: Frame) -> Frame | None:
+        """The full image of ``frame``'s exposure when one is to be shown
+        (``full_frames_every``), else None. A window's own noisy pixels are pasted into a
+        full render whose other pixels get noise from a separate stream, so what the
+        detector saw is what is shown and the camera's noise stream is untouched."""
+        if not self._full_every or frame.index % self._full_every:
+            return None
+        if frame.window_px is None:
+            return frame
+        full = self._cams[k].render(frame.t_s, self._display_rng[k], same_exposure=True)
+        x0, y0, w, h = frame.window_px
+        full.rgb[y0:y0 + h, x0:x0 + w] = frame.rgb
+        return full
+
+    def _perceive(self, k: int, frame: Frame | None
+                  ) -> tuple[Frame | None, RelativePose | None, float, bool]:
+        """Follower k's detection and PnP on this step's exposure; a window that missed
+        is followed by the full frame of the same exposure, so a window never loses a tag
+        the full frame shows. Returns (frame used, measurement, detect ms, fallback)."""
+        if frame is None:
+            return None, None, math.nan, False
+        agent = self._followers[k]
+        meas, detect_ms = agent.perceive(frame)
+        if meas is not None or frame.window_px is None:
+            return frame, meas, detect_ms, False
+        full = self._cams[k].render(frame.t_s, self._camera_rng[k],
+                                    same_exposure=True)
+        meas, more_ms = agent.perceive(full)
+        return full, meas, detect_ms + more_ms, True
 
     def _control(self, t: float, sensors: SensorRecords
                  ) -> tuple[LeaderStep, tuple[FollowerStep, ...]]:
@@ -259,17 +309,28 @@ class Simulation:
         steps = []
         for k, agent in enumerate(self._followers):
             agent.receive(inbox.get(f"f{agent.number}", []))
-            frame = sensors.frames[k]
-            meas, dms = agent.perceive(frame) if frame is not None else (None, math.nan)
-            out = agent.step(t, meas, sensors.scans[k + 1], self.dt_s)
-            steps.append(FollowerStep(agent.number, frame, meas, dms, out.command, agent.v,
-                                      agent.omega, agent.pan_rad, out.pan_rate_radps,
-                                      out.delta_rad, out.step_us))
+            steps.append(self._follower_step(k, t, sensors))
         for agent in self._followers:
             share = agent.share(t)
             if share is not None:
                 net.send(t, [n for n in names if n != f"f{agent.number}"], share)
         return LeaderStep(lcmd, broadcast is not None, self._leader.step_us), tuple(steps)
+
+    def _follower_step(self, k: int, t: float, sensors: SensorRecords) -> FollowerStep:
+        """Follower k's perception, Algorithms 2-3 and camera law on this step's records."""
+        agent, first = self._followers[k], sensors.frames[k]
+        frame, meas, detect_ms, fallback = self._perceive(k, first)
+        out = agent.step(t, meas, sensors.scans[k + 1], self.dt_s)
+        window = render_ms = noise_ms = display = None
+        if first is not None and frame is not None:
+            window = first.window_px
+            render_ms = first.render_ms + (frame.render_ms if fallback else 0.0)
+            noise_ms = first.noise_ms + (frame.noise_ms if fallback else 0.0)
+            display = self._display_frame(k, frame)
+        return FollowerStep(agent.number, frame, meas, detect_ms, out.command, agent.v,
+                            agent.omega, agent.pan_rad, out.pan_rate_radps, out.delta_rad,
+                            out.step_us, window, fallback, render_ms or 0.0, noise_ms or 0.0,
+                            display)
 
     def _check_end(self, t: float, poses: np.ndarray) -> tuple[bool, bool]:
         """(goal reached by now, this is the last step)."""

@@ -62,7 +62,7 @@ def run_scenario(sc: Scenario, out_dir: Path | None = None, frames_every: int = 
     """
     run_dir = Path(out_dir) if out_dir is not None else default_run_dir(sc)
     wall0 = time.perf_counter()
-    with Simulation(sc, constraints) as sim, \
+    with Simulation(sc, constraints, full_frames_every=frames_every) as sim, \
             RunWriter(run_dir, record_timing=record_timing) as writer:
         writer.write_scenario(dump_toml(sc))
         write_camera_yaml(run_dir / "camera.yaml", sim.K, sim.dist, sc.camera.width_px,
