@@ -125,7 +125,8 @@ def _cmd_sensing_check(args: argparse.Namespace) -> int:
     from vision_transport.eval.sensing import run_sensing_check
 
     report = run_sensing_check(out_dir=Path(args.out), n_poses=args.poses, seed=args.seed,
-                               width_px=args.width, height_px=args.height)
+                               width_px=args.width, height_px=args.height,
+                               render_mode=args.render_mode)
     for line in report.summary_lines():
         print(line)
     return 0
@@ -152,6 +153,41 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     for line in format_sweep(points):
         print(line)
     return 0
+
+
+def _cmd_bench_loop(args: argparse.Namespace) -> int:
+    from vision_transport.config import load_scenario
+
+    overrides = _overrides(args)
+    scenario = load_scenario(args.scenario, overrides)
+    if args.compare:
+        from vision_transport.studies.compare import compare_render_modes, format_compare
+
+        rows = compare_render_modes(args.scenario, args.seeds, Path(args.out), overrides)
+        print(f"comparison directory: {args.out}")
+        for line in format_compare(rows):
+            print(line)
+        return 0
+    from vision_transport.eval.bench_loop import bench_loop, format_bench_loop
+
+    result = bench_loop(scenario)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        for line in format_bench_loop(result):
+            print(line)
+    return 0
+
+
+def _int_list(text: str) -> list[int]:
+    try:
+        values = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a comma-separated list of integers: {text!r}"
+                                         ) from None
+    if not values or min(values) < 0:
+        raise argparse.ArgumentTypeError(f"need seeds >= 0: {text!r}")
+    return values
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -223,6 +259,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=_nonneg_int, default=0)
     p.add_argument("--width", type=_positive_int, default=640, help="image width, px")
     p.add_argument("--height", type=_positive_int, default=480, help="image height, px")
+    p.add_argument("--render-mode", choices=("full", "window"), default="full",
+                   help="window: each pose rendered in the window predicted from the truth "
+                        "off by 5 cm / 3 deg, as a run renders it (default full)")
     p.set_defaults(func=_cmd_sensing_check)
 
     p = sub.add_parser("bench", help="benchmarks that print figures")
@@ -232,6 +271,20 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--repeats", type=_positive_int, default=2000, help="steps per figure")
     b.add_argument("--seed", type=_nonneg_int, default=0)
     b.set_defaults(func=_cmd_bench)
+    b = bsub.add_parser("loop", help="per-stage ms of the closed loop, full vs window render")
+    b.add_argument("scenario", nargs="?", default="paper-experiment",
+                   help="built-in name or path to a .toml file (default paper-experiment)")
+    b.add_argument("--duration", type=_positive_float, help="override scenario.duration_s, s")
+    b.add_argument("--seed", type=_nonneg_int, help="override scenario.seed")
+    b.add_argument("--set", action="append", metavar="KEY=VALUE", help="override one key")
+    b.add_argument("--json", action="store_true", help="print JSON")
+    b.add_argument("--compare", action="store_true",
+                   help="whole runs per seed in both modes: tag loss, goal, violations")
+    b.add_argument("--seeds", type=_int_list, default=[0, 1, 2], metavar="LIST",
+                   help="seeds of --compare, comma-separated (default 0,1,2)")
+    b.add_argument("--out", default="runs/compare-render-modes",
+                   help="folder of --compare's run directories")
+    b.set_defaults(func=_cmd_bench_loop)
     return parser
 
 

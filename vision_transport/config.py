@@ -169,6 +169,9 @@ class CameraConfig:
     window_lost_frames: int = _f(3, "frames", "after this many frames in a row without a "
                                  "detection, render full frames until the tag is found",
                                  lo=0)
+    window_margin_scale: float = _f(1.2, "", "window: the predicted panels' box grows by "
+                                    "(scale - 1) x its larger side", lo=1.0, hi=4.0)
+    window_margin_px: float = _f(8.0, "px", "window: and by this much on every side", lo=0.0)
 
 
 @dataclass(frozen=True)

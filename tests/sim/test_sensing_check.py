@@ -24,3 +24,28 @@ def test_short_sensing_check(tmp_path):
     assert len(lines) == 7 and lines[0].startswith("pose,range_m")
     assert len(rep.summary_lines()) >= 6
     assert not list(tmp_path.rglob("*.tmp"))
+
+
+def test_window_mode_measures_the_same_poses_through_windows(tmp_path, monkeypatch):
+    """Same placements in both modes; windows placed off the truth by 5 cm / 3 deg find
+    what the full frames find (pixel noise off, so the frames agree where they overlap)."""
+    import functools
+
+    from vision_transport.config import CameraConfig
+    from vision_transport.eval import sensing
+
+    monkeypatch.setattr(sensing, "CameraConfig",
+                        functools.partial(CameraConfig, pixel_noise_std=0.0))
+    kw = dict(n_poses=12, seed=2, width_px=320, height_px=240, n_false_positive_frames=2,
+              save_frames=False, compare=False)
+    full = run_sensing_check(tmp_path / "full", **kw).metrics
+    win = run_sensing_check(tmp_path / "win", render_mode="window", **kw).metrics
+    assert win["render_mode"] == "window" and win["windows"] >= 11
+    assert win["median_window_px"] < 0.25 * 320 * 240
+    rows = {m: (tmp_path / m / "sensing.csv").read_text().splitlines() for m in ("full", "win")}
+    cols = rows["full"][0].split(",")
+    keep = [i for i, c in enumerate(cols) if not c.endswith("_ms")]
+    for a, b in zip(rows["full"][1:], rows["win"][1:], strict=True):
+        fa, fb = a.split(","), b.split(",")
+        assert [fa[i] for i in keep] == [fb[i] for i in keep]
+    assert win["detection_rate"] == full["detection_rate"]

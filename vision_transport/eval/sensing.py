@@ -42,6 +42,7 @@ from vision_transport.config import (
     TagConfig,
 )
 from vision_transport.control.geometry import wrap_angle
+from vision_transport.errors import VisionTransportError
 from vision_transport.eval.geometry import analytic_ranges
 from vision_transport.eval.rundir import atomic_write_bytes, atomic_write_text, json_safe
 from vision_transport.eval.schema import (
@@ -67,7 +68,14 @@ from vision_transport.perception.pose import (
     tag_mount_from_link_pose,
     tag_object_points,
 )
-from vision_transport.perception.tags import DEFAULT_REFINEMENT, REFINEMENTS, TagDetector
+from vision_transport.perception.tags import (
+    DEFAULT_REFINEMENT,
+    DETECT_PAD_PX,
+    REFINEMENTS,
+    TagDetector,
+)
+from vision_transport.perception.window import panels_from_mounts, predict_window
+from vision_transport.sim.assets import panel_side_m
 
 #: obstacles of the check (G = follower frame): behind and beside the follower, never in
 #: the camera's line of sight to a leader at <= 4 m (|pan| <= 1 rad + half FOV).
@@ -121,6 +129,11 @@ class SensingReport:
             f"without the tag (target 0: {ok[t['false_positives_ok']]})",
             f"render {m['render_ms']:.1f} ms, detect {m['detect_ms']:.2f} ms, "
             f"PnP {m['pnp_ms']:.3f} ms (means per frame)",
+            f"render mode {m['render_mode']}" + (
+                f": {m['windows']} windows (median {m['median_window_px']:.0f} px, placed from "
+                f"the truth off by {WINDOW_PREDICTION_ERROR[0] * 100:g} cm / "
+                f"{WINDOW_PREDICTION_ERROR[1]:g} deg), {m['window_fallbacks']} full-frame "
+                "fallbacks" if m["render_mode"] == "window" else ""),
             f"lidar max range error {1000 * m['lidar_max_error_m']:.3f} mm over "
             f"{m['lidar_beams_compared']} beams (noise-free)",
         ]
@@ -137,6 +150,11 @@ def _png_bytes(rgb: np.ndarray) -> bytes:
     if not ok:
         raise RuntimeError("cv2.imencode failed")
     return buf.tobytes()
+
+
+#: Prediction error the window mode places its windows with: the true leader pose moved
+#: by this distance (m) in a random direction and turned by this angle (deg), either way.
+WINDOW_PREDICTION_ERROR = (0.05, 3.0)
 
 
 @dataclass(frozen=True)
@@ -187,6 +205,12 @@ class _Check:
     half_fov: float
     save_frames: bool
     prior_heading_std_deg: float
+    render_mode: str = "full"
+    noise_rng: Any = None
+    window_rng: Any = None
+    panels: tuple = ()
+    windows: list = field(default_factory=list)
+    fallbacks: int = 0
     world: Any = None
     camera: Any = None
     mount: TagMount | None = None
@@ -221,6 +245,7 @@ def _mount_rig(check: _Check, world: Any) -> None:
     world.set_robot_pose("leader", 0.0, 0.0, 0.0)
     check.mount = tag_mount_from_link_pose(np.eye(3), np.zeros(3),
                                            *world.link_pose("leader", "tag_back"))
+    check.panels = panels_from_mounts([check.mount], panel_side_m(check.tag.size_m))
 
 
 def _random_pan(rng: np.random.Generator, check: _Check) -> tuple[float, np.ndarray]:
@@ -300,7 +325,8 @@ def _detect_and_solve(check: _Check, method: str, frame: Any, pan: float,
                       truth: np.ndarray, true_uv: np.ndarray, rec: dict[str, list]
                       ) -> tuple[Any, Any]:
     """Detect with one refinement and solve PnP; record its errors; (detection, estimate)."""
-    dets = check.detectors[method].detect(frame.rgb)
+    dets = check.detectors[method].detect(frame.rgb, offset_px=_offset(frame),
+                                          pad_px=DETECT_PAD_PX)
     d = dets[0] if dets else None
     rec["det"].append(d is not None)
     rec["ms"].append(dets[0].detect_ms if dets else math.nan)
@@ -313,13 +339,48 @@ def _detect_and_solve(check: _Check, method: str, frame: Any, pan: float,
     return d, est
 
 
+def _offset(frame: Any) -> tuple[int, int]:
+    return (0, 0) if frame.window_px is None else frame.window_px[:2]
+
+
+def _expose(check: _Check, pl: _Placement, i: int) -> tuple[Any, float]:
+    """Render pose i as a run would: in full, or (window mode) the window around the
+    leader's panel predicted from the true pose perturbed by a typical prediction error
+    (:data:`WINDOW_PREDICTION_ERROR`), with the full frame of the same exposure when the
+    window misses. Returns (the frame detected on, render ms of the exposure)."""
+    cam = check.camera
+    if check.render_mode == "full":
+        frame = cam.render(t_s=float(i), rng=check.noise_rng)
+        return frame, frame.render_ms
+    err_m, err_deg = WINDOW_PREDICTION_ERROR
+    ang = check.window_rng.uniform(-math.pi, math.pi)
+    sign = 1.0 if check.window_rng.uniform() < 0.5 else -1.0
+    predicted = np.array(pl.leader) + np.array([err_m * math.cos(ang), err_m * math.sin(ang),
+                                                sign * math.radians(err_deg)])
+    cfg = check.cam_cfg
+    window = predict_window(cam.K, cfg.width_px, cfg.height_px, pl.pan_rad, cfg.mount_x_m,
+                            cfg.mount_z_m, predicted, check.panels,
+                            margin_scale=cfg.window_margin_scale,
+                            margin_px=cfg.window_margin_px, clip=True)
+    frame = cam.render(t_s=float(i), rng=check.noise_rng, window=window)
+    render_ms = frame.render_ms
+    if window is not None:
+        check.windows.append(window[2] * window[3])
+        if not check.detectors[check.refinement].detect(frame.rgb, offset_px=window[:2],
+                                                        pad_px=DETECT_PAD_PX):
+            check.fallbacks += 1
+            frame = cam.render(t_s=float(i), rng=check.noise_rng, same_exposure=True)
+            render_ms += frame.render_ms
+    return frame, render_ms
+
+
 def _measure_pose(rng: np.random.Generator, check: _Check, records: SensingRecords, i: int
                   ) -> None:
     """Place the leader in view, render, then detect and solve with every refinement."""
     pl = _in_view_placement(rng, check)
     check.world.set_robot_pose("leader", *pl.leader)
-    frame = check.camera.render(t_s=float(i), rng=rng)
-    records.render_ms.append(frame.render_ms)
+    frame, render_ms = _expose(check, pl, i)
+    records.render_ms.append(render_ms)
     if check.save_frames:
         atomic_write_bytes(check.out_dir / "frames" / f"pose_{i:04d}.png",
                            _png_bytes(frame.rgb))
@@ -337,7 +398,7 @@ def _measure_pose(rng: np.random.Generator, check: _Check, records: SensingRecor
             records.pnp_ms.append(est.pnp_ms)
             withp = _estimate(check, d, pl.pan_rad, prediction=prior)
             records.prior_head_err.append(math.degrees(wrap_angle(withp.theta_rad - truth[2])))
-        row = _pose_row(i, pl, truth, d, est, true_uv, frame.render_ms, rec)
+        row = _pose_row(i, pl, truth, d, est, true_uv, render_ms, rec)
     records.rows.append(row)
 
 
@@ -348,9 +409,9 @@ def _false_positives(rng: np.random.Generator, check: _Check, first_t: int,
     for k in range(n_frames):
         pl = _out_of_view_placement(rng, check, k)
         check.world.set_robot_pose("leader", *pl.leader)
-        frame = check.camera.render(t_s=float(first_t + k), rng=rng)
-        fp += len(check.detectors[check.refinement].detect(frame.rgb))
-        fp_any += len(check.any_id.detect(frame.rgb))
+        frame = check.camera.render(t_s=float(first_t + k), rng=check.noise_rng)
+        fp += len(check.detectors[check.refinement].detect(frame.rgb, pad_px=DETECT_PAD_PX))
+        fp_any += len(check.any_id.detect(frame.rgb, pad_px=DETECT_PAD_PX))
     return fp, fp_any
 
 
@@ -395,8 +456,8 @@ def run_sensing_check(out_dir: Path, n_poses: int = 200, seed: int = 0, width_px
                       height_px: int = 480, hfov_deg: float = 70.0,
                       tag: TagConfig | None = None, refinement: str = DEFAULT_REFINEMENT,
                       n_false_positive_frames: int = 200, save_frames: bool = True,
-                      compare: bool = True, prior_heading_std_deg: float = 10.0
-                      ) -> SensingReport:
+                      compare: bool = True, prior_heading_std_deg: float = 10.0,
+                      render_mode: str = "full") -> SensingReport:
     """Measure detection, PnP and lidar against truth and write the check's files.
 
     Args:
@@ -411,6 +472,11 @@ def run_sensing_check(out_dir: Path, n_poses: int = 200, seed: int = 0, width_px
         compare: also run every corner refinement on the same frames.
         prior_heading_std_deg: std of the heading error of the prior handed to the IPPE
             disambiguation for the "with prior" figure (the estimator's belief in a run).
+        render_mode: "full", or "window": each pose rendered in the window predicted
+            from the true pose perturbed by :data:`WINDOW_PREDICTION_ERROR` (falling back
+            to the full frame when it misses), as a run renders it. The poses are the same
+            in both modes (placements, pixel noise and perturbations draw from separate
+            streams of the seed).
 
     Returns:
         :class:`SensingReport`.
@@ -422,10 +488,14 @@ def run_sensing_check(out_dir: Path, n_poses: int = 200, seed: int = 0, width_px
     out_dir.mkdir(parents=True, exist_ok=True)
     if save_frames:
         (out_dir / "frames").mkdir(exist_ok=True)
-    rng = np.random.default_rng(seed)
+    if render_mode not in ("full", "window"):
+        raise VisionTransportError(f"unknown render mode {render_mode!r}; valid: full, window")
+    rng, noise_rng, window_rng = (np.random.default_rng(s)
+                                  for s in np.random.SeedSequence(seed).spawn(3))
     tag = tag or TagConfig()
     check = _setup(out_dir, tag, width_px, height_px, hfov_deg, refinement, compare,
                    save_frames, prior_heading_std_deg)
+    check.render_mode, check.noise_rng, check.window_rng = render_mode, noise_rng, window_rng
     records = SensingRecords.for_methods(check.methods)
     with World(camera=check.cam_cfg, tag=tag, followers=1, obstacles=CHECK_OBSTACLES,
                lidar=check.lidar_cfg, with_payload=False) as world:
@@ -440,6 +510,9 @@ def run_sensing_check(out_dir: Path, n_poses: int = 200, seed: int = 0, width_px
         "n_poses": n_poses, "seed": seed, "width_px": width_px, "height_px": height_px,
         "hfov_deg": hfov_deg, "tag_size_m": tag.size_m, "tag_id": tag.id,
         "refinement": refinement, "pixel_noise_std": check.cam_cfg.pixel_noise_std,
+        "render_mode": render_mode, "windows": len(check.windows),
+        "median_window_px": float(np.median(check.windows)) if check.windows else 0.0,
+        "window_fallbacks": check.fallbacks,
         **pose_statistics(errors, records, prior_heading_std_deg),
         "false_positives": int(fp), "false_positives_any_id": int(fp_any),
         "false_positive_frames": int(n_false_positive_frames),

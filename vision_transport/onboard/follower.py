@@ -41,14 +41,9 @@ from vision_transport.onboard.params import (
 from vision_transport.perception.estimator import LeaderEstimator
 from vision_transport.perception.pose import TagMount, estimate_leader_pose
 from vision_transport.perception.scan import obstacle_points
-from vision_transport.perception.tags import TagDetector
+from vision_transport.perception.tags import DETECT_PAD_PX, TagDetector
 from vision_transport.perception.window import Panel, predict_window
 from vision_transport.records import Frame, LaserScan, RelativePose
-
-#: Replicated border put around every image before detection, px: aruco sometimes misses
-#: a tag well inside an unpadded window (measured, 5 of 29 at 160x160); 16 px removed
-#: every miss, and the full frame is padded alike so that both find the same tags.
-DETECT_PAD_PX = 16
 
 
 def _quad_area_px(corners: np.ndarray) -> float:
@@ -127,9 +122,11 @@ class FollowerAgent:
         """Where the camera should look at ``t_s``: the image window (x0, y0, w, h) around
         the leader's tag panels predicted by this follower's own estimator
         (:func:`~vision_transport.perception.window.predict_window`), or None for the
-        full frame (``camera.render_mode = "full"``, no belief, no panels, the window
-        would leave the image, or the tag lost for ``camera.window_lost_frames`` frames:
-        a window that is sure to miss only adds cost)."""
+        full frame (``camera.render_mode = "full"``, no belief, no panels, no panel in
+        front of the camera, or the tag lost for ``camera.window_lost_frames`` frames:
+        a window that is sure to miss only adds cost). A box that reaches past the image
+        edge is clipped to it (a near tag's panel runs off the bottom of the image; the
+        replicated border makes a clipped window detect what the full frame does)."""
         cam = self.camera
         if cam.render_mode != "window" or not self.panels or (
                 self.lost_frames >= cam.window_lost_frames):
@@ -138,7 +135,9 @@ class FollowerAgent:
         if pose is None:
             return None
         return predict_window(self.K, cam.width_px, cam.height_px, self.pan_rad,
-                              cam.mount_x_m, cam.mount_z_m, pose, self.panels)
+                              cam.mount_x_m, cam.mount_z_m, pose, self.panels,
+                              margin_scale=cam.window_margin_scale,
+                              margin_px=cam.window_margin_px, clip=True)
 
     def perceive(self, frame: Frame) -> tuple[RelativePose | None, float]:
         """Detect the leader's tag in ``frame`` (a full frame or a window of one) and

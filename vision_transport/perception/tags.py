@@ -65,6 +65,11 @@ DEFAULT_REFINEMENT = "none"
 CORNER_BIAS_PX: dict[str, float] = {"none": 0.5, "subpix": 0.17, "apriltag": 0.0,
                                     "lines": 0.0}
 
+#: Replicated border put around every image before detection, px: aruco sometimes misses
+#: a tag well inside an unpadded window (measured, 5 of 29 at 160x160); 16 px removed
+#: every miss, and a full frame is padded alike so that both find the same tags.
+DETECT_PAD_PX = 16
+
 #: Families this module can decode, by :class:`vision_transport.config.TagConfig` name.
 FAMILIES: dict[str, int] = {"tag36h11": cv2.aruco.DICT_APRILTAG_36h11}
 
