@@ -179,15 +179,11 @@ def _cmd_bench_loop(args: argparse.Namespace) -> int:
     return 0
 
 
-def _int_list(text: str) -> list[int]:
-    try:
-        values = [int(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a comma-separated list of integers: {text!r}"
-                                         ) from None
-    if not values or min(values) < 0:
-        raise argparse.ArgumentTypeError(f"need seeds >= 0: {text!r}")
-    return values
+def _seed_list(text: str) -> list[int]:
+    values = _float_list(text)
+    if min(values) < 0 or any(v != int(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected seeds (whole numbers >= 0), got {text!r}")
+    return [int(v) for v in values]
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -280,7 +276,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print JSON")
     b.add_argument("--compare", action="store_true",
                    help="whole runs per seed in both modes: tag loss, goal, violations")
-    b.add_argument("--seeds", type=_int_list, default=[0, 1, 2], metavar="LIST",
+    b.add_argument("--seeds", type=_seed_list, default=[0, 1, 2], metavar="LIST",
                    help="seeds of --compare, comma-separated (default 0,1,2)")
     b.add_argument("--out", default="runs/compare-render-modes",
                    help="folder of --compare's run directories")

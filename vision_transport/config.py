@@ -163,15 +163,12 @@ class CameraConfig:
                           "by +a from one yawed by -a at range", lo=0.01, hi=3.0)
     pixel_noise_std: float = _f(2.0, "intensity", "Gaussian image noise std (0-255 scale)",
                                 lo=0.0)
-    render_mode: str = _f("window", "", "render only a window around the predicted tag "
-                          "panels, falling back to the full frame when it misses ('window'), "
-                          "or always the full frame ('full')", choices=("window", "full"))
-    window_lost_frames: int = _f(3, "frames", "after this many frames in a row without a "
-                                 "detection, render full frames until the tag is found",
-                                 lo=0)
-    window_margin_scale: float = _f(1.2, "", "window: the predicted panels' box grows by "
-                                    "(scale - 1) x its larger side", lo=1.0, hi=4.0)
-    window_margin_px: float = _f(8.0, "px", "window: and by this much on every side", lo=0.0)
+    render_mode: str = _f("window", "", "'window': only around the predicted tag panels, "
+                          "full frame on a miss; 'full': every frame", choices=("window", "full"))
+    window_lost_frames: int = _f(3, "frames", "full frames after this many lost in a row", lo=0)
+    window_margin_scale: float = _f(1.2, "", "window grows by (scale - 1) x its larger side",
+                                    lo=1.0, hi=4.0)
+    window_margin_px: float = _f(8.0, "px", "and by this much on every side", lo=0.0)
 
 
 @dataclass(frozen=True)
@@ -487,15 +484,6 @@ def field_docs(cls: type = Scenario, prefix: str = "") -> list[tuple[str, str, s
             rows.append((dotted, repr(default), f.metadata.get("unit", ""),
                          f.metadata.get("doc", "")))
     return rows
-
-
-__all__ = [
-    "CameraConfig", "CommsConfig", "ConstraintConfig", "FollowerConfig", "FormationConfig",
-    "GoalConfig", "LeaderConfig", "LidarConfig", "LimitsConfig", "ObstacleConfig",
-    "PreservationConfig", "Scenario", "ScenarioMeta", "TagConfig", "TrackingConfig",
-    "apply_overrides", "builtin_names", "dump_toml", "field_docs", "from_dict",
-    "load_scenario", "markdown_key_table", "read_scenario_data", "validate",
-]
 
 
 def markdown_key_table() -> str:

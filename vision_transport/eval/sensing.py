@@ -51,6 +51,11 @@ from vision_transport.eval.schema import (
     SENSING_CSV_NAME,
     SENSING_JSON_NAME,
 )
+from vision_transport.eval.sensing_poses import (
+    Placement,
+    in_view_placement,
+    out_of_view_placement,
+)
 from vision_transport.eval.sensing_stats import (
     SensingRecords,
     mean_times,
@@ -157,30 +162,6 @@ def _png_bytes(rgb: np.ndarray) -> bytes:
 WINDOW_PREDICTION_ERROR = (0.05, 3.0)
 
 
-@dataclass(frozen=True)
-class _Placement:
-    range_m: float
-    bearing_rad: float
-    tilt_rad: float
-    pan_rad: float
-    leader: tuple[float, float, float]  # (x, y, theta) in G = follower body frame
-
-
-def _place(rng: np.random.Generator, cam_xy: np.ndarray, pan: float, range_m: float,
-           bearing: float, tilt: float, mount: TagMount) -> _Placement:
-    """Leader pose whose tag centre is at (range, bearing) from the camera, tilted by tilt."""
-    ang = pan + bearing
-    tag_xy = cam_xy + range_m * np.array([math.cos(ang), math.sin(ang)])
-    # the tag normal (leader -x) points back at the camera, turned by the tilt
-    normal = ang + math.pi + tilt
-    heading = wrap_angle(normal + math.pi)
-    c, s = math.cos(heading), math.sin(heading)
-    off = mount.t_lt[:2]
-    leader_xy = tag_xy - np.array([c * off[0] - s * off[1], s * off[0] + c * off[1]])
-    return _Placement(range_m, bearing, tilt, pan, (float(leader_xy[0]), float(leader_xy[1]),
-                                                    heading))
-
-
 # ---------------------------------------------------------------------------------------
 # the check, step by step
 
@@ -248,41 +229,6 @@ def _mount_rig(check: _Check, world: Any) -> None:
     check.panels = panels_from_mounts([check.mount], panel_side_m(check.tag.size_m))
 
 
-def _random_pan(rng: np.random.Generator, check: _Check) -> tuple[float, np.ndarray]:
-    """Turn the follower's camera to a random pan in [-1, 1] rad; (pan, camera xy)."""
-    pan = float(rng.uniform(-1.0, 1.0))
-    check.world.set_pan("f1", pan)
-    return pan, np.array([check.cam_cfg.mount_x_m, 0.0])
-
-
-def _in_view_placement(rng: np.random.Generator, check: _Check) -> _Placement:
-    """A random pan, and the leader 0.8-4 m away, its tag inside the FOV, tilt +-60 deg."""
-    pan, cam_xy = _random_pan(rng, check)
-    # bearing margin: the tag's half-width at the nearest range stays inside the FOV
-    margin = math.atan2(0.6 * check.tag.size_m, 0.8)
-    range_m = float(rng.uniform(0.8, 4.0))
-    bearing = float(rng.uniform(-check.half_fov + margin, check.half_fov - margin))
-    tilt = float(rng.uniform(-math.radians(60.0), math.radians(60.0)))
-    return _place(rng, cam_xy, pan, range_m, bearing, tilt, check.mount)
-
-
-def _out_of_view_placement(rng: np.random.Generator, check: _Check, k: int) -> _Placement:
-    """Even k: in the FOV, tag facing away (tilt 120..240 deg); odd k: facing the camera
-    but outside the FOV."""
-    pan, cam_xy = _random_pan(rng, check)
-    half_fov = check.half_fov
-    if k % 2 == 0:
-        range_m = float(rng.uniform(0.8, 4.0))
-        bearing = float(rng.uniform(-half_fov, half_fov))
-        tilt = float(rng.uniform(math.radians(120), math.radians(240)))
-    else:
-        side = 1.0 if rng.uniform() < 0.5 else -1.0
-        range_m = float(rng.uniform(0.8, 4.0))
-        bearing = side * float(rng.uniform(half_fov + 0.35, half_fov + 1.2))
-        tilt = float(rng.uniform(-1.0, 1.0))
-    return _place(rng, cam_xy, pan, range_m, bearing, tilt, check.mount)
-
-
 def _true_corners_px(check: _Check) -> np.ndarray:
     """The tag's corners projected from the placed panel link (truth), (4, 2) px."""
     R_wk, t_wk = check.world.link_pose("leader", "tag_back")
@@ -298,7 +244,7 @@ def _estimate(check: _Check, d: Any, pan: float, **kwargs: Any) -> Any:
                                 cam.mount_z_m, check.mount, **kwargs)
 
 
-def _pose_row(i: int, pl: _Placement, truth: np.ndarray, d: Any, est: Any,
+def _pose_row(i: int, pl: Placement, truth: np.ndarray, d: Any, est: Any,
               true_uv: np.ndarray, render_ms: float, rec: dict[str, list]) -> dict[str, Any]:
     """One ``sensing.csv`` row: placement, truth, the main refinement's results."""
     return {
@@ -343,7 +289,7 @@ def _offset(frame: Any) -> tuple[int, int]:
     return (0, 0) if frame.window_px is None else frame.window_px[:2]
 
 
-def _expose(check: _Check, pl: _Placement, i: int) -> tuple[Any, float]:
+def _expose(check: _Check, pl: Placement, i: int) -> tuple[Any, float]:
     """Render pose i as a run would: in full, or (window mode) the window around the
     leader's panel predicted from the true pose perturbed by a typical prediction error
     (:data:`WINDOW_PREDICTION_ERROR`), with the full frame of the same exposure when the
@@ -377,7 +323,7 @@ def _expose(check: _Check, pl: _Placement, i: int) -> tuple[Any, float]:
 def _measure_pose(rng: np.random.Generator, check: _Check, records: SensingRecords, i: int
                   ) -> None:
     """Place the leader in view, render, then detect and solve with every refinement."""
-    pl = _in_view_placement(rng, check)
+    pl = in_view_placement(rng, check)
     check.world.set_robot_pose("leader", *pl.leader)
     frame, render_ms = _expose(check, pl, i)
     records.render_ms.append(render_ms)
@@ -407,7 +353,7 @@ def _false_positives(rng: np.random.Generator, check: _Check, first_t: int,
     """Detections in frames without the tag in view: (of the leader's id, of any id)."""
     fp = fp_any = 0
     for k in range(n_frames):
-        pl = _out_of_view_placement(rng, check, k)
+        pl = out_of_view_placement(rng, check, k)
         check.world.set_robot_pose("leader", *pl.leader)
         frame = check.camera.render(t_s=float(first_t + k), rng=check.noise_rng)
         fp += len(check.detectors[check.refinement].detect(frame.rgb, pad_px=DETECT_PAD_PX))

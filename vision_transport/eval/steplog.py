@@ -21,6 +21,7 @@ from vision_transport.control.follower import (
     velocities_changed,
 )
 from vision_transport.control.leader import PROCESS_LEADER
+from vision_transport.eval.schema import robot_name
 from vision_transport.records import FollowerStep, StepRecord
 
 #: Capacity of the leader's true-path buffer (samples); a run appends one per change of
@@ -80,7 +81,7 @@ class StepLogger:
         """Log one step: a row per robot, a camera row per frame, frames as asked."""
         self.leader_step_us.append(record.leader.step_us)
         lcmd, poses, t = record.leader.command, record.truth.poses, record.t_s
-        self._sink.log_row(t_s=t, robot="leader", x_m=poses[0, 0], y_m=poses[0, 1],
+        self._sink.log_row(t_s=t, robot=robot_name(0), x_m=poses[0, 0], y_m=poses[0, 1],
                            theta_rad=poses[0, 2], v_mps=lcmd.v_mps,
                            omega_radps=lcmd.omega_radps, process=PROCESS_LEADER,
                            rho_o_m=lcmd.rho_lo_m)
@@ -105,7 +106,7 @@ def follower_row(t: float, pose: Any, fs: FollowerStep, true_ref: FollowerRefere
                  ) -> dict[str, Any]:
     """One follower's ``log.csv`` row: truth pose, what it did, true tracking errors."""
     row: dict[str, Any] = dict(
-        t_s=t, robot=f"f{fs.number}", x_m=pose[0], y_m=pose[1], theta_rad=pose[2],
+        t_s=t, robot=robot_name(fs.number), x_m=pose[0], y_m=pose[1], theta_rad=pose[2],
         v_mps=fs.v_mps, omega_radps=fs.omega_radps, pan_rad=fs.pan_rad,
         true_xe_m=true_ref.x_e, true_ye_m=true_ref.y_e, true_thetae_rad=true_ref.theta_e)
     c = fs.command
