@@ -11,10 +11,10 @@ from vision_transport.config import (
     apply_overrides,
     builtin_names,
     dump_toml,
-    field_docs,
     from_dict,
     load_scenario,
 )
+from vision_transport.config_docs import field_docs
 from vision_transport.errors import ConfigError
 
 

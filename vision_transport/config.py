@@ -233,6 +233,27 @@ class CommsConfig:
 
 
 @dataclass(frozen=True)
+class VariationConfig:
+    """``[variation]``: random initial conditions drawn from the run's seed (off unless
+    ``enabled``; sweeps and tunes turn it on with these ranges). Each follower's position
+    error is uniform in a disc of radius ``position_m`` (or a box of half side
+    ``position_m``) in the leader's start frame, added to ``dx0_m``/``dy0_m``; heading
+    and pan errors are uniform in [-r, r]; the leader starts at heading uniform in
+    [-leader_heading_rad, leader_heading_rad] in G (goal and obstacles stay put), its
+    odometry knowing it, the formation rotated with it."""
+
+    enabled: bool = _f(False, "", "draw the initial conditions below from the run's seed")
+    position_m: float = _f(0.1, "m", "follower initial position error, radius", lo=0.0,
+                           hi=1.0)
+    position_shape: str = _f("disc", "", "position error region", choices=("disc", "box"))
+    heading_rad: float = _f(0.1, "rad", "follower initial heading error, half range", lo=0.0,
+                            hi=math.pi)
+    pan_rad: float = _f(0.1, "rad", "initial pan error, half range", lo=0.0, hi=math.pi)
+    leader_heading_rad: float = _f(0.3, "rad", "leader initial heading in G, half range",
+                                   lo=0.0, hi=math.pi)
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A whole scenario file."""
 
@@ -250,6 +271,7 @@ class Scenario:
     obstacles: tuple[ObstacleConfig, ...] = field(default_factory=tuple)
     constraints: tuple[ConstraintConfig, ...] = field(default_factory=tuple)
     comms: CommsConfig = field(default_factory=CommsConfig)
+    variation: VariationConfig = field(default_factory=VariationConfig)
 
 
 # ---------------------------------------------------------------------------------------
@@ -465,30 +487,3 @@ def dump_toml(sc: Scenario) -> str:
     import tomli_w
 
     return tomli_w.dumps(to_dict(sc))
-
-
-def field_docs(cls: type = Scenario, prefix: str = "") -> list[tuple[str, str, str, str]]:
-    """(dotted key, default, unit, doc) for every key, for the README and ``--help``."""
-    rows: list[tuple[str, str, str, str]] = []
-    hints = typing.get_type_hints(cls)
-    for f in dataclasses.fields(cls):
-        tp = hints[f.name]
-        dotted = f"{prefix}{f.name}"
-        item = _tuple_item_type(tp)
-        if dataclasses.is_dataclass(tp):
-            rows += field_docs(tp, dotted + ".")
-        elif item is not None:
-            rows += field_docs(item, f"{dotted}[].")
-        else:
-            default = f.default if f.default is not dataclasses.MISSING else ""
-            rows.append((dotted, repr(default), f.metadata.get("unit", ""),
-                         f.metadata.get("doc", "")))
-    return rows
-
-
-def markdown_key_table() -> str:
-    """The scenario keys as a Markdown table (the README embeds it; a test keeps it in sync)."""
-    lines = ["| key | default | unit | meaning |", "|---|---|---|---|"]
-    for key, default, unit, doc in field_docs(Scenario):
-        lines.append(f"| `{key}` | `{default}` | {unit} | {doc} |")
-    return "\n".join(lines)

@@ -41,19 +41,21 @@ class LeaderAgent:
 
     Args:
         sc: the scenario.
+        initial_heading_rad: the leader's initial heading in G, rad (0 unless
+            ``[variation]`` drew one: then the leader knows it, as from a compass).
 
     Attributes:
-        odom: the leader's own dead-reckoned pose in G, (3,); G is defined by the leader's
-            start, so it starts at the origin.
+        odom: the leader's own dead-reckoned pose in G, (3,); it starts at the origin of
+            G, heading ``initial_heading_rad``.
         trajectory: T_l(t), the last ``leader.buffer_length`` samples.
         last_command: the command of the last :meth:`step`, or None before the first.
         step_us: wall time of the last Algorithm 1 step, microseconds.
     """
 
-    def __init__(self, sc: Scenario) -> None:
+    def __init__(self, sc: Scenario, initial_heading_rad: float = 0.0) -> None:
         self.params = leader_params(sc)
         self.goal = np.array([sc.goal.x_m, sc.goal.y_m])
-        self.odom = np.zeros(3)
+        self.odom = np.array([0.0, 0.0, float(initial_heading_rad)])
         self.trajectory: LeaderTrajectory = empty_trajectory(sc.leader.buffer_length)
         self._radii = np.array([f.body_radius_m for f in sc.followers])
         # Follower k's formation slot in the leader frame on a straight path, (n_f, 2).

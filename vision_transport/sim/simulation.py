@@ -27,12 +27,13 @@ import contextlib
 import math
 import time
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
 from vision_transport.config import Scenario
 from vision_transport.control.constraint_set import ScalableConstraint
-from vision_transport.control.geometry import relative, unicycle_integrate
+from vision_transport.control.geometry import relative, unicycle_integrate, wrap_angle
 from vision_transport.errors import TruthSealedError, VisionTransportError
 from vision_transport.onboard.follower import FollowerAgent
 from vision_transport.onboard.leader import LeaderAgent
@@ -98,13 +99,76 @@ class GroundTruth:
             self._sealed = False
 
 
-def initial_poses(sc: Scenario) -> np.ndarray:
+@dataclass(frozen=True)
+class InitialConditions:
+    """The initial conditions ``[variation]`` drew for one run (all zero when it is off).
+
+    Attributes:
+        leader_heading_rad: the leader's initial heading in G, rad.
+        follower_errors: (n_f, 3) each follower's extra (dx_m, dy_m, dtheta_rad) in the
+            leader's start frame, on top of its configured ``dx0_m, dy0_m, dtheta0_rad``.
+        pan_errors_rad: (n_f,) each follower's initial pan error, rad.
+    """
+
+    leader_heading_rad: float
+    follower_errors: np.ndarray
+    pan_errors_rad: np.ndarray
+
+    def as_dict(self) -> dict:
+        """Plain data for summary.json (``followers`` keyed "1", "2", ...)."""
+        return {"leader_heading_rad": self.leader_heading_rad, "followers": {
+            str(k + 1): {"dx_m": float(e[0]), "dy_m": float(e[1]), "dtheta_rad": float(e[2]),
+                         "pan_error_rad": float(p)}
+            for k, (e, p) in enumerate(zip(self.follower_errors, self.pan_errors_rad,
+                                           strict=True))}}
+
+
+def draw_initial_conditions(sc: Scenario, rng: np.random.Generator | None
+                            ) -> InitialConditions:
+    """Draw ``[variation]``'s initial conditions from ``rng`` (zeros, and no draw, when
+    ``variation.enabled`` is false or ``rng`` is None).
+
+    Per follower, in this order: the position error (uniform in the disc of radius
+    ``position_m``, or the box of half side ``position_m``), the heading error and the
+    pan error (uniform in [-r, r]); then the leader's heading (uniform in [-r, r]).
+    """
+    var, n_f = sc.variation, len(sc.followers)
+    if not var.enabled or rng is None:
+        return InitialConditions(0.0, np.zeros((n_f, 3)), np.zeros(n_f))
+    errors, pans = np.zeros((n_f, 3)), np.zeros(n_f)
+    for k in range(n_f):
+        if var.position_shape == "disc":
+            r = var.position_m * math.sqrt(rng.uniform())
+            a = rng.uniform(-math.pi, math.pi)
+            errors[k, :2] = r * math.cos(a), r * math.sin(a)
+        else:
+            errors[k, :2] = rng.uniform(-var.position_m, var.position_m, size=2)
+        errors[k, 2] = rng.uniform(-var.heading_rad, var.heading_rad)
+        pans[k] = rng.uniform(-var.pan_rad, var.pan_rad)
+    heading = float(rng.uniform(-var.leader_heading_rad, var.leader_heading_rad))
+    return InitialConditions(heading, errors, pans)
+
+
+def initial_poses(sc: Scenario, ic: InitialConditions | None = None) -> np.ndarray:
     """True start poses (n_robots, 3): the leader at the origin of G heading +x, follower
-    k at (-s_k, q_k) plus its configured initial error."""
+    k at (-s_k, q_k) plus its configured initial error.
+
+    With drawn initial conditions ``ic`` the leader heads ``ic.leader_heading_rad``
+    instead and the whole formation (slots and errors, in the leader's start frame, plus
+    ``ic.follower_errors``) is rotated with it about the origin of G.
+    """
     rows = [[0.0, 0.0, 0.0]]
     for f in sc.followers:
         rows.append([-f.s_m + f.dx0_m, f.q_m + f.dy0_m, f.dtheta0_rad])
-    return np.array(rows)
+    poses = np.array(rows)
+    if ic is None or not sc.variation.enabled:
+        return poses
+    poses[1:] += ic.follower_errors
+    c, s = math.cos(ic.leader_heading_rad), math.sin(ic.leader_heading_rad)
+    x, y = poses[:, 0].copy(), poses[:, 1].copy()
+    poses[:, 0], poses[:, 1] = c * x - s * y, s * x + c * y
+    poses[:, 2] = [wrap_angle(th + ic.leader_heading_rad) for th in poses[:, 2]]
+    return poses
 
 
 def payload_pose(sc: Scenario, poses: np.ndarray) -> tuple[float, float, float, float]:
@@ -189,30 +253,42 @@ class Simulation:
         """Start over at t = 0 with fresh sensors, network and agents.
 
         Args:
-            seed: seed of every noise source (None: the scenario's seed). Independent
-                streams per source, so adding a sensor does not shift the others.
+            seed: seed of every noise source and of ``[variation]``'s initial
+                conditions (None: the scenario's seed). Independent streams per source,
+                so adding a sensor does not shift the others.
         """
         sc, n_f = self.scenario, self.n_followers
         self.seed = sc.scenario.seed if seed is None else int(seed)
-        # Children by index: lidars 0..n_f, cameras, the network, then the noise of the
-        # full frames rendered only to be shown (so saving frames changes no result).
-        seeds = np.random.SeedSequence(self.seed).spawn(3 * n_f + 2)
+        # Children by index: lidars 0..n_f, cameras, the network, the noise of the full
+        # frames rendered only to be shown (so saving frames changes no result), then
+        # [variation]'s initial conditions. New streams go at the end.
+        seeds = np.random.SeedSequence(self.seed).spawn(3 * n_f + 3)
         self._lidars = [Lidar(self._world, sc.lidar, np.random.default_rng(seeds[r]))
                         for r in range(n_f + 1)]
         self._camera_rng = [np.random.default_rng(s) for s in seeds[n_f + 1: 2 * n_f + 1]]
         self._net = Network(sc.comms.latency_s, sc.comms.drop_rate,
                             np.random.default_rng(seeds[2 * n_f + 1]))
-        self._display_rng = [np.random.default_rng(s) for s in seeds[2 * n_f + 2:]]
+        self._display_rng = [np.random.default_rng(s) for s in seeds[2 * n_f + 2: 3 * n_f + 2]]
+        self.initial = draw_initial_conditions(sc, np.random.default_rng(seeds[3 * n_f + 2]))
         self._cams = [PanCamera(self._world, k) for k in range(1, n_f + 1)]
-        self.truth = GroundTruth(initial_poses(sc))
-        self._leader = LeaderAgent(sc)
+        self.truth = GroundTruth(initial_poses(sc, self.initial))
+        self._leader = LeaderAgent(sc, self.initial.leader_heading_rad)
         self._followers = [FollowerAgent(sc, k, self.K, self.dist, self.tag_mounts,
-                                         initial_pan(sc, k), self._constraints, self.panels)
+                                         self._initial_pan(k), self._constraints, self.panels)
                            for k in range(1, n_f + 1)]
         self._index = 0
         self._frames_taken = 0
         self._goal_t: float | None = None
         self.done = False
+
+    def _initial_pan(self, number: int) -> float:
+        """Follower ``number``'s pan angle at start: aimed at its leader slot, plus the
+        drawn pan error (within the pan limits) when ``[variation]`` is on, rad."""
+        pan = initial_pan(self.scenario, number)
+        if not self.scenario.variation.enabled:
+            return pan
+        limit = self.scenario.camera.pan_max_rad
+        return min(limit, max(-limit, pan + float(self.initial.pan_errors_rad[number - 1])))
 
     # -- the step --------------------------------------------------------------------------
 

@@ -78,6 +78,8 @@ def run_scenario(sc: Scenario, out_dir: Path | None = None, frames_every: int = 
 
             make_plots(run_dir, sc)
         summary["warnings"] = scenario_warnings(sc)
+        if sc.variation.enabled:
+            summary["initial_conditions"] = sim.initial.as_dict()
         summary["wall_time_s"] = time.perf_counter() - wall0
         summary["real_time_factor"] = (summary.get("sim_time_s") or 0.0) / summary["wall_time_s"]
         writer.write_summary(summary)
