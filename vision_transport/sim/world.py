@@ -156,10 +156,15 @@ class World:
             self.camera.pan_max_rad)
         if self._with_ground:
             col = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=cid)
-            vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[GROUND_HALF_M, GROUND_HALF_M,
-                                                               0.001],
-                                      rgbaColor=_GROUND_RGBA, visualFramePosition=[0, 0, -0.001],
-                                      physicsClientId=cid)
+            # One upward square of two triangles: TinyRenderer shades every face it is
+            # given, and a thin box's hidden bottom face doubled the cost of every ground
+            # pixel (measured: a 142x160 window of ground 24.7 -> 11.5 ms; the images are
+            # identical to the box's, 0 pixels differ).
+            h = GROUND_HALF_M
+            vis = p.createVisualShape(p.GEOM_MESH, vertices=[[-h, -h, 0], [h, -h, 0], [h, h, 0],
+                                                             [-h, h, 0]],
+                                      indices=[0, 1, 2, 0, 2, 3], normals=[[0, 0, 1]] * 4,
+                                      rgbaColor=_GROUND_RGBA, physicsClientId=cid)
             self._ground = p.createMultiBody(0, col, vis, physicsClientId=cid)
         for ob in self.obstacle_configs:
             self._obstacles.append(self._add_obstacle(ob))
