@@ -143,16 +143,77 @@ def _float_list(text: str) -> list[float]:
     return values
 
 
+def _grid(text: str) -> list[float]:
+    """``A:B:N`` (N values from A to B, both included) or a comma-separated list."""
+    if ":" in text:
+        parts = text.split(":")
+        try:
+            a, b, n = float(parts[0]), float(parts[1]), int(parts[2])
+        except (ValueError, IndexError):
+            raise argparse.ArgumentTypeError(f"expected A:B:N, got {text!r}") from None
+        if len(parts) != 3 or n < 1 or (n == 1 and a != b):
+            raise argparse.ArgumentTypeError(
+                f"expected A:B:N with N >= 1 (N = 1 needs A = B), got {text!r}")
+        return [a + (b - a) * k / (n - 1) for k in range(n)] if n > 1 else [a]
+    return _float_list(text)
+
+
+def _seeds(text: str) -> int | list[int]:
+    """``N`` (a count) or a comma-separated list (``5,`` is the one seed 5)."""
+    if "," not in text:
+        return _positive_int(text)
+    return _seed_list(text)
+
+
+def _backend(args: argparse.Namespace):
+    from vision_transport.studies.batch import Backend
+
+    return Backend(jobs=args.jobs, scheduler=args.scheduler, dask_workers=args.dask_workers)
+
+
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from vision_transport.studies.sweep import format_sweep, run_sweep
 
-    overrides = _overrides(args)
-    points = run_sweep(args.scenario, Path(args.out), args.delta_c, args.k_c, overrides,
-                       jobs=args.jobs)
-    print(f"sweep directory: {args.out}")
-    for line in format_sweep(points):
+    result = run_sweep(args.scenario, Path(args.out), args.delta_c, args.k_c, args.seeds,
+                       _overrides(args), _backend(args),
+                       variation=not args.no_variation, progress=not args.no_progress)
+    print(f"study folder: {args.out}")
+    for line in format_sweep(result):
         print(line)
     return 0
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from vision_transport.studies.tune import format_tune, run_tune
+
+    result = run_tune(args.scenario, Path(args.out), trials=args.trials, seeds=args.seeds,
+                      overrides=_overrides(args), backend=_backend(args),
+                      storage=args.storage, k_c_range=tuple(args.k_c_range),
+                      sampler_seed=args.sampler_seed, variation=not args.no_variation,
+                      progress=not args.no_progress)
+    print(f"study folder: {args.out}")
+    for line in format_tune(result):
+        print(line)
+    return 0
+
+
+def _add_study_options(p: argparse.ArgumentParser, out: str) -> None:
+    """Options shared by sweep and tune: scenario input, backend, variation."""
+    p.add_argument("--out", default=out, help=f"study folder (default {out})")
+    p.add_argument("--seed", type=_nonneg_int, help="override scenario.seed (the seed base)")
+    p.add_argument("--duration", type=_positive_float, help="override scenario.duration_s, s")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override one key")
+    p.add_argument("--jobs", type=_positive_int, default=1,
+                   help="local worker processes (default 1: this process)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--scheduler", metavar="ADDR",
+                   help="run on an existing Dask cluster, e.g. tcp://HOST:8786")
+    g.add_argument("--dask-workers", type=_positive_int, default=0, metavar="N",
+                   help="start a Dask LocalCluster of N worker processes")
+    p.add_argument("--no-variation", action="store_true",
+                   help="leave [variation] as the scenario has it (off in the built-ins); "
+                        "by default studies turn it on")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
 
 
 def _cmd_bench_loop(args: argparse.Namespace) -> int:
@@ -219,19 +280,35 @@ def build_parser() -> argparse.ArgumentParser:
                         "byte-identical for the same seed (timing.csv keeps them)")
     p.set_defaults(func=_cmd_run)
 
-    p = sub.add_parser("sweep", help="tag-loss rates over a grid of camera gains delta_c, k_c")
+    p = sub.add_parser("sweep", help="a study over a grid of camera gains delta_c x k_c "
+                                     "and seeds: intervals, heatmaps, resume")
     p.add_argument("scenario", nargs="?", default="paper-sim",
                    help="built-in name or path to a .toml file (default paper-sim)")
-    p.add_argument("--delta-c", type=_float_list, required=True, metavar="LIST",
-                   help="dead-zone values delta_c, rad, comma-separated")
-    p.add_argument("--k-c", type=_float_list, required=True, metavar="LIST",
-                   help="gains k_c, 1/s, comma-separated")
-    p.add_argument("--out", default="runs/sweep", help="sweep folder (default runs/sweep)")
-    p.add_argument("--seed", type=_nonneg_int, help="override scenario.seed")
-    p.add_argument("--duration", type=_positive_float, help="override scenario.duration_s, s")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override one key")
-    p.add_argument("--jobs", type=_positive_int, default=1, help="worker processes")
+    p.add_argument("--delta-c", type=_grid, required=True, metavar="LIST|A:B:N",
+                   help="dead-zone values delta_c, rad: comma-separated or A:B:N")
+    p.add_argument("--k-c", type=_grid, required=True, metavar="LIST|A:B:N",
+                   help="gains k_c, 1/s: comma-separated or A:B:N")
+    p.add_argument("--seeds", type=_seeds, default=1, metavar="N|LIST",
+                   help="N: seeds scenario.seed + 0..N-1; LIST: comma-separated (default 1)")
+    _add_study_options(p, "runs/sweep")
     p.set_defaults(func=_cmd_sweep)
+
+    p = sub.add_parser("tune", help="Optuna TPE over delta_c, k_c: mean worst-follower tag "
+                                    "loss over seeds, infeasible trials excluded, resumable")
+    p.add_argument("scenario", nargs="?", default="paper-sim",
+                   help="built-in name or path to a .toml file (default paper-sim)")
+    p.add_argument("--trials", type=_positive_int, required=True, help="trials in total")
+    p.add_argument("--seeds", type=_positive_int, default=3, metavar="K",
+                   help="seeds per trial (scenario.seed + 0..K-1); best.toml is re-run on "
+                        "the K seeds after them (default 3)")
+    p.add_argument("--storage", metavar="URL",
+                   help="Optuna storage (default sqlite:///OUT/tune.db)")
+    p.add_argument("--k-c-range", type=_positive_float, nargs=2, default=[0.05, 5.0],
+                   metavar=("LO", "HI"), help="k_c search range, 1/s (log scale; default "
+                                              "0.05 5)")
+    p.add_argument("--sampler-seed", type=_nonneg_int, default=0, help="TPE seed")
+    _add_study_options(p, "runs/tune")
+    p.set_defaults(func=_cmd_tune)
 
     p = sub.add_parser("scenarios", help="list the built-in scenarios")
     p.set_defaults(func=_cmd_scenarios)

@@ -1,130 +1,242 @@
-"""Sweeps of the camera-tracking gains delta_c and k_c (Algorithm 2's camera law).
+"""Sweeps of the camera-tracking gains delta_c and k_c over seeds: a study folder.
 
-One closed-loop run per (delta_c, k_c) pair, each in its own run directory under the
-sweep folder, then ``sweep.csv`` and ``sweep.json`` with the tag-loss figures of every
-pair (written atomically, after all runs finished). Runs are independent, so they can
-go to worker processes (each has its own PyBullet client).
+``run_sweep`` runs the scenario once per (delta_c, k_c) point and seed through the
+studies service (:mod:`vision_transport.studies.batch`: any backend, resume) and writes::
+
+    OUT/study.toml               what was asked (first)
+    OUT/runs/<point>/seed<k>/    ordinary run directories (<point> = dc<delta_c>_kc<k_c>)
+    OUT/sweep.csv, sweep.json    one row per point and seed (kind "run"), then per point
+                                 its mean, 95 % lower and upper bounds (kinds "mean",
+                                 "lo", "hi") of every figure in studies.figures
+    OUT/heatmaps/*.png           worst_follower_tag_loss.png, pan_effort.png
+
+(the last three atomically, once every run has finished). ``[variation]`` is turned on
+by default (with the scenario's ranges, the documented defaults unless it sets its own),
+so seeds differ in their initial conditions, not only in sensor noise.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from vision_transport.config import load_scenario
-from vision_transport.eval.rundir import atomic_write_text, json_safe
-from vision_transport.studies.run import run_scenario
+from vision_transport.config import Scenario, load_scenario, to_dict
+from vision_transport.eval.rundir import atomic_write_bytes, atomic_write_text, json_safe
+from vision_transport.studies.batch import Backend, RunTask, run_batch
+from vision_transport.studies.figures import (
+    RUN_METRICS,
+    aggregate,
+    feasible,
+    pan_measure,
+    run_metrics,
+)
 
-SWEEP_COLUMNS = ("delta_c_rad", "k_c", "tag_loss_rate", "worst_follower_tag_loss_rate",
-                 "longest_tag_loss_s", "goal_reached", "time_to_goal_s", "violations",
-                 "pose_error_rms_m", "wall_time_s", "run_dir")
+CSV_COLUMNS = ("kind", "point", "delta_c_rad", "k_c", "seed", "n_seeds", *RUN_METRICS,
+               "run_dir")
+
+
+def study_overrides(overrides: Sequence[str], variation: bool) -> list[str]:
+    """The overrides of every run of a study: ``variation.enabled=true`` first (so a
+    ``--set variation.enabled=false`` still wins), the user's, and
+    ``variation.enabled=false`` last when ``variation`` is False."""
+    return [*(["variation.enabled=true"] if variation else []), *overrides,
+            *([] if variation else ["variation.enabled=false"])]
+
+
+def seed_list(seeds: int | Sequence[int], base_seed: int) -> list[int]:
+    """``N`` -> ``base_seed .. base_seed + N - 1``; a list is taken as given."""
+    if isinstance(seeds, int):
+        return [base_seed + k for k in range(seeds)]
+    return [int(s) for s in seeds]
+
+
+def point_name(delta_c: float, k_c: float) -> str:
+    """``dc<delta_c>_kc<k_c>`` (``%g``)."""
+    return f"dc{delta_c:g}_kc{k_c:g}"
+
+
+def gain_overrides(delta_c: float, k_c: float, seed: int) -> list[str]:
+    return [f"scenario.seed={seed}", f"camera.delta_c_rad={delta_c!r}", f"camera.k_c={k_c!r}"]
+
+
+def write_study_toml(path: Path, body: dict[str, Any], sc: Scenario) -> None:
+    """``study.toml``: ``[study]`` = ``body``, ``[variation]`` = the runs' variation."""
+    import tomli_w
+
+    data = {"study": json_safe(body), "variation": to_dict(sc.variation)}
+    atomic_write_text(path, tomli_w.dumps(data))
 
 
 @dataclass(frozen=True)
-class SweepPoint:
-    """One (delta_c, k_c) pair and what its run measured."""
+class SweepResult:
+    """A finished sweep: per-run rows and per-point aggregates, in grid order
+    (delta_c outer, k_c inner; seeds in the order given)."""
 
-    delta_c_rad: float
-    k_c: float
-    tag_loss_rate: float
-    worst_follower_tag_loss_rate: float
-    longest_tag_loss_s: float
-    goal_reached: bool
-    time_to_goal_s: float
-    violations: int
-    pose_error_rms_m: float
-    wall_time_s: float
-    run_dir: str
-
-    def row(self) -> dict[str, Any]:
-        return {c: getattr(self, c) for c in SWEEP_COLUMNS}
+    runs: list[dict[str, Any]]
+    points: list[dict[str, Any]]
+    delta_c: list[float]
+    k_c: list[float]
+    seeds: list[int]
+    paper: tuple[float, float]
+    resumed: int
 
 
-def _run_one(args: tuple[str, list[str], float, float, str]) -> SweepPoint:
-    """Worker: run the scenario with one gain pair (module-level so it pickles)."""
-    spec, overrides, delta_c, k_c, run_dir = args
-    sc = load_scenario(spec, [*overrides, f"camera.delta_c_rad={delta_c!r}",
-                              f"camera.k_c={k_c!r}"])
-    summary, _ = run_scenario(sc, Path(run_dir), plots=False)
-    followers = summary["followers"].values()
-
-    def _f(x: Any) -> float:
-        return math.nan if x is None else float(x)
-
-    errors = [_f(f["pose_error_rms_m"]) for f in followers]
-    return SweepPoint(
-        delta_c_rad=delta_c, k_c=k_c, tag_loss_rate=_f(summary["tag_loss_rate"]),
-        worst_follower_tag_loss_rate=max(_f(f["tag_loss_rate"]) for f in followers),
-        longest_tag_loss_s=max(_f(f["longest_tag_loss_s"]) for f in followers),
-        goal_reached=bool(summary["goal_reached"]),
-        time_to_goal_s=_f(summary["time_to_goal_s"]),
-        violations=int(sum(summary["constraint_violations"].values())),
-        pose_error_rms_m=max(errors) if errors else math.nan,
-        wall_time_s=_f(summary["wall_time_s"]), run_dir=run_dir)
-
-
-def run_sweep(spec: str, out_dir: Path, delta_c: list[float], k_c: list[float],
-              overrides: list[str] | None = None, jobs: int = 1) -> list[SweepPoint]:
-    """Run ``spec`` for every (delta_c, k_c) pair and write sweep.csv / sweep.json.
+def run_sweep(spec: str, out_dir: Path, delta_c: Sequence[float], k_c: Sequence[float],
+              seeds: int | Sequence[int] = 1, overrides: Sequence[str] = (),
+              backend: Backend | None = None, variation: bool = True,
+              progress: bool = False) -> SweepResult:
+    """Run ``spec`` for every (delta_c, k_c) point and seed; write the study folder.
 
     Args:
         spec: built-in scenario name or .toml path.
-        out_dir: sweep folder; each run goes to ``dc<delta_c>_kc<k_c>/``.
-        delta_c: dead-zone values, rad. k_c: gains, 1/s.
-        overrides: ``KEY=VALUE`` strings applied to every run (checked up front).
-        jobs: worker processes (1: run in this process).
-
-    Returns:
-        One :class:`SweepPoint` per pair, in (delta_c, k_c) order.
+        out_dir: the study folder.
+        delta_c: dead-zone values, rad. k_c: gains, 1/s (each sorted ascending).
+        seeds: N (seeds scenario.seed + 0..N-1) or an explicit list.
+        overrides: ``KEY=VALUE`` strings for every run.
+        backend: where runs execute (default: local, one process).
+        variation: turn ``[variation]`` on (the study default).
+        progress: a progress bar on stderr.
 
     Raises:
-        ConfigError: a bad scenario, override or gain value (before anything runs).
+        ConfigError: bad scenario, override, gain or seed (before anything runs).
     """
-    overrides = list(overrides or [])
+    delta_c, k_c = sorted(float(v) for v in delta_c), sorted(float(v) for v in k_c)
+    base = study_overrides(overrides, variation)
+    sc = load_scenario(spec, base)
+    seeds = seed_list(seeds, sc.scenario.seed)
     out_dir = Path(out_dir)
-    tasks = []
+    tasks, keys = [], []
     for dc in delta_c:
         for kc in k_c:
-            # Fail fast on bad input: every combination is validated before any run.
-            load_scenario(spec, [*overrides, f"camera.delta_c_rad={dc!r}", f"camera.k_c={kc!r}"])
-            tasks.append((spec, overrides, float(dc), float(kc),
-                          str(out_dir / f"dc{dc:g}_kc{kc:g}")))
+            for seed in seeds:
+                name = point_name(dc, kc)
+                run_dir = out_dir / "runs" / name / f"seed{seed}"
+                tasks.append(RunTask(spec, (*base, *gain_overrides(dc, kc, seed)),
+                                     str(run_dir), f"{name}/seed{seed}"))
+                keys.append((name, dc, kc, seed))
+    for task in tasks:  # every run's input is checked before the folder is made
+        load_scenario(task.spec, list(task.overrides))
     out_dir.mkdir(parents=True, exist_ok=True)
-    if jobs > 1 and len(tasks) > 1:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            points = list(pool.map(_run_one, tasks))
-    else:
-        points = [_run_one(t) for t in tasks]
-    lines = [",".join(SWEEP_COLUMNS)]
-    for pt in points:
-        cells = []
-        for c in SWEEP_COLUMNS:
-            v = getattr(pt, c)
-            if isinstance(v, bool):
-                cells.append("1" if v else "0")
-            elif isinstance(v, float):
-                cells.append("" if math.isnan(v) else f"{v:.6g}")
-            else:
-                cells.append(str(v))
-        lines.append(",".join(cells))
-    atomic_write_text(out_dir / "sweep.csv", "\n".join(lines) + "\n")
-    atomic_write_text(out_dir / "sweep.json", json.dumps(
-        json_safe({"scenario": spec, "overrides": overrides,
-                   "points": [pt.row() for pt in points]}), indent=2) + "\n")
-    return points
+    write_study_toml(out_dir / "study.toml", {
+        "kind": "sweep", "scenario": spec, "overrides": list(overrides),
+        "variation": variation, "seeds": seeds, "delta_c_rad": delta_c, "k_c": k_c,
+        "scenario_gains": [sc.camera.delta_c_rad, sc.camera.k_c]}, sc)
+    results = run_batch(tasks, backend, pan_measure, progress=progress, desc="sweep",
+                        objective=lambda r: run_metrics(r)["worst_follower_tag_loss_rate"])
+    runs = []
+    for (name, dc, kc, seed), res in zip(keys, results, strict=True):
+        runs.append({"kind": "run", "point": name, "delta_c_rad": dc, "k_c": kc,
+                     "seed": seed, "n_seeds": 1, **run_metrics(res),
+                     "run_dir": res.task.run_dir})
+    points = []
+    for dc in delta_c:
+        for kc in k_c:
+            name = point_name(dc, kc)
+            agg = aggregate([r for r in runs if r["point"] == name])
+            points.append({"point": name, "delta_c_rad": dc, "k_c": kc, **agg,
+                           "feasible": feasible(agg)})
+    result = SweepResult(runs, points, delta_c, k_c, seeds,
+                         (sc.camera.delta_c_rad, sc.camera.k_c),
+                         sum(r.resumed for r in results))
+    write_sweep_files(out_dir, spec, list(overrides), result)
+    return result
 
 
-def format_sweep(points: list[SweepPoint]) -> list[str]:
-    """A table of the sweep, one line per gain pair."""
-    out = [f"{'delta_c':>8} {'k_c':>6} {'tag loss':>9} {'worst f':>8} {'longest':>8} "
-           f"{'goal':>5} {'viol':>5}"]
-    for pt in points:
-        out.append(f"{pt.delta_c_rad:8.3g} {pt.k_c:6.3g} {100 * pt.tag_loss_rate:8.1f}% "
-                   f"{100 * pt.worst_follower_tag_loss_rate:7.1f}% "
-                   f"{pt.longest_tag_loss_s:7.1f}s {'yes' if pt.goal_reached else 'no':>5} "
-                   f"{pt.violations:5d}")
+def best_point(points: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
+    """The feasible point with the lowest mean worst-follower tag loss (ties: lower pan
+    effort), or None if none is feasible."""
+    ok = [p for p in points if p["feasible"]
+          and math.isfinite(p["worst_follower_tag_loss_rate_mean"])]
+    if not ok:
+        return None
+    return min(ok, key=lambda p: (p["worst_follower_tag_loss_rate_mean"],
+                                  p["pan_effort_rad_mean"]))
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, bool):
+        return "1" if v else "0"
+    if isinstance(v, float):
+        return "" if math.isnan(v) else f"{v:.6g}"
+    return str(v)
+
+
+def sweep_csv(result: SweepResult) -> str:
+    """sweep.csv: the run rows, then the mean, lo and hi rows of every point."""
+    lines = [",".join(CSV_COLUMNS)]
+    for r in result.runs:
+        lines.append(",".join(_cell(r.get(c, "")) for c in CSV_COLUMNS))
+    for p in result.points:
+        for kind in ("mean", "lo", "hi"):
+            row = {"kind": kind, "point": p["point"], "delta_c_rad": p["delta_c_rad"],
+                   "k_c": p["k_c"], "seed": "", "n_seeds": int(p["n_seeds"]), "run_dir": "",
+                   **{m: p[f"{m}_{kind}"] for m in RUN_METRICS}}
+            lines.append(",".join(_cell(row[c]) for c in CSV_COLUMNS))
+    return "\n".join(lines) + "\n"
+
+
+def write_sweep_files(out_dir: Path, spec: str, overrides: list[str],
+                      result: SweepResult) -> None:
+    """sweep.csv, sweep.json and heatmaps/*.png, each written atomically."""
+    import numpy as np
+
+    from vision_transport.eval.study_plots import heatmap_png
+
+    best = best_point(result.points)
+    atomic_write_text(out_dir / "sweep.csv", sweep_csv(result))
+    atomic_write_text(out_dir / "sweep.json", json.dumps(json_safe({
+        "scenario": spec, "overrides": overrides, "seeds": result.seeds,
+        "delta_c_rad": result.delta_c, "k_c": result.k_c, "scenario_gains": result.paper,
+        "best": best, "runs": result.runs, "points": result.points}), indent=2) + "\n")
+    shape = (len(result.delta_c), len(result.k_c))
+
+    def grid(key: str) -> np.ndarray:
+        return np.array([p[key] for p in result.points], dtype=float).reshape(shape)
+
+    hatched = np.array([not p["feasible"] for p in result.points]).reshape(shape)
+    cell = None
+    if best is not None:
+        cell = (result.delta_c.index(best["delta_c_rad"]), result.k_c.index(best["k_c"]))
+    n = len(result.seeds)
+    (out_dir / "heatmaps").mkdir(exist_ok=True)
+    for name, metric, label, scale, fmt in (
+            ("worst_follower_tag_loss", "worst_follower_tag_loss_rate",
+             "worst-follower tag loss (%)", 100.0, "{:.1f}"),
+            ("pan_effort", "pan_effort_rad", "pan effort per follower (rad)", 1.0, "{:.3g}")):
+        png = heatmap_png(grid(f"{metric}_mean"), grid(f"{metric}_lo"), grid(f"{metric}_hi"),
+                          result.delta_c, result.k_c,
+                          title=f"{spec}: {label}\nmean [95 % interval] over {n} seed"
+                                f"{'s' if n > 1 else ''}",
+                          label=label, scale=scale, fmt=fmt, hatched=hatched,
+                          paper=result.paper, best=cell)
+        atomic_write_bytes(out_dir / "heatmaps" / f"{name}.png", png)
+
+
+def format_sweep(result: SweepResult) -> list[str]:
+    """A table of the sweep, one line per point (means over seeds, [95 % interval] of the
+    worst-follower tag loss)."""
+    out = [f"{'delta_c':>8} {'k_c':>6} {'worst f loss [95% CI]':>24} {'overall':>8} "
+           f"{'longest':>8} {'goal':>5} {'viol':>6} {'pan eff':>8} {'revs':>6}"]
+
+    def pct(v: float) -> str:
+        return "   -" if math.isnan(v) else f"{100 * v:4.1f}"
+
+    for p in result.points:
+        ci = f"{pct(p['worst_follower_tag_loss_rate_lo'])}, " \
+             f"{pct(p['worst_follower_tag_loss_rate_hi'])}"
+        out.append(
+            f"{p['delta_c_rad']:8.3g} {p['k_c']:6.3g} "
+            f"{pct(p['worst_follower_tag_loss_rate_mean']):>6}% [{ci:>13}] "
+            f"{pct(p['tag_loss_rate_mean']):>7}% {p['longest_tag_loss_s_mean']:7.1f}s "
+            f"{100 * p['goal_reached_mean']:4.0f}% {p['violations_mean']:6.1f} "
+            f"{p['pan_effort_rad_mean']:8.2f} {p['pan_reversals_mean']:6.1f}")
+    best = best_point(result.points)
+    out.append("best feasible: " + (f"delta_c {best['delta_c_rad']:g}, k_c {best['k_c']:g}"
+                                    if best else "none"))
+    if result.resumed:
+        out.append(f"{result.resumed} of {len(result.runs)} runs read back (resumed)")
     return out

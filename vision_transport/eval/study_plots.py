@@ -1,0 +1,151 @@
+"""Pictures of gain studies: delta_c x k_c heatmaps and the tag loss / pan effort Pareto
+plot of a tune. Arrays in, PNG bytes out (the caller writes them atomically)."""
+
+from __future__ import annotations
+
+import io
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _index_position(values: Sequence[float], x: float) -> float | None:
+    """Where ``x`` falls on an axis of cells at ``values`` (ascending), in cell index
+    units (linear between cells), or None outside the axis."""
+    v = np.asarray(values, dtype=float)
+    if v.size == 1:
+        return 0.0 if math.isclose(x, v[0], rel_tol=1e-9, abs_tol=1e-12) else None
+    if x < v[0] - 1e-12 or x > v[-1] + 1e-12:
+        return None
+    return float(np.interp(x, v, np.arange(v.size)))
+
+
+def _cell_text(mean: float, lo: float, hi: float, fmt: str, small: bool) -> str:
+    if not math.isfinite(mean):
+        return "n/a"
+    text = fmt.format(mean)
+    if small and math.isfinite(lo) and math.isfinite(hi):
+        text += "\n[" + fmt.format(lo) + ", " + fmt.format(hi) + "]"
+    return text
+
+
+def heatmap_png(mean: np.ndarray, lo: np.ndarray, hi: np.ndarray, delta_c: Sequence[float],
+                k_c: Sequence[float], *, title: str, label: str, fmt: str = "{:.3g}",
+                scale: float = 1.0, hatched: np.ndarray | None = None,
+                paper: tuple[float, float] | None = None,
+                best: tuple[int, int] | None = None) -> bytes:
+    """One delta_c x k_c heatmap as PNG bytes.
+
+    Args:
+        mean, lo, hi: (n_delta_c, n_k_c) per-cell mean and 95 % bounds (NaN: none).
+        delta_c: row values, rad (ascending). k_c: column values, 1/s (ascending).
+        title: the figure title. label: the colour bar label.
+        fmt: cell annotation format (applied to value * scale).
+        scale: multiplies every value before colouring and annotating (100: percent).
+        hatched: (n_delta_c, n_k_c) bool, cells that missed the goal or broke a
+            constraint on some seed.
+        paper: the scenario's (paper's) (delta_c, k_c), marked with a star where it lies
+            on the grid.
+        best: (row, column) of the best cell, outlined.
+    """
+    plt = _pyplot()
+    from matplotlib.patches import Patch, Rectangle
+
+    m = np.asarray(mean, float) * scale
+    n_r, n_c = m.shape
+    fig, ax = plt.subplots(figsize=(1.0 + 1.05 * max(n_c, 3), 1.2 + 0.8 * max(n_r, 3)))
+    finite = m[np.isfinite(m)]
+    vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+    im = ax.imshow(np.ma.masked_invalid(m), origin="lower", cmap="viridis", aspect="auto",
+                   vmin=vmin, vmax=vmax if vmax > vmin else vmin + 1e-9)
+    fig.colorbar(im, ax=ax, label=label)
+    small = n_r * n_c <= 64
+    for i in range(n_r):
+        for j in range(n_c):
+            v = m[i, j]
+            dark = math.isfinite(v) and vmax > vmin and (v - vmin) / (vmax - vmin) < 0.6
+            ax.text(j, i, _cell_text(v, lo[i, j] * scale, hi[i, j] * scale, fmt, small),
+                    ha="center", va="center", fontsize=8 if small else 7,
+                    color="white" if dark else "black")
+            if hatched is not None and hatched[i, j]:
+                ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, hatch="/",
+                                       edgecolor=(0.9, 0.1, 0.1, 0.7), linewidth=0))
+    handles = []
+    if hatched is not None and np.any(hatched):
+        handles.append(Patch(fill=False, hatch="/", edgecolor=(0.9, 0.1, 0.1, 0.7),
+                             label="missed the goal or broke a constraint"))
+    if best is not None:
+        ax.add_patch(Rectangle((best[1] - 0.5, best[0] - 0.5), 1, 1, fill=False,
+                               edgecolor="orange", linewidth=3))
+        handles.append(Patch(fill=False, edgecolor="orange", linewidth=3,
+                             label="best feasible pair"))
+    if paper is not None:
+        y, x = _index_position(delta_c, paper[0]), _index_position(k_c, paper[1])
+        if x is not None and y is not None:
+            # In the cell's upper left corner, clear of the annotation.
+            (star,) = ax.plot([x - 0.32], [y + 0.3], marker="*", markersize=14, color="red",
+                              markeredgecolor="white", linestyle="none",
+                              label=f"paper gains ({paper[0]:g}, {paper[1]:g})")
+            handles.append(star)
+    ax.set_xticks(range(n_c), [f"{v:.3g}" for v in k_c])
+    ax.set_yticks(range(n_r), [f"{v:.3g}" for v in delta_c])
+    ax.set_xlabel("k_c (1/s)")
+    ax.set_ylabel("delta_c (rad)")
+    ax.set_title(title, fontsize=10)
+    if handles:
+        ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.2),
+                  ncol=1, fontsize=8, frameon=False)
+    fig.tight_layout()
+    return _png(fig, plt)
+
+
+def pareto_front(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Indices of the points (x, y) not dominated when both are minimised, by x."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    order = np.lexsort((y, x))
+    front, best_y = [], math.inf
+    for k in order:
+        if y[k] < best_y:
+            front.append(int(k))
+            best_y = y[k]
+    return np.array(front, dtype=int)
+
+
+def pareto_png(loss: np.ndarray, effort: np.ndarray, *, title: str,
+               infeasible: tuple[np.ndarray, np.ndarray] | None = None) -> bytes:
+    """Mean worst-follower tag loss against mean pan effort of the feasible trials (the
+    front joined), with the infeasible ones greyed, as PNG bytes."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.0, 4.2))
+    loss, effort = np.asarray(loss, float), np.asarray(effort, float)
+    if infeasible is not None and len(infeasible[0]):
+        ax.scatter(infeasible[1], 100 * np.asarray(infeasible[0]), marker="x", color="0.6",
+                   label="infeasible")
+    ax.scatter(effort, 100 * loss, color="tab:blue", label="feasible trials")
+    if loss.size:
+        front = pareto_front(effort, loss)
+        ax.plot(effort[front], 100 * loss[front], "-o", color="tab:red", label="Pareto front")
+    ax.set_xlabel("pan effort, mean over followers (rad)")
+    ax.set_ylabel("worst-follower tag loss (%)")
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return _png(fig, plt)
+
+
+def _png(fig, plt) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return buf.getvalue()

@@ -1,0 +1,377 @@
+"""The studies service: a batch of runs on an execution backend, with resume.
+
+A :class:`RunTask` is one run (scenario spec + ``--set`` overrides -> run directory; the
+seed is the ``scenario.seed`` override). :class:`Batch` executes tasks on a
+:class:`Backend`:
+
+- local (default): ``jobs = 1`` runs in this process, ``jobs = N`` in N worker
+  processes (``concurrent.futures``, spawned so no PyBullet client is inherited);
+- Dask distributed: ``scheduler = "tcp://HOST:8786"`` for an existing cluster, or
+  ``dask_workers = N`` for a LocalCluster of N single-threaded worker processes started
+  here. Workers must see the run directories at the same paths (a shared file system).
+
+Resume: a task whose run directory holds a ``summary.json`` and a ``scenario.toml``
+equal to the resolved scenario's :func:`~vision_transport.config.dump_toml` is not run
+again; its summary is read back. Interrupting a batch therefore loses only the runs that
+were in flight. Every task is resolved (scenario loaded, overrides checked) before any
+run starts, so bad input fails fast. Sweeps, tunes, the layout benchmark and the fault
+table all run through :func:`run_batch` or :class:`Batch`.
+
+Dask is the optional extra ``studies`` (``pip install vision-transport[studies]``); a
+missing extra is a :class:`~vision_transport.errors.ConfigError` naming it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import multiprocessing
+import sys
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from vision_transport.config import dump_toml, load_scenario
+from vision_transport.errors import ConfigError, VisionTransportError
+
+#: A measure: (summary, run directory) -> extra figures, computed where the run ran
+#: (and again here for a resumed run). Must be a module-level function (it is pickled).
+Measure = Callable[[dict[str, Any], Path], dict[str, Any]]
+
+EXTRA_HINT = "pip install vision-transport[studies]"
+
+
+def require_extra(module: str, feature: str) -> Any:
+    """Import ``module`` of the optional extra ``studies`` or raise a one-line error.
+
+    Raises:
+        ConfigError: the module is not installed (names the extra to install).
+    """
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise ConfigError("<environment>", "", f"{feature} needs the optional extra "
+                          f"'studies' (module {module!r} is missing): {EXTRA_HINT}") from None
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """One run of a batch.
+
+    Attributes:
+        spec: built-in scenario name or .toml path.
+        overrides: ``KEY=VALUE`` strings, applied in order (the seed among them).
+        run_dir: the run directory.
+        label: a short name for progress and errors (default: the run directory).
+    """
+
+    spec: str
+    overrides: tuple[str, ...]
+    run_dir: str
+    label: str = ""
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """What one task gave: its summary.json, the measure's figures, and whether it was
+    read back from a finished run directory instead of run."""
+
+    task: RunTask
+    summary: dict[str, Any]
+    extra: dict[str, Any] = field(default_factory=dict)
+    resumed: bool = False
+
+
+@dataclass(frozen=True)
+class Backend:
+    """Where runs execute: ``jobs`` local processes (1: this process), or Dask at
+    ``scheduler`` (an address), or a Dask LocalCluster of ``dask_workers`` processes."""
+
+    jobs: int = 1
+    scheduler: str | None = None
+    dask_workers: int = 0
+
+    def __post_init__(self) -> None:
+        if self.jobs < 1:
+            raise ConfigError("<cli>", "jobs", f"must be >= 1, got {self.jobs}")
+        if self.dask_workers < 0:
+            raise ConfigError("<cli>", "dask-workers", f"must be >= 0, got {self.dask_workers}")
+        if self.scheduler and self.dask_workers:
+            raise ConfigError("<cli>", "scheduler", "give --scheduler or --dask-workers, not both")
+
+    @property
+    def uses_dask(self) -> bool:
+        return bool(self.scheduler) or self.dask_workers > 0
+
+    @property
+    def parallelism(self) -> int:
+        """Runs worth keeping in flight (a guess for an external scheduler: 4)."""
+        if self.dask_workers:
+            return self.dask_workers
+        return 4 if self.scheduler else self.jobs
+
+    def describe(self) -> str:
+        if self.scheduler:
+            return f"dask scheduler {self.scheduler}"
+        if self.dask_workers:
+            return f"dask LocalCluster, {self.dask_workers} workers"
+        return f"local, {self.jobs} process{'es' if self.jobs > 1 else ''}"
+
+
+def resolved_text(task: RunTask) -> str:
+    """The resolved scenario of ``task`` as scenario.toml text (raises ConfigError)."""
+    return dump_toml(load_scenario(task.spec, list(task.overrides)))
+
+
+def finished_summary(run_dir: Path | str, scenario_text: str) -> dict[str, Any] | None:
+    """The summary of a finished run of exactly this scenario, else None."""
+    run_dir = Path(run_dir)
+    try:
+        if (run_dir / "scenario.toml").read_text(encoding="utf-8") != scenario_text:
+            return None
+        return json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def execute_task(task: RunTask, measure: Measure | None = None, plots: bool = False,
+                 record_timing: bool = False) -> RunResult:
+    """Run one task (the worker side; module-level so it pickles)."""
+    from vision_transport.studies.run import run_scenario
+
+    sc = load_scenario(task.spec, list(task.overrides))
+    summary, run_dir = run_scenario(sc, Path(task.run_dir), plots=plots,
+                                    record_timing=record_timing)
+    extra = measure(summary, run_dir) if measure is not None else {}
+    return RunResult(task, summary, extra, resumed=False)
+
+
+# ---------------------------------------------------------------------------------------
+# Executors: submit(fn, *args) -> future; first_done(futures) -> the finished ones.
+
+
+class _Deferred:
+    """A call run when its result is first asked for (the in-process backend)."""
+
+    def __init__(self, fn: Callable, args: tuple) -> None:
+        self._call = (fn, args)
+        self._done = False
+        self._value: Any = None
+        self._error: BaseException | None = None
+
+    def done(self) -> bool:
+        return self._done
+
+    def run(self) -> None:
+        fn, args = self._call
+        try:
+            self._value = fn(*args)
+        except Exception as exc:  # noqa: BLE001 - re-raised by result()
+            self._error = exc
+        self._done = True
+
+    def result(self) -> Any:
+        if not self._done:
+            self.run()
+        if self._error is not None:
+            raise self._error
+        return self._value
+
+    def cancel(self) -> bool:
+        return not self._done
+
+
+class _SerialExecutor:
+    def submit(self, fn: Callable, *args: Any) -> _Deferred:
+        return _Deferred(fn, args)
+
+    def first_done(self, futures: Sequence[_Deferred]) -> list[_Deferred]:
+        done = [f for f in futures if f.done()]
+        if not done and futures:
+            futures[0].run()
+            done = [futures[0]]
+        return done
+
+    def close(self) -> None:
+        pass
+
+
+class _ProcessExecutor:
+    def __init__(self, jobs: int) -> None:
+        self._pool = ProcessPoolExecutor(max_workers=jobs,
+                                         mp_context=multiprocessing.get_context("spawn"))
+
+    def submit(self, fn: Callable, *args: Any) -> Any:
+        return self._pool.submit(fn, *args)
+
+    def first_done(self, futures: Sequence[Any]) -> list[Any]:
+        done, _ = wait(list(futures), return_when=FIRST_COMPLETED)
+        return list(done)
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+class _DaskExecutor:
+    def __init__(self, backend: Backend) -> None:
+        distributed = require_extra("distributed", "the Dask backend")
+        self._distributed = distributed
+        self._cluster = None
+        if backend.scheduler:
+            self._client = distributed.Client(backend.scheduler)
+        else:
+            self._cluster = distributed.LocalCluster(
+                n_workers=backend.dask_workers, threads_per_worker=1, processes=True,
+                dashboard_address=None, silence_logs=40)
+            self._client = distributed.Client(self._cluster)
+
+    def submit(self, fn: Callable, *args: Any) -> Any:
+        return self._client.submit(fn, *args, pure=False)
+
+    def first_done(self, futures: Sequence[Any]) -> list[Any]:
+        done, _ = self._distributed.wait(list(futures), return_when="FIRST_COMPLETED")
+        return list(done)
+
+    def close(self) -> None:
+        self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+
+def _executor(backend: Backend) -> Any:
+    if backend.uses_dask:
+        return _DaskExecutor(backend)
+    if backend.jobs > 1:
+        return _ProcessExecutor(backend.jobs)
+    return _SerialExecutor()
+
+
+class Batch:
+    """An open backend: :meth:`submit` tasks, :meth:`wait` for the next ones to finish.
+
+    Use as a context manager (it shuts the workers down)::
+
+        with Batch(Backend(jobs=2), measure=my_measure) as batch:
+            tickets = [batch.submit(t) for t in tasks]
+            while batch.pending:
+                for ticket, result in batch.wait():
+                    ...
+
+    Args:
+        backend: where the runs execute.
+        measure: extra figures per run (see :data:`Measure`).
+        plots: write each run's ``plots/``. record_timing: fill camera.csv's wall-clock
+            columns (False keeps run directories byte-identical for a seed).
+    """
+
+    def __init__(self, backend: Backend, measure: Measure | None = None, plots: bool = False,
+                 record_timing: bool = False) -> None:
+        self.backend = backend
+        self._measure = measure
+        self._opts = (plots, record_timing)
+        self._exec = _executor(backend)
+        self._pending: dict[Any, tuple[int, RunTask]] = {}
+        self._ready: list[tuple[int, RunResult]] = []
+        self._next = 0
+
+    def __enter__(self) -> Batch:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Cancel what has not started and shut the workers down."""
+        for fut in self._pending:
+            fut.cancel()
+        self._pending.clear()
+        self._exec.close()
+
+    @property
+    def pending(self) -> int:
+        """Tasks submitted whose results :meth:`wait` has not returned yet."""
+        return len(self._pending) + len(self._ready)
+
+    def submit(self, task: RunTask, scenario_text: str | None = None) -> int:
+        """Queue ``task`` (or read it back if finished); returns its ticket (0, 1, ...).
+
+        Raises:
+            ConfigError: the task's scenario or overrides are bad.
+        """
+        text = resolved_text(task) if scenario_text is None else scenario_text
+        ticket, self._next = self._next, self._next + 1
+        summary = finished_summary(task.run_dir, text)
+        if summary is not None:
+            extra = self._measure(summary, Path(task.run_dir)) if self._measure else {}
+            self._ready.append((ticket, RunResult(task, summary, extra, resumed=True)))
+        else:
+            fut = self._exec.submit(execute_task, task, self._measure, *self._opts)
+            self._pending[fut] = (ticket, task)
+        return ticket
+
+    def wait(self) -> list[tuple[int, RunResult]]:
+        """Block until at least one task is finished; return every finished one as
+        (ticket, result).
+
+        Raises:
+            VisionTransportError: a run failed (naming its run directory).
+        """
+        if self._ready:
+            out, self._ready = self._ready, []
+            return out
+        if not self._pending:
+            return []
+        out = []
+        for fut in self._exec.first_done(list(self._pending)):
+            ticket, task = self._pending.pop(fut)
+            try:
+                out.append((ticket, fut.result()))
+            except Exception as exc:
+                raise VisionTransportError(
+                    f"{task.label or task.run_dir}: run failed: {exc}") from exc
+        return out
+
+
+def run_batch(tasks: Iterable[RunTask], backend: Backend | None = None,
+              measure: Measure | None = None,
+              objective: Callable[[RunResult], float] | None = None,
+              progress: bool = True, desc: str = "runs") -> list[RunResult]:
+    """Execute ``tasks`` on ``backend``; results in input order.
+
+    Args:
+        tasks: the runs. backend: default local, one process.
+        measure: extra figures per run, computed on the worker.
+        objective: lower is better; the progress bar shows the best so far.
+        progress: a tqdm bar over runs on stderr.
+        desc: the bar's label.
+
+    Raises:
+        ConfigError: a task's scenario or overrides are bad (before anything runs).
+        VisionTransportError: a run failed.
+    """
+    from tqdm import tqdm
+
+    tasks = list(tasks)
+    texts = [resolved_text(t) for t in tasks]  # fail fast on bad input
+    results: list[RunResult | None] = [None] * len(tasks)
+    best, resumed = math.inf, 0
+    with Batch(backend or Backend(), measure) as batch, \
+            tqdm(total=len(tasks), desc=desc, unit="run", file=sys.stderr,
+                 disable=not progress, dynamic_ncols=True) as bar:
+        for task, text in zip(tasks, texts, strict=True):
+            batch.submit(task, text)
+        while batch.pending:
+            for ticket, result in batch.wait():
+                results[ticket] = result
+                resumed += result.resumed
+                if objective is not None:
+                    value = objective(result)
+                    if math.isfinite(value):
+                        best = min(best, value)
+                    bar.set_postfix(best=f"{best:.4g}", resumed=resumed, refresh=False)
+                bar.update(1)
+    return [r for r in results if r is not None]
