@@ -140,12 +140,15 @@ def finished_summary(run_dir: Path | str, scenario_text: str) -> dict[str, Any] 
 
 def execute_task(task: RunTask, measure: Measure | None = None, plots: bool = False,
                  record_timing: bool = False) -> RunResult:
-    """Run one task (the worker side; module-level so it pickles)."""
+    """Run one task (the worker side; module-level so it pickles). The summary comes
+    back as summary.json holds it (NaN as None), as a resumed run reads it back."""
+    from vision_transport.eval.rundir import json_safe
     from vision_transport.studies.run import run_scenario
 
     sc = load_scenario(task.spec, list(task.overrides))
     summary, run_dir = run_scenario(sc, Path(task.run_dir), plots=plots,
                                     record_timing=record_timing)
+    summary = json_safe(summary)
     extra = measure(summary, run_dir) if measure is not None else {}
     return RunResult(task, summary, extra, resumed=False)
 

@@ -1,0 +1,55 @@
+"""The studies service: results in input order, resume, failures named, missing extras."""
+
+from __future__ import annotations
+
+import pytest
+
+from vision_transport.errors import ConfigError, VisionTransportError
+from vision_transport.studies.batch import Backend, RunTask, require_extra, run_batch
+
+TINY = ("camera.width_px=160", "camera.height_px=120", "scenario.duration_s=0.2")
+
+
+def test_two_processes_keep_input_order_and_resume(tmp_path):
+    tasks = [RunTask("open-field", (*TINY, f"scenario.seed={s}"), str(tmp_path / f"s{s}"))
+             for s in (2, 0, 1)]
+    first = run_batch(tasks, Backend(jobs=2), progress=False)
+    assert [r.summary["seed"] for r in first] == [2, 0, 1]
+    assert not any(r.resumed for r in first)
+    again = run_batch(tasks, Backend(jobs=1), progress=False,
+                      objective=lambda r: r.summary["tag_loss_rate"])
+    assert all(r.resumed for r in again)
+    assert [r.summary for r in again] == [r.summary for r in first]
+
+
+def test_bad_task_fails_before_anything_runs(tmp_path):
+    tasks = [RunTask("open-field", TINY, str(tmp_path / "a")),
+             RunTask("open-field", ("camera.k_c=-1",), str(tmp_path / "b"))]
+    with pytest.raises(ConfigError, match="camera.k_c"):
+        run_batch(tasks, progress=False)
+    assert not (tmp_path / "a").exists()
+
+
+def _boom(summary, run_dir):
+    raise RuntimeError("measure broke")
+
+
+def test_a_failed_run_names_its_task(tmp_path):
+    task = RunTask("open-field", TINY, str(tmp_path / "a"), label="the-run")
+    with pytest.raises(VisionTransportError, match="the-run: run failed: measure broke"):
+        run_batch([task], measure=_boom, progress=False)
+
+
+def test_missing_extra_is_one_line_naming_it():
+    with pytest.raises(ConfigError) as exc:
+        require_extra("no_such_module_xyz", "the Dask backend")
+    text = str(exc.value)
+    assert "pip install vision-transport[studies]" in text and "\n" not in text
+
+
+def test_backend_checks():
+    with pytest.raises(ConfigError):
+        Backend(jobs=0)
+    with pytest.raises(ConfigError):
+        Backend(scheduler="tcp://h:1", dask_workers=2)
+    assert Backend(dask_workers=3).parallelism == 3 and Backend().describe() == "local, 1 process"
