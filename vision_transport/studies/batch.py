@@ -114,6 +114,13 @@ class Backend:
             return self.dask_workers
         return 4 if self.scheduler else self.jobs
 
+    def check(self) -> Backend:
+        """Raise the missing-extra error now (before a study writes anything) if this
+        backend needs Dask and it is not installed; returns self."""
+        if self.uses_dask:
+            require_extra("distributed", "the Dask backend")
+        return self
+
     def describe(self) -> str:
         if self.scheduler:
             return f"dask scheduler {self.scheduler}"

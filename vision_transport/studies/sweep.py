@@ -105,6 +105,7 @@ def run_sweep(spec: str, out_dir: Path, delta_c: Sequence[float], k_c: Sequence[
         ConfigError: bad scenario, override, gain or seed (before anything runs).
     """
     delta_c, k_c = sorted(float(v) for v in delta_c), sorted(float(v) for v in k_c)
+    backend = (backend or Backend()).check()
     base = study_overrides(overrides, variation)
     sc = load_scenario(spec, base)
     seeds = seed_list(seeds, sc.scenario.seed)

@@ -177,7 +177,7 @@ def run_tune(spec: str, out_dir: Path, trials: int, seeds: int = 3,
     lo, hi = float(k_c_range[0]), float(k_c_range[1])
     if not 0 < lo < hi:
         raise ConfigError("<cli>", "k-c-range", f"need 0 < LO < HI, got {lo:g} {hi:g}")
-    backend = backend or Backend()
+    backend = (backend or Backend()).check()
     base = study_overrides(overrides, variation)
     sc = load_scenario(spec, base)
     seed0 = sc.scenario.seed
