@@ -96,6 +96,7 @@ def test_no_variation_runs_the_scenario_as_it_is(tmp_path):
     (["--delta-c", "0.1", "--k-c", "1", "--seeds", "0"], "must be > 0"),
     (["--delta-c", "0.1", "--k-c", "1", "--jobs", "x"], "expected an integer"),
     (["--delta-c", "0.1", "--k-c", "1", "--set", "camera.k=1"], "camera.k"),
+    (["--delta-c", "0.1", "--k-c", "1", "--seeds", "1,1"], "distinct seeds"),
     (["--delta-c", "0.1", "--k-c", "1", "--scheduler", "tcp://h:1", "--dask-workers", "2"],
      "not allowed with"),
 ])

@@ -38,3 +38,20 @@ def test_tune_resumes_from_its_sqlite_storage(tmp_path):
     data = json.loads((tmp_path / "tune.json").read_text())
     assert data["best_fresh"]["n_seeds"] == 1 and len(data["trials"]) == 4
     assert (tmp_path / "pareto.png").read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize(("argv", "fragment"), [
+    (["--trials", "2", "--k-c-range", "2", "1"], "k-c-range"),
+    (["--trials", "0"], "must be > 0"),
+    (["--trials", "2", "--set", "camera.delta=1"], "camera.delta"),
+])
+def test_bad_tune_values_exit_2_with_one_line(tmp_path, capsys, argv, fragment):
+    from vision_transport.cli import main
+
+    pytest.importorskip("optuna")
+    with pytest.raises(SystemExit) as exc:
+        raise SystemExit(main(["tune", "open-field", *argv, "--out", str(tmp_path / "t")]))
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and fragment in err[0]
+    assert not (tmp_path / "t").exists()

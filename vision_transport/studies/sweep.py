@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from vision_transport.config import Scenario, load_scenario, to_dict
+from vision_transport.errors import ConfigError
 from vision_transport.eval.rundir import atomic_write_bytes, atomic_write_text, json_safe
 from vision_transport.studies.batch import Backend, RunTask, run_batch
 from vision_transport.studies.figures import (
@@ -51,7 +52,10 @@ def seed_list(seeds: int | Sequence[int], base_seed: int) -> list[int]:
     """``N`` -> ``base_seed .. base_seed + N - 1``; a list is taken as given."""
     if isinstance(seeds, int):
         return [base_seed + k for k in range(seeds)]
-    return [int(s) for s in seeds]
+    out = [int(s) for s in seeds]
+    if len(set(out)) != len(out) or not out:
+        raise ConfigError("<cli>", "seeds", f"expected distinct seeds, got {out}")
+    return out
 
 
 def point_name(delta_c: float, k_c: float) -> str:
@@ -94,7 +98,7 @@ def run_sweep(spec: str, out_dir: Path, delta_c: Sequence[float], k_c: Sequence[
     Args:
         spec: built-in scenario name or .toml path.
         out_dir: the study folder.
-        delta_c: dead-zone values, rad. k_c: gains, 1/s (each sorted ascending).
+        delta_c: dead-zone values, rad. k_c: gains, 1/s (each deduplicated and sorted).
         seeds: N (seeds scenario.seed + 0..N-1) or an explicit list.
         overrides: ``KEY=VALUE`` strings for every run.
         backend: where runs execute (default: local, one process).
@@ -104,16 +108,18 @@ def run_sweep(spec: str, out_dir: Path, delta_c: Sequence[float], k_c: Sequence[
     Raises:
         ConfigError: bad scenario, override, gain or seed (before anything runs).
     """
-    delta_c, k_c = sorted(float(v) for v in delta_c), sorted(float(v) for v in k_c)
+    delta_c, k_c = sorted({float(v) for v in delta_c}), sorted({float(v) for v in k_c})
     backend = (backend or Backend()).check()
     base = study_overrides(overrides, variation)
     sc = load_scenario(spec, base)
     seeds = seed_list(seeds, sc.scenario.seed)
     out_dir = Path(out_dir)
     tasks, keys = [], []
-    for dc in delta_c:
-        for kc in k_c:
-            for seed in seeds:
+    # Seed-major: the first seed of every point runs first, so a study stopped half-way
+    # has covered the whole grid, and finishing it with fewer seeds is all resume.
+    for seed in seeds:
+        for dc in delta_c:
+            for kc in k_c:
                 name = point_name(dc, kc)
                 run_dir = out_dir / "runs" / name / f"seed{seed}"
                 tasks.append(RunTask(spec, (*base, *gain_overrides(dc, kc, seed)),
@@ -133,6 +139,9 @@ def run_sweep(spec: str, out_dir: Path, delta_c: Sequence[float], k_c: Sequence[
         runs.append({"kind": "run", "point": name, "delta_c_rad": dc, "k_c": kc,
                      "seed": seed, "n_seeds": 1, **run_metrics(res),
                      "run_dir": res.task.run_dir})
+    order = {s: k for k, s in enumerate(seeds)}
+    runs.sort(key=lambda r: (delta_c.index(r["delta_c_rad"]), k_c.index(r["k_c"]),
+                             order[r["seed"]]))
     points = []
     for dc in delta_c:
         for kc in k_c:
