@@ -19,15 +19,13 @@ def _pyplot():
     return plt
 
 
-def _index_position(values: Sequence[float], x: float) -> float | None:
-    """Where ``x`` falls on an axis of cells at ``values`` (ascending), in cell index
-    units (linear between cells), or None outside the axis."""
-    v = np.asarray(values, dtype=float)
-    if v.size == 1:
-        return 0.0 if math.isclose(x, v[0], rel_tol=1e-9, abs_tol=1e-12) else None
-    if x < v[0] - 1e-12 or x > v[-1] + 1e-12:
-        return None
-    return float(np.interp(x, v, np.arange(v.size)))
+def _grid_index(values: Sequence[float], x: float) -> int | None:
+    """The index of the cell at ``x`` on an axis of cells at ``values``, or None when
+    ``x`` is not one of them (to a relative 1e-9)."""
+    for k, v in enumerate(values):
+        if math.isclose(x, v, rel_tol=1e-9, abs_tol=1e-12):
+            return k
+    return None
 
 
 def _cell_text(mean: float, lo: float, hi: float, fmt: str, small: bool) -> str:
@@ -54,8 +52,8 @@ def heatmap_png(mean: np.ndarray, lo: np.ndarray, hi: np.ndarray, delta_c: Seque
         scale: multiplies every value before colouring and annotating (100: percent).
         hatched: (n_delta_c, n_k_c) bool, cells that missed the goal or broke a
             constraint on some seed.
-        paper: the scenario's (paper's) (delta_c, k_c), marked with a star where it lies
-            on the grid.
+        paper: the scenario's (paper's) (delta_c, k_c), marked with a star in its cell
+            when it is on the grid (else named in the legend as not on it).
         best: (row, column) of the best cell, outlined.
     """
     plt = _pyplot()
@@ -90,13 +88,15 @@ def heatmap_png(mean: np.ndarray, lo: np.ndarray, hi: np.ndarray, delta_c: Seque
         handles.append(Patch(fill=False, edgecolor="orange", linewidth=3,
                              label="best feasible pair"))
     if paper is not None:
-        y, x = _index_position(delta_c, paper[0]), _index_position(k_c, paper[1])
-        if x is not None and y is not None:
-            # In the cell's upper left corner, clear of the annotation.
-            (star,) = ax.plot([x - 0.32], [y + 0.3], marker="*", markersize=14, color="red",
-                              markeredgecolor="white", linestyle="none",
-                              label=f"paper gains ({paper[0]:g}, {paper[1]:g})")
-            handles.append(star)
+        y, x = _grid_index(delta_c, paper[0]), _grid_index(k_c, paper[1])
+        on_grid = x is not None and y is not None
+        # In the cell's upper left corner, clear of the annotation; off the grid: only
+        # said in the legend (a position between unevenly spaced cells would mislead).
+        (star,) = ax.plot([x - 0.32] if on_grid else [], [y + 0.3] if on_grid else [],
+                          marker="*", markersize=14, color="red", markeredgecolor="white",
+                          linestyle="none", label=f"paper gains ({paper[0]:g}, {paper[1]:g})"
+                          + ("" if on_grid else ": not on this grid"))
+        handles.append(star)
     ax.set_xticks(range(n_c), [f"{v:.3g}" for v in k_c])
     ax.set_yticks(range(n_r), [f"{v:.3g}" for v in delta_c])
     ax.set_xlabel("k_c (1/s)")

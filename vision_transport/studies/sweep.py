@@ -219,8 +219,9 @@ def write_sweep_files(out_dir: Path, spec: str, overrides: list[str],
             ("pan_effort", "pan_effort_rad", "pan effort per follower (rad)", 1.0, "{:.3g}")):
         png = heatmap_png(grid(f"{metric}_mean"), grid(f"{metric}_lo"), grid(f"{metric}_hi"),
                           result.delta_c, result.k_c,
-                          title=f"{spec}: {label}\nmean [95 % interval] over {n} seed"
-                                f"{'s' if n > 1 else ''}",
+                          title=f"{spec}: {label}\n" + (
+                              f"mean [95 % interval] over {n} seeds" if n > 1
+                              else "1 seed (no interval)"),
                           label=label, scale=scale, fmt=fmt, hatched=hatched,
                           paper=result.paper, best=cell)
         atomic_write_bytes(out_dir / "heatmaps" / f"{name}.png", png)
