@@ -186,9 +186,10 @@ class Simulation:
     Args:
         scenario: the resolved scenario.
         constraints: extra scalable constraints (2g) from Python, for every follower.
-        full_frames_every: render every N-th exposure of every follower as a full frame
-            whatever ``camera.render_mode`` says (0: none), so frames saved or shown
-            (``run --frames N``, video) are whole images.
+        full_frames_every: keep the full image of every N-th exposure of every follower
+            in ``FollowerStep.display_frame`` (0: none), so frames saved or shown
+            (``run --frames N``, video) are whole images whatever ``camera.render_mode``
+            says; detection and every result stay as without it.
 
     Attributes:
         scenario: the scenario. names: ("leader", "f1", ...).
