@@ -222,9 +222,11 @@ def _cmd_bench_loop(args: argparse.Namespace) -> int:
     overrides = _overrides(args)
     scenario = load_scenario(args.scenario, overrides)
     if args.compare:
+        from vision_transport.studies.batch import Backend
         from vision_transport.studies.compare import compare_render_modes, format_compare
 
-        rows = compare_render_modes(args.scenario, args.seeds, Path(args.out), overrides)
+        rows = compare_render_modes(args.scenario, args.seeds, Path(args.out), overrides,
+                                    Backend(jobs=args.jobs).check())
         print(f"comparison directory: {args.out}")
         for line in format_compare(rows):
             print(line)
@@ -357,6 +359,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seeds of --compare, comma-separated (default 0,1,2)")
     b.add_argument("--out", default="runs/compare-render-modes",
                    help="folder of --compare's run directories")
+    b.add_argument("--jobs", type=_positive_int, default=1,
+                   help="--compare: runs at a time (local processes)")
     b.set_defaults(func=_cmd_bench_loop)
     return parser
 

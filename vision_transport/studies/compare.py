@@ -1,7 +1,9 @@
 """Render modes compared on whole runs: does the window change what the followers see?
 
-``vision-transport bench loop SCENARIO --compare --seeds 0,1,2`` runs the scenario once
-per seed in each render mode (ordinary run directories under ``OUT/<mode>/seed<k>``) and
+``vision-transport bench loop SCENARIO --compare --seeds 0,1,2 [--jobs N]`` runs the
+scenario once per seed in each render mode (ordinary run directories under
+``OUT/<mode>/seed<k>``, through :mod:`~vision_transport.studies.batch`, so a stopped
+comparison resumes) and
 tabulates, per seed and follower, the tag-loss rate in both modes, with goal and
 violations; ``compare.json`` holds the table (written atomically).
 """
@@ -12,29 +14,30 @@ import json
 from pathlib import Path
 from typing import Any
 
-from vision_transport.config import load_scenario
 from vision_transport.eval.rundir import atomic_write_text, json_safe
-from vision_transport.studies.run import run_scenario
+from vision_transport.studies.batch import Backend, RunTask, run_batch
 
 MODES = ("full", "window")
 
 
 def compare_render_modes(spec: str, seeds: list[int], out_dir: Path,
-                         overrides: list[str] | None = None) -> list[dict[str, Any]]:
-    """One run per (seed, mode); returns one row per seed and follower.
+                         overrides: list[str] | None = None,
+                         backend: Backend | None = None) -> list[dict[str, Any]]:
+    """One run per (seed, mode) on the studies service (resumable); returns one row per
+    seed and follower.
 
     Each row: ``seed, follower, loss_full, loss_window, loss_diff_pp`` (percentage
     points, window - full), ``goal_full, goal_window, violations_full,
     violations_window``, ``rtf_full, rtf_window``.
     """
+    tasks = [RunTask(spec, (*(overrides or []), f"scenario.seed={seed}",
+                            f"camera.render_mode={mode}"),
+                     str(Path(out_dir) / mode / f"seed{seed}"), f"{mode} seed {seed}")
+             for seed in seeds for mode in MODES]
+    results = iter(run_batch(tasks, backend, desc="render modes"))
     rows = []
     for seed in seeds:
-        summaries = {}
-        for mode in MODES:
-            sc = load_scenario(spec, [*(overrides or []), f"scenario.seed={seed}",
-                                      f"camera.render_mode={mode}"])
-            summaries[mode], _ = run_scenario(sc, Path(out_dir) / mode / f"seed{seed}",
-                                              plots=False)
+        summaries = {mode: next(results).summary for mode in MODES}
         full, win = summaries["full"], summaries["window"]
         for key in full["followers"]:
             lf = full["followers"][key]["tag_loss_rate"]
