@@ -5,7 +5,9 @@ seed is the ``scenario.seed`` override). :class:`Batch` executes tasks on a
 :class:`Backend`:
 
 - local (default): ``jobs = 1`` runs in this process, ``jobs = N`` in N worker
-  processes (``concurrent.futures``, spawned so no PyBullet client is inherited);
+  processes (``concurrent.futures``, spawned so no PyBullet client is inherited; a
+  script that runs a batch with ``jobs > 1`` therefore needs the
+  ``if __name__ == "__main__":`` guard);
 - Dask distributed: ``scheduler = "tcp://HOST:8786"`` for an existing cluster, or
   ``dask_workers = N`` for a LocalCluster of N single-threaded worker processes started
   here. Workers must see the run directories at the same paths (a shared file system).
