@@ -233,12 +233,14 @@ def _cmd_bench_loop(args: argparse.Namespace) -> int:
         return 0
     from vision_transport.eval.bench_loop import bench_loop, format_bench_loop
 
-    result = bench_loop(scenario)
-    if args.json:
-        print(json.dumps(result, indent=2))
-    else:
-        for line in format_bench_loop(result):
-            print(line)
+    return _print_result(bench_loop(scenario), format_bench_loop, args.json)
+
+
+def _print_result(result: dict, formatter, as_json: bool) -> int:
+    """Print a benchmark's result as JSON or as its formatter's lines."""
+    lines = [json.dumps(result, indent=2)] if as_json else formatter(result)
+    for line in lines:
+        print(line)
     return 0
 
 
@@ -252,13 +254,8 @@ def _seed_list(text: str) -> list[int]:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from vision_transport.eval.bench import bench_controller, format_bench
 
-    result = bench_controller(repeats=args.repeats, seed=args.seed)
-    if args.json:
-        print(json.dumps(result, indent=2))
-    else:
-        for line in format_bench(result):
-            print(line)
-    return 0
+    return _print_result(bench_controller(repeats=args.repeats, seed=args.seed), format_bench,
+                         args.json)
 
 
 def build_parser() -> argparse.ArgumentParser:
