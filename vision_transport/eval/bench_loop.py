@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import tempfile
 import time
+from contextlib import ExitStack
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -100,22 +101,16 @@ def bench_loop(scenario: Scenario, chunk_steps: int = 20) -> dict[str, Any]:
         windows rendered and fallbacks).
     """
     tallies = {m: _Tally() for m in MODES}
-    with tempfile.TemporaryDirectory(prefix="bench-loop-") as tmp:
-        sims, writers, loggers = {}, {}, {}
-        try:
+    with tempfile.TemporaryDirectory(prefix="bench-loop-") as tmp, ExitStack() as stack:
+        sims, loggers = {}, {}
+        for mode in MODES:
+            sc = replace(scenario, camera=replace(scenario.camera, render_mode=mode))
+            sims[mode] = stack.enter_context(Simulation(sc))
+            writer = stack.enter_context(RunWriter(Path(tmp) / mode, record_timing=True))
+            loggers[mode] = StepLogger(sc, writer)
+        while not all(s.done for s in sims.values()):
             for mode in MODES:
-                sc = replace(scenario, camera=replace(scenario.camera, render_mode=mode))
-                sims[mode] = Simulation(sc)
-                writers[mode] = RunWriter(Path(tmp) / mode, record_timing=True).__enter__()
-                loggers[mode] = StepLogger(sc, writers[mode])
-            while not all(s.done for s in sims.values()):
-                for mode in MODES:
-                    _advance(sims[mode], loggers[mode], tallies[mode], chunk_steps)
-        finally:
-            for mode in list(sims):
-                sims[mode].close()
-            for w in writers.values():
-                w.__exit__(None, None, None)
+                _advance(sims[mode], loggers[mode], tallies[mode], chunk_steps)
     modes = {m: t.result() for m, t in tallies.items()}
     full, win = modes["full"], modes["window"]
     return {

@@ -398,16 +398,13 @@ class Simulation:
         agent, first = self._followers[k], sensors.frames[k]
         frame, meas, detect_ms, fallback = self._perceive(k, first)
         out = agent.step(t, meas, sensors.scans[k + 1], self.dt_s)
-        window = render_ms = noise_ms = display = None
-        if first is not None and frame is not None:
-            window = first.window_px
-            render_ms = first.render_ms + (frame.render_ms if fallback else 0.0)
-            noise_ms = first.noise_ms + (frame.noise_ms if fallback else 0.0)
-            display = self._display_frame(k, frame)
+        renders = [f for f in (first, frame if fallback else None) if f is not None]
         return FollowerStep(agent.number, frame, meas, detect_ms, out.command, agent.v,
                             agent.omega, agent.pan_rad, out.pan_rate_radps, out.delta_rad,
-                            out.step_us, window, fallback, render_ms or 0.0, noise_ms or 0.0,
-                            display)
+                            out.step_us, first.window_px if first else None, fallback,
+                            sum((f.render_ms for f in renders), 0.0),
+                            sum((f.noise_ms for f in renders), 0.0),
+                            self._display_frame(k, frame) if frame else None)
 
     def _check_end(self, t: float, poses: np.ndarray) -> tuple[bool, bool]:
         """(goal reached by now, this is the last step)."""
