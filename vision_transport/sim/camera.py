@@ -67,11 +67,6 @@ class PanCamera:
         self._index = 0
 
     @property
-    def next_index(self) -> int:
-        """Index the next new exposure will get (the number of exposures so far)."""
-        return self._index
-
-    @property
     def K(self) -> np.ndarray:  # noqa: N802 (K is the standard name)
         """Analytic camera matrix, shape (3, 3)."""
         return self.model.K
