@@ -36,6 +36,7 @@ import cv2
 import numpy as np
 
 from vision_transport.config import (
+    RENDER_MODES,
     CameraConfig,
     LidarConfig,
     ObstacleConfig,
@@ -268,11 +269,13 @@ def _pose_row(i: int, pl: Placement, truth: np.ndarray, d: Any, est: Any,
 
 
 def _detect_and_solve(check: _Check, method: str, frame: Any, pan: float,
-                      truth: np.ndarray, true_uv: np.ndarray, rec: dict[str, list]
-                      ) -> tuple[Any, Any]:
-    """Detect with one refinement and solve PnP; record its errors; (detection, estimate)."""
-    dets = check.detectors[method].detect(frame.rgb, offset_px=_offset(frame),
-                                          pad_px=DETECT_PAD_PX)
+                      truth: np.ndarray, true_uv: np.ndarray, rec: dict[str, list],
+                      dets: list | None = None) -> tuple[Any, Any]:
+    """Detect with one refinement (unless ``dets`` already holds its detections in
+    ``frame``) and solve PnP; record its errors; (detection, estimate)."""
+    if dets is None:
+        dets = check.detectors[method].detect(frame.rgb, offset_px=_offset(frame),
+                                              pad_px=DETECT_PAD_PX)
     d = dets[0] if dets else None
     rec["det"].append(d is not None)
     rec["ms"].append(dets[0].detect_ms if dets else math.nan)
@@ -289,15 +292,17 @@ def _offset(frame: Any) -> tuple[int, int]:
     return (0, 0) if frame.window_px is None else frame.window_px[:2]
 
 
-def _expose(check: _Check, pl: Placement, i: int) -> tuple[Any, float]:
+def _expose(check: _Check, pl: Placement, i: int) -> tuple[Any, float, list | None]:
     """Render pose i as a run would: in full, or (window mode) the window around the
     leader's panel predicted from the true pose perturbed by a typical prediction error
     (:data:`WINDOW_PREDICTION_ERROR`), with the full frame of the same exposure when the
-    window misses. Returns (the frame detected on, render ms of the exposure)."""
+    window misses. Returns (the frame detected on, render ms of the exposure, the main
+    refinement's detections in that frame where the window probe already made them, else
+    None)."""
     cam = check.camera
     if check.render_mode == "full":
         frame = cam.render(t_s=float(i), rng=check.noise_rng)
-        return frame, frame.render_ms
+        return frame, frame.render_ms, None
     err_m, err_deg = WINDOW_PREDICTION_ERROR
     ang = check.window_rng.uniform(-math.pi, math.pi)
     sign = 1.0 if check.window_rng.uniform() < 0.5 else -1.0
@@ -310,14 +315,16 @@ def _expose(check: _Check, pl: Placement, i: int) -> tuple[Any, float]:
                             margin_px=cfg.window_margin_px, clip=True)
     frame = cam.render(t_s=float(i), rng=check.noise_rng, window=window)
     render_ms = frame.render_ms
-    if window is not None:
-        check.windows.append(window[2] * window[3])
-        if not check.detectors[check.refinement].detect(frame.rgb, offset_px=window[:2],
-                                                        pad_px=DETECT_PAD_PX):
-            check.fallbacks += 1
-            frame = cam.render(t_s=float(i), rng=check.noise_rng, same_exposure=True)
-            render_ms += frame.render_ms
-    return frame, render_ms
+    if window is None:
+        return frame, render_ms, None
+    check.windows.append(window[2] * window[3])
+    probe = check.detectors[check.refinement].detect(frame.rgb, offset_px=window[:2],
+                                                     pad_px=DETECT_PAD_PX)
+    if probe:
+        return frame, render_ms, probe
+    check.fallbacks += 1
+    frame = cam.render(t_s=float(i), rng=check.noise_rng, same_exposure=True)
+    return frame, render_ms + frame.render_ms, None
 
 
 def _measure_pose(rng: np.random.Generator, check: _Check, records: SensingRecords, i: int
@@ -325,7 +332,7 @@ def _measure_pose(rng: np.random.Generator, check: _Check, records: SensingRecor
     """Place the leader in view, render, then detect and solve with every refinement."""
     pl = in_view_placement(rng, check)
     check.world.set_robot_pose("leader", *pl.leader)
-    frame, render_ms = _expose(check, pl, i)
+    frame, render_ms, probe = _expose(check, pl, i)
     records.render_ms.append(render_ms)
     if check.save_frames:
         atomic_write_bytes(check.out_dir / "frames" / f"pose_{i:04d}.png",
@@ -337,7 +344,8 @@ def _measure_pose(rng: np.random.Generator, check: _Check, records: SensingRecor
     row: dict[str, Any] = {}
     for m in check.methods:
         rec = records.per_method[m]
-        d, est = _detect_and_solve(check, m, frame, pl.pan_rad, truth, true_uv, rec)
+        d, est = _detect_and_solve(check, m, frame, pl.pan_rad, truth, true_uv, rec,
+                                   probe if m == check.refinement else None)
         if m != check.refinement:
             continue
         if est is not None:
@@ -434,8 +442,9 @@ def run_sensing_check(out_dir: Path, n_poses: int = 200, seed: int = 0, width_px
     out_dir.mkdir(parents=True, exist_ok=True)
     if save_frames:
         (out_dir / "frames").mkdir(exist_ok=True)
-    if render_mode not in ("full", "window"):
-        raise VisionTransportError(f"unknown render mode {render_mode!r}; valid: full, window")
+    if render_mode not in RENDER_MODES:
+        raise VisionTransportError(f"unknown render mode {render_mode!r}; valid: "
+                                   f"{', '.join(RENDER_MODES)}")
     rng, noise_rng, window_rng = (np.random.default_rng(s)
                                   for s in np.random.SeedSequence(seed).spawn(3))
     tag = tag or TagConfig()
