@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from vision_transport.config import RENDER_MODES
 from vision_transport.errors import ConfigError, VisionTransportError
 
 
@@ -331,7 +332,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=_nonneg_int, default=0)
     p.add_argument("--width", type=_positive_int, default=640, help="image width, px")
     p.add_argument("--height", type=_positive_int, default=480, help="image height, px")
-    p.add_argument("--render-mode", choices=("full", "window"), default="full",
+    p.add_argument("--render-mode", choices=RENDER_MODES, default="full",
                    help="window: each pose rendered in the window predicted from the truth "
                         "off by 5 cm / 3 deg, as a run renders it (default full)")
     p.set_defaults(func=_cmd_sensing_check)

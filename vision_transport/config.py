@@ -143,6 +143,10 @@ class PreservationConfig:
                              lo_open=True)
 
 
+#: ``camera.render_mode`` values: every frame whole, or a window around the predicted tag.
+RENDER_MODES = ("full", "window")
+
+
 @dataclass(frozen=True)
 class CameraConfig:
     """``[camera]``: the follower's pan camera and the camera-tracking law (Algorithm 2)."""
@@ -164,7 +168,7 @@ class CameraConfig:
     pixel_noise_std: float = _f(2.0, "intensity", "Gaussian image noise std (0-255 scale)",
                                 lo=0.0)
     render_mode: str = _f("window", "", "'window': only around the predicted tag panels, "
-                          "full frame on a miss; 'full': every frame", choices=("window", "full"))
+                          "full frame on a miss; 'full': every frame", choices=RENDER_MODES)
     window_lost_frames: int = _f(3, "frames", "full frames after this many lost in a row", lo=0)
     window_margin_scale: float = _f(1.2, "", "window grows by (scale - 1) x its larger side",
                                     lo=1.0, hi=4.0)

@@ -27,13 +27,13 @@ from typing import Any
 
 import numpy as np
 
+from vision_transport.config import RENDER_MODES as MODES
 from vision_transport.config import Scenario
 from vision_transport.eval.rundir import RunWriter
 from vision_transport.eval.steplog import StepLogger
 from vision_transport.records import StepRecord
 from vision_transport.sim.simulation import Simulation
 
-MODES = ("full", "window")
 FRAME_STAGES = ("render", "noise", "detect", "pnp")
 STEP_STAGES = ("lidar", "controller", "logging", "other")
 

@@ -14,10 +14,9 @@ import json
 from pathlib import Path
 from typing import Any
 
+from vision_transport.config import RENDER_MODES as MODES
 from vision_transport.eval.rundir import atomic_write_text, json_safe
 from vision_transport.studies.batch import Backend, RunTask, run_batch
-
-MODES = ("full", "window")
 
 
 def compare_render_modes(spec: str, seeds: list[int], out_dir: Path,
