@@ -257,6 +257,78 @@ class VariationConfig:
                                    lo=0.0, hi=math.pi)
 
 
+#: ``sensing.mode`` values: the rendered camera and noisy lidar, or exact relative poses
+#: and noise-free scans (diagnosis: what is the controller's own and what perception's).
+SENSING_MODES = ("camera", "ideal")
+
+
+@dataclass(frozen=True)
+class SensingConfig:
+    """``[sensing]``: what the robots' software is given. ``"ideal"`` hands every follower
+    the leader's exact relative pose on every camera frame (no rendering, no detection) and
+    every robot a noise-free scan, in the same records; for diagnosis only."""
+
+    mode: str = _f("camera", "", "'camera': rendered frames, aruco and PnP, noisy lidar; "
+                   "'ideal': exact relative poses and noise-free scans", choices=SENSING_MODES)
+
+
+#: ``world.collision`` values.
+COLLISION_MODES = ("stop", "pass")
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """``[world]``: how the simulated world treats contact."""
+
+    collision: str = _f("stop", "", "a robot whose body touches an obstacle or another robot "
+                        "'stop's for the rest of the run, or 'pass'es through (logged either "
+                        "way)", choices=COLLISION_MODES)
+    collision_margin_m: float = _f(0.0, "m", "bodies closer than this count as touching",
+                                   lo=0.0, hi=0.5)
+
+
+#: ``layout.kind`` values: the scenario's own obstacles and goal, or a generated field.
+LAYOUT_KINDS = ("file", "random")
+
+
+@dataclass(frozen=True)
+class LayoutConfig:
+    """``[layout]``: a seeded obstacle field and goal, drawn when the scenario is loaded
+    (``kind = "random"``), replacing ``[goal]``'s position and ``[[obstacles]]``. The
+    resolved scenario holds what was drawn with ``kind = "file"``, so it reruns without
+    the generator. The goal is drawn at a distance and a bearing (from the leader's start
+    heading, +x of G; pi is straight behind the formation) within the ranges; the
+    obstacles are cylinders and boxes between start and goal, placed so that a free
+    passage at least the formation's width plus ``min_gap_m`` wide joins start and goal."""
+
+    kind: str = _f("file", "", "'file': the scenario's obstacles and goal; 'random': drawn "
+                   "from layout.seed", choices=LAYOUT_KINDS)
+    seed: int = _f(0, "", "seed of the layout (independent of scenario.seed)", lo=0)
+    goal_distance_min_m: float = _f(15.0, "m", "goal distance from the start, low end",
+                                    lo=1.0, hi=500.0)
+    goal_distance_max_m: float = _f(30.0, "m", "goal distance from the start, high end",
+                                    lo=1.0, hi=500.0)
+    goal_bearing_min_rad: float = _f(-math.pi, "rad", "goal bearing in G, low end",
+                                     lo=-math.pi, hi=math.pi)
+    goal_bearing_max_rad: float = _f(math.pi, "rad", "goal bearing in G, high end",
+                                     lo=-math.pi, hi=math.pi)
+    obstacles_min: int = _f(3, "", "number of obstacles, low end", lo=0, hi=200)
+    obstacles_max: int = _f(8, "", "number of obstacles, high end", lo=0, hi=200)
+    box_fraction: float = _f(0.4, "", "share of obstacles that are boxes", lo=0.0, hi=1.0)
+    radius_min_m: float = _f(0.4, "m", "cylinder radius, low end", lo=0.05, hi=20.0)
+    radius_max_m: float = _f(1.2, "m", "cylinder radius, high end", lo=0.05, hi=20.0)
+    box_side_min_m: float = _f(0.6, "m", "box side, low end", lo=0.05, hi=40.0)
+    box_side_max_m: float = _f(2.4, "m", "box side, high end", lo=0.05, hi=40.0)
+    min_gap_m: float = _f(0.5, "m", "free width beyond the formation's own width plus its "
+                          "obstacle margins, on the narrowest passage", lo=0.0, hi=20.0)
+    corridor_m: float = _f(4.0, "m", "obstacles are placed within this distance of the "
+                           "start-goal segment", lo=0.0, hi=100.0)
+    clear_start_m: float = _f(3.0, "m", "no obstacle within this distance of the start",
+                              lo=0.0, hi=100.0)
+    clear_goal_m: float = _f(2.0, "m", "no obstacle within this distance of the goal",
+                             lo=0.0, hi=100.0)
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A whole scenario file."""
@@ -276,6 +348,9 @@ class Scenario:
     constraints: tuple[ConstraintConfig, ...] = field(default_factory=tuple)
     comms: CommsConfig = field(default_factory=CommsConfig)
     variation: VariationConfig = field(default_factory=VariationConfig)
+    sensing: SensingConfig = field(default_factory=SensingConfig)
+    world: WorldConfig = field(default_factory=WorldConfig)
+    layout: LayoutConfig = field(default_factory=LayoutConfig)
 
 
 # ---------------------------------------------------------------------------------------
@@ -377,6 +452,14 @@ def validate(sc: Scenario, source: str) -> Scenario:
                           f"must not exceed the control rate 1/dt = {1.0 / sc.scenario.dt_s:g} Hz")
     if sc.tag.side_panels and len({sc.tag.id, sc.tag.left_id, sc.tag.right_id}) != 3:
         raise ConfigError(source, "tag.left_id", "the three leader tags need distinct ids")
+    lay = sc.layout
+    for lo_key, hi_key in (("goal_distance_min_m", "goal_distance_max_m"),
+                           ("goal_bearing_min_rad", "goal_bearing_max_rad"),
+                           ("obstacles_min", "obstacles_max"),
+                           ("radius_min_m", "radius_max_m"),
+                           ("box_side_min_m", "box_side_max_m")):
+        if getattr(lay, lo_key) > getattr(lay, hi_key):
+            raise ConfigError(source, f"layout.{hi_key}", f"must be >= layout.{lo_key}")
     for n, c in enumerate(sc.constraints):
         if not c.lower < c.upper:
             raise ConfigError(source, f"constraints[{n}].upper", "must be greater than lower")
