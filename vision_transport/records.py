@@ -138,13 +138,20 @@ class SensorRecords:
     Attributes:
         scans: one :class:`LaserScan` per robot, the leader first, then f1, f2, ...
         frames: one entry per follower: its camera :class:`Frame` as first rendered (a
-            window in window mode), or None when the camera was not due this step.
+            window in window mode), or None when the camera was not due this step (and
+            always None with ``sensing.mode = "ideal"``: nothing is rendered).
         lidar_ms: wall time of all the scans, ms.
+        ideal_poses: None with ``sensing.mode = "camera"``. With ``"ideal"``: one entry
+            per follower, the leader's exact :class:`RelativePose` (from the true poses
+            and the follower's pan angle, no rendering, detection or PnP) on a step where
+            a camera frame would be due, else None. The followers take it as their
+            measurement in place of a detection.
     """
 
     scans: tuple[LaserScan, ...]
     frames: tuple[Frame | None, ...]
     lidar_ms: float = 0.0
+    ideal_poses: tuple[RelativePose | None, ...] | None = None
 
 
 @dataclass(frozen=True)

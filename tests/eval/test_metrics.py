@@ -35,7 +35,8 @@ def base(tmp_path_factory):
 
 
 def test_keys_exactly_as_design(base):
-    assert list(base) == DESIGN_TOP + ["constraint_margins"]
+    assert list(base) == DESIGN_TOP + ["constraint_margins", "sensing_mode"]
+    assert base["sensing_mode"] == "camera"
     assert list(base["constraint_violations"]) == [
         "obstacle_distance", "link_distance", "robot_distance", "formation_scale",
         "sensor_range", "velocity", "scalable"]

@@ -30,3 +30,25 @@ def test_make_plots_without_camera_or_obstacles(tmp_path):
     (run / "camera.csv").unlink()
     paths = make_plots(run, synthetic.scenario(obstacles=()))
     assert all(p.exists() for p in paths) and len(paths) == len(EXPECTED)
+
+
+def test_every_figure_names_the_sensing_mode(tmp_path, monkeypatch):
+    import dataclasses
+
+    from matplotlib.figure import Figure
+
+    from vision_transport.config import SensingConfig
+
+    titles = []
+    original = Figure.savefig
+
+    def savefig(self, *args, **kwargs):
+        titles.append(self._suptitle.get_text() if self._suptitle is not None else None)
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", savefig)
+    run = synthetic.write_run(tmp_path / "run")
+    make_plots(run, synthetic.scenario())
+    ideal = dataclasses.replace(synthetic.scenario(), sensing=SensingConfig(mode="ideal"))
+    make_plots(run, ideal)
+    assert titles == ["sensing: camera"] * len(EXPECTED) + ["sensing: ideal"] * len(EXPECTED)

@@ -46,6 +46,10 @@ Extension: each follower also gets ``true_tracking_error_rms_m`` and
 runner's ground-truth errors), after the DESIGN keys; NaN/``null`` when those columns are
 absent.
 
+Extension keys after ``constraint_margins``: ``sensing_mode`` (``scenario.sensing.mode``,
+"camera" or "ideal": with "ideal" the camera figures come from exact poses, so the tag
+loss is 0 and the pose errors are 0).
+
 Undefined values (no camera frames, no detections, no obstacles -> ``inf`` distances) are
 written as ``null`` in ``summary.json``.
 """
@@ -444,8 +448,9 @@ def summarize(run_dir: Path, scenario: Scenario, extra: Mapping[str, Any] | None
             ``sim_time_s`` (float, s) -- overrides the default, the last logged t_s.
 
     Returns:
-        dict with the DESIGN keys in DESIGN order plus ``constraint_margins`` (and, per
-        follower, ``true_tracking_error_rms_m``, ``true_final_tracking_error_m``); floats that
+        dict with the DESIGN keys in DESIGN order plus ``constraint_margins`` and
+        ``sensing_mode`` (and, per follower, ``true_tracking_error_rms_m``,
+        ``true_final_tracking_error_m``); floats that
         are undefined are NaN/inf here and become ``null`` in ``summary.json``.
 
     Raises:
@@ -474,6 +479,7 @@ def summarize(run_dir: Path, scenario: Scenario, extra: Mapping[str, Any] | None
         "leader": _leader(run),
         "followers": {str(i): _follower(run, detected, i) for i in range(1, run.robots)},
         "constraint_margins": _margins(run, pairs, scalable_margins, min_h),
+        "sensing_mode": scenario.sensing.mode,
     }
 
 

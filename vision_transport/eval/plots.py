@@ -19,9 +19,10 @@
 - ``camera_angles.png``: pan angles psi_i and the bearings delta_i with +-delta_c;
 - ``tag_detections.png``: detected / lost frames over time per follower (event raster).
 
-Labels follow the paper: L for the leader, Fi for follower i. matplotlib is imported
-inside the function (Agg canvas, no pyplot, so no global figure state), and each PNG is
-written atomically.
+Every figure's suptitle names the run's sensing mode ("sensing: camera" or "sensing:
+ideal", ``scenario.sensing.mode``). Labels follow the paper: L for the leader, Fi for
+follower i. matplotlib is imported inside the function (Agg canvas, no pyplot, so no
+global figure state), and each PNG is written atomically.
 """
 
 from __future__ import annotations
@@ -85,7 +86,10 @@ def _new_figure(rows: int, cols: int, height_per_row: float, width: float = 8.0,
     return fig, axes
 
 
-def _save(fig: Any, path: Path) -> Path:
+def _save(fig: Any, path: Path, sensing: str) -> Path:
+    """Write ``fig`` as PNG to ``path`` (atomically), with the sensing mode as its
+    suptitle: a figure of an ideal-sensing run must not pass for a camera one."""
+    fig.suptitle(f"sensing: {sensing}", fontsize=9, color="0.35")
     buf = io.BytesIO()
     # Metadata pinned so the same data gives the same PNG bytes.
     fig.savefig(buf, format="png", dpi=_DPI, metadata={"Software": None})
@@ -108,7 +112,8 @@ def _shade_processes(ax: Any, t: np.ndarray, process: np.ndarray) -> None:
 # Individual figures
 
 
-def _plot_trajectories(path: Path, log: Any, scenario: Scenario, edges: list) -> Path:
+def _plot_trajectories(path: Path, log: Any, scenario: Scenario, edges: list,
+                       sensing: str) -> Path:
     from matplotlib.patches import Circle, Rectangle
     from matplotlib.transforms import Affine2D
 
@@ -146,10 +151,10 @@ def _plot_trajectories(path: Path, log: Any, scenario: Scenario, edges: list) ->
     ax.set_title("Robot trajectories (grey: formation polygon snapshots)")
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    return _save(fig, path)
+    return _save(fig, path, sensing)
 
 
-def _plot_tracking(path: Path, log: Any) -> Path:
+def _plot_tracking(path: Path, log: Any, sensing: str) -> Path:
     fig, axes = _new_figure(3, 1, 2.2)
     t = log.t_s
     R = len(log.robots)
@@ -169,7 +174,7 @@ def _plot_tracking(path: Path, log: Any) -> Path:
                          + (", dashed: ground truth)" if has_true else ")"))
     axes[0, 0].legend(loc="upper right", fontsize=8, ncol=max(1, R - 1))
     axes[-1, 0].set_xlabel("t (s)")
-    return _save(fig, path)
+    return _save(fig, path, sensing)
 
 
 def _truth_and_measured(ax: Any, t: np.ndarray, truth: np.ndarray, measured: np.ndarray,
@@ -187,7 +192,8 @@ def _truth_and_measured(ax: Any, t: np.ndarray, truth: np.ndarray, measured: np.
     ax.grid(alpha=0.3)
 
 
-def _plot_obstacle_link(path: Path, log: Any, geo: Any, scenario: Scenario) -> Path:
+def _plot_obstacle_link(path: Path, log: Any, geo: Any, scenario: Scenario,
+                        sensing: str) -> Path:
     fig, axes = _new_figure(2, 1, 2.8)
     t = log.t_s
     R = len(log.robots)
@@ -199,10 +205,11 @@ def _plot_obstacle_link(path: Path, log: Any, geo: Any, scenario: Scenario) -> P
     _truth_and_measured(axes[1, 0], t, geo.rho_l, log["rho_l_m"], range(1, R), pres.d_l_m,
                         "$d_l$", r"$\rho_{il}$ (m)", scenario)
     axes[1, 0].set_xlabel("t (s)")
-    return _save(fig, path)
+    return _save(fig, path, sensing)
 
 
-def _plot_robot_distances(path: Path, log: Any, geo: Any, scenario: Scenario) -> Path:
+def _plot_robot_distances(path: Path, log: Any, geo: Any, scenario: Scenario,
+                          sensing: str) -> Path:
     fig, axes = _new_figure(2, 1, 2.8)
     t = log.t_s
     R = len(log.robots)
@@ -232,10 +239,10 @@ def _plot_robot_distances(path: Path, log: Any, geo: Any, scenario: Scenario) ->
     for ax in (ax_min, ax_max):
         ax.legend(loc="upper right", fontsize=8, ncol=R)
         ax.grid(alpha=0.3)
-    return _save(fig, path)
+    return _save(fig, path, sensing)
 
 
-def _plot_velocities(path: Path, log: Any, scenario: Scenario) -> Path:
+def _plot_velocities(path: Path, log: Any, scenario: Scenario, sensing: str) -> Path:
     R = len(log.robots)
     fig, axes = _new_figure(R, 2, 1.8, width=10.0)
     t = log.t_s
@@ -263,10 +270,11 @@ def _plot_velocities(path: Path, log: Any, scenario: Scenario) -> Path:
         axes[1, 1].legend(loc="upper right", fontsize=7)
     axes[-1, 0].set_xlabel("t (s)")
     axes[-1, 1].set_xlabel("t (s)")
-    return _save(fig, path)
+    return _save(fig, path, sensing)
 
 
-def _plot_constraint_velocities(path: Path, log: Any, scenario: Scenario) -> Path:
+def _plot_constraint_velocities(path: Path, log: Any, scenario: Scenario,
+                                sensing: str) -> Path:
     fig, axes = _new_figure(2, 1, 2.6)
     ax_v, ax_w = axes[0, 0], axes[1, 0]
     R = len(log.robots)
@@ -291,10 +299,11 @@ def _plot_constraint_velocities(path: Path, log: Any, scenario: Scenario) -> Pat
     ax_w.set_ylabel(r"$\omega_i^o$ (rad/s)")
     ax_w.set_xlabel("t (s)")
     ax_v.set_title(r"Constraint velocities $v_i^o$, $\omega_i^o$ (Algorithm 3)")
-    return _save(fig, path)
+    return _save(fig, path, sensing)
 
 
-def _plot_camera_angles(path: Path, log: Any, camera: dict | None, scenario: Scenario) -> Path:
+def _plot_camera_angles(path: Path, log: Any, camera: dict | None, scenario: Scenario,
+                        sensing: str) -> Path:
     fig, axes = _new_figure(2, 1, 2.6)
     ax_p, ax_d = axes[0, 0], axes[1, 0]
     R = len(log.robots)
@@ -316,10 +325,11 @@ def _plot_camera_angles(path: Path, log: Any, camera: dict | None, scenario: Sce
     for ax in (ax_p, ax_d):
         ax.legend(loc="upper right", fontsize=8, ncol=R)
         ax.grid(alpha=0.3)
-    return _save(fig, path)
+    return _save(fig, path, sensing)
 
 
-def _plot_detections(path: Path, camera: dict | None, scenario: Scenario) -> Path:
+def _plot_detections(path: Path, camera: dict | None, scenario: Scenario,
+                     sensing: str) -> Path:
     n = len(scenario.followers)
     fig, axes = _new_figure(1, 1, max(2.0, 0.5 * n + 1.4), sharex=False)
     ax = axes[0, 0]
@@ -346,7 +356,7 @@ def _plot_detections(path: Path, camera: dict | None, scenario: Scenario) -> Pat
     ax.set_xlabel("t (s)")
     ax.set_title("Leader tag detections per camera frame")
     ax.grid(alpha=0.3, axis="x")
-    return _save(fig, path)
+    return _save(fig, path, sensing)
 
 
 # ---------------------------------------------------------------------------------------
@@ -366,15 +376,17 @@ def make_plots(run_dir: Path, scenario: Scenario) -> list[Path]:
     camera_path = run_dir / CAMERA_NAME
     camera = read_camera(camera_path) if camera_path.exists() else None
     geo = truth_geometry(log, scenario)
+    sensing = scenario.sensing.mode
     return [
-        _plot_trajectories(plots / "trajectories.png", log, scenario, geo.edges),
-        _plot_tracking(plots / "tracking_errors.png", log),
-        _plot_obstacle_link(plots / "obstacle_link_distance.png", log, geo, scenario),
-        _plot_robot_distances(plots / "robot_distances.png", log, geo, scenario),
-        _plot_velocities(plots / "velocities.png", log, scenario),
-        _plot_constraint_velocities(plots / "constraint_velocities.png", log, scenario),
-        _plot_camera_angles(plots / "camera_angles.png", log, camera, scenario),
-        _plot_detections(plots / "tag_detections.png", camera, scenario),
+        _plot_trajectories(plots / "trajectories.png", log, scenario, geo.edges, sensing),
+        _plot_tracking(plots / "tracking_errors.png", log, sensing),
+        _plot_obstacle_link(plots / "obstacle_link_distance.png", log, geo, scenario, sensing),
+        _plot_robot_distances(plots / "robot_distances.png", log, geo, scenario, sensing),
+        _plot_velocities(plots / "velocities.png", log, scenario, sensing),
+        _plot_constraint_velocities(plots / "constraint_velocities.png", log, scenario,
+                                    sensing),
+        _plot_camera_angles(plots / "camera_angles.png", log, camera, scenario, sensing),
+        _plot_detections(plots / "tag_detections.png", camera, scenario, sensing),
     ]
 
 

@@ -35,7 +35,8 @@ def format_summary_lines(summary: Mapping[str, Any]) -> list[str]:
         goal = f"goal reached at t = {_num(s.get('time_to_goal_s'), '.2f', ' s')}"
     else:
         goal = "goal NOT reached"
-    lines.append(f"{s.get('scenario')} (seed {s.get('seed')}): {goal}; simulated "
+    sensing = f", sensing {s['sensing_mode']}" if s.get("sensing_mode") else ""
+    lines.append(f"{s.get('scenario')} (seed {s.get('seed')}{sensing}): {goal}; simulated "
                  f"{_num(s.get('sim_time_s'), '.2f', ' s')} in {s.get('steps')} steps")
     lines.append(f"wall time {_num(s.get('wall_time_s'), '.2f', ' s')}, real-time factor "
                  f"{_num(s.get('real_time_factor'), '.2f', 'x')}")

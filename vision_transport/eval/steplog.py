@@ -67,18 +67,23 @@ class StepLogger:
     Args:
         sc: the scenario.
         sink: where the rows go.
-        frames_every: save every N-th frame of every follower (0: none).
+        frames_every: save every N-th frame of every follower (0: none; ideal sensing
+            renders no frames, so none are saved).
     """
 
     def __init__(self, sc: Scenario, sink: RowSink, frames_every: int = 0) -> None:
         self._sink = sink
         self._frames_every = int(frames_every)
         self._true = TrueTracking(sc)
+        # Frame counters of ideal sensing, which renders no Frame to carry an index.
+        self._ideal_frames = [0] * len(sc.followers)
         self.leader_step_us: list[float] = []
         self.follower_step_us: list[float] = []
 
     def write(self, record: StepRecord) -> None:
-        """Log one step: a row per robot, a camera row per frame, frames as asked."""
+        """Log one step: a row per robot, a camera row per frame (in ideal sensing, per
+        follower on a step a frame would be due: :func:`ideal_camera_row`), frames as
+        asked."""
         self.leader_step_us.append(record.leader.step_us)
         lcmd, poses, t = record.leader.command, record.truth.poses, record.t_s
         self._sink.log_row(t_s=t, robot=robot_name(0), x_m=poses[0, 0], y_m=poses[0, 1],
@@ -86,6 +91,7 @@ class StepLogger:
                            omega_radps=lcmd.omega_radps, process=PROCESS_LEADER,
                            rho_o_m=lcmd.rho_lo_m)
         refs = self._true.update(record)
+        ideal = record.sensors.ideal_poses
         for k, fs in enumerate(record.followers):
             if fs.command is not None:
                 self.follower_step_us.append(fs.step_us)
@@ -95,6 +101,10 @@ class StepLogger:
                 if self._frames_every and fs.frame.index % self._frames_every == 0:
                     shown = fs.display_frame or fs.frame
                     self._sink.save_frame(fs.number, shown.index, shown.rgb)
+            elif ideal is not None and ideal[k] is not None:
+                self._sink.camera_row(**ideal_camera_row(t, fs, record.truth.relative[k],
+                                                         self._ideal_frames[k]))
+                self._ideal_frames[k] += 1
 
     def timing(self) -> dict[str, list[float]]:
         """The controller wall times, microseconds, as :func:`summarize` takes them."""
@@ -131,3 +141,26 @@ def camera_row(t: float, fs: FollowerStep, true_rel: Any) -> dict[str, Any]:
         render_ms=fs.render_ms, detect_ms=fs.detect_ms,
         window_px=fs.window_px[2] * fs.window_px[3] if fs.window_px else 0,
         fallback=fs.fallback, pnp_ms=meas.pnp_ms if meas else None, noise_ms=fs.noise_ms)
+
+
+def ideal_camera_row(t: float, fs: FollowerStep, true_rel: Any, index: int
+                     ) -> dict[str, Any]:
+    """One virtual frame's ``camera.csv`` row under ``sensing.mode = "ideal"``.
+
+    There, a row is written on every step a camera frame would have been due, with the
+    columns meaning: ``frame`` the count of such steps (as a camera's frame counter),
+    ``detected`` 1 and ``tag_id`` the back tag (the exact pose is always given),
+    ``est_*`` the exact relative pose the follower was handed (equal to ``true_*``),
+    ``pan_rad`` the pan angle at the step, ``delta_rad`` the exact bearing its camera
+    law used, ``render_ms`` 0 (nothing rendered), ``detect_ms`` and ``pnp_ms`` empty
+    (nothing detected), ``window_px`` 0, ``fallback`` 0.
+    """
+    meas = fs.measurement
+    assert meas is not None
+    return dict(
+        t_s=t, follower=fs.number, frame=index, detected=True, tag_id=meas.tag_id,
+        est_x_m=meas.x_m, est_y_m=meas.y_m, est_theta_rad=meas.theta_rad,
+        true_x_m=true_rel[0], true_y_m=true_rel[1], true_theta_rad=true_rel[2],
+        pan_rad=fs.pan_rad, delta_rad=fs.delta_rad, omega_cam_radps=fs.pan_rate_radps,
+        render_ms=0.0, detect_ms=None, window_px=0, fallback=False, pnp_ms=None,
+        noise_ms=0.0)

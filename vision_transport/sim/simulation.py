@@ -13,6 +13,19 @@ exactly):
    and 3 and the camera law, and shares its position estimate.
 3. *Act* (truth readable again): the robots and pan motors move by the commands over dt.
 
+Ideal sensing (``[sensing] mode = "ideal"``, for diagnosis: which misbehaviour is the
+controller's own and which is perception's): nothing is rendered or detected. On every
+step where a camera frame would be due, :meth:`Simulation._sense` (truth readable) builds
+each follower's measurement with :func:`ideal_relative_pose`, the leader's exact pose in
+its body frame and the exact bearing of the back tag's centre in its camera at its
+current pan angle, whatever the field of view or occlusion; it travels in
+:attr:`SensorRecords.ideal_poses` and the follower takes it in place of a PnP result.
+Every lidar scan is noise-free (``lidar.noise_std_m`` taken as 0; the noise streams are
+still spawned, so the other streams keep their seeds). Everything else (network latency
+and drops, the estimator, the controllers) runs as in camera mode; with no frames there
+are no display frames either (``full_frames_every`` keeps none). The camera path
+(``"camera"``, the default) never reaches the ideal code.
+
 The run ends ``scenario.settle_s`` after the leader reaches the goal, or at
 ``scenario.duration_s``. Usage::
 
@@ -24,6 +37,7 @@ The run ends ``scenario.settle_s`` after the leader reaches the goal, or at
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import time
 from collections.abc import Iterator, Sequence
@@ -38,8 +52,12 @@ from vision_transport.errors import TruthSealedError, VisionTransportError
 from vision_transport.onboard.follower import FollowerAgent
 from vision_transport.onboard.leader import LeaderAgent
 from vision_transport.onboard.params import formation_geometry, initial_pan
-from vision_transport.perception.camera_model import rot_z
-from vision_transport.perception.pose import TagMount, tag_mount_from_link_pose
+from vision_transport.perception.camera_model import pan_camera_in_body, rot_z
+from vision_transport.perception.pose import (
+    TagMount,
+    camera_bearing,
+    tag_mount_from_link_pose,
+)
 from vision_transport.perception.window import panels_from_mounts
 from vision_transport.records import (
     FollowerStep,
@@ -171,6 +189,35 @@ def initial_poses(sc: Scenario, ic: InitialConditions | None = None) -> np.ndarr
     return poses
 
 
+def ideal_relative_pose(follower_pose: np.ndarray, leader_pose: np.ndarray, pan_rad: float,
+                        mount_x_m: float, mount_z_m: float, mount: TagMount, tag_id: int,
+                        t_s: float) -> RelativePose:
+    """The measurement a perfect camera and PnP would give (``sensing.mode = "ideal"``).
+
+    The fields mean what they mean on the PnP path
+    (:func:`~vision_transport.perception.pose.estimate_leader_pose`), computed exactly:
+    ``x_m, y_m, theta_rad`` the leader's pose in the follower body frame, ``delta_rad``
+    the bearing of the tag centre (``mount``, the leader's back tag) in the camera frame
+    at pan ``pan_rad``, projected to the ground plane, left positive; ``pnp_ms`` and
+    ``reprojection_error_px`` are 0 (no PnP ran).
+
+    Args:
+        follower_pose, leader_pose: true (x_m, y_m, theta_rad) in G, shape (3,) each.
+        pan_rad: the follower's pan angle, rad.
+        mount_x_m, mount_z_m: camera pan axis x and optical centre height, m.
+        mount: the tag's placement on the leader. tag_id: its id.
+        t_s: time of the (virtual) exposure, s.
+    """
+    x, y, th = (float(v) for v in relative(follower_pose, leader_pose))
+    c, s = math.cos(th), math.sin(th)
+    t_lt = np.asarray(mount.t_lt, dtype=float)
+    t_bt = np.array([c * t_lt[0] - s * t_lt[1] + x, s * t_lt[0] + c * t_lt[1] + y, t_lt[2]])
+    R_bc, t_bc = pan_camera_in_body(pan_rad, mount_x_m, mount_z_m)
+    return RelativePose(x_m=x, y_m=y, theta_rad=wrap_angle(th),
+                        delta_rad=camera_bearing(R_bc.T @ (t_bt - t_bc)), tag_id=int(tag_id),
+                        t_s=float(t_s), pnp_ms=0.0, reprojection_error_px=0.0)
+
+
 def payload_pose(sc: Scenario, poses: np.ndarray) -> tuple[float, float, float, float]:
     """Where to draw the payload: over the robots' centroid at the height h_p of Section II-B,
     (x_m, y_m, z_m, yaw_rad)."""
@@ -193,6 +240,7 @@ class Simulation:
 
     Attributes:
         scenario: the scenario. names: ("leader", "f1", ...).
+        sensing_mode: ``scenario.sensing.mode``, "camera" or "ideal" (module docstring).
         dt_s: control period, s. n_steps: the last step index the duration allows.
         K: (3, 3) camera matrix of the followers' cameras. dist: (5,) distortion.
         tag_mounts: where each of the leader's tags sits on it, by tag id.
@@ -204,6 +252,8 @@ class Simulation:
         sc = self.scenario = scenario
         self._constraints = tuple(constraints)
         self._full_every = int(full_frames_every)
+        self.sensing_mode = sc.sensing.mode
+        self._ideal = self.sensing_mode == "ideal"
         self.n_followers = len(sc.followers)
         self.names = ("leader",) + tuple(f"f{k}" for k in range(1, self.n_followers + 1))
         self.dt_s = sc.scenario.dt_s
@@ -264,7 +314,9 @@ class Simulation:
         # frames rendered only to be shown (so saving frames changes no result), then
         # [variation]'s initial conditions. New streams go at the end.
         seeds = np.random.SeedSequence(self.seed).spawn(3 * n_f + 3)
-        self._lidars = [Lidar(self._world, sc.lidar, np.random.default_rng(seeds[r]))
+        lidar_cfg = (dataclasses.replace(sc.lidar, noise_std_m=0.0) if self._ideal
+                     else sc.lidar)
+        self._lidars = [Lidar(self._world, lidar_cfg, np.random.default_rng(seeds[r]))
                         for r in range(n_f + 1)]
         self._camera_rng = [np.random.default_rng(s) for s in seeds[n_f + 1: 2 * n_f + 1]]
         self._net = Network(sc.comms.latency_s, sc.comms.drop_rate,
@@ -319,7 +371,8 @@ class Simulation:
         return TruthRecord(poses, _frozen(np.reshape(rel, (-1, 3))))
 
     def _sense(self, t: float) -> SensorRecords:
-        """Place the bodies at the truth, scan every lidar, render the cameras due."""
+        """Place the bodies at the truth, scan every lidar, render the cameras due (in
+        ideal mode: build the exact measurements instead, rendering nothing)."""
         poses = self.truth.poses
         world = self._world
         for r, name in enumerate(self.names):
@@ -331,10 +384,23 @@ class Simulation:
         scans = tuple(scan_all(self._lidars, poses, t, self._body_ids, num_threads=0))
         lidar_ms = (time.perf_counter() - t0) * 1e3
         frames: tuple = (None,) * self.n_followers
-        if t + 1e-9 >= self._frames_taken * self._period_s:
+        ideal: tuple | None = None
+        due = t + 1e-9 >= self._frames_taken * self._period_s
+        if self._ideal:
+            ideal = (tuple(self._ideal_pose(k, t, poses) for k in range(self.n_followers))
+                     if due else (None,) * self.n_followers)
+        elif due:
             frames = tuple(self._expose(k, t) for k in range(self.n_followers))
+        if due:
             self._frames_taken += 1
-        return SensorRecords(scans, frames, lidar_ms)
+        return SensorRecords(scans, frames, lidar_ms, ideal)
+
+    def _ideal_pose(self, k: int, t: float, poses: np.ndarray) -> RelativePose:
+        """Follower k's exact measurement at ``t`` (ideal sensing; truth readable)."""
+        cam, tag_id = self.scenario.camera, self.scenario.tag.id
+        return ideal_relative_pose(poses[k + 1], poses[0], self._followers[k].pan_rad,
+                                   cam.mount_x_m, cam.mount_z_m, self.tag_mounts[tag_id],
+                                   tag_id, t)
 
     def _expose(self, k: int, t: float) -> Frame:
         """Follower k's new exposure: the window its software asks for, or in full."""
@@ -396,7 +462,10 @@ class Simulation:
     def _follower_step(self, k: int, t: float, sensors: SensorRecords) -> FollowerStep:
         """Follower k's perception, Algorithms 2-3 and camera law on this step's records."""
         agent, first = self._followers[k], sensors.frames[k]
-        frame, meas, detect_ms, fallback = self._perceive(k, first)
+        if sensors.ideal_poses is None:
+            frame, meas, detect_ms, fallback = self._perceive(k, first)
+        else:
+            frame, meas, detect_ms, fallback = None, sensors.ideal_poses[k], math.nan, False
         out = agent.step(t, meas, sensors.scans[k + 1], self.dt_s)
         renders = [f for f in (first, frame if fallback else None) if f is not None]
         return FollowerStep(agent.number, frame, meas, detect_ms, out.command, agent.v,
