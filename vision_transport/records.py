@@ -228,6 +228,26 @@ class TruthRecord:
 
 
 @dataclass(frozen=True)
+class CollisionEvent:
+    """The onset of a contact: a robot's body within ``world.collision_margin_m`` of an
+    obstacle or of another robot's body at a step where it was not the step before (a
+    pair in contact over consecutive steps is one event).
+
+    Attributes:
+        t_s: time of the step the contact began, s.
+        robot: ``"leader"``, ``"f1"``, ...; of a robot pair, the lower index.
+        other: ``"obstacle:<k>"`` (k indexes the scenario's obstacles) or a robot name.
+        distance_m: closest distance of the two bodies at the onset, m (<= the margin;
+            negative: they overlap by that much).
+    """
+
+    t_s: float
+    robot: str
+    other: str
+    distance_m: float
+
+
+@dataclass(frozen=True)
 class StepRecord:
     """One closed-loop step of the simulation.
 
@@ -237,6 +257,10 @@ class StepRecord:
         truth: what was true (never seen by the software).
         goal_reached: the leader is (or was, at an earlier step) within the goal tolerance.
         done: this is the last step of the run (settled at the goal, or the duration).
+        collisions: the contacts that began at this step, on the true poses of ``t_s``.
+        stopped: the robots halted by a collision (``world.collision = "stop"``), this
+            step's onsets included: their commands (``leader``, ``followers``) are what
+            their software asked for, but they are not applied from this step on.
     """
 
     index: int
@@ -247,3 +271,5 @@ class StepRecord:
     truth: TruthRecord
     goal_reached: bool
     done: bool
+    collisions: tuple[CollisionEvent, ...] = ()
+    stopped: tuple[str, ...] = ()

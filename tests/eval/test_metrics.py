@@ -35,7 +35,8 @@ def base(tmp_path_factory):
 
 
 def test_keys_exactly_as_design(base):
-    assert list(base) == DESIGN_TOP + ["constraint_margins", "sensing_mode"]
+    assert list(base) == DESIGN_TOP + ["constraint_margins", "sensing_mode", "success",
+                                       "collisions"]
     assert base["sensing_mode"] == "camera"
     assert list(base["constraint_violations"]) == [
         "obstacle_distance", "link_distance", "robot_distance", "formation_scale",
@@ -206,6 +207,7 @@ def test_summary_json_round_trip_and_lines(tmp_path, base):
         assert "goal reached at t = 15.40 s" in text
         assert "15.2 %" in text and "F1 5.5 %" in text and "F2 25.0 %" in text
         assert "real-time factor 1.99x" in text
+        assert "collisions: 0; success: no" in text
         assert "(2b) obstacle distance: min 1.000 m vs d_o 0.500 m, margin +0.500 m" in text
         assert "(2c) robot distance: min 0.300 m vs rho_c 0.400 m, margin -0.100 m; 5" in text
         assert all(isinstance(x, str) and "\n" not in x for x in lines)
@@ -218,3 +220,38 @@ def test_read_log_layout(tmp_path):
     assert log.xy.shape == (200, 3, 2)
     np.testing.assert_allclose(log.xy[120, 2], [5.0, 1.0])
     assert log["process"][160, 1] == "transition"
+
+
+def _clean_trajectory() -> synthetic.Trajectory:
+    """The synthetic run without its injected violations."""
+    traj = synthetic.trajectory()
+    traj.v[:] = 0.5
+    traj.omega[:] = 0.0
+    traj.xy[:, 1, 1], traj.xy[:, 2, 1] = -1.0, 1.0
+    return traj
+
+
+def test_success_and_collisions(tmp_path):
+    run = synthetic.write_run(tmp_path / "run", _clean_trajectory())
+    s = summarize(run, synthetic.scenario(), {})
+    assert not any(s["constraint_violations"].values()) and s["goal_reached"]
+    assert s["success"] is True
+    assert s["collisions"] == {"count": 0, "robots": {"leader": 0, "1": 0, "2": 0},
+                               "first_t_s": None, "events": []}
+    with open(run / "collisions.csv", "a", encoding="utf-8") as fh:
+        fh.write("1.000000,f1,obstacle:0,-0.010000\n2.500000,leader,f2,-0.020000\n")
+    s = summarize(run, synthetic.scenario(), {})
+    assert s["success"] is False
+    c = s["collisions"]
+    assert c["count"] == 2 and c["first_t_s"] == 1.0
+    assert c["robots"] == {"leader": 1, "1": 1, "2": 1}   # a robot pair counts for both
+    assert c["events"] == [
+        {"t_s": 1.0, "robot": "f1", "other": "obstacle:0", "distance_m": -0.01},
+        {"t_s": 2.5, "robot": "leader", "other": "f2", "distance_m": -0.02}]
+    (run / "collisions.csv").unlink()   # a run directory from before collisions.csv
+    assert summarize(run, synthetic.scenario(), {})["collisions"]["count"] == 0
+
+
+def test_violations_alone_fail_a_run(base):
+    assert base["goal_reached"] and base["collisions"]["count"] == 0
+    assert base["success"] is False

@@ -75,13 +75,29 @@ def test_success_gives_final_files_and_summary_last(tmp_path):
         assert not (run / "summary.json").exists()
         rw.write_summary({"a": 1.0, "b": math.inf, "c": np.float32(0.5), "d": [np.int64(3)]})
     assert sorted(p.name for p in run.iterdir()) == [
-        "camera.csv", "log.csv", "scenario.toml", "summary.json", "timing.csv"]
+        "camera.csv", "collisions.csv", "log.csv", "scenario.toml", "summary.json",
+        "timing.csv"]
     assert json.loads((run / "summary.json").read_text()) == {"a": 1.0, "b": None, "c": 0.5,
                                                              "d": [3]}
     assert (run / "log.csv").read_text().splitlines()[0] == ",".join(LOG_COLUMNS)
     cam = (run / "camera.csv").read_text().splitlines()
     assert cam[1] == "0.000000,1,0,0,,,,,,,,,,,1.000,2.000,,"
     assert (run / "timing.csv").read_text().splitlines()[1] == "0.000000,1,0,1.000,2.000,,,,"
+
+
+def test_collision_rows(tmp_path):
+    run = tmp_path / "run"
+    with RunWriter(run) as rw:
+        rw.collision_row(t_s=1.25, robot="f2", other="obstacle:3", distance_m=-0.0125)
+        rw.collision_row(t_s=2.0, robot="leader", other="f1", distance_m=0.0)
+        with pytest.raises(ValueError, match="required"):
+            rw.collision_row(t_s=2.0, robot="leader", distance_m=0.0)
+        with pytest.raises(ValueError, match="unknown column"):
+            rw.collision_row(t_s=2.0, robot="leader", other="f1", depth=0.0)
+        assert not (run / "collisions.csv").exists()   # streamed to the partial file
+    assert (run / "collisions.csv").read_text().splitlines() == [
+        "t_s,robot,other,distance_m", "1.250000,f2,obstacle:3,-0.012500",
+        "2.000000,leader,f1,0.000000"]
 
 
 def test_exception_leaves_no_summary_and_no_csv(tmp_path):

@@ -67,12 +67,14 @@ def test_column_tuples_are_consistent():
     for columns in (schema.LOG_COLUMNS, schema.CAMERA_COLUMNS, schema.TIMING_COLUMNS,
                     schema.SENSING_COLUMNS):
         assert len(set(columns)) == len(columns)
-    every = set(schema.LOG_COLUMNS) | set(schema.CAMERA_COLUMNS) | set(schema.TIMING_COLUMNS)
+    every = (set(schema.LOG_COLUMNS) | set(schema.CAMERA_COLUMNS)
+             | set(schema.TIMING_COLUMNS) | set(schema.COLLISION_COLUMNS))
     assert set(schema.COLUMN_FORMATS) <= every
     assert every >= schema.ROBOT_COLUMNS
     assert dict(schema.STREAMED_FILES) == {"log.csv": schema.LOG_COLUMNS,
                                            "camera.csv": schema.CAMERA_COLUMNS,
-                                           "timing.csv": schema.TIMING_COLUMNS}
+                                           "timing.csv": schema.TIMING_COLUMNS,
+                                           "collisions.csv": schema.COLLISION_COLUMNS}
 
 
 def test_names_come_from_the_control_package():

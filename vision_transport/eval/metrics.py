@@ -46,9 +46,18 @@ Extension: each follower also gets ``true_tracking_error_rms_m`` and
 runner's ground-truth errors), after the DESIGN keys; NaN/``null`` when those columns are
 absent.
 
-Extension keys after ``constraint_margins``: ``sensing_mode`` (``scenario.sensing.mode``,
-"camera" or "ideal": with "ideal" the camera figures come from exact poses, so the tag
-loss is 0 and the pose errors are 0).
+Extension keys after ``constraint_margins``:
+
+- ``sensing_mode`` (``scenario.sensing.mode``, "camera" or "ideal": with "ideal" the
+  camera figures come from exact poses, so the tag loss is 0 and the pose errors are 0);
+- ``success``: the goal was reached, no constraint was violated on any step (every
+  ``constraint_violations`` count is 0) and no collision happened;
+- ``collisions`` from ``collisions.csv`` (a run directory without one counts none):
+  ``count`` the events (onsets of contact: a pair in contact over consecutive steps is
+  one), ``robots`` per robot (``leader``, ``1``, ...) the events it took part in (a
+  robot pair counts for both, so these may add up to more than ``count``), ``first_t_s``
+  the first event's time (``null`` without one), ``events`` every event as ``{t_s,
+  robot, other, distance_m}``.
 
 Undefined values (no camera frames, no detections, no obstacles -> ``inf`` distances) are
 written as ``null`` in ``summary.json``.
@@ -76,9 +85,15 @@ from vision_transport.eval.geometry import (
     scale_bounds,
     truth_geometry,
 )
-from vision_transport.eval.logs import RunLog, read_camera, read_log
+from vision_transport.eval.logs import RunLog, read_camera, read_csv_columns, read_log
 from vision_transport.eval.report import format_summary_lines
-from vision_transport.eval.schema import CAMERA_NAME, LOG_NAME
+from vision_transport.eval.schema import (
+    CAMERA_NAME,
+    COLLISIONS_NAME,
+    LEADER_ROBOT,
+    LOG_NAME,
+    follower_number,
+)
 from vision_transport.eval.timing import controller_timing, perception_timing
 
 VIOLATION_TOL = 1e-9
@@ -426,13 +441,38 @@ def _margins(run: _Run, pairs: _Pairs, scalable: dict[str, Any], min_h: float
     }
 
 
+def _robot_key(name: str) -> str:
+    """``summary.json``'s key of a robot: ``leader``, or the follower number as text."""
+    return LEADER_ROBOT if name == LEADER_ROBOT else str(follower_number(name))
+
+
+def _collisions(run: _Run) -> dict[str, Any]:
+    """``collisions`` (extension): the events of ``collisions.csv``, in file order."""
+    path = run.run_dir / COLLISIONS_NAME
+    cols = read_csv_columns(path) if path.exists() else None
+    events: list[dict[str, Any]] = []
+    if cols is not None:
+        for t, robot, other, d in zip(cols["t_s"], cols["robot"], cols["other"],
+                                      cols["distance_m"], strict=True):
+            events.append({"t_s": float(t), "robot": str(robot), "other": str(other),
+                           "distance_m": float(d)})
+    robots = {_robot_key(name): 0 for name in run.log.robots}
+    for ev in events:
+        for name in (ev["robot"], ev["other"]):
+            if not name.startswith("obstacle:"):
+                key = _robot_key(name)
+                robots[key] = robots.get(key, 0) + 1
+    return {"count": len(events), "robots": robots,
+            "first_t_s": events[0]["t_s"] if events else None, "events": events}
+
 
 def summarize(run_dir: Path, scenario: Scenario, extra: Mapping[str, Any] | None = None
               ) -> dict[str, Any]:
     """The ``summary.json`` content of a finished run, from its logs and ground truth.
 
-    Reads ``run_dir/log.csv`` (required), ``run_dir/camera.csv`` and ``run_dir/timing.csv``
-    (optional: missing means no camera frames / no timings).
+    Reads ``run_dir/log.csv`` (required), ``run_dir/camera.csv``, ``run_dir/timing.csv``
+    and ``run_dir/collisions.csv`` (optional: missing means no camera frames / no timings
+    / no collisions).
 
     Args:
         run_dir: the run directory (after :meth:`RunWriter.finish`).
@@ -448,8 +488,9 @@ def summarize(run_dir: Path, scenario: Scenario, extra: Mapping[str, Any] | None
             ``sim_time_s`` (float, s) -- overrides the default, the last logged t_s.
 
     Returns:
-        dict with the DESIGN keys in DESIGN order plus ``constraint_margins`` and
-        ``sensing_mode`` (and, per follower, ``true_tracking_error_rms_m``,
+        dict with the DESIGN keys in DESIGN order plus ``constraint_margins``,
+        ``sensing_mode``, ``success`` and ``collisions`` (and, per follower,
+        ``true_tracking_error_rms_m``,
         ``true_final_tracking_error_m``); floats that
         are undefined are NaN/inf here and become ``null`` in ``summary.json``.
 
@@ -465,21 +506,27 @@ def summarize(run_dir: Path, scenario: Scenario, extra: Mapping[str, Any] | None
     min_h = _finite_min(h_p)
     detected = _detections(run.camera)
     frames = 0 if run.camera is None else int(run.camera["t_s"].shape[0])
+    goal = _goal_and_time(run)
+    violations = {k: int(violated[k].sum()) for k in CONSTRAINT_KEYS}
+    collisions = _collisions(run)
     return {
         "scenario": scenario.scenario.name,
         "seed": int(scenario.scenario.seed),
-        **_goal_and_time(run),
+        **goal,
         "steps": run.steps,
         "camera_frames": frames,
         "tag_loss_rate": float(1.0 - detected.mean()) if frames else math.nan,
         "min_payload_height_m": min_h,
-        "constraint_violations": {k: int(violated[k].sum()) for k in CONSTRAINT_KEYS},
+        "constraint_violations": violations,
         "controller_step_us": controller_timing(run.extra),
         "perception_ms": perception_timing(run.run_dir, run.camera, run.extra),
         "leader": _leader(run),
         "followers": {str(i): _follower(run, detected, i) for i in range(1, run.robots)},
         "constraint_margins": _margins(run, pairs, scalable_margins, min_h),
         "sensing_mode": scenario.sensing.mode,
+        "success": bool(goal["goal_reached"] and not any(violations.values())
+                        and collisions["count"] == 0),
+        "collisions": collisions,
     }
 
 

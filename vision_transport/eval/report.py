@@ -46,6 +46,15 @@ def format_summary_lines(summary: Mapping[str, Any]) -> list[str]:
         for k, f in s.get("followers", {}).items())
     lines.append(f"tag loss {_pct(s.get('tag_loss_rate'))} of {s.get('camera_frames')} "
                  f"frames; {per}")
+    if "collisions" in s:
+        c = s["collisions"]
+        first = ""
+        if c.get("events"):
+            e = c["events"][0]
+            first = (f", the first at t = {_num(e.get('t_s'), '.2f', ' s')} "
+                     f"({e.get('robot')} vs {e.get('other')})")
+        lines.append(f"collisions: {c.get('count')}{first}; success: "
+                     f"{'yes' if s.get('success') else 'no'}")
     viol = s.get("constraint_violations", {})
     m = s.get("constraint_margins", {})
     lines.append("constraints (worst vs bound, margin > 0 = satisfied; violated steps):")

@@ -6,8 +6,9 @@ whose presence means the run finished. :class:`RunWriter` keeps that promise:
 
 - every file is written atomically (a temporary file in the same folder, then
   :func:`os.replace`), so nothing half-written ever appears under a final name;
-- ``log.csv``, ``camera.csv`` and ``timing.csv`` are streamed to ``<name>.partial`` and
-  renamed to their final names only by :meth:`RunWriter.finish`;
+- ``log.csv``, ``camera.csv``, ``timing.csv`` and ``collisions.csv`` (extension: one row
+  per collision event, header only when there was none) are streamed to
+  ``<name>.partial`` and renamed to their final names only by :meth:`RunWriter.finish`;
 - when a run starts in a folder that holds an earlier run, the earlier ``summary.json``
   is removed first (so the folder never claims to be finished while it is being
   rewritten), then the earlier run's logs, frames and plots;
@@ -54,6 +55,8 @@ from vision_transport.eval.schema import (
     CAMERA_NAME,
     CAMERA_TIMING_COLUMNS,
     CAMERA_YAML_NAME,
+    COLLISION_COLUMNS,
+    COLLISIONS_NAME,
     FLOAT_DIGITS,
     INT,
     LOG_COLUMNS,
@@ -296,6 +299,18 @@ class RunWriter:
         timing = {c: values.get(c) for c in TIMING_COLUMNS}
         timing.update(extra)
         self._stream(TIMING_NAME).write(_format_row(TIMING_COLUMNS, timing, "timing row"))
+
+    def collision_row(self, **values: Any) -> None:
+        """Append one ``collisions.csv`` row: ``t_s``, ``robot``, ``other``, ``distance_m``
+        (:data:`~vision_transport.eval.schema.COLLISION_COLUMNS`).
+
+        Raises:
+            ValueError: an unknown column, or a missing ``t_s``/``robot``/``other``.
+        """
+        if values.get("t_s") is None or not values.get("robot") or not values.get("other"):
+            raise ValueError("collision row: t_s, robot and other are required")
+        self._stream(COLLISIONS_NAME).write(
+            _format_row(COLLISION_COLUMNS, values, "collision row"))
 
     # -- other files ----------------------------------------------------------------------
 

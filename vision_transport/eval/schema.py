@@ -32,6 +32,7 @@ from vision_transport.control.preservation import PROCESSES
 LOG_NAME = "log.csv"
 CAMERA_NAME = "camera.csv"
 TIMING_NAME = "timing.csv"
+COLLISIONS_NAME = "collisions.csv"
 SUMMARY_NAME = "summary.json"
 SCENARIO_NAME = "scenario.toml"
 CAMERA_YAML_NAME = "camera.yaml"
@@ -90,8 +91,19 @@ TIMING_COLUMNS: tuple[str, ...] = ("t_s", "follower", "frame", "render_ms", "det
                                    "pnp_ms", "noise_ms", "window_px", "fallback")
 """Columns of ``timing.csv`` (extension): per-frame wall times, ms; never deterministic."""
 
+# ---------------------------------------------------------------------------------------
+# collisions.csv
+
+COLLISION_COLUMNS: tuple[str, ...] = ("t_s", "robot", "other", "distance_m")
+"""Columns of ``collisions.csv`` (extension), one row per collision event (the onset of a
+contact, :class:`~vision_transport.records.CollisionEvent`): ``robot`` ``leader``/``f1``...
+(of a robot pair, the lower index), ``other`` ``obstacle:<k>`` (k indexes the scenario's
+obstacles) or a robot name, ``distance_m`` the closest distance at the onset (negative:
+overlap)."""
+
 STREAMED_FILES: Mapping[str, tuple[str, ...]] = MappingProxyType({
-    LOG_NAME: LOG_COLUMNS, CAMERA_NAME: CAMERA_COLUMNS, TIMING_NAME: TIMING_COLUMNS})
+    LOG_NAME: LOG_COLUMNS, CAMERA_NAME: CAMERA_COLUMNS, TIMING_NAME: TIMING_COLUMNS,
+    COLLISIONS_NAME: COLLISION_COLUMNS})
 """The CSV logs a run streams, file name -> columns, in the order they are opened."""
 
 # ---------------------------------------------------------------------------------------
@@ -118,7 +130,7 @@ MS_DIGITS = 3
 """Decimals of an :data:`MS` cell (wall-clock milliseconds)."""
 
 COLUMN_FORMATS: Mapping[str, str] = MappingProxyType({
-    "robot": TEXT, "process": TEXT,
+    "robot": TEXT, "process": TEXT, "other": TEXT,
     "follower": INT, "frame": INT, "tag_id": INT, "detected": INT, "window_px": INT,
     "fallback": INT, "render_ms": MS, "detect_ms": MS, "pnp_ms": MS, "noise_ms": MS,
 })
@@ -149,6 +161,7 @@ def follower_number(text: str) -> int:
 
 
 __all__ = [
+    "COLLISIONS_NAME", "COLLISION_COLUMNS",
     "CAMERA_COLUMNS", "CAMERA_NAME", "CAMERA_TIMING_COLUMNS", "CAMERA_YAML_NAME",
     "COLUMN_FORMATS", "CONSTRAINT_VELOCITY_COLUMNS", "DESIGN_LOG_COLUMNS",
     "EXTRA_LOG_COLUMNS", "FLOAT", "FLOAT_DIGITS", "INT", "LEADER_ROBOT", "LOG_COLUMNS",

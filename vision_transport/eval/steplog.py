@@ -38,6 +38,8 @@ class RowSink(Protocol):
 
     def save_frame(self, follower: int, frame: int, rgb: Any) -> Any: ...
 
+    def collision_row(self, **values: Any) -> None: ...
+
 
 class TrueTracking:
     """Algorithm 2's tracking errors on ground truth, step by step.
@@ -83,7 +85,7 @@ class StepLogger:
     def write(self, record: StepRecord) -> None:
         """Log one step: a row per robot, a camera row per frame (in ideal sensing, per
         follower on a step a frame would be due: :func:`ideal_camera_row`), frames as
-        asked."""
+        asked, a collision row per collision event."""
         self.leader_step_us.append(record.leader.step_us)
         lcmd, poses, t = record.leader.command, record.truth.poses, record.t_s
         self._sink.log_row(t_s=t, robot=robot_name(0), x_m=poses[0, 0], y_m=poses[0, 1],
@@ -105,6 +107,9 @@ class StepLogger:
                 self._sink.camera_row(**ideal_camera_row(t, fs, record.truth.relative[k],
                                                          self._ideal_frames[k]))
                 self._ideal_frames[k] += 1
+        for ev in record.collisions:
+            self._sink.collision_row(t_s=ev.t_s, robot=ev.robot, other=ev.other,
+                                     distance_m=ev.distance_m)
 
     def timing(self) -> dict[str, list[float]]:
         """The controller wall times, microseconds, as :func:`summarize` takes them."""

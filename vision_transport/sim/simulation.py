@@ -11,7 +11,20 @@ exactly):
    messages due by t are delivered; the leader runs Algorithm 1 and broadcasts T_l(t);
    each follower detects the tag, solves PnP, updates its estimator, runs Algorithms 2
    and 3 and the camera law, and shares its position estimate.
-3. *Act* (truth readable again): the robots and pan motors move by the commands over dt.
+3. *Collide* (truth readable again): with the bodies still where step 1 placed them (the
+   control phase moves none), every robot's body is tested against the obstacles and the
+   other robots (:class:`~vision_transport.sim.collision.CollisionChecker`); a contact
+   that began at this step is a :class:`~vision_transport.records.CollisionEvent` of the
+   step's record. Checking here rather than in step 1 keeps the result out of scope while
+   the agents run; it is the same placement, so the same answer.
+4. *Act*: the robots and pan motors move by the commands over dt.
+
+Collisions (``[world] collision``): with ``"stop"`` (default) a robot in contact stops
+for the rest of the run, from the step of the onset: ``_act`` applies v = omega = 0 to it
+(its pan motor still turns). Its software still runs and is not told: the leader's
+odometry dead-reckons the commands it sent, so only what its sensors see (lidar, the
+camera, the others' shared positions) can reveal it. With ``"pass"`` the contact is
+logged and the robots go on through each other or the obstacle.
 
 Ideal sensing (``[sensing] mode = "ideal"``, for diagnosis: which misbehaviour is the
 controller's own and which is perception's): nothing is rendered or detected. On every
@@ -60,6 +73,7 @@ from vision_transport.perception.pose import (
 )
 from vision_transport.perception.window import panels_from_mounts
 from vision_transport.records import (
+    CollisionEvent,
     FollowerStep,
     Frame,
     LeaderStep,
@@ -70,6 +84,7 @@ from vision_transport.records import (
 )
 from vision_transport.sim.assets import panel_side_m
 from vision_transport.sim.camera import PanCamera
+from vision_transport.sim.collision import CollisionChecker
 from vision_transport.sim.lidar import Lidar, scan_all
 from vision_transport.sim.network import Network
 from vision_transport.sim.world import World
@@ -266,6 +281,8 @@ class Simulation:
         self._world.open()
         try:
             self._body_ids = [self._world.body_id(n) for n in self.names]
+            self._collider = CollisionChecker(self._world, self.names, sc.obstacles,
+                                              sc.world.collision_margin_m)
             self.tag_mounts = self._calibrate_mounts(side_ids)
             self.panels = panels_from_mounts(self.tag_mounts.values(),
                                              panel_side_m(sc.tag.size_m))
@@ -332,6 +349,8 @@ class Simulation:
         self._index = 0
         self._frames_taken = 0
         self._goal_t: float | None = None
+        self._in_contact: dict[tuple[str, str], float] = {}
+        self._stopped: set[int] = set()
         self.done = False
 
     def _initial_pan(self, number: int) -> float:
@@ -356,11 +375,13 @@ class Simulation:
         with self.truth.sealed():
             leader, followers = self._control(t, sensors)
         truth = self._truth_record()
+        collisions = self._collide(t, truth.poses)
         goal_reached, self.done = self._check_end(t, truth.poses)
         if not self.done:
             self._act(leader, followers)
         record = StepRecord(self._index, t, sensors, leader, followers, truth,
-                            goal_reached, self.done)
+                            goal_reached, self.done, collisions,
+                            tuple(self.names[r] for r in sorted(self._stopped)))
         self._index += 1
         return record
 
@@ -475,6 +496,22 @@ class Simulation:
                             sum((f.noise_ms for f in renders), 0.0),
                             self._display_frame(k, frame) if frame else None)
 
+    def _collide(self, t: float, poses: np.ndarray) -> tuple[CollisionEvent, ...]:
+        """The contacts that began at ``t`` (bodies as :meth:`_sense` placed them at
+        ``poses``); with ``world.collision = "stop"`` every robot in contact is halted."""
+        contacts = self._collider.contacts(poses)
+        events = tuple(CollisionEvent(t, robot, other, d)
+                       for (robot, other), d in contacts.items()
+                       if (robot, other) not in self._in_contact)
+        self._in_contact = contacts
+        if self.scenario.world.collision == "stop":
+            index = {n: r for r, n in enumerate(self.names)}
+            for robot, other in contacts:
+                self._stopped.add(index[robot])
+                if other in index:
+                    self._stopped.add(index[other])
+        return events
+
     def _check_end(self, t: float, poses: np.ndarray) -> tuple[bool, bool]:
         """(goal reached by now, this is the last step)."""
         sc = self.scenario
@@ -485,13 +522,16 @@ class Simulation:
         return self._goal_t is not None, settled or self._index >= self.n_steps
 
     def _act(self, leader: LeaderStep, followers: tuple[FollowerStep, ...]) -> None:
-        """Move the robots and pan motors by the commands over dt (exact unicycle)."""
-        dt = self.dt_s
+        """Move the robots and pan motors by the commands over dt (exact unicycle); a
+        robot stopped by a collision keeps its pose (v = omega = 0 applied)."""
+        dt, stopped = self.dt_s, self._stopped
         new = np.array(self.truth.poses)
         cmd = leader.command
-        new[0] = unicycle_integrate(*new[0], cmd.v_mps, cmd.omega_radps, dt)
+        if 0 not in stopped:
+            new[0] = unicycle_integrate(*new[0], cmd.v_mps, cmd.omega_radps, dt)
         for k, (agent, fs) in enumerate(zip(self._followers, followers, strict=True)):
-            new[k + 1] = unicycle_integrate(*new[k + 1], fs.v_mps, fs.omega_radps, dt)
+            if k + 1 not in stopped:
+                new[k + 1] = unicycle_integrate(*new[k + 1], fs.v_mps, fs.omega_radps, dt)
             agent.integrate(fs.pan_rate_radps, dt)
         self._leader.integrate(dt)
         self.truth.poses = new
