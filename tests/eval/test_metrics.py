@@ -36,7 +36,8 @@ def base(tmp_path_factory):
 
 def test_keys_exactly_as_design(base):
     assert list(base) == DESIGN_TOP + ["constraint_margins", "sensing_mode", "success",
-                                       "collisions"]
+                                       "collisions", "smoothness"]
+    assert list(base["smoothness"]) == ["leader", "1", "2"]
     assert base["sensing_mode"] == "camera"
     assert list(base["constraint_violations"]) == [
         "obstacle_distance", "link_distance", "robot_distance", "formation_scale",
@@ -208,6 +209,7 @@ def test_summary_json_round_trip_and_lines(tmp_path, base):
         assert "15.2 %" in text and "F1 5.5 %" in text and "F2 25.0 %" in text
         assert "real-time factor 1.99x" in text
         assert "collisions: 0; success: no" in text
+        assert "omega sign changes per s: L 0.00, F1 0.00, F2 0.00; period-2" in text
         assert "(2b) obstacle distance: min 1.000 m vs d_o 0.500 m, margin +0.500 m" in text
         assert "(2c) robot distance: min 0.300 m vs rho_c 0.400 m, margin -0.100 m; 5" in text
         assert all(isinstance(x, str) and "\n" not in x for x in lines)
@@ -255,3 +257,13 @@ def test_success_and_collisions(tmp_path):
 def test_violations_alone_fail_a_run(base):
     assert base["goal_reached"] and base["collisions"]["count"] == 0
     assert base["success"] is False
+
+
+def test_smoothness_of_the_synthetic_run(base):
+    sm = base["smoothness"]
+    # the leader's omega is 0 but one -2.0 spike (step 100): no reversal, no run
+    assert sm["leader"]["omega_sign_changes_per_s"] == 0.0
+    assert sm["leader"]["mean_abs_domega_radps"] == pytest.approx(2 * 2.0 / 199)
+    # F1's v: 0.5, three steps of 2.0, 0.5: |dv| 1.5 twice over 199 steps
+    assert sm["1"]["mean_abs_dv_mps"] == pytest.approx(3.0 / 199)
+    assert sm["1"]["period2"] is False and sm["1"]["period2_longest_steps"] == 1

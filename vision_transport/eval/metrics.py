@@ -57,7 +57,10 @@ Extension keys after ``constraint_margins``:
   one), ``robots`` per robot (``leader``, ``1``, ...) the events it took part in (a
   robot pair counts for both, so these may add up to more than ``count``), ``first_t_s``
   the first event's time (``null`` without one), ``events`` every event as ``{t_s,
-  robot, other, distance_m}``.
+  robot, other, distance_m}``;
+- ``smoothness``: per robot (``leader``, ``1``, ...) how smooth its logged commands v and
+  omega are (:func:`~vision_transport.eval.smoothness.command_smoothness`: sign changes
+  per second with a dead band, mean step-to-step change, period-2 oscillation).
 
 Undefined values (no camera frames, no detections, no obstacles -> ``inf`` distances) are
 written as ``null`` in ``summary.json``.
@@ -94,6 +97,7 @@ from vision_transport.eval.schema import (
     LOG_NAME,
     follower_number,
 )
+from vision_transport.eval.smoothness import run_command_smoothness
 from vision_transport.eval.timing import controller_timing, perception_timing
 
 VIOLATION_TOL = 1e-9
@@ -489,10 +493,10 @@ def summarize(run_dir: Path, scenario: Scenario, extra: Mapping[str, Any] | None
 
     Returns:
         dict with the DESIGN keys in DESIGN order plus ``constraint_margins``,
-        ``sensing_mode``, ``success`` and ``collisions`` (and, per follower,
-        ``true_tracking_error_rms_m``,
-        ``true_final_tracking_error_m``); floats that
-        are undefined are NaN/inf here and become ``null`` in ``summary.json``.
+        ``sensing_mode``, ``success``, ``collisions`` and ``smoothness`` (and, per
+        follower, ``true_tracking_error_rms_m``, ``true_final_tracking_error_m``);
+        floats that are undefined are NaN/inf here and become ``null`` in
+        ``summary.json``.
 
     Raises:
         ValueError: an unknown key in ``extra``.
@@ -527,6 +531,7 @@ def summarize(run_dir: Path, scenario: Scenario, extra: Mapping[str, Any] | None
         "success": bool(goal["goal_reached"] and not any(violations.values())
                         and collisions["count"] == 0),
         "collisions": collisions,
+        "smoothness": run_command_smoothness(run.log),
     }
 
 

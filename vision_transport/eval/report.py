@@ -55,6 +55,14 @@ def format_summary_lines(summary: Mapping[str, Any]) -> list[str]:
                      f"({e.get('robot')} vs {e.get('other')})")
         lines.append(f"collisions: {c.get('count')}{first}; success: "
                      f"{'yes' if s.get('success') else 'no'}")
+    if s.get("smoothness"):
+        label = {"leader": "L"}
+        sm = s["smoothness"]
+        per = ", ".join(f"{label.get(k, 'F' + k)} {_num(e.get('omega_sign_changes_per_s'), '.2f')}"
+                        for k, e in sm.items())
+        osc = [label.get(k, "F" + k) for k, e in sm.items() if e.get("period2")]
+        lines.append(f"omega sign changes per s: {per}; period-2 oscillation: "
+                     f"{', '.join(osc) if osc else 'none'}")
     viol = s.get("constraint_violations", {})
     m = s.get("constraint_margins", {})
     lines.append("constraints (worst vs bound, margin > 0 = satisfied; violated steps):")

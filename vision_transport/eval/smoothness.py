@@ -1,23 +1,34 @@
-"""How much and how jerkily something moves: sign changes with a dead band, and the pan
-motion of each follower's camera from a run's ``log.csv``.
+"""How much and how jerkily something moves: sign changes with a dead band, the pan
+motion of each follower's camera, and the smoothness of every robot's commands, from a
+run's ``log.csv``.
 
 :func:`sign_changes` is the one definition of a reversal in the package: the pan
-reversals of the gain studies and the command sign changes of the robustness figures
-both count with it.
+reversals of the gain studies, the command sign changes of the robustness figures and
+``summary.json``'s ``smoothness`` block (:func:`command_smoothness`) all count with it;
+:func:`alternating_run` is the one definition of a period-2 oscillation.
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 
 from vision_transport.eval.logs import RunLog, read_log
+from vision_transport.eval.schema import LEADER_ROBOT
 
 #: Dead band of the pan-rate reversals counted by the studies, rad/s: a pan rate inside
 #: +-band counts as no motion, so a reversal is a swing from above +band to below -band
 #: (or back), however long it sits in between.
 PAN_REVERSAL_BAND_RADPS = 0.05
+#: Dead bands of the command sign changes: |omega| <= 0.05 rad/s and |v| <= 0.05 m/s
+#: count as no sign.
+OMEGA_BAND_RADPS = 0.05
+V_BAND_MPS = 0.05
+#: A period-2 oscillation: at least this many consecutive samples alternating in sign
+#: (:func:`alternating_run`), i.e. 4 reversals on 4 steps in a row.
+PERIOD2_MIN_STEPS = 5
 
 
 def sign_changes(x: np.ndarray, band: float = 0.0) -> int:
@@ -40,6 +51,99 @@ def sign_changes(x: np.ndarray, band: float = 0.0) -> int:
     if a.size < 2:
         return 0
     return int(np.count_nonzero(np.signbit(a[1:]) != np.signbit(a[:-1])))
+
+
+def alternating_run(x: np.ndarray, band: float = 0.0) -> int:
+    """The longest run of consecutive samples of ``x`` (shape (T,)) that alternate in sign
+    on every step, outside a dead band.
+
+    A run is samples k, k + 1, ..., k + L - 1 (adjacent steps, nothing dropped) that are
+    all outside the band (``|x| > band``; NaN is not) with every sample's sign opposite
+    to the one before it. A sample inside the band (or NaN) ends a run, so with ``band =
+    0.05``, ``[0.4, -0.4, 0.4, -0.4, 0.4]`` is one run of 5, ``[0.4, -0.4, 0.01, -0.4,
+    0.4]`` two runs of 2, and ``[0.4, 0.4]`` two runs of 1. A series with some sample
+    outside the band has a longest run of at least 1; one with none, 0.
+
+    Args:
+        x: the series (any unit). band: dead band, same unit, >= 0.
+
+    Returns:
+        the length of the longest run, samples.
+    """
+    if band < 0:
+        raise ValueError("band must be >= 0")
+    a = np.asarray(x, dtype=float).ravel()
+    signed = np.abs(a) > band  # NaN compares False
+    best = cur = 0
+    for k in range(a.size):
+        if not signed[k]:
+            cur = 0
+        elif cur and np.signbit(a[k]) != np.signbit(a[k - 1]):
+            cur += 1
+        else:
+            cur = 1
+        best = max(best, cur)
+    return best
+
+
+def _mean_abs_step(x: np.ndarray) -> float:
+    """Mean |x[k+1] - x[k]| over the steps whose both ends are finite (NaN: none)."""
+    d = np.abs(np.diff(np.asarray(x, dtype=float)))
+    d = d[np.isfinite(d)]
+    return float(d.mean()) if d.size else math.nan
+
+
+def command_smoothness(t_s: np.ndarray, v: np.ndarray, omega: np.ndarray,
+                       v_band: float = V_BAND_MPS, omega_band: float = OMEGA_BAND_RADPS,
+                       min_steps: int = PERIOD2_MIN_STEPS) -> dict[str, float | int | bool]:
+    """How smooth one robot's commands are.
+
+    Args:
+        t_s: step times, s, shape (T,). v: linear velocity, m/s, (T,). omega: angular
+            velocity, rad/s, (T,). NaN where the robot logged nothing (dropped from the
+            sign counts, breaks the differences and the runs).
+        v_band, omega_band: dead bands of the sign changes and runs, m/s and rad/s.
+        min_steps: the run length (samples) from which the signs oscillate at period 2.
+
+    Returns:
+        ``omega_sign_changes_per_s``, ``v_sign_changes_per_s``: :func:`sign_changes`
+        with the dead band, per second of the span of the robot's logged times (NaN with
+        fewer than two); ``mean_abs_dv_mps``, ``mean_abs_domega_radps``: mean |change|
+        from one step to the next (per step, m/s and rad/s); ``period2``: omega or v
+        alternates in sign on ``min_steps`` or more consecutive samples
+        (:func:`alternating_run`); ``period2_longest_steps``: the longer of the two
+        longest alternating runs, samples; ``omega_period2_longest_steps``,
+        ``v_period2_longest_steps``: each one's.
+    """
+    t = np.asarray(t_s, dtype=float).ravel()
+    v = np.asarray(v, dtype=float).ravel()
+    omega = np.asarray(omega, dtype=float).ravel()
+    if not t.shape == v.shape == omega.shape:
+        raise ValueError(f"command_smoothness: shapes {t.shape}, {v.shape}, {omega.shape}")
+    logged = t[np.isfinite(v) | np.isfinite(omega)]
+    span = float(logged.max() - logged.min()) if logged.size >= 2 else 0.0
+    changes_w, changes_v = sign_changes(omega, omega_band), sign_changes(v, v_band)
+    run_w = alternating_run(omega, omega_band)
+    run_v = alternating_run(v, v_band)
+    longest = max(run_w, run_v)
+    return {
+        "omega_sign_changes_per_s": changes_w / span if span > 0 else math.nan,
+        "v_sign_changes_per_s": changes_v / span if span > 0 else math.nan,
+        "mean_abs_dv_mps": _mean_abs_step(v),
+        "mean_abs_domega_radps": _mean_abs_step(omega),
+        "period2": bool(longest >= min_steps),
+        "period2_longest_steps": int(longest),
+        "omega_period2_longest_steps": int(run_w),
+        "v_period2_longest_steps": int(run_v),
+    }
+
+
+def run_command_smoothness(log: RunLog) -> dict[str, dict[str, float | int | bool]]:
+    """:func:`command_smoothness` of every robot of a run's log, keyed ``"leader"``,
+    ``"1"``, ``"2"``, ... (``summary.json``'s ``smoothness``)."""
+    t, v, omega = log.t_s, log["v_mps"], log["omega_radps"]
+    return {(LEADER_ROBOT if k == 0 else str(k)): command_smoothness(t, v[:, k], omega[:, k])
+            for k in range(v.shape[1])}
 
 
 def pan_rates(log: RunLog) -> tuple[np.ndarray, np.ndarray]:
