@@ -466,9 +466,16 @@ def validate(sc: Scenario, source: str) -> Scenario:
     return sc
 
 
-def from_dict(data: dict, source: str = "<dict>") -> Scenario:
-    """Build and validate a :class:`Scenario` from parsed TOML data."""
-    return validate(_build(Scenario, data, source, ""), source)
+def from_dict(data: dict, source: str = "<dict>", keep_duration: bool = False) -> Scenario:
+    """Build and validate a :class:`Scenario` from parsed TOML data; a ``[layout] kind =
+    "random"`` is drawn here (:func:`vision_transport.scenarios.layout.resolve_layout`;
+    ``keep_duration``: leave ``scenario.duration_s`` as given)."""
+    sc = validate(_build(Scenario, data, source, ""), source)
+    if sc.layout.kind == "random":
+        from vision_transport.scenarios.layout import resolve_layout
+
+        sc = resolve_layout(sc, source, keep_duration=keep_duration)
+    return sc
 
 
 def builtin_names() -> list[str]:
@@ -557,7 +564,10 @@ def load_scenario(spec: str, overrides: list[str] | None = None) -> Scenario:
     data, source = read_scenario_data(spec)
     if overrides:
         data = apply_overrides(data, overrides)
-    return from_dict(data, source)
+    # A duration given on the command line outlasts a random layout's own (scenario files
+    # set one for their own goal).
+    keep = any(o.split("=", 1)[0].strip() == "scenario.duration_s" for o in overrides or ())
+    return from_dict(data, source, keep_duration=keep)
 
 
 def to_dict(obj: Any) -> Any:

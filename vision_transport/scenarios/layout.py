@@ -1,0 +1,586 @@
+"""Seeded random layouts (``[layout] kind = "random"``): a goal and an obstacle field with a
+free passage the formation fits through, guaranteed by construction and checked.
+
+Pure geometry (numpy); it lives on the ground floor so that :mod:`vision_transport.config`
+can resolve a random layout while a scenario is loaded (:func:`resolve_layout`).
+
+Frames: the world frame G (start at the origin, the leader heading +x, follower k's start
+slot at (-s_k, q_k)). The goal is drawn at distance D in [goal_distance_min_m,
+goal_distance_max_m] and bearing b in [goal_bearing_min_rad, goal_bearing_max_rad] (b = pi
+is straight behind the formation). The *route* is the segment from the start to the goal;
+station t along it and lateral y (left positive) are the layout's own coordinates.
+
+How wide a passage the formation needs (:func:`passage_widths`), per side of the leader's
+path (the formation translated sideways, heading along the passage):
+
+- the leader: ``leader.d_t_m - 2 v~/omega~`` (Algorithm 1's guidance keeps it that far
+  from obstacles, DESIGN.md) and at least its body radius;
+- each follower: its lateral offset ``q`` plus ``preservation.d_o_m`` ((2b): rho_io is
+  measured from the robot's centre, so the body radius counts only where it exceeds d_o);
+- the formation polygon's edges ((2d)): the robots' extreme offset plus
+  ``preservation.d_l_m``.
+
+The *hard* width ``formation_m`` is the sum of the two sides' largest needs; the *margins*
+of "the formation plus its margins" are therefore the constraint distances d_o, d_l and the
+leader's guidance clearance, not the Q bands (with the bands included the formation would
+never need to enter them, which is what the benchmark is for). The minimum passage is
+``W = formation_m + layout.min_gap_m``. ``band_m`` is the same sum with d_o + gamma_obstacle
+and d_l + gamma_link for the followers: through a passage narrower than ``band_m`` no
+sideways placement of the formation keeps (2b) and (2d) out of their Q bands.
+
+Construction (:func:`generate_layout`), every draw from ``numpy.random.default_rng``
+streams spawned from ``layout.seed`` (the goal's draws do not depend on the robots):
+
+1. The narrowest passage G. Even layout seeds draw G uniform in [W, band_m - 1 cm] (when
+   that is not empty), odd seeds uniform in [max(W, band_m), max(W, band_m) + max(1 m,
+   W / 2)]; so of layout seeds 0..N-1, ceil(N/2) have a route narrower than band_m by
+   construction (wherever the gate of step 2 could be built). G is capped so that an
+   obstacle of the smallest size still fits beside the passage with its centre within
+   ``corridor_m`` of the route.
+2. A gate: at a station drawn in the middle half of the route, two obstacles whose nearest
+   surfaces are G/2 to either side of the route, then walls of further obstacles on the
+   same cross line, each overlapping the previous by 1 cm, out to ``corridor_m`` (centres
+   within the corridor); walls come first out of the obstacle budget (count drawn in
+   [obstacles_min, obstacles_max]). Within the corridor the formation can only pass the
+   gate through its gap; with too few obstacles for the walls the gate stays open and the
+   measured passage (:func:`passage_width`) is wider than G.
+3. The rest of the obstacles anywhere in the corridor (centre within ``corridor_m`` of the
+   route, its projection between start and goal), at least G/2 from the route, not
+   overlapping another obstacle's bounding circle.
+4. Every obstacle keeps ``clear_start_m`` from the start and from every follower's start
+   slot (rotated over ``variation.leader_heading_rad`` and widened by
+   ``variation.position_m`` when ``[variation]`` is on) and ``clear_goal_m`` from the goal
+   (surface distances).
+
+Since no obstacle comes closer than G/2 >= W/2 to the route, a disc of diameter W slides
+from the start to the goal along it: the passage guarantee. :func:`generate_layout` checks
+it with the exact segment distance (:func:`route_clearance`) and raises if it fails (a bug,
+not bad input); :func:`passage_width` measures the widest route independently, on a grid
+inside the corridor (bottleneck of the max-min clearance path).
+
+Duration: ``scenario.duration_s`` becomes ``ceil(1.5 D / v~ + |b| / omega~ + 10 s)``: the
+straight run at the leader's speed bound with half again for detours and slowing near
+obstacles, the turn to the goal's bearing at omega~, and 10 s; unless the scenario's
+duration is given explicitly (``--set``/``--duration``), see :func:`resolve_layout`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from vision_transport.config import LayoutConfig, ObstacleConfig, Scenario
+from vision_transport.errors import ConfigError, VisionTransportError
+
+#: Consecutive wall obstacles overlap by this much on the gate's cross line, m, so no gap
+#: is left between them by rounding.
+WALL_OVERLAP_M = 0.01
+#: The gate's first obstacles stand this much beyond G/2, m: the written coordinates are
+#: rounded to 1 mm (:data:`ROUND_M`) and must not eat into the passage.
+GATE_SLACK_M = 0.002
+#: The band stratum's passages stay this much below band_m, m: more than the gate's slack
+#: and the rounding add to the drawn width.
+BAND_MARGIN_M = 0.01
+#: Coordinates and sizes are rounded to this, m (rad for yaw: 1e-4).
+ROUND_M = 1e-3
+#: Placement attempts per scattered obstacle and per gate station.
+TRIES = 300
+#: Grid resolution of :func:`passage_width`, m (coarser when the corridor is large).
+GRID_M = 0.1
+#: At most this many grid points in :func:`passage_width`.
+GRID_MAX_CELLS = 120_000
+
+
+@dataclass(frozen=True)
+class PassageWidths:
+    """How wide a passage the formation needs, m (module docstring).
+
+    Attributes:
+        leader_clearance_m: d_t - 2 v~/omega~ of the leader's guidance.
+        left_m, right_m: the hard need left and right of the leader's path.
+        formation_m: left_m + right_m (the formation plus its margins).
+        min_gap_m: ``layout.min_gap_m``.
+        min_m: W = formation_m + min_gap_m, the narrowest passage a layout may have.
+        band_m: below this width (2b) or (2d) must enter its Q band.
+    """
+
+    leader_clearance_m: float
+    left_m: float
+    right_m: float
+    formation_m: float
+    min_gap_m: float
+    min_m: float
+    band_m: float
+
+    @property
+    def band_reachable(self) -> bool:
+        """Whether a passage can be at least W wide and still narrower than band_m (by
+        :data:`BAND_MARGIN_M`)."""
+        return self.min_m < self.band_m - BAND_MARGIN_M
+
+
+def passage_widths(sc: Scenario) -> PassageWidths:
+    """The passage widths of ``sc``'s robots and gains (module docstring), m."""
+    ld, pv = sc.leader, sc.preservation
+    lead = max(ld.d_t_m - 2.0 * ld.v_tilde_mps / ld.omega_tilde_radps, 0.0)
+    q = [0.0] + [f.q_m for f in sc.followers]
+
+    def need(side: float, d_o: float, d_l: float) -> float:
+        followers = [side * f.q_m + max(d_o, f.body_radius_m) for f in sc.followers]
+        return max([lead, ld.body_radius_m, max(side * v for v in q) + d_l, *followers])
+
+    left, right = need(1.0, pv.d_o_m, pv.d_l_m), need(-1.0, pv.d_o_m, pv.d_l_m)
+    band = (need(1.0, pv.d_o_m + pv.gamma_obstacle_m, pv.d_l_m + pv.gamma_link_m)
+            + need(-1.0, pv.d_o_m + pv.gamma_obstacle_m, pv.d_l_m + pv.gamma_link_m))
+    gap = sc.layout.min_gap_m
+    return PassageWidths(leader_clearance_m=lead, left_m=left, right_m=right,
+                         formation_m=left + right, min_gap_m=gap, min_m=left + right + gap,
+                         band_m=band)
+
+
+@dataclass(frozen=True)
+class Layout:
+    """One generated layout.
+
+    Attributes:
+        seed: ``layout.seed``.
+        goal_xy: the goal in G, m.
+        distance_m, bearing_rad: the goal's distance and bearing from the start.
+        obstacles: the obstacles (gate and walls first, then the scattered ones).
+        gap_m: the narrowest passage along the route, 2 x :func:`route_clearance`
+            (inf without obstacles), m.
+        stratum: ``"band"`` (G drawn below band_m) or ``"wide"``.
+        gate: whether a gate was built; gate_closed: whether its walls reach the corridor's
+            edge on both sides.
+        widths: the formation's :class:`PassageWidths`.
+        duration_s: the scenario duration for this goal (module docstring), s.
+    """
+
+    seed: int
+    goal_xy: tuple[float, float]
+    distance_m: float
+    bearing_rad: float
+    obstacles: tuple[ObstacleConfig, ...]
+    gap_m: float
+    stratum: str
+    gate: bool
+    gate_closed: bool
+    widths: PassageWidths
+    duration_s: float
+
+    @property
+    def needs_band(self) -> bool:
+        """The narrowest passage along the route is narrower than ``widths.band_m``."""
+        return self.gap_m < self.widths.band_m
+
+
+# ---------------------------------------------------------------------------------------
+# Distances (surface distances, m; 0 inside)
+
+
+def _to_box(points: np.ndarray, ob: ObstacleConfig) -> np.ndarray:
+    c, s = math.cos(ob.yaw_rad), math.sin(ob.yaw_rad)
+    d = np.asarray(points, dtype=float) - np.array([ob.x_m, ob.y_m])
+    return np.stack((c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]), axis=-1)
+
+
+def _rect(p: np.ndarray, hx: float, hy: float) -> np.ndarray:
+    return np.hypot(np.maximum(np.abs(p[..., 0]) - hx, 0.0),
+                    np.maximum(np.abs(p[..., 1]) - hy, 0.0))
+
+
+def point_distance(points: np.ndarray, ob: ObstacleConfig) -> np.ndarray:
+    """Distance of points (N, 2) to the surface of ``ob``, m, (N,); 0 inside."""
+    points = np.asarray(points, dtype=float)
+    if ob.shape == "cylinder":
+        d = np.hypot(points[..., 0] - ob.x_m, points[..., 1] - ob.y_m) - ob.radius_m
+        return np.maximum(d, 0.0)
+    return _rect(_to_box(points, ob), ob.size_x_m / 2, ob.size_y_m / 2)
+
+
+def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    ab = b - a
+    denom = float(ab @ ab)
+    u = np.clip(((p - a) @ ab) / denom, 0.0, 1.0) if denom > 0 else np.zeros(len(p))
+    return np.linalg.norm(p - (a + u[:, None] * ab), axis=-1)
+
+
+def segment_distance(a: np.ndarray, b: np.ndarray, ob: ObstacleConfig) -> float:
+    """Exact distance of the segment [a, b] (each (2,)) to the surface of ``ob``, m; 0 if
+    they meet."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if ob.shape == "cylinder":
+        return max(float(_point_segment(np.array([[ob.x_m, ob.y_m]]), a, b)[0])
+                   - ob.radius_m, 0.0)
+    hx, hy = ob.size_x_m / 2, ob.size_y_m / 2
+    ab = _to_box(np.stack((a, b)), ob)
+    # Liang-Barsky: does the segment enter the rectangle?
+    d, lo, hi = ab[1] - ab[0], 0.0, 1.0
+    for k, h in ((0, hx), (1, hy)):
+        if abs(d[k]) < 1e-15:
+            if abs(ab[0, k]) > h:
+                lo, hi = 1.0, 0.0
+        else:
+            t1, t2 = (-h - ab[0, k]) / d[k], (h - ab[0, k]) / d[k]
+            lo, hi = max(lo, min(t1, t2)), min(hi, max(t1, t2))
+    if lo <= hi:
+        return 0.0
+    # Disjoint convex sets are closest at a vertex of one of them.
+    corners = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
+    return float(min(_rect(ab, hx, hy).min(), _point_segment(corners, ab[0], ab[1]).min()))
+
+
+def route_clearance(goal_xy: tuple[float, float], obstacles: tuple[ObstacleConfig, ...]
+                    ) -> float:
+    """Smallest distance from the start-goal segment to any obstacle surface, m (inf if
+    there are none): a disc of twice this diameter slides from start to goal."""
+    a, b = np.zeros(2), np.asarray(goal_xy, dtype=float)
+    return min((segment_distance(a, b, ob) for ob in obstacles), default=math.inf)
+
+
+def _bounding_radius(ob: ObstacleConfig) -> float:
+    return ob.radius_m if ob.shape == "cylinder" else math.hypot(ob.size_x_m, ob.size_y_m) / 2
+
+
+def passage_width(goal_xy: tuple[float, float], obstacles: tuple[ObstacleConfig, ...],
+                  corridor_m: float, resolution_m: float = GRID_M) -> float:
+    """Width of the widest passage from the start to the goal inside the corridor, m.
+
+    Independent of how the layout was built: the clearance (distance to the nearest
+    obstacle surface) on a grid of points within ``corridor_m`` of the start-goal segment
+    (the corridor's edge is not an obstacle, only a limit on where the path runs), then
+    the 4-connected path from the start's point to the goal's whose smallest clearance is
+    largest (points added in order of falling clearance, union-find, until start and goal
+    join); the width is twice that clearance. The grid's axes run along and across the
+    route, with a row on the route itself, so the middle of a passage across it is
+    sampled. The true widest passage is at most ``sqrt(2) x resolution`` wider (the
+    clearance is 1-Lipschitz). inf without obstacles.
+
+    Args:
+        goal_xy: the goal in G, m. obstacles: the field. corridor_m: the corridor, m.
+        resolution_m: grid spacing, m (coarsened to at most :data:`GRID_MAX_CELLS` points).
+    """
+    if not obstacles:
+        return math.inf
+    goal = np.asarray(goal_xy, dtype=float)
+    frame = _Frame(goal)
+    r = max(corridor_m, resolution_m)
+    h = max(resolution_m, math.sqrt((frame.length + 2 * r) * 2 * r / GRID_MAX_CELLS))
+    ts = np.arange(-r, frame.length + r + h / 2, h)
+    k = int(math.floor(r / h))
+    ys = h * np.arange(-k, k + 1)
+    gt, gy = np.meshgrid(ts, ys)  # (ny, nt): rows across the route, row k on it
+    pts = gt.ravel()[:, None] * frame.u + gy.ravel()[:, None] * frame.n
+    inside = _point_segment(pts, np.zeros(2), goal) <= r + 1e-9
+    clear = np.full(pts.shape[0], math.inf)
+    for ob in obstacles:
+        clear = np.minimum(clear, point_distance(pts, ob))
+    clear[~inside] = -math.inf
+    nt = ts.size
+    start = int(np.argmin(np.hypot(*pts.T)))
+    end = int(np.argmin(np.hypot(*(pts - goal).T)))
+    parent = np.arange(pts.shape[0])
+    active = np.zeros(pts.shape[0], dtype=bool)
+
+    def find(i: int) -> int:
+        root = i
+        while parent[root] != root:
+            root = parent[root]
+        while parent[i] != root:
+            parent[i], i = root, parent[i]
+        return root
+
+    order = np.argsort(-clear, kind="stable")
+    for i in order[: int(inside.sum())]:
+        i = int(i)
+        active[i] = True
+        row, col = divmod(i, nt)
+        for j, ok in ((i - 1, col > 0), (i + 1, col < nt - 1), (i - nt, row > 0),
+                      (i + nt, i + nt < pts.shape[0])):
+            if ok and active[j]:
+                ri, rj = find(i), find(j)
+                if ri != rj:
+                    parent[ri] = rj
+        if active[start] and active[end] and find(start) == find(end):
+            return 2.0 * float(clear[i])
+    return 0.0
+
+
+# ---------------------------------------------------------------------------------------
+# Construction
+
+
+class _Frame:
+    """The route frame: station t along start -> goal, lateral y to its left."""
+
+    def __init__(self, goal: np.ndarray) -> None:
+        self.length = float(np.hypot(*goal))
+        self.u = goal / self.length
+        self.n = np.array([-self.u[1], self.u[0]])
+        self.yaw = math.atan2(self.u[1], self.u[0])
+
+    def world(self, t: float, y: float) -> tuple[float, float]:
+        p = t * self.u + y * self.n
+        return float(p[0]), float(p[1])
+
+
+def _r(x: float, step: float = ROUND_M) -> float:
+    return round(round(x / step) * step, 6)
+
+
+def _start_points(sc: Scenario) -> tuple[np.ndarray, float]:
+    """Start positions the obstacles keep ``clear_start_m`` from, (P, 2), and that
+    distance (widened by the variation's position error when it is on), m."""
+    slots = [(0.0, 0.0)] + [(-f.s_m + f.dx0_m, f.q_m + f.dy0_m) for f in sc.followers]
+    var = sc.variation
+    radius = sc.layout.clear_start_m
+    angles = [0.0]
+    if var.enabled:
+        radius += var.position_m
+        angles = list(np.linspace(-var.leader_heading_rad, var.leader_heading_rad, 9))
+    pts = [(c * x - s * y, s * x + c * y) for a in angles
+           for c, s in ((math.cos(a), math.sin(a)),) for x, y in slots]
+    return np.array(pts, dtype=float), radius
+
+
+class _Placer:
+    """Checks of one layout's obstacles: the route tube, the clear zones, the corridor."""
+
+    def __init__(self, sc: Scenario, frame: _Frame, goal: np.ndarray, gap: float) -> None:
+        lay = sc.layout
+        self.frame, self.goal, self.half_gap = frame, goal, gap / 2
+        self.start_pts, self.start_r = _start_points(sc)
+        self.goal_r = lay.clear_goal_m
+        self.corridor = lay.corridor_m
+        self.placed: list[ObstacleConfig] = []
+
+    def clear_of_zones(self, ob: ObstacleConfig) -> bool:
+        return (float(point_distance(self.start_pts, ob).min()) >= self.start_r
+                and float(point_distance(self.goal[None, :], ob)[0]) >= self.goal_r)
+
+    def clear_of_route(self, ob: ObstacleConfig) -> bool:
+        return segment_distance(np.zeros(2), self.goal, ob) >= self.half_gap
+
+    def clear_of_others(self, ob: ObstacleConfig) -> bool:
+        r = _bounding_radius(ob)
+        return all(math.hypot(ob.x_m - o.x_m, ob.y_m - o.y_m) >= r + _bounding_radius(o)
+                   for o in self.placed)
+
+
+def _draw_shape(rng: np.random.Generator, lay: LayoutConfig) -> str:
+    return "box" if rng.random() < lay.box_fraction else "cylinder"
+
+
+def _obstacle(frame: _Frame, shape: str, t: float, y: float, along: float, lateral: float,
+              yaw: float | None = None) -> ObstacleConfig:
+    """An obstacle centred at (t, y) of the route frame; ``along``/``lateral`` are the
+    half-extents of a box along and across the route (a cylinder: lateral = radius)."""
+    x, yy = frame.world(t, y)
+    if shape == "cylinder":
+        return ObstacleConfig(shape="cylinder", x_m=_r(x), y_m=_r(yy), radius_m=_r(lateral))
+    return ObstacleConfig(shape="box", x_m=_r(x), y_m=_r(yy), size_x_m=_r(2 * along),
+                          size_y_m=_r(2 * lateral),
+                          yaw_rad=_r(frame.yaw if yaw is None else yaw, 1e-4))
+
+
+def _half_range(lay: LayoutConfig, shape: str) -> tuple[float, float]:
+    if shape == "cylinder":
+        return lay.radius_min_m, lay.radius_max_m
+    return lay.box_side_min_m / 2, lay.box_side_max_m / 2
+
+
+def _build_gate(rng: np.random.Generator, sc: Scenario, placer: _Placer, budget: int
+                ) -> tuple[bool, bool]:
+    """Gate and walls (module docstring, step 2) out of ``budget`` obstacles; returns
+    (gate built, both walls reach the corridor's edge)."""
+    lay, frame = sc.layout, placer.frame
+    if budget < 2:
+        return False, False
+    for _ in range(TRIES):
+        t = float(rng.uniform(0.25, 0.75)) * frame.length
+        shapes = [_draw_shape(rng, lay) for _ in range(2)]
+        sizes = [_r(float(rng.uniform(*_half_range(lay, s)))) for s in shapes]
+        alongs = [_r(float(rng.uniform(*_half_range(lay, "box")))) for _ in range(2)]
+        near = placer.half_gap + GATE_SLACK_M
+        first, reach = [], {}
+        for side, shape, h, al in zip((1.0, -1.0), shapes, sizes, alongs, strict=True):
+            h = _r(min(h, placer.corridor - near))  # centre within the corridor
+            if h < _half_range(lay, shape)[0] - 1e-12:
+                break
+            first.append(_obstacle(frame, shape, t, side * (near + h), al, h))
+            reach[side] = near + 2 * h
+        if len(first) == 2 and all(placer.clear_of_zones(ob) for ob in first):
+            break
+    else:
+        return False, False
+    placer.placed.extend(first)
+    budget -= 2
+    # Walls: alternate sides so both grow with a short budget.
+    done = {side: reach[side] >= placer.corridor for side in reach}
+    while budget > 0 and not all(done.values()):
+        for side in (1.0, -1.0):
+            if done[side] or budget <= 0:
+                continue
+            near = reach[side] - WALL_OVERLAP_M
+            left = placer.corridor - near  # the wall still to cover, m
+            shape = _draw_shape(rng, lay)
+            hmin, hmax = _half_range(lay, shape)
+            sides_left = max(1, (budget + 1) // 2)
+            # Big enough to close the wall with the obstacles left, centre in the corridor.
+            h = max(float(rng.uniform(hmin, hmax)), min(hmax, left / (2 * sides_left)))
+            h = _r(min(h, left))
+            if h < hmin - 1e-12:
+                done[side] = True  # what is left is narrower than any obstacle
+                continue
+            ob = _obstacle(frame, shape, t, side * (near + h), _r(float(rng.uniform(
+                *_half_range(lay, "box")))), h)
+            if not placer.clear_of_zones(ob):
+                done[side] = True
+                continue
+            placer.placed.append(ob)
+            budget -= 1
+            reach[side] = near + 2 * h
+            done[side] = reach[side] >= placer.corridor - 1e-9
+    closed = all(reach[s] >= placer.corridor - 1e-9 for s in reach)
+    return True, closed
+
+
+def _scatter(rng: np.random.Generator, sc: Scenario, placer: _Placer, count: int) -> None:
+    """Step 3 of the module docstring: ``count`` obstacles anywhere allowed (fewer if
+    they do not fit in :data:`TRIES` attempts each)."""
+    lay, frame = sc.layout, placer.frame
+    for _ in range(count):
+        for _ in range(TRIES):
+            shape = _draw_shape(rng, lay)
+            h = _r(float(rng.uniform(*_half_range(lay, shape))))
+            al = _r(float(rng.uniform(*_half_range(lay, "box"))))
+            t = float(rng.uniform(0.0, frame.length))
+            y = float(rng.uniform(-1.0, 1.0)) * placer.corridor
+            yaw = frame.yaw + float(rng.uniform(-math.pi / 2, math.pi / 2))
+            ob = _obstacle(frame, shape, t, y, al, h, yaw)
+            if (placer.clear_of_route(ob) and placer.clear_of_zones(ob)
+                    and placer.clear_of_others(ob)):
+                placer.placed.append(ob)
+                break
+
+
+def _smallest_half(lay: LayoutConfig) -> float:
+    """The smallest half-extent across the route an obstacle of an allowed shape has, m."""
+    shapes = ([] if lay.box_fraction >= 1.0 else ["cylinder"]) + (
+        [] if lay.box_fraction <= 0.0 else ["box"])
+    return min(_half_range(lay, s)[0] for s in shapes)
+
+
+def _check_ranges(sc: Scenario, widths: PassageWidths, source: str) -> None:
+    """Seed-independent checks of ``[layout]`` against the robots (ConfigError)."""
+    lay = sc.layout
+    if lay.obstacles_max == 0:
+        return
+    need = widths.min_m / 2 + GATE_SLACK_M + _smallest_half(lay)
+    if lay.corridor_m < need:
+        raise ConfigError(source, "layout.corridor_m", (
+            f"must be at least {need:.3f} m for these robots: obstacle centres lie within "
+            f"it, beside a passage of at least W = {widths.min_m:.3f} m (the formation "
+            f"plus its margins {widths.formation_m:.3f} m + layout.min_gap_m)"))
+
+
+def _draw_gap(rng: np.random.Generator, seed: int, widths: PassageWidths, cap: float
+              ) -> tuple[float, str]:
+    """The narrowest passage G and its stratum (module docstring, step 1), m."""
+    w, band = widths.min_m, widths.band_m
+    if seed % 2 == 0 and widths.band_reachable and w < cap:
+        return float(rng.uniform(w, min(band - BAND_MARGIN_M, cap))), "band"
+    lo = max(w, band)
+    hi = max(lo, min(lo + max(1.0, w / 2), cap))
+    return float(rng.uniform(lo, hi)), "wide"
+
+
+def layout_duration(sc: Scenario, distance_m: float, bearing_rad: float) -> float:
+    """``ceil(1.5 D / v~ + |b| / omega~ + 10)``, s (module docstring)."""
+    ld = sc.leader
+    return float(math.ceil(1.5 * distance_m / ld.v_tilde_mps
+                           + abs(bearing_rad) / ld.omega_tilde_radps + 10.0))
+
+
+def generate_layout(sc: Scenario, source: str = "<layout>") -> Layout:
+    """Draw the layout of ``sc.layout`` for ``sc``'s robots (module docstring).
+
+    Raises:
+        ConfigError: the ranges do not fit the robots (``layout.corridor_m`` too narrow
+            for any obstacle beside the passage) or fewer than ``layout.obstacles_min``
+            obstacles fit (``layout.obstacles_min``).
+        VisionTransportError: the passage check failed (a bug of the construction).
+    """
+    lay = sc.layout
+    widths = passage_widths(sc)
+    _check_ranges(sc, widths, source)
+    goal_rng, gap_rng, obs_rng = (np.random.default_rng(s) for s in
+                                  np.random.SeedSequence(lay.seed).spawn(3))
+    distance = float(goal_rng.uniform(lay.goal_distance_min_m, lay.goal_distance_max_m))
+    bearing = float(goal_rng.uniform(lay.goal_bearing_min_rad, lay.goal_bearing_max_rad))
+    count = int(goal_rng.integers(lay.obstacles_min, lay.obstacles_max + 1))
+    goal = np.array([_r(distance * math.cos(bearing)), _r(distance * math.sin(bearing))])
+    distance, bearing = float(np.hypot(*goal)), math.atan2(goal[1], goal[0])
+    cap = 2.0 * (lay.corridor_m - GATE_SLACK_M - _smallest_half(lay))
+    gap, stratum = _draw_gap(gap_rng, lay.seed, widths, cap)
+    frame = _Frame(goal)
+    placer = _Placer(sc, frame, goal, gap)
+    gate, closed = _build_gate(obs_rng, sc, placer, count) if count else (False, False)
+    _scatter(obs_rng, sc, placer, count - len(placer.placed))
+    obstacles = tuple(placer.placed)
+    if len(obstacles) < lay.obstacles_min:
+        raise ConfigError(source, "layout.obstacles_min", (
+            f"layout seed {lay.seed}: only {len(obstacles)} obstacles fit between start and "
+            f"goal (goal {distance:.2f} m away, clear_start_m {lay.clear_start_m:g}, "
+            f"clear_goal_m {lay.clear_goal_m:g}, corridor_m {lay.corridor_m:g}); lower it, "
+            "or widen the corridor or the goal distance"))
+    clearance = route_clearance((float(goal[0]), float(goal[1])), obstacles)
+    if clearance < widths.min_m / 2 - 1e-9:
+        raise VisionTransportError(
+            f"{source}: layout seed {lay.seed}: generated passage {2 * clearance:.3f} m is "
+            f"narrower than W = {widths.min_m:.3f} m (generator bug)")
+    return Layout(seed=lay.seed, goal_xy=(float(goal[0]), float(goal[1])),
+                  distance_m=distance, bearing_rad=bearing, obstacles=obstacles,
+                  gap_m=2.0 * clearance, stratum=stratum, gate=gate, gate_closed=closed,
+                  widths=widths, duration_s=layout_duration(sc, distance, bearing))
+
+
+def describe(layout: Layout, robots: str) -> str:
+    """One line: what was drawn (the resolved scenario's description)."""
+    w = layout.widths
+    gap = "no obstacle" if math.isinf(layout.gap_m) else f"narrowest passage {layout.gap_m:.2f} m"
+    return (f"layout {layout.seed} for {robots}'s robots: goal {layout.distance_m:.1f} m at "
+            f"{math.degrees(layout.bearing_rad):.0f} deg, {len(layout.obstacles)} obstacles, "
+            f"{gap} (W {w.min_m:.2f} m, (2b)/(2d) bands below {w.band_m:.2f} m)")
+
+
+def resolve_layout(sc: Scenario, source: str = "<layout>", keep_duration: bool = False
+                   ) -> Scenario:
+    """``sc`` with its random layout drawn: goal x/y and obstacles replaced, the name
+    ``<name>-layout<seed>``, the description from :func:`describe`, ``scenario.duration_s``
+    from :func:`layout_duration` unless ``keep_duration``, and ``layout.kind = "file"``
+    (the other layout keys kept, so the record says what was drawn from). A scenario with
+    ``layout.kind = "file"`` comes back unchanged.
+
+    Raises:
+        ConfigError: see :func:`generate_layout`.
+    """
+    if sc.layout.kind != "random":
+        return sc
+    lay = generate_layout(sc, source)
+    meta = dataclasses.replace(
+        sc.scenario, name=f"{sc.scenario.name}-layout{lay.seed}",
+        description=describe(lay, sc.scenario.name),
+        duration_s=sc.scenario.duration_s if keep_duration else lay.duration_s)
+    return dataclasses.replace(
+        sc, scenario=meta, goal=dataclasses.replace(sc.goal, x_m=lay.goal_xy[0],
+                                                    y_m=lay.goal_xy[1]),
+        obstacles=lay.obstacles, layout=dataclasses.replace(sc.layout, kind="file"))
+
+
+__all__ = ["Layout", "PassageWidths", "describe", "generate_layout", "layout_duration",
+           "passage_width", "passage_widths", "point_distance", "resolve_layout",
+           "route_clearance", "segment_distance"]
