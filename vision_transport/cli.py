@@ -12,7 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from vision_transport.config import RENDER_MODES
+from vision_transport.config import RENDER_MODES, SENSING_MODES
 from vision_transport.errors import ConfigError, VisionTransportError
 
 
@@ -56,9 +56,42 @@ class _Parser(argparse.ArgumentParser):
 def _cmd_scenarios(args: argparse.Namespace) -> int:
     from vision_transport.config import builtin_names, load_scenario
 
+    if args.generate is not None:
+        return _generate_layout(args)
+    if args.out or args.layout_seed is not None or args.set:
+        raise ConfigError("<cli>", "generate", "--out, --layout-seed and --set go with "
+                          "--generate ROBOTS")
     for name in builtin_names():
         sc = load_scenario(name)
         print(f"{name:18s} {sc.scenario.description}")
+    return 0
+
+
+def _generate_layout(args: argparse.Namespace) -> int:
+    """``scenarios --generate ROBOTS``: one drawn layout as a plain scenario file."""
+    from vision_transport.config import dump_toml, load_scenario
+    from vision_transport.eval.rundir import atomic_write_text
+    from vision_transport.scenarios.layout import GRID_M, passage_width
+
+    if not args.out:
+        raise ConfigError("<cli>", "out", "--generate needs --out FILE.toml")
+    out = Path(args.out)
+    if out.suffix != ".toml":
+        raise ConfigError("<cli>", "out", f"{out} must end in .toml (so `run` reads it as a "
+                          "file)")
+    seed = 0 if args.layout_seed is None else args.layout_seed
+    sc = load_scenario(args.generate, [*(args.set or []), "layout.kind=random",
+                                       f"layout.seed={seed}"])
+    text = (f"# vision-transport scenarios --generate {args.generate} --layout-seed {seed}"
+            + "".join(f" --set {o}" for o in args.set or []) + "\n" + dump_toml(sc))
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(out, text)
+    except OSError as exc:
+        raise ConfigError(str(out), "", f"cannot write file ({exc.strerror})") from None
+    passage = passage_width((sc.goal.x_m, sc.goal.y_m), sc.obstacles, sc.layout.corridor_m)
+    print(f"wrote {out}: {sc.scenario.description}; widest route inside the corridor "
+          f"{passage:.2f} m ({GRID_M:g} m grid); duration {sc.scenario.duration_s:g} s")
     return 0
 
 
@@ -198,6 +231,19 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_layouts(args: argparse.Namespace) -> int:
+    from vision_transport.studies.layouts import format_layouts, run_layouts, sensing_modes
+
+    result = run_layouts(args.robots, Path(args.out), args.count, args.seeds,
+                         sensing_modes(args.sensing), _overrides(args), _backend(args),
+                         variation=not args.no_variation, resume=args.resume,
+                         progress=not args.no_progress)
+    print(f"study folder: {args.out}")
+    for line in format_layouts(result):
+        print(line)
+    return 0
+
+
 def _add_study_options(p: argparse.ArgumentParser, out: str) -> None:
     """Options shared by sweep and tune: scenario input, backend, variation."""
     p.add_argument("--out", default=out, help=f"study folder (default {out})")
@@ -310,8 +356,33 @@ def build_parser() -> argparse.ArgumentParser:
     _add_study_options(p, "runs/tune")
     p.set_defaults(func=_cmd_tune)
 
-    p = sub.add_parser("scenarios", help="list the built-in scenarios")
+    p = sub.add_parser("scenarios", help="list the built-in scenarios, or write a generated "
+                                         "layout as a scenario file (--generate)")
+    p.add_argument("--generate", metavar="ROBOTS",
+                   help="draw a [layout] kind = \"random\" layout for the robots, gains and "
+                        "camera of ROBOTS (built-in name or .toml) and write it to --out")
+    p.add_argument("--layout-seed", type=_nonneg_int, metavar="N",
+                   help="layout.seed of --generate (default 0)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="--generate: override one key, e.g. layout.min_gap_m=0.2")
+    p.add_argument("--out", metavar="FILE.toml", help="--generate: the scenario file to write")
     p.set_defaults(func=_cmd_scenarios)
+
+    p = sub.add_parser("layouts", help="benchmark: N generated layouts x K seeds x sensing "
+                                       "modes; success rate, failure classes, gallery")
+    p.add_argument("robots", metavar="ROBOTS",
+                   help="built-in name or .toml: the robots, gains and camera to use")
+    p.add_argument("--count", type=_positive_int, required=True, metavar="N",
+                   help="layouts 0..N-1 (layout.seed)")
+    p.add_argument("--seeds", type=_seeds, default=1, metavar="K|LIST",
+                   help="K: run seeds scenario.seed + 0..K-1; LIST: comma-separated "
+                        "(default 1)")
+    p.add_argument("--sensing", choices=(*SENSING_MODES, "both"), default="camera",
+                   help="sensing.mode of the runs (default camera)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the study in --out (finished runs are read back)")
+    _add_study_options(p, "runs/layouts")
+    p.set_defaults(func=_cmd_layouts)
 
     p = sub.add_parser("demo", help="run paper-sim at 640x480 and print a short summary")
     p.add_argument("--out", help="run directory (default runs/demo-paper-sim)")

@@ -1,0 +1,113 @@
+"""`vision-transport layouts` and `scenarios --generate` at tiny scale: the study folder,
+resume run by run, the generated scenario file, and bad input exiting 2 in one line."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+
+import pytest
+
+from vision_transport.cli import main
+from vision_transport.config import load_scenario
+from vision_transport.errors import ConfigError
+from vision_transport.studies.layouts import run_layouts
+
+# paper-experiment robots, 160x120, short goals in a small field, 3 s simulated.
+FAST = ["camera.width_px=160", "camera.height_px=120", "scenario.duration_s=3.0",
+        "layout.goal_distance_min_m=5", "layout.goal_distance_max_m=6",
+        "layout.obstacles_min=1", "layout.obstacles_max=3", "layout.clear_start_m=1.5",
+        "layout.clear_goal_m=0.5"]
+STUDY = {"count": 2, "seeds": 1, "sensing": ["camera", "ideal"]}
+VOLATILE = {"wall_time_s", "run_dir"}
+
+
+def _rows(folder):
+    rows = list(csv.DictReader(io.StringIO((folder / "results.csv").read_text())))
+    return [{k: v for k, v in r.items() if k not in VOLATILE} for r in rows]
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("layouts") / "study"
+    return out, run_layouts("paper-experiment", out, overrides=FAST, **STUDY)
+
+
+def test_study_folder_has_runs_results_summary_and_gallery(study):
+    out, result = study
+    assert "kind = \"layouts\"" in (out / "study.toml").read_text()
+    rows = _rows(out)
+    assert [(r["sensing"], r["layout"], r["seed"]) for r in rows] == [
+        ("camera", "0", "0"), ("camera", "1", "0"), ("ideal", "0", "0"), ("ideal", "1", "0")]
+    for r in rows:
+        # 3 s is too short for any goal: every run fails, and is classified.
+        assert r["success"] == "0" and r["failure_class"] == "leader_stuck_or_timeout"
+        assert float(r["passage_m"]) >= result.widths["min_m"] - 0.15
+    run_dir = out / "runs" / "ideal" / "layout001" / "seed0"
+    assert (run_dir / "summary.json").exists()
+    # The run's scenario holds the drawn layout and reruns without the generator.
+    sc = load_scenario(str(run_dir / "scenario.toml"))
+    assert sc.layout.kind == "file" and sc.layout.seed == 1 and sc.sensing.mode == "ideal"
+    assert sc == load_scenario("paper-experiment", [
+        *[o for o in FAST], "variation.enabled=true", "layout.kind=random", "layout.seed=1",
+        "scenario.seed=0", "sensing.mode=ideal"])
+    data = json.loads((out / "summary.json").read_text())
+    cam = data["modes"]["camera"]
+    assert cam["runs"] == 2 and cam["successes"] == 0 and cam["success_rate"] == 0.0
+    assert 0.0 == cam["success_rate_lo"] < cam["success_rate_hi"] < 1.0  # Wilson, not 0-width
+    assert cam["failures"]["leader_stuck_or_timeout"] == 2
+    assert data["modes"]["ideal"]["median_worst_follower_tag_loss_rate"] == 0.0
+    assert [x["layout"] for x in data["layouts"]] == [0, 1]
+    assert (out / "gallery.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_resume_reruns_exactly_the_run_without_summary(study):
+    out, _ = study
+    before = _rows(out)
+    (out / "runs" / "camera" / "layout000" / "seed0" / "summary.json").unlink()
+    with pytest.raises(ConfigError, match="--resume"):
+        run_layouts("paper-experiment", out, overrides=FAST, **STUDY)
+    result = run_layouts("paper-experiment", out, overrides=FAST, resume=True, **STUDY)
+    assert result.resumed == 3
+    assert _rows(out) == before
+
+
+def test_generate_writes_a_plain_scenario_file(tmp_path, capsys):
+    out = tmp_path / "gen" / "lab3.toml"
+    assert main(["scenarios", "--generate", "paper-experiment", "--layout-seed", "3",
+                 "--set", "layout.min_gap_m=0.2", "--out", str(out)]) == 0
+    line = capsys.readouterr().out.strip()
+    assert line.startswith(f"wrote {out}: layout 3") and "\n" not in line
+    sc = load_scenario(str(out))
+    assert sc.layout.kind == "file" and sc.layout.min_gap_m == 0.2
+    assert sc == load_scenario("paper-experiment", ["layout.min_gap_m=0.2",
+                                                    "layout.kind=random", "layout.seed=3"])
+    assert [p.name for p in out.parent.iterdir()] == ["lab3.toml"]  # no temp file left
+
+
+@pytest.mark.parametrize(("argv", "fragment"), [
+    (["scenarios", "--generate", "paper-sim", "--out", "{tmp}/x.toml", "--set",
+      "layout.corridor_m=2"], "layout.corridor_m"),
+    (["scenarios", "--generate", "paper-sim"], "--generate needs --out"),
+    (["scenarios", "--generate", "paper-sin", "--out", "{tmp}/x.toml"], "unknown scenario"),
+    (["scenarios", "--generate", "paper-sim", "--out", "{tmp}/x.txt"], "must end in .toml"),
+    (["scenarios", "--layout-seed", "2"], "--generate"),
+    (["layouts", "paper-experiment", "--count", "2", "--out", "{tmp}/study", "--set",
+      "layout.radius_min_m=2", "--set", "layout.radius_max_m=1"], "layout.radius_max_m"),
+    (["layouts", "paper-experiment", "--count", "2", "--out", "{tmp}/study", "--set",
+      "camera.k=1"], "camera.k"),
+    (["layouts", "paper-experiment", "--count", "0", "--out", "{tmp}/study"], "--count"),
+    (["layouts", "paper-experiment", "--count", "1", "--sensing", "lidar",
+      "--out", "{tmp}/study"], "--sensing"),
+])
+def test_bad_input_exits_2_in_one_line_and_writes_nothing(tmp_path, capsys, argv, fragment):
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse's own usage errors
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2
+    assert fragment in err and len(err.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []

@@ -1,0 +1,104 @@
+"""The layout benchmark's gallery: a grid of runs' trajectories with their obstacles, one
+panel per run, drawn from each run's ``log.csv`` in the style of
+:mod:`vision_transport.eval.plots`' trajectory figure (its robot colours and labels, its
+figure helper and resolution; PNG metadata pinned, so the same runs give the same bytes).
+Every panel's title names its sensing mode."""
+
+from __future__ import annotations
+
+import io
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from vision_transport.config import Scenario
+from vision_transport.eval.logs import read_log
+from vision_transport.eval.plots import _DPI, _colour, _label, _new_figure, _note
+from vision_transport.eval.rundir import atomic_write_bytes
+from vision_transport.eval.schema import LOG_NAME
+
+#: At most this many panels; the title says how many more failed.
+MAX_PANELS = 48
+
+
+@dataclass(frozen=True)
+class Panel:
+    """One run of the gallery: its directory, the scenario it ran and a title."""
+
+    run_dir: Path
+    scenario: Scenario
+    title: str
+
+
+def draw_obstacles(ax: Any, scenario: Scenario) -> None:
+    """Cylinders as circles, boxes as rotated rectangles (as in ``trajectories.png``)."""
+    from matplotlib.patches import Circle, Rectangle
+    from matplotlib.transforms import Affine2D
+
+    for ob in scenario.obstacles:
+        if ob.shape == "cylinder":
+            patch = Circle((ob.x_m, ob.y_m), ob.radius_m, facecolor="0.75", edgecolor="0.3")
+        else:
+            patch = Rectangle((ob.x_m - ob.size_x_m / 2, ob.y_m - ob.size_y_m / 2),
+                              ob.size_x_m, ob.size_y_m, facecolor="0.75", edgecolor="0.3")
+            patch.set_transform(Affine2D().rotate_around(ob.x_m, ob.y_m, ob.yaw_rad)
+                                + ax.transData)
+        ax.add_patch(patch)
+
+
+def _panel(ax: Any, panel: Panel) -> None:
+    from matplotlib.patches import Circle
+
+    sc = panel.scenario
+    draw_obstacles(ax, sc)
+    log = read_log(panel.run_dir / LOG_NAME, n_followers=len(sc.followers))
+    xy = log.xy
+    for k in range(xy.shape[1]):
+        ax.plot(xy[:, k, 0], xy[:, k, 1], color=_colour(k), lw=0.9, label=_label(k))
+        if xy.shape[0]:
+            ax.plot(xy[-1, k, 0], xy[-1, k, 1], "o", color=_colour(k), ms=3)
+    g = sc.goal
+    ax.add_patch(Circle((g.x_m, g.y_m), g.tolerance_m, fill=False, edgecolor="green", ls="--"))
+    ax.plot(g.x_m, g.y_m, marker="*", color="green", ms=10, ls="none")
+    ax.plot(0.0, 0.0, marker="s", color="black", ms=5, ls="none", mfc="none")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title(panel.title, fontsize=7)
+    ax.tick_params(labelsize=6)
+    ax.grid(alpha=0.3)
+
+
+def gallery_png(path: Path, panels: Sequence[Panel], title: str) -> Path:
+    """Write the gallery of ``panels`` (the first :data:`MAX_PANELS`) to ``path``
+    atomically; with no panels, one that says so.
+
+    Args:
+        path: the PNG file. panels: the runs, in order. title: the figure's title.
+    """
+    shown = list(panels)[:MAX_PANELS]
+    n = max(len(shown), 1)
+    cols = min(4, n)
+    rows = math.ceil(n / cols)
+    fig, axes = _new_figure(rows, cols, 3.0, width=3.2 * cols, sharex=False)
+    more = len(panels) - len(shown)
+    fig.suptitle(title + (f" (first {len(shown)}; {more} more in results.csv)" if more else ""),
+                 fontsize=9)
+    for k, ax in enumerate(axes.ravel()):
+        if k < len(shown):
+            _panel(ax, shown[k])
+        else:
+            ax.set_axis_off()
+    if not shown:
+        axes[0, 0].set_axis_on()
+        _note(axes[0, 0], "no failed runs")
+    elif shown:
+        axes[0, 0].legend(loc="best", fontsize=6)
+    buf = io.BytesIO()
+    # Metadata pinned (as plots' figures) so the same runs give the same bytes; not
+    # plots._save, whose suptitle names one sensing mode and a gallery may hold both.
+    fig.savefig(buf, format="png", dpi=_DPI, metadata={"Software": None})
+    return atomic_write_bytes(path, buf.getvalue())
+
+
+__all__ = ["MAX_PANELS", "Panel", "draw_obstacles", "gallery_png"]

@@ -1,0 +1,300 @@
+"""The layout benchmark: one robot team in layouts nobody tuned for, as a study folder.
+
+``run_layouts`` draws layouts 0..N-1 (``[layout] kind = "random"``, see
+:mod:`vision_transport.scenarios.layout`) for the robots, gains and camera of a scenario,
+runs each on K run seeds in each sensing mode (``sensing.mode``) through the studies
+service (:mod:`vision_transport.studies.batch`: any backend, resume), classifies every run
+(:mod:`vision_transport.eval.outcome`) and writes::
+
+    OUT/study.toml                       what was asked (first)
+    OUT/runs/<mode>/layout<L>/seed<k>/   ordinary run directories (their scenario.toml
+                                         holds the drawn layout with kind = "file")
+    OUT/results.csv                      one row per run (:data:`CSV_COLUMNS`)
+    OUT/summary.json                     the passage widths, every layout, per sensing mode
+                                         the success rate with its 95 % Wilson interval,
+                                         failures by class, tag-loss figures, the share of
+                                         runs inside the (2b)/(2d) Q bands; every run row
+    OUT/gallery.png                      the failed runs' trajectories
+
+(the last three atomically, when every run has finished). As in the sweeps, ``[variation]``
+is on by default, so run seeds differ in their initial conditions too. A folder that
+already holds a study is only continued with ``resume`` (finished runs are read back,
+not run again).
+
+Per sensing mode: ``success_rate`` (``_lo``, ``_hi``: Wilson), ``failures`` (class ->
+count), ``median_worst_follower_tag_loss_rate`` and ``worst_follower_tag_loss_rate`` (the
+median and the largest over runs of each run's worst follower), ``long_tag_losses`` (runs
+with a loss longer than 5 s), ``entered_band_rate`` (runs in which a follower came inside
+d_o + gamma_obstacle of an obstacle or d_l + gamma_link with a link).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import statistics
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from vision_transport.config import SENSING_MODES, load_scenario
+from vision_transport.errors import ConfigError
+from vision_transport.eval.outcome import CLASS_LABELS, FAILURE_CLASSES, classify_run
+from vision_transport.eval.rundir import atomic_write_text, json_safe
+from vision_transport.scenarios.layout import generate_layout, passage_width
+from vision_transport.studies.batch import Backend, RunResult, RunTask, run_batch
+from vision_transport.studies.stats import wilson_interval
+from vision_transport.studies.sweep import seed_list, study_overrides, write_study_toml
+
+#: ``--sensing`` choices: one mode or both.
+SENSING_CHOICES = (*SENSING_MODES, "both")
+
+CSV_COLUMNS = (
+    "sensing", "layout", "seed", "success", "failure_class", "failure_detail", "also",
+    "goal_reached", "time_to_goal_s", "collisions", "violations",
+    "worst_follower_tag_loss_rate", "longest_tag_loss_s", "long_tag_loss",
+    "min_follower_obstacle_distance_m", "min_link_distance_m", "entered_band",
+    "estimate_error_max_m", "estimate_off_longest_s", "goal_distance_m", "goal_bearing_rad",
+    "obstacles", "passage_m", "needs_band", "wall_time_s", "run_dir")
+
+
+def sensing_modes(choice: str) -> list[str]:
+    """``"both"`` -> every mode; else the one mode (ConfigError if unknown)."""
+    if choice == "both":
+        return list(SENSING_MODES)
+    if choice not in SENSING_MODES:
+        raise ConfigError("<cli>", "sensing", f"{choice!r} is not one of "
+                          f"{', '.join(SENSING_CHOICES)}")
+    return [choice]
+
+
+def layout_measure(summary: dict[str, Any], run_dir: Path) -> dict[str, Any]:
+    """The batch measure: :func:`~vision_transport.eval.outcome.classify_run` with the run's
+    own scenario.toml (computed where the run ran; JSON-safe)."""
+    sc = load_scenario(str(Path(run_dir) / "scenario.toml"))
+    return json_safe(classify_run(summary, run_dir, sc))
+
+
+@dataclass(frozen=True)
+class LayoutsResult:
+    """A finished layout study: run rows (sensing, then layout, then seed), the layouts,
+    the per-mode aggregates, the passage widths, and how many runs were read back."""
+
+    runs: list[dict[str, Any]]
+    layouts: list[dict[str, Any]]
+    modes: dict[str, dict[str, Any]]
+    widths: dict[str, float]
+    resumed: int
+
+
+def _layout_row(spec: str, base: list[str], seed: int) -> dict[str, Any]:
+    """What layout ``seed`` is for these robots (drawn again here, as every run draws it)."""
+    raw = load_scenario(spec, [*base, "layout.kind=file", f"layout.seed={seed}"])
+    lay = generate_layout(raw, spec)
+    passage = passage_width(lay.goal_xy, lay.obstacles, raw.layout.corridor_m)
+    return {"layout": seed, "goal_x_m": lay.goal_xy[0], "goal_y_m": lay.goal_xy[1],
+            "goal_distance_m": lay.distance_m, "goal_bearing_rad": lay.bearing_rad,
+            "obstacles": len(lay.obstacles), "route_gap_m": lay.gap_m, "passage_m": passage,
+            "stratum": lay.stratum, "gate_closed": lay.gate_closed,
+            "needs_band": bool(passage < lay.widths.band_m), "duration_s": lay.duration_s,
+            "_widths": lay.widths}
+
+
+def aggregate_mode(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Per sensing mode: success rate and Wilson interval, failures by class, tag loss."""
+    n = len(rows)
+    ok = sum(bool(r["success"]) for r in rows)
+    rate, lo, hi = wilson_interval(ok, n)
+    worst = [r["worst_follower_tag_loss_rate"] for r in rows
+             if r["worst_follower_tag_loss_rate"] is not None
+             and math.isfinite(r["worst_follower_tag_loss_rate"])]
+    return {
+        "runs": n, "successes": ok, "success_rate": rate, "success_rate_lo": lo,
+        "success_rate_hi": hi,
+        "failures": {c: sum(r["failure_class"] == c for r in rows) for c in FAILURE_CLASSES},
+        "median_worst_follower_tag_loss_rate": statistics.median(worst) if worst else math.nan,
+        "worst_follower_tag_loss_rate": max(worst) if worst else math.nan,
+        "long_tag_losses": sum(bool(r["long_tag_loss"]) for r in rows),
+        "entered_band_rate": (sum(bool(r["entered_band"]) for r in rows) / n) if n else math.nan,
+    }
+
+
+def run_layouts(spec: str, out_dir: Path, count: int, seeds: int | Sequence[int] = 1,
+                sensing: Sequence[str] = ("camera",), overrides: Sequence[str] = (),
+                backend: Backend | None = None, variation: bool = True, resume: bool = False,
+                progress: bool = False) -> LayoutsResult:
+    """Run ``count`` layouts x ``seeds`` x ``sensing`` modes of ``spec``'s robots; write the
+    study folder (module docstring).
+
+    Args:
+        spec: built-in scenario name or .toml path: the robots, gains and camera (and any
+            ``[layout]`` ranges it sets).
+        out_dir: the study folder.
+        count: layouts 0..count-1 (``layout.seed``).
+        seeds: K (run seeds scenario.seed + 0..K-1) or an explicit list.
+        sensing: ``sensing.mode`` values.
+        overrides: ``KEY=VALUE`` strings for every run (layout ranges among them).
+        backend: where runs execute (default: local, one process).
+        variation: turn ``[variation]`` on (the study default).
+        resume: continue a study already in ``out_dir``.
+        progress: a progress bar on stderr.
+
+    Raises:
+        ConfigError: bad scenario, override, count, seed or mode, or ``out_dir`` already
+            holds a study and ``resume`` is False (before anything runs).
+    """
+    if count < 1:
+        raise ConfigError("<cli>", "count", f"must be >= 1, got {count}")
+    modes = list(dict.fromkeys(sensing))
+    for m in modes:
+        sensing_modes(m)
+    backend = (backend or Backend()).check()
+    out_dir = Path(out_dir)
+    if (out_dir / "study.toml").exists() and not resume:
+        raise ConfigError(str(out_dir), "", "already holds a study: pass --resume to continue "
+                          "it, or choose another --out")
+    base = study_overrides(overrides, variation)
+    sc = load_scenario(spec, base)
+    seeds = seed_list(seeds, sc.scenario.seed)
+    layouts = [_layout_row(spec, base, k) for k in range(count)]  # bad ranges fail here
+    widths = layouts[0].pop("_widths")
+    for row in layouts[1:]:
+        row.pop("_widths")
+    tasks, keys = [], []
+    # Seed-major, then layout: a study stopped half-way has seen every layout once.
+    for seed in seeds:
+        for lay in range(count):
+            for mode in modes:
+                run_dir = out_dir / "runs" / mode / f"layout{lay:03d}" / f"seed{seed}"
+                tasks.append(RunTask(spec, (*base, "layout.kind=random", f"layout.seed={lay}",
+                                            f"scenario.seed={seed}", f"sensing.mode={mode}"),
+                                     str(run_dir), f"{mode}/layout{lay:03d}/seed{seed}"))
+                keys.append((mode, lay, seed))
+    for task in tasks:  # every run's input is checked before the folder is made
+        load_scenario(task.spec, list(task.overrides))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_study_toml(out_dir / "study.toml", {
+        "kind": "layouts", "scenario": spec, "overrides": list(overrides),
+        "variation": variation, "layouts": count, "seeds": seeds, "sensing": modes}, sc)
+    results = run_batch(tasks, backend, layout_measure, progress=progress, desc="layouts")
+    runs = [_run_row(mode, lay, seed, res, layouts[lay])
+            for (mode, lay, seed), res in zip(keys, results, strict=True)]
+    order = {s: k for k, s in enumerate(seeds)}
+    runs.sort(key=lambda r: (modes.index(r["sensing"]), r["layout"], order[r["seed"]]))
+    agg = {m: aggregate_mode([r for r in runs if r["sensing"] == m]) for m in modes}
+    result = LayoutsResult(runs, layouts, agg, {
+        "leader_clearance_m": widths.leader_clearance_m, "formation_m": widths.formation_m,
+        "min_gap_m": widths.min_gap_m, "min_m": widths.min_m, "band_m": widths.band_m},
+        sum(r.resumed for r in results))
+    write_layouts_files(out_dir, spec, list(overrides), result)
+    return result
+
+
+def _run_row(mode: str, lay: int, seed: int, res: RunResult, layout: dict[str, Any]
+             ) -> dict[str, Any]:
+    s, o = res.summary, res.extra
+    return {
+        "sensing": mode, "layout": lay, "seed": seed, "success": o["success"],
+        "failure_class": o["failure_class"], "failure_detail": o["failure_detail"],
+        "also": o["also"], "goal_reached": bool(s["goal_reached"]),
+        "time_to_goal_s": s.get("time_to_goal_s"), "collisions": o["collisions"],
+        "violations": o["violations"], "violated": o["violated"],
+        "worst_follower_tag_loss_rate": o["worst_follower_tag_loss_rate"],
+        "longest_tag_loss_s": o["longest_tag_loss_s"], "long_tag_loss": o["long_tag_loss"],
+        "min_follower_obstacle_distance_m": o["min_follower_obstacle_distance_m"],
+        "min_link_distance_m": o["min_link_distance_m"], "entered_band": o["entered_band"],
+        "estimate_error_max_m": o["estimate_error_max_m"],
+        "estimate_off_longest_s": o["estimate_off_longest_s"],
+        "goal_distance_m": layout["goal_distance_m"],
+        "goal_bearing_rad": layout["goal_bearing_rad"], "obstacles": layout["obstacles"],
+        "passage_m": layout["passage_m"], "needs_band": layout["needs_band"],
+        "wall_time_s": s.get("wall_time_s"), "run_dir": res.task.run_dir,
+    }
+
+
+def _cell(v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "1" if v else "0"
+    if isinstance(v, float):
+        return "" if math.isnan(v) else f"{v:.6g}"
+    text = str(v)
+    return '"' + text.replace('"', '""') + '"' if ("," in text or '"' in text) else text
+
+
+def results_csv(result: LayoutsResult) -> str:
+    """results.csv: one row per run, :data:`CSV_COLUMNS`."""
+    lines = [",".join(CSV_COLUMNS)]
+    lines += [",".join(_cell(r.get(c)) for c in CSV_COLUMNS) for r in result.runs]
+    return "\n".join(lines) + "\n"
+
+
+def write_layouts_files(out_dir: Path, spec: str, overrides: list[str],
+                        result: LayoutsResult) -> None:
+    """results.csv, summary.json and gallery.png, each written atomically."""
+    from vision_transport.eval.layout_gallery import Panel, gallery_png
+
+    atomic_write_text(out_dir / "results.csv", results_csv(result))
+    atomic_write_text(out_dir / "summary.json", json.dumps(json_safe({
+        "scenario": spec, "overrides": overrides, "widths": result.widths,
+        "layouts": result.layouts, "modes": result.modes, "resumed": result.resumed,
+        "runs": result.runs}), indent=2) + "\n")
+    panels = []
+    for r in result.runs:
+        if not r["success"]:
+            run_dir = Path(r["run_dir"])
+            label = CLASS_LABELS.get(r["failure_class"], r["failure_class"])
+            panels.append(Panel(run_dir, load_scenario(str(run_dir / "scenario.toml")),
+                                f"{r['sensing']} layout {r['layout']} seed {r['seed']}: "
+                                f"{label}\n{_short(r['failure_detail'])}"))
+    gallery_png(out_dir / "gallery.png", panels, f"{spec}: failed runs")
+
+
+def _short(text: str, n: int = 48) -> str:
+    return text if len(text) <= n else text[: n - 3] + "..."
+
+
+def format_layouts(result: LayoutsResult) -> list[str]:
+    """The study as a table: one line per sensing mode, then one per failed run."""
+    w = result.widths
+    needs = sum(bool(x["needs_band"]) for x in result.layouts)
+    out = [f"{len(result.layouts)} layouts: passage >= W = {w['min_m']:.2f} m (formation plus "
+           f"margins {w['formation_m']:.2f} m + min gap {w['min_gap_m']:.2f} m); "
+           f"{needs} need the (2b)/(2d) Q bands (passage < {w['band_m']:.2f} m)"]
+    head = (f"{'sensing':>8} {'runs':>5} {'success [95% CI]':>20} "
+            + " ".join(f"{CLASS_LABELS[c]:>13}" for c in FAILURE_CLASSES)
+            + f" {'tag loss med/worst':>19} {'>5 s':>5} {'in band':>8}")
+    out.append(head)
+
+    def pct(v: float) -> str:
+        return "   -" if v is None or not math.isfinite(v) else f"{100 * v:4.0f}"
+
+    for mode, a in result.modes.items():
+        rate = (f"{pct(a['success_rate']).strip()}% [{pct(a['success_rate_lo']).strip()}, "
+                f"{pct(a['success_rate_hi']).strip()}]")
+        loss = (f"{pct(a['median_worst_follower_tag_loss_rate']).strip()}% / "
+                f"{pct(a['worst_follower_tag_loss_rate']).strip()}%")
+        out.append(f"{mode:>8} {a['runs']:5d} {rate:>20} "
+                   + " ".join(f"{a['failures'][c]:13d}" for c in FAILURE_CLASSES)
+                   + f" {loss:>19} {a['long_tag_losses']:5d} "
+                   f"{pct(a['entered_band_rate']):>7}%")
+    for r in result.runs:
+        if not r["success"]:
+            loss = r["worst_follower_tag_loss_rate"]
+            longest = r["longest_tag_loss_s"]
+            out.append(
+                f"  {r['sensing']} layout {r['layout']} seed {r['seed']}: "
+                f"{CLASS_LABELS[r['failure_class']]}: {r['failure_detail']}"
+                + (f" | also: {r['also']}" if r["also"] else "")
+                + f" | tag loss {pct(loss).strip()}%, longest "
+                + ("-" if longest is None or not math.isfinite(longest) else f"{longest:.1f} s"))
+    if result.resumed:
+        out.append(f"{result.resumed} of {len(result.runs)} runs read back (resumed)")
+    return out
+
+
+__all__ = ["CSV_COLUMNS", "SENSING_CHOICES", "LayoutsResult", "aggregate_mode",
+           "format_layouts", "layout_measure", "results_csv", "run_layouts", "sensing_modes",
+           "write_layouts_files"]
