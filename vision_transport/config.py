@@ -70,6 +70,19 @@ class LeaderConfig:
                                   "(sgn chatter guard)", lo=0.0)
     buffer_length: int = _f(400, "samples", "length k of the broadcast trajectory T_l(t)", lo=2)
     body_radius_m: float = _f(0.2, "m", "leader body radius", lo=0.05, hi=1.0)
+    switching: str = _f("layer", "", "'layer': Algorithm 1's switches with boundary layers "
+                        "(continuous omega_l, see README); 'sgn': as printed",
+                        choices=("layer", "sgn"))
+    flag_layer: float = _f(0.25, "", "layer width of the flag: avoidance fades out as "
+                           "(rho^ - rho)/(Delta T v) goes from 0 to this", lo=0.0, hi=1.0,
+                           lo_open=True)
+    distance_layer_m: float = _f(0.5, "m", "avoidance fades in from rho_lo = d_t to d_t - this",
+                                 lo=0.0, lo_open=True)
+    goal_layer_rad: float = _f(0.15, "rad", "omega_l = omega~ sat(alpha_g / this) toward the "
+                               "goal", lo=0.0, lo_open=True)
+    turn_hysteresis_rad: float = _f(0.3, "rad", "keep the avoidance turn direction while the "
+                                    "nearest point is within this of dead ahead", lo=0.0,
+                                    hi=math.pi / 2)
 
 
 @dataclass(frozen=True)
@@ -141,6 +154,11 @@ class PreservationConfig:
                                  lo_open=True)
     gamma_link_m: float = _f(0.8, "m", "width delta_l of the link distance Q", lo=0.0,
                              lo_open=True)
+    heading_hysteresis_rad: float = _f(0.35, "rad", "'nearest' keeps its target of +-tau "
+                                       "until the heading is pi/2 + this from it", lo=0.0,
+                                       hi=math.pi / 2)
+    descent_guard: bool = _f(True, "", "cut v_o until one control period of it lowers Psi "
+                             "(discrete-time guard, see README); false: as printed")
 
 
 #: ``camera.render_mode`` values: every frame whole, or a window around the predicted tag.

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from vision_transport.control.geometry import unicycle_integrate
 from vision_transport.control.leader import (
     BRANCH_AT_GOAL,
     BRANCH_FREE,
@@ -16,8 +17,11 @@ from vision_transport.control.leader import (
     leader_step,
     speed_scale,
 )
+from vision_transport.eval.smoothness import sign_changes
 
 P = LeaderParams(v_tilde=0.5, omega_tilde=0.4, d_o=1.3, d_t=4.0, predict_s=0.5)
+P_SGN = LeaderParams(v_tilde=0.5, omega_tilde=0.4, d_o=1.3, d_t=4.0, predict_s=0.5,
+                     switching="sgn")
 ORIGIN = np.zeros(3)
 GOAL = np.array([25.0, 25.0])
 
@@ -60,8 +64,11 @@ def test_stopped_by_close_obstacle_turns():
 
 def test_goal_deadband_and_stop():
     pose = np.array([0.0, 0.0, math.atan2(25, 25) + 0.01])
-    cmd = leader_step(np.zeros((0, 2)), pose, GOAL, P)
+    cmd = leader_step(np.zeros((0, 2)), pose, GOAL, P_SGN)
     assert cmd.omega_radps == 0.0 and cmd.v_mps == 0.5
+    # The layered law turns in proportion inside goal_layer_rad instead.
+    cmd = leader_step(np.zeros((0, 2)), pose, GOAL, P)
+    assert cmd.omega_radps == pytest.approx(-0.4 * 0.01 / P.goal_layer_rad)
     cmd = leader_step(np.zeros((0, 2)), np.array([24.9, 24.9, 0.0]), GOAL, P)
     assert cmd.branch == BRANCH_AT_GOAL and cmd.v_mps == 0.0 and cmd.omega_radps == 0.0
     cmd = leader_step(np.zeros((0, 2)), np.array([24.5, 25.0, 0.0]), GOAL, P)
@@ -99,3 +106,72 @@ def test_parameter_condition():
     msgs = check_leader_params(0.5, 0.4, 1.3, 4.0, 3.9)
     assert len(msgs) == 1 and "d_r" in msgs[0]
     assert len(check_leader_params(2.0, 0.4, 1.3, 4.0, 6.0, v_bar=1.8)) >= 2
+
+
+def _circle_scan(pose, centre, radius, rng, noise=0.005, range_m=6.0, beams=360):
+    """Lidar points (M, 2) in the body frame of a ray-cast circle, with range noise."""
+    ang = np.linspace(-math.pi, math.pi, beams, endpoint=False)
+    d = np.column_stack([np.cos(ang + pose[2]), np.sin(ang + pose[2])])
+    oc = pose[:2] - centre
+    b = d @ oc
+    disc = b * b - (oc @ oc - radius * radius)
+    r = -b - np.sqrt(np.maximum(disc, 0.0))
+    hit = (disc >= 0) & (r > 0)
+    r = r + rng.normal(0.0, noise, r.shape)
+    m = hit & (r < range_m)
+    return np.column_stack([r[m] * np.cos(ang[m]), r[m] * np.sin(ang[m])])
+
+
+def _boundary_following(params, radius=2.5, steps=6000, dt=0.05):
+    """Drive the leader past a cylinder on the straight line to the goal; returns
+    (omega per step, rho_lo per step, reached)."""
+    centre, goal = np.array([8.0, 8.0]), np.array([20.0, 20.0])
+    rng = np.random.default_rng(0)
+    pose, turn, ws, rhos = np.zeros(3), 0, [], []
+    for _ in range(steps):
+        cmd = leader_step(_circle_scan(pose, centre, radius, rng), pose, goal, params, turn)
+        if cmd.branch == BRANCH_AT_GOAL:
+            return np.array(ws), np.array(rhos), True
+        turn = cmd.turn
+        ws.append(cmd.omega_radps)
+        rhos.append(cmd.rho_lo_m)
+        pose = np.array(unicycle_integrate(*pose, cmd.v_mps, cmd.omega_radps, dt))
+    return np.array(ws), np.array(rhos), False
+
+
+@pytest.mark.parametrize("radius", [1.0, 2.5])
+def test_layered_boundary_following_keeps_a_band_without_switching(radius):
+    """The layered law follows the obstacle's boundary at d_t - a band, reaches the goal and
+    changes the sign of omega far less than once a second; the printed sgn law slides along
+    F = 0 by switching every step or two (several sign changes a second)."""
+    ws, rhos, reached = _boundary_following(P, radius)
+    seconds = 0.05 * len(ws)
+    assert reached
+    near = rhos[rhos <= P.d_t]
+    assert near.size > 100  # it did follow the boundary for a while
+    assert P.d_t - 2 * P.v_tilde / P.omega_tilde < near.min() and near.max() <= P.d_t
+    assert sign_changes(ws, 0.05) / seconds < 0.2
+    ws_sgn, _, reached_sgn = _boundary_following(P_SGN, radius)
+    assert reached_sgn and sign_changes(ws_sgn, 0.05) / (0.05 * len(ws_sgn)) > 3.0
+
+
+def test_layered_omega_is_continuous_in_the_obstacle_bearing():
+    """Across the flag's switching surface F = 0 (the nearest point passing abeam) the
+    printed law jumps by 2 omega~; the layered one moves in small steps."""
+    bearings = np.linspace(-1.2, -1.9, 141)  # an obstacle point at 3 m, right, going aft
+    for params, bound in ((P, 0.05), (P_SGN, None)):
+        ws = [leader_step(np.array([[3.0 * math.cos(b), 3.0 * math.sin(b)]]), ORIGIN,
+                          np.array([0.0, -25.0]), params).omega_radps for b in bearings]
+        jumps = np.abs(np.diff(ws))
+        if bound is None:
+            assert jumps.max() == pytest.approx(0.8)
+        else:
+            assert jumps.max() < bound
+
+
+def test_turn_direction_keeps_its_sign_near_dead_ahead():
+    ahead_left = np.array([[2.5, 0.05]])  # would turn right
+    assert leader_step(ahead_left, ORIGIN, GOAL, P).turn == -1
+    assert leader_step(ahead_left, ORIGIN, GOAL, P, prev_turn=1).turn == 1
+    abeam_left = np.array([[1.5, 2.0]])  # beyond the hysteresis: the printed direction
+    assert leader_step(abeam_left, ORIGIN, GOAL, P, prev_turn=1).turn == -1

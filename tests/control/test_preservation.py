@@ -65,23 +65,23 @@ def test_tracking_bound_check():
 
 def test_preservation_law():
     # tau straight ahead: back off (v < 0), no turn.
-    v, w = preservation_control(np.array([2.0, 0.0]), 0.2, 0.2, 1.8, 1.8)
+    v, w, _ = preservation_control(np.array([2.0, 0.0]), 0.2, 0.2, 1.8, 1.8)
     assert v == pytest.approx(-0.4) and w == 0.0
     # tau straight behind: the wrapped angle is pi; as printed, turn around to face tau...
-    v, w = preservation_control(np.array([-1.0, 0.0]), 0.2, 0.2, 1.8, 1.8, "paper")
+    v, w, _ = preservation_control(np.array([-1.0, 0.0]), 0.2, 0.2, 1.8, 1.8, "paper")
     assert v == pytest.approx(0.2) and abs(w) == pytest.approx(0.2 * math.pi)
     # ...or (default) drive forward along -tau without turning.
-    v, w = preservation_control(np.array([-1.0, 0.0]), 0.2, 0.2, 1.8, 1.8)
+    v, w, _ = preservation_control(np.array([-1.0, 0.0]), 0.2, 0.2, 1.8, 1.8)
     assert v == pytest.approx(0.2) and w == 0.0
     # tau 3/4 pi to the left: "paper" turns left towards it, "nearest" turns right by pi/4
     tau = np.array([math.cos(0.75 * math.pi), math.sin(0.75 * math.pi)])
-    _, w_paper = preservation_control(tau, 0.2, 0.2, 1.8, 1.8, "paper")
-    _, w_near = preservation_control(tau, 0.2, 0.2, 1.8, 1.8, "nearest")
+    _, w_paper, _ = preservation_control(tau, 0.2, 0.2, 1.8, 1.8, "paper")
+    _, w_near, _ = preservation_control(tau, 0.2, 0.2, 1.8, 1.8, "nearest")
     assert w_paper == pytest.approx(0.2 * 0.75 * math.pi)
     assert w_near == pytest.approx(-0.2 * 0.25 * math.pi)
     with pytest.raises(ValueError, match="heading mode"):
         preservation_control(tau, 0.2, 0.2, 1.8, 1.8, "sideways")
-    v, w = preservation_control(np.array([100.0, 0.0]), 0.2, 5.0, 1.8, 1.8)
+    v, w, _ = preservation_control(np.array([100.0, 0.0]), 0.2, 5.0, 1.8, 1.8)
     assert v == pytest.approx(-1.8)
     assert blend(0.25, 0.5, 1.0, 1.0, 0.0, -1.0) == (0.5, 0.0, "transition")
     assert blend(0.0, 0.5, 1.0, 1.0, 0.0, 0.0)[2] == "normal"
@@ -199,5 +199,88 @@ def test_both_heading_modes_descend_psi(mode, phi, norm, theta):
     c, s_ = math.cos(theta), math.sin(theta)
     tau_body = np.array([c * tau_world[0] + s_ * tau_world[1],
                          -s_ * tau_world[0] + c * tau_world[1]])
-    v, _ = preservation_control(tau_body, 0.2, 0.3, 1.8, 1.8, mode)
+    v, _, _ = preservation_control(tau_body, 0.2, 0.3, 1.8, 1.8, mode)
     assert v * norm * math.cos(theta - phi) <= 1e-12
+
+
+# -- Algorithm 3 in discrete time ------------------------------------------------------
+
+# F1 of paper-sim (its gamma_scale 0.35 and k_v 0.5) between F2 (too close: (2c)) and its formation-scale bound (2a): the
+# state a closed loop reached before shaking in place at +-v_bar on alternate steps.
+_CREASE_POSE = np.array([-1.551, 0.627, 0.101])
+_NEIGHBOURS_G = np.array([[0.0, 0.0], [-1.0, 1.0], [-2.0, 0.0]])  # leader, F2, F3
+
+
+def _drive(p, pose, steps=200, dt=0.05):
+    """Algorithm 3 alone, held for dt per step, with the neighbours standing still.
+
+    Returns (v per step, Psi per step, process per step)."""
+    from vision_transport.control.geometry import inverse_transform_points, unicycle_integrate
+
+    vs, psis, procs, facing = [], [], [], 0
+    for _ in range(steps):
+        nb = inverse_transform_points(pose, _NEIGHBOURS_G)
+        cmd = follower_step(FollowerObservation(0.0, 0.0, 0.0, 0.0, 0.0, nb,
+                                                np.zeros((0, 2)), facing), p)
+        facing = cmd.facing
+        vs.append(cmd.v)
+        psis.append(cmd.psi)
+        procs.append(cmd.process)
+        pose = np.array(unicycle_integrate(*pose, cmd.v, cmd.omega, dt))
+    return np.array(vs), np.array(psis), procs
+
+
+def _sign_changes(v, band=0.05):
+    a = v[np.abs(v) > band]
+    return int(np.count_nonzero(np.signbit(a[1:]) != np.signbit(a[:-1])))
+
+
+def test_printed_law_shakes_in_place_at_a_crease_of_psi():
+    """As printed (no guard, no heading memory), the follower flips v = +-v_bar on every
+    step and Psi never falls: the period-2 oscillation of the closed loops."""
+    vs, psis, procs = _drive(params(k_v=0.5, gamma_scale=0.35), _CREASE_POSE.copy())
+    assert _sign_changes(vs) > 150 and np.max(np.abs(vs[-50:])) == pytest.approx(1.8)
+    assert psis[-1] >= psis[0] and procs[-1] == "preservation"
+
+
+def test_guarded_law_descends_psi_in_discrete_time():
+    """With the descent guard and the heading hysteresis, every preservation step lowers
+    Psi or holds it (v cut to 0 while the heading turns), the follower leaves preservation,
+    and v changes sign a handful of times."""
+    p = params(k_v=0.5, gamma_scale=0.35, guard_dt=0.05, heading_hysteresis_rad=0.35)
+    vs, psis, procs = _drive(p, _CREASE_POSE.copy())
+    pres = [k for k, proc in enumerate(procs) if proc == "preservation"]
+    assert pres and all(psis[k + 1] <= psis[k] + 1e-12 for k in pres if k + 1 < len(psis))
+    assert procs[-1] != "preservation" and psis[-1] < psis[0]
+    assert _sign_changes(vs) <= 5
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-4.0, 2.0), st.floats(-3.0, 3.0), st.floats(-math.pi, math.pi))
+def test_a_guarded_preservation_step_never_raises_psi(x, y, theta):
+    """From any state in the preservation process with Psi < 1, one guarded step held for
+    dt (neighbours still) does not raise Psi (the descent guard's contract)."""
+    from vision_transport.control.geometry import inverse_transform_points, unicycle_integrate
+
+    p = params(k_v=0.5, guard_dt=0.05, heading_hysteresis_rad=0.35)
+    pose = np.array([x, y, theta])
+    nb = inverse_transform_points(pose, _NEIGHBOURS_G)
+    obs = FollowerObservation(0.0, 0.0, 0.0, 0.0, 0.0, nb, np.zeros((0, 2)))
+    cmd = follower_step(obs, p)
+    if cmd.process != "preservation" or cmd.psi >= 1.0:
+        return
+    after = np.array(unicycle_integrate(*pose, cmd.v, cmd.omega, 0.05))
+    nxt = follower_step(FollowerObservation(0.0, 0.0, 0.0, 0.0, 0.0,
+                                            inverse_transform_points(after, _NEIGHBOURS_G),
+                                            np.zeros((0, 2))), p)
+    assert nxt.psi <= cmd.psi + 1e-12
+
+
+def test_heading_memory_keeps_its_target_past_square():
+    from vision_transport.control.preservation import heading_error
+
+    e = 0.5 * math.pi + 0.1  # heading 0.1 rad past square to +tau
+    assert heading_error(e, "nearest") == pytest.approx(e - math.pi)  # flips to -tau
+    assert heading_error(e, "nearest", facing=1, hysteresis_rad=0.35) == pytest.approx(e)
+    assert heading_error(e + 0.3, "nearest", facing=1,
+                         hysteresis_rad=0.35) == pytest.approx(e + 0.3 - math.pi)

@@ -14,6 +14,22 @@ Settled where the paper leaves it open (DESIGN.md):
   branch 0); inside ``goal_slow_radius_m`` v_l is further scaled by distance/radius so
   that it slows down before stopping instead of overshooting the tolerance disc.
 * With no obstacle point at all, rho_lo = inf (branch 1, full speed).
+* Boundary layers (``switching = "layer"``, the default; ``"sgn"`` is the law as printed):
+  run at a fixed control period, Algorithm 1 slides along its switching surfaces
+  (F = 0 between branches 2 and 3/4, rho_lo = d_t between 1 and 3/4) by alternating
+  omega_l = +omega~ / -omega~ every step or two, and every switch is a new broadcast that
+  the followers track. The layered law replaces each switch by a continuous blend:
+
+      lambda = sat((rho^ - rho_lo) / (Delta T v_l) / flag_layer)    in [0, 1]
+      mu     = sat((d_t - rho_lo) / distance_layer_m)               in [0, 1]
+      omega_l = omega_goal + (1 - lambda) mu (omega_avoid - omega_goal)
+
+  with omega_goal = omega~ sat(alpha_g / goal_layer_rad) and omega_avoid the branch 3/4
+  turn. (rho^ - rho_lo)/(Delta T v) is about -cos(alpha_lo), so approaching an obstacle
+  (F <= 0) still gives the printed avoidance turn in full; the blend acts only while the
+  leader recedes within ``flag_layer`` of tangent, and in the band d_t - layer < rho_lo <=
+  d_t. The direction of the avoidance turn keeps its last sign while the nearest point
+  is within ``turn_hysteresis_rad`` of dead ahead, where noise would flip it.
 """
 
 from __future__ import annotations
@@ -50,6 +66,13 @@ class LeaderParams:
         goal_tolerance_m: the leader stops within this distance of p_g, m.
         goal_slow_radius_m: v_l is scaled by dist/goal_slow_radius_m inside it, m
             (0 disables the slow-down).
+        switching: ``"layer"`` (boundary layers, see the module docstring) or ``"sgn"``
+            (Algorithm 1 as printed, with the goal dead band).
+        flag_layer: width of the flag's layer, as a fraction of Delta T v_l (-).
+        distance_layer_m: width of the layer inside d_t, m.
+        goal_layer_rad: |alpha_g| from which omega_l = omega~ toward the goal, rad.
+        turn_hysteresis_rad: the avoidance turn keeps its sign while |alpha_lo| is below
+            this, rad.
     """
 
     v_tilde: float = 0.5
@@ -60,6 +83,11 @@ class LeaderParams:
     goal_deadband_rad: float = 0.02
     goal_tolerance_m: float = 0.3
     goal_slow_radius_m: float = 1.0
+    switching: str = "layer"
+    flag_layer: float = 0.25
+    distance_layer_m: float = 0.5
+    goal_layer_rad: float = 0.15
+    turn_hysteresis_rad: float = 0.3
 
 
 @dataclass(frozen=True)
@@ -75,6 +103,10 @@ class LeaderCommand:
         alpha_g_rad: bearing of the goal in the leader frame, rad.
         flag: F = sgn(rho^_lo(t + dT) - rho_lo(t)) of eq. (6), in {-1, 0, 1}.
         goal_distance_m: distance to the goal, m.
+        turn: sign of the avoidance turn omega_avoid (+1 left, -1 right; 0 when no
+            obstacle is within d_t), kept for the next step's hysteresis.
+        avoid_weight: (1 - lambda) mu of the layered law (1 or 0 with ``"sgn"``): how
+            much of omega_l is the avoidance turn.
     """
 
     v_mps: float
@@ -85,6 +117,8 @@ class LeaderCommand:
     alpha_g_rad: float
     flag: int
     goal_distance_m: float
+    turn: int = 0
+    avoid_weight: float = 0.0
 
 
 def speed_scale(rho_lo: float, d_o: float, d_t: float) -> float:
@@ -133,9 +167,18 @@ def check_leader_params(v_tilde: float, omega_tilde: float, d_o: float, d_t: flo
     return msgs
 
 
-def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams) -> LeaderCommand:
+SWITCHING_MODES = ("layer", "sgn")
+
+
+def _sat01(x: float) -> float:
+    return min(1.0, max(0.0, x))
+
+
+def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
+                prev_turn: int = 0) -> LeaderCommand:
     """One step of Algorithm 1: the speed scaling phi (:func:`speed_scale`), the flag F
-    from the prediction of eq. (6), and the four branches.
+    from the prediction of eq. (6), and the four branches (with ``params.switching =
+    "layer"``, blended across their switching surfaces: module docstring).
 
     Paper: Algorithm 1, eq. (6)
 
@@ -144,6 +187,7 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams) ->
         pose: leader odometry pose (x, y, theta) in G, (3,), m, m, rad.
         goal_xy: goal p_g in G, (2,), m.
         params: :class:`LeaderParams`.
+        prev_turn: the ``turn`` of the previous step's command (0 at start).
 
     Returns:
         :class:`LeaderCommand`.
@@ -165,13 +209,14 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams) ->
         rho, alpha_lo = math.inf, 0.0
 
     v = speed_scale(rho, params.d_o, params.d_t) * params.v_tilde  # eq. (5)
+    a = params.predict_s * v
     if px is not None:
         # eq. (6): predicted position dT ahead along the body x axis (theta_l = 0 in the
         # body frame); ||p - p^||^2 = ||p||^2 - 2 a x + a^2 with a = dT v.
-        a = params.predict_s * v
         rho_hat = math.sqrt(max(float(np.min(d2 - (2.0 * a) * px)) + a * a, 0.0))
         flag = _sgn(rho_hat - rho)
     else:
+        rho_hat = rho
         flag = 1
 
     if dist_g <= params.goal_tolerance_m:
@@ -179,14 +224,34 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams) ->
     if params.goal_slow_radius_m > 0.0 and dist_g < params.goal_slow_radius_m:
         v *= dist_g / params.goal_slow_radius_m
 
-    w_goal = 0.0 if abs(alpha_g) <= params.goal_deadband_rad else \
-        math.copysign(params.omega_tilde, alpha_g)
+    turn = 0
+    if rho <= params.d_t:
+        turn = 1 if alpha_lo < 0.0 else -1  # branch 3 turns left, branch 4 right
+        if prev_turn and turn != prev_turn and abs(alpha_lo) < params.turn_hysteresis_rad:
+            turn = prev_turn
+    w_avoid = turn * params.omega_tilde
+    if params.switching == "sgn":
+        w_goal = 0.0 if abs(alpha_g) <= params.goal_deadband_rad else \
+            math.copysign(params.omega_tilde, alpha_g)
+        if rho > params.d_t:
+            return LeaderCommand(v, w_goal, BRANCH_FREE, rho, alpha_lo, alpha_g, flag, dist_g)
+        if flag > 0:
+            return LeaderCommand(v, w_goal, BRANCH_RECEDING, rho, alpha_lo, alpha_g, flag,
+                                 dist_g, turn)
+        branch = BRANCH_TURN_LEFT if turn > 0 else BRANCH_TURN_RIGHT
+        return LeaderCommand(v, w_avoid, branch, rho, alpha_lo, alpha_g, flag, dist_g, turn,
+                             1.0)
+    w_goal = params.omega_tilde * max(-1.0, min(1.0, alpha_g / params.goal_layer_rad))
     if rho > params.d_t:
-        branch, w = BRANCH_FREE, w_goal
-    elif flag > 0:
-        branch, w = BRANCH_RECEDING, w_goal
-    elif alpha_lo < 0.0:
-        branch, w = BRANCH_TURN_LEFT, params.omega_tilde
+        return LeaderCommand(v, w_goal, BRANCH_FREE, rho, alpha_lo, alpha_g, flag, dist_g)
+    # With v = 0 (rho_lo < d_o) eq. (6) predicts no motion, F = 0: avoidance in full.
+    lam = _sat01((rho_hat - rho) / (a * params.flag_layer)) if a > 0.0 else 0.0
+    mu = _sat01((params.d_t - rho) / params.distance_layer_m)
+    weight = (1.0 - lam) * mu
+    w = w_goal + weight * (w_avoid - w_goal)
+    # The branch logged is the one that dominates the blend.
+    if weight < 0.5:
+        branch = BRANCH_RECEDING
     else:
-        branch, w = BRANCH_TURN_RIGHT, -params.omega_tilde
-    return LeaderCommand(v, w, branch, rho, alpha_lo, alpha_g, flag, dist_g)
+        branch = BRANCH_TURN_LEFT if turn > 0 else BRANCH_TURN_RIGHT
+    return LeaderCommand(v, w, branch, rho, alpha_lo, alpha_g, flag, dist_g, turn, weight)

@@ -42,7 +42,11 @@ from vision_transport.control.constraint_set import (
     velocity_2e,
 )
 from vision_transport.control.formation import desired_distances, follower_links
-from vision_transport.control.geometry import wrap_angle
+from vision_transport.control.geometry import (
+    inverse_transform_points,
+    unicycle_integrate,
+    wrap_angle,
+)
 from vision_transport.control.qfunc import check_method
 from vision_transport.control.tracking import normal_control, step_bound_ok
 
@@ -70,6 +74,12 @@ class FollowerParams:
         heading_mode: how omega^o turns the heading (:func:`heading_error`).
         method: how the constraint terms are evaluated, ``"fast"`` or ``"reference"``
             (:func:`.constraint_set.follower_terms`; the same numbers up to rounding).
+        guard_dt: control period over which the preservation command is held, s; > 0
+            turns on the discrete-time descent guard (:func:`descent_guard`), 0 gives
+            Algorithm 3 as printed.
+        guard_halvings: how many times the guard halves v^o before it stops the robot.
+        heading_hysteresis_rad: how far past pi/2 the "nearest" heading keeps the last
+            step's target (:func:`heading_error`), rad; 0: no memory.
     """
 
     v_bar: float
@@ -84,6 +94,9 @@ class FollowerParams:
     margins: bool = True
     heading_mode: str = "nearest"
     method: str = "fast"
+    guard_dt: float = 0.0
+    guard_halvings: int = 4
+    heading_hysteresis_rad: float = 0.0
 
 
 def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: float,
@@ -94,7 +107,9 @@ def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: f
                          expressions: Sequence[ExpressionConstraint] = (),
                          python: Sequence[ScalableConstraint] = (),
                          margins: bool = True, heading_mode: str = "nearest",
-                         method: str = "fast") -> FollowerParams:
+                         method: str = "fast", guard_dt: float = 0.0,
+                         guard_halvings: int = 4,
+                         heading_hysteresis_rad: float = 0.0) -> FollowerParams:
     """FollowerParams for follower ``index`` (1-based) from plain floats.
 
     ``followers_sq`` is (n_f, 2): every follower's (s_m, q_m). The neighbour order of
@@ -116,8 +131,11 @@ def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: f
     if heading_mode not in HEADING_MODES:
         raise ValueError(f"unknown heading mode {heading_mode!r}; valid: {HEADING_MODES}")
     check_method(method)
+    if guard_dt < 0.0 or guard_halvings < 0:
+        raise ValueError("guard_dt and guard_halvings must be >= 0")
     return FollowerParams(v_bar, omega_bar, c1, c2, c3, k_v, k_omega, beta_t, cs, margins,
-                          heading_mode, method)
+                          heading_mode, method, guard_dt, guard_halvings,
+                          heading_hysteresis_rad)
 
 
 @dataclass(frozen=True)
@@ -130,6 +148,7 @@ class FollowerObservation:
         neighbours_body: (n_nb, 2) ^i p_j, leader first then the other followers by index
             (the leader's row is the measured/estimated ^i m_l position), m.
         obstacles_body: (M, 2) obstacle points with robot points removed, m.
+        facing: the ``facing`` of this follower's last command (0 at start).
     """
 
     x_e: float
@@ -139,6 +158,7 @@ class FollowerObservation:
     omega_r: float
     neighbours_body: np.ndarray
     obstacles_body: np.ndarray
+    facing: int = 0
 
 
 @dataclass(frozen=True)
@@ -155,6 +175,7 @@ class FollowerCommand:
         tau: (2,) gradient of Psi_i in the body frame.
         bound_ok: the Section IV-A velocity-bound check held for this reference.
         margins: per-kind minimum margins (empty if disabled).
+        facing: which of +-tau omega^o turned to (+1, -1; 0 without a gradient).
     """
 
     v: float
@@ -174,12 +195,14 @@ class FollowerCommand:
     tau: np.ndarray
     bound_ok: bool
     margins: dict
+    facing: int = 0
 
 
 HEADING_MODES = ("nearest", "paper")
 
 
-def heading_error(theta_minus_phi: float, mode: str = "nearest") -> float:
+def heading_error(theta_minus_phi: float, mode: str = "nearest", facing: int = 0,
+                  hysteresis_rad: float = 0.0) -> float:
     """The angle omega^o steers to zero, rad.
 
     ``"paper"``: wrap(theta_i - phi^d) to (-pi, pi], as Algorithm 3 prints it. The heading
@@ -194,12 +217,23 @@ def heading_error(theta_minus_phi: float, mode: str = "nearest") -> float:
     than pi/2. With ideal sensing on open-field, "paper" spends 59 % of the follower steps
     in the preservation process and breaks the formation; "nearest" spends none (see the
     README, "Things we settled").
+
+    The choice between +tau and -tau flips where tau is square to the heading, and v^o
+    (proportional to cos(theta - phi)) drives the robot to exactly there: the minimum of
+    Psi along its heading line. There a millimetre of motion flips the sign of
+    cos(theta - phi), the target flips, omega^o flips, and the heading never turns. So
+    ``facing`` (the last step's choice: +1 for +tau, -1 for -tau, 0 for none) is kept
+    until the heading is more than pi/2 + ``hysteresis_rad`` from it.
     """
     e = wrap_angle(theta_minus_phi)
     if mode == "paper":
         return e
     if mode != "nearest":
         raise ValueError(f"unknown heading mode {mode!r}; valid: {HEADING_MODES}")
+    if facing:
+        kept = e if facing > 0 else wrap_angle(e + math.pi)
+        if abs(kept) <= 0.5 * math.pi + hysteresis_rad:
+            return kept
     if e > 0.5 * math.pi:
         return e - math.pi
     if e <= -0.5 * math.pi:
@@ -207,29 +241,78 @@ def heading_error(theta_minus_phi: float, mode: str = "nearest") -> float:
     return e
 
 
+def facing_of(theta_minus_phi: float, heading_err: float) -> int:
+    """+1 if the heading error ``heading_err`` is taken to +tau, -1 if to -tau."""
+    return 1 if abs(wrap_angle(theta_minus_phi - heading_err)) < 0.5 * math.pi else -1
+
+
 def preservation_control(tau, k_v: float, k_omega: float, v_bar: float,
-                         omega_bar: float, mode: str = "nearest") -> tuple[float, float]:
-    """(v^o, omega^o) of Algorithm 3, lines 4-7, for theta_i = 0 in the body frame.
+                         omega_bar: float, mode: str = "nearest", facing: int = 0,
+                         hysteresis_rad: float = 0.0) -> tuple[float, float, int]:
+    """(v^o, omega^o, facing) of Algorithm 3, lines 4-7, for theta_i = 0 in the body frame.
 
     Paper: Section IV-B
 
-    ``mode`` selects how omega^o turns the heading (:func:`heading_error`). The saturation
-    sat(x, y) x applies where the margin of the velocity box is negative
-    (:func:`.constraint_set.velocity_2e`).
+    ``mode``, ``facing`` and ``hysteresis_rad`` select how omega^o turns the heading
+    (:func:`heading_error`); the returned ``facing`` is the target this step chose (0
+    when tau = 0). The saturation sat(x, y) x applies where the margin of the velocity
+    box is negative (:func:`.constraint_set.velocity_2e`).
     """
     tx, ty = float(tau[0]), float(tau[1])
     norm = math.hypot(tx, ty)
     if norm == 0.0:
-        return 0.0, 0.0
+        return 0.0, 0.0, 0
     e = wrap_angle(-math.atan2(ty, tx))  # theta_i - phi^d with theta_i = 0
     v_hat = -k_v * math.cos(e) * norm
-    w_hat = -k_omega * heading_error(e, mode)
+    err = heading_error(e, mode, facing, hysteresis_rad)
+    w_hat = -k_omega * err
     # sat(x, y) x = y sgn(x) exactly in reals; copysign keeps it exact in floats too
     # (y / |x| * x can round to one ulp above y). A margin y - |x| >= 0 iff |x| <= y.
     margin_v, margin_w = velocity_2e(v_hat, w_hat, v_bar, omega_bar)
     v_o = v_hat if margin_v >= 0.0 else math.copysign(v_bar, v_hat)
     w_o = w_hat if margin_w >= 0.0 else math.copysign(omega_bar, w_hat)
-    return v_o, w_o
+    return v_o, w_o, facing_of(e, err)
+
+
+def predicted_psi(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray,
+                  v: float, omega: float, dt: float, method: str = "fast") -> float:
+    """Psi_i after driving (v, omega) for dt with everything else where it is now.
+
+    The robot's displacement over dt is the exact unicycle step of eq. (1) from the body
+    frame's origin; the neighbours (n_nb, 2) and obstacle points (M, 2), in the body frame
+    now, are re-expressed in the body frame then. Neighbours are held still: over one
+    control period their motion is the tracking error the next step sees.
+    """
+    after = unicycle_integrate(0.0, 0.0, 0.0, v, omega, dt)
+    nb = inverse_transform_points(after, neighbours)
+    obs = inverse_transform_points(after, obstacles) if len(obstacles) else obstacles
+    return float(follower_terms(cs, nb, obs, method)[1])
+
+
+def descent_guard(psi: float, v: float, omega: float, neighbours: np.ndarray,
+                  obstacles: np.ndarray, params: FollowerParams) -> float:
+    """The preservation speed, cut until a control period of it lowers Psi_i.
+
+    Algorithm 3's descent argument (Theorem 1: dPsi/dt = -k_v cos^2(theta - phi)|tau|^2
+    <= 0) is a continuous-time one. Held for a control period dt, the saturated v^o =
+    +-v_bar moves v_bar dt (9 cm in paper-sim) whatever the gradient says, which steps
+    across a crease of Psi where two constraints meet (a follower between a neighbour
+    and its formation-scale bound): tau reverses, v^o reverses, and the follower shakes
+    in place at full speed on alternate steps with Psi never falling. The guard predicts
+    Psi after the period (:func:`predicted_psi`) and halves v until it falls, at most
+    ``guard_halvings`` times, then stops (v = 0, omega unchanged: turning in place does
+    not move p_i, so Psi cannot rise). The heading law is untouched.
+
+    Returns:
+        v, m/s, with |v| <= the given |v| and the same sign (or 0).
+    """
+    p = params
+    for _ in range(p.guard_halvings + 1):
+        if v == 0.0 or predicted_psi(p.constraints, neighbours, obstacles, v, omega,
+                                     p.guard_dt, p.method) < psi:
+            return v
+        v *= 0.5
+    return 0.0
 
 
 def blend(beta: float, beta_t: float, v_n: float, w_n: float, v_o: float,
@@ -253,6 +336,9 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
     """One step of Algorithm 3 for follower i (tracking law + constraint preservation).
 
     Paper: Algorithm 3
+
+    With ``params.guard_dt > 0`` the preservation law's v^o passes the discrete-time
+    :func:`descent_guard` before it enters the command (transition and preservation).
     """
     p = params
     v_n, w_n = normal_control(obs.x_e, obs.y_e, obs.theta_e, obs.v_r, obs.omega_r,
@@ -264,12 +350,15 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
     # evaluate_constraints then psi_tau, with gradient rows for the active terms only
     margin, psi, tau, beta, rho_o, rho_l = follower_terms(
         p.constraints, obs.neighbours_body, obs.obstacles_body, p.method)
-    v_o, w_o = preservation_control(tau, p.k_v, p.k_omega, p.v_bar, p.omega_bar,
-                                    p.heading_mode)
+    v_o, w_o, facing = preservation_control(tau, p.k_v, p.k_omega, p.v_bar, p.omega_bar,
+                                            p.heading_mode, obs.facing,
+                                            p.heading_hysteresis_rad)
+    if p.guard_dt > 0.0 and beta > 0.0:  # wherever v^o enters the command
+        v_o = descent_guard(psi, v_o, w_o, obs.neighbours_body, obs.obstacles_body, p)
     v, w, process = blend(beta, p.beta_t, v_n, w_n, v_o, w_o)
     # The blend of two points of the box is in the box; the clip only absorbs rounding.
     v = min(max(v, -p.v_bar), p.v_bar)
     w = min(max(w, -p.omega_bar), p.omega_bar)
     margins = kind_margins(p.constraints, margin) if p.margins else {}
     return FollowerCommand(v, w, process, beta, v_n, w_n, v_o, w_o, obs.x_e, obs.y_e,
-                           obs.theta_e, rho_o, rho_l, psi, tau, bound_ok, margins)
+                           obs.theta_e, rho_o, rho_l, psi, tau, bound_ok, margins, facing)

@@ -27,6 +27,7 @@ from vision_transport.control.follower import (
 from vision_transport.control.formation import desired_offset, neighbour_robots
 from vision_transport.control.geometry import compose, inverse, inverse_transform_points
 from vision_transport.control.preservation import (
+    PROCESS_NORMAL,
     FollowerCommand,
     FollowerObservation,
     follower_step,
@@ -113,6 +114,8 @@ class FollowerAgent:
         self.lost_frames = 0
         self.v = 0.0
         self.omega = 0.0
+        # Which of +-tau the preservation heading chose last (its hysteresis' memory).
+        self._facing = 0
         # This follower's pose in G from the last step (leader broadcast and m_l), (3,).
         self._self_G: np.ndarray | None = None
 
@@ -224,8 +227,9 @@ class FollowerAgent:
             obs = FollowerObservation(x_e=reference.x_e, y_e=reference.y_e,
                                       theta_e=reference.theta_e, v_r=reference.v_r,
                                       omega_r=reference.omega_r, neighbours_body=nb,
-                                      obstacles_body=points)
+                                      obstacles_body=points, facing=self._facing)
             command = follower_step(obs, self.params)
+            self._facing = command.facing if command.process != PROCESS_NORMAL else 0
             self.v, self.omega = command.v, command.omega
         else:
             self.v, self.omega = 0.0, 0.0

@@ -84,7 +84,8 @@ class LeaderAgent:
                 robots_body[k] = inverse_transform_points(
                     self.odom, np.array([[share.x_m, share.y_m]]))[0]
         points = obstacle_points(scan, robots_body, self._radii, ROBOT_POINT_MARGIN_M)
-        cmd = leader_step(points, self.odom, self.goal, self.params)
+        prev_turn = self.last_command.turn if self.last_command is not None else 0
+        cmd = leader_step(points, self.odom, self.goal, self.params, prev_turn)
         self.step_us = (time.perf_counter_ns() - t0) / 1e3
         message = None
         changed = velocities_changed(self.trajectory, cmd.v_mps, cmd.omega_radps)

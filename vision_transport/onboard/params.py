@@ -37,7 +37,9 @@ def leader_params(sc: Scenario) -> LeaderParams:
     return LeaderParams(
         v_tilde=ld.v_tilde_mps, omega_tilde=ld.omega_tilde_radps, d_o=ld.d_o_m,
         d_t=ld.d_t_m, predict_s=ld.predict_s, goal_deadband_rad=ld.goal_deadband_rad,
-        goal_tolerance_m=sc.goal.tolerance_m)
+        goal_tolerance_m=sc.goal.tolerance_m, switching=ld.switching,
+        flag_layer=ld.flag_layer, distance_layer_m=ld.distance_layer_m,
+        goal_layer_rad=ld.goal_layer_rad, turn_hysteresis_rad=ld.turn_hysteresis_rad)
 
 
 def follower_params(sc: Scenario, number: int,
@@ -62,7 +64,9 @@ def follower_params(sc: Scenario, number: int,
         d_o=pv.d_o_m, d_l=pv.d_l_m, gamma_scale=pv.gamma_scale_m,
         gamma_robot=pv.gamma_robot_m, gamma_obstacle=pv.gamma_obstacle_m,
         gamma_link=pv.gamma_link_m, expressions=expressions,
-        python=tuple(python_constraints), margins=margins, heading_mode=pv.heading_mode)
+        python=tuple(python_constraints), margins=margins, heading_mode=pv.heading_mode,
+        guard_dt=sc.scenario.dt_s if pv.descent_guard else 0.0,
+        heading_hysteresis_rad=pv.heading_hysteresis_rad)
 
 
 def scenario_warnings(sc: Scenario) -> list[str]:
