@@ -191,6 +191,11 @@ class CameraConfig:
     window_margin_scale: float = _f(1.2, "", "window grows by (scale - 1) x its larger side",
                                     lo=1.0, hi=4.0)
     window_margin_px: float = _f(8.0, "px", "and by this much on every side", lo=0.0)
+    search_after_s: float = _f(1.0, "s", "with the tag lost this long the camera searches: "
+                               "zig-zags around the predicted bearing with growing "
+                               "amplitude (inf: never, the paper's law only)", lo=0.0)
+    search_rate_radps: float = _f(1.0, "rad/s", "pan rate of the search sweep", lo=0.0,
+                                  lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -273,6 +278,28 @@ class VariationConfig:
     pan_rad: float = _f(0.1, "rad", "initial pan error, half range", lo=0.0, hi=math.pi)
     leader_heading_rad: float = _f(0.3, "rad", "leader initial heading in G, half range",
                                    lo=0.0, hi=math.pi)
+
+
+#: ``estimator.untrusted`` values: what a follower does while its belief of the leader is
+#: too uncertain to act on.
+UNTRUSTED_ACTIONS = ("hold", "slow", "continue")
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """``[estimator]``: the follower's belief of the leader between detections
+    (perception/estimator.py: a covariance propagated with odometry and the leader's
+    broadcast) and when to stop acting on it."""
+
+    trust_sigma_m: float = _f(0.25, "m", "1-sigma position uncertainty beyond which the "
+                              "belief is not trusted", lo=0.0, lo_open=True)
+    untrusted: str = _f("slow", "", "while untrusted: 'hold' still, 'slow' (speeds scaled "
+                        "by untrusted_scale), or 'continue' on the prediction as if trusted",
+                        choices=UNTRUSTED_ACTIONS)
+    untrusted_scale: float = _f(0.5, "", "speed scale of 'slow'", lo=0.0, hi=1.0)
+    walk_xy: float = _f(0.05, "m/sqrt(s)", "position random walk of the prediction", lo=0.0)
+    walk_theta: float = _f(0.03, "rad/sqrt(s)", "heading random walk of the prediction",
+                           lo=0.0)
 
 
 #: ``sensing.mode`` values: the rendered camera and noisy lidar, or exact relative poses
@@ -366,6 +393,7 @@ class Scenario:
     constraints: tuple[ConstraintConfig, ...] = field(default_factory=tuple)
     comms: CommsConfig = field(default_factory=CommsConfig)
     variation: VariationConfig = field(default_factory=VariationConfig)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
     sensing: SensingConfig = field(default_factory=SensingConfig)
     world: WorldConfig = field(default_factory=WorldConfig)
     layout: LayoutConfig = field(default_factory=LayoutConfig)

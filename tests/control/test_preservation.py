@@ -205,8 +205,9 @@ def test_both_heading_modes_descend_psi(mode, phi, norm, theta):
 
 # -- Algorithm 3 in discrete time ------------------------------------------------------
 
-# F1 of paper-sim (its gamma_scale 0.35 and k_v 0.5) between F2 (too close: (2c)) and its formation-scale bound (2a): the
-# state a closed loop reached before shaking in place at +-v_bar on alternate steps.
+# F1 of paper-sim (its gamma_scale 0.35 and k_v 0.5) between F2 (too close: (2c)) and its
+# formation-scale bound (2a): the state a closed loop reached before shaking in place at
+# +-v_bar on alternate steps.
 _CREASE_POSE = np.array([-1.551, 0.627, 0.101])
 _NEIGHBOURS_G = np.array([[0.0, 0.0], [-1.0, 1.0], [-2.0, 0.0]])  # leader, F2, F3
 

@@ -10,6 +10,7 @@ simulator or to ground truth.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -17,7 +18,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from vision_transport.config import Scenario
-from vision_transport.control.camera_pan import pan_integrate, pan_rate
+from vision_transport.control.camera_pan import (
+    pan_integrate,
+    pan_rate,
+    search_offset,
+    search_pan_rate,
+)
 from vision_transport.control.constraint_set import ScalableConstraint
 from vision_transport.control.follower import (
     LeaderTrajectory,
@@ -39,7 +45,7 @@ from vision_transport.onboard.params import (
     follower_params,
     followers_sq,
 )
-from vision_transport.perception.estimator import LeaderEstimator
+from vision_transport.perception.estimator import EstimatorNoise, LeaderEstimator
 from vision_transport.perception.pose import TagMount, estimate_leader_pose
 from vision_transport.perception.scan import obstacle_points
 from vision_transport.perception.tags import DETECT_PAD_PX, TagDetector
@@ -62,12 +68,19 @@ class FollowerOutput:
         pan_rate_radps: omega_i^c of the camera law.
         delta_rad: the bearing the camera law used (measured, else predicted), or None.
         step_us: wall time of Algorithms 2 and 3, microseconds.
+        searching: the camera was searching for the lost tag (not the tracking law).
+        sigma_m: 1-sigma position uncertainty of the belief of the leader, m.
+        trusted: the belief was trusted (sigma_m <= estimator.trust_sigma_m); when not,
+            the command was changed as ``estimator.untrusted`` says.
     """
 
     command: FollowerCommand | None
     pan_rate_radps: float
     delta_rad: float | None
     step_us: float
+    searching: bool = False
+    sigma_m: float = 0.0
+    trusted: bool = True
 
 
 class FollowerAgent:
@@ -100,7 +113,15 @@ class FollowerAgent:
         self.mounts = dict(tag_mounts)
         self.mount = self.mounts[sc.tag.id]
         self.detector = TagDetector(sc.tag.family, allowed_ids=list(self.mounts))
-        self.estimator = LeaderEstimator(initial_pose=desired_relative_leader(fc.s_m, fc.q_m))
+        self.estimator = LeaderEstimator(
+            initial_pose=desired_relative_leader(fc.s_m, fc.q_m),
+            noise=EstimatorNoise(walk_xy=sc.estimator.walk_xy,
+                                 walk_theta=sc.estimator.walk_theta))
+        self._trust = sc.estimator
+        # The search zig-zag's next turning point (0: not searching) and its step: most of
+        # the field of view, so consecutive sweeps overlap.
+        self._search_k = 0
+        self._search_step = 0.8 * math.radians(sc.camera.hfov_deg) / 2.0
         self.pan_rad = float(initial_pan_rad)
         self.trajectory: LeaderTrajectory | None = None
         self._shared: dict[int, PoseShare] = {}
@@ -233,16 +254,43 @@ class FollowerAgent:
             self.v, self.omega = command.v, command.omega
         else:
             self.v, self.omega = 0.0, 0.0
+        sigma = self.estimator.position_sigma_m
+        trusted = sigma <= self._trust.trust_sigma_m
+        if command is not None and not trusted and self._trust.untrusted != "continue":
+            # The belief may be off by more than the formation's margins: acting on it at
+            # full speed drives the follower out of formation (see the README).
+            scale = 0.0 if self._trust.untrusted == "hold" else self._trust.untrusted_scale
+            self.v, self.omega = scale * command.v, scale * command.omega
         step_us = (time.perf_counter_ns() - t0) / 1e3
         self.estimator.hold_velocities(v_l, w_l, self.v, self.omega)
 
         delta = measurement.delta_rad if measurement is not None else (
             self.estimator.bearing_in_camera(self.pan_rad, self.camera.mount_x_m,
                                              target_x_m=float(self.mount.t_lt[0])))
-        rate = 0.0 if delta is None else pan_rate(delta, self.camera.delta_c_rad,
-                                                  self.camera.k_c,
-                                                  self.camera.pan_rate_max_radps)
-        return FollowerOutput(command, rate, delta, step_us)
+        cam = self.camera
+        searching = (measurement is None and delta is not None
+                     and self.estimator.lost_for_s > cam.search_after_s)
+        if searching:
+            rate = self._search_rate(delta, dt_s)
+        else:
+            self._search_k = 0
+            rate = 0.0 if delta is None else pan_rate(delta, cam.delta_c_rad, cam.k_c,
+                                                      cam.pan_rate_max_radps)
+        return FollowerOutput(command, rate, delta, step_us, searching, sigma, trusted)
+
+    def _search_rate(self, delta_rad: float, dt_s: float) -> float:
+        """The pan rate of the search zig-zag around the predicted bearing ``delta_rad``
+        (camera frame, rad): toward the current turning point, the next one once it is
+        reached (or the pan limit stops it)."""
+        cam = self.camera
+        centre = self.pan_rad + delta_rad
+        limit = cam.pan_max_rad
+        target = min(limit, max(-limit, centre + search_offset(self._search_k,
+                                                               self._search_step)))
+        rate_max = min(cam.search_rate_radps, cam.pan_rate_max_radps)
+        if abs(target - self.pan_rad) <= rate_max * dt_s + 1e-9:
+            self._search_k += 1
+        return search_pan_rate(self.pan_rad, target, rate_max, dt_s)
 
     def share(self, t_s: float) -> PoseShare | None:
         """This follower's position in G as :meth:`step` found it at ``t_s``, for the

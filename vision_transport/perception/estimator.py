@@ -22,11 +22,23 @@ from broadcast velocities is good over one frame, so averaging halves the varian
 frame of lag). A measurement whose heading innovation exceeds ``gate_theta_rad`` while the
 estimate is fresh is taken as the flipped IPPE branch and its heading is not fused (at
 most ``gate_max_run`` times in a row).
+
+Uncertainty: a covariance ``P`` (3x3, m^2 and rad^2) rides along. A fused measurement
+sets it to the fixed-gain update ``(I - G) P (I - G)^T + G R G^T`` with the PnP noise
+``R = diag((r_rel rho)^2, (r_rel rho)^2, r_theta^2)`` at range rho; between measurements
+it is propagated through the Jacobian of the composition above (the heading's
+uncertainty turns into position uncertainty as the leader drives) plus a random walk
+``diag(q_xy^2, q_xy^2, q_theta^2) dt`` for what the broadcast velocities and odometry do
+not say (latency, lost broadcasts, wheel slip). :attr:`LeaderEstimator.position_sigma_m`
+is the 1-sigma radius of the position part; the follower stops trusting its belief when
+it grows past ``[estimator] trust_sigma_m``. Before the first measurement the prior's
+covariance is ``prior_sigma_m`` in position.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -43,6 +55,35 @@ def unicycle_increment(v_mps: float, omega_radps: float, dt_s: float) -> np.ndar
     return np.array(unicycle_integrate(0.0, 0.0, 0.0, v_mps, omega_radps, dt_s))
 
 
+@dataclass(frozen=True)
+class EstimatorNoise:
+    """The noise model of :class:`LeaderEstimator`'s covariance.
+
+    Attributes:
+        meas_rel: PnP position error per metre of range, 1-sigma (-).
+        meas_theta_rad: PnP heading error, 1-sigma, rad.
+        walk_xy: position random walk, m/sqrt(s).
+        walk_theta: heading random walk, rad/sqrt(s).
+        prior_sigma_m, prior_sigma_rad: the prior's 1-sigma (the formation slot at start).
+    """
+
+    meas_rel: float = 0.02
+    meas_theta_rad: float = 0.08
+    walk_xy: float = 0.05
+    walk_theta: float = 0.03
+    prior_sigma_m: float = 0.1
+    prior_sigma_rad: float = 0.1
+
+
+def _compose_jacobians(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """d(a (+) b)/da and d(a (+) b)/db for SE(2) poses (x, y, theta), each (3, 3)."""
+    c, s = math.cos(float(a[2])), math.sin(float(a[2]))
+    bx, by = float(b[0]), float(b[1])
+    ja = np.array([[1.0, 0.0, -s * bx - c * by], [0.0, 1.0, c * bx - s * by], [0.0, 0.0, 1.0]])
+    jb = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return ja, jb
+
+
 class LeaderEstimator:
     """Belief of the leader's pose in one follower's body frame.
 
@@ -57,11 +98,13 @@ class LeaderEstimator:
             is younger than ``gate_max_age_s``.
         gate_max_age_s: see ``gate_theta_rad``, s.
         gate_max_run: after this many gated headings in a row the next one is fused.
+        noise: the noise model of the covariance (:class:`EstimatorNoise`; defaults).
     """
 
     def __init__(self, initial_pose: np.ndarray | None = None, gain_xy: float = 1.0,
                  gain_theta: float = 0.5, gate_theta_rad: float = math.radians(25.0),
-                 gate_max_age_s: float = 1.0, gate_max_run: int = 5) -> None:
+                 gate_max_age_s: float = 1.0, gate_max_run: int = 5,
+                 noise: EstimatorNoise | None = None) -> None:
         if not (0.0 <= gain_xy <= 1.0 and 0.0 <= gain_theta <= 1.0):
             raise ValueError("estimator gains must be in [0, 1]")
         self.gain_xy = float(gain_xy)
@@ -77,6 +120,9 @@ class LeaderEstimator:
         self._n_gated = 0
         self.gate_max_run = int(gate_max_run)
         self._v = (0.0, 0.0, 0.0, 0.0)  # (v_l, omega_l, v_f, omega_f) held since last update
+        self.noise = noise if noise is not None else EstimatorNoise()
+        sp = self.noise.prior_sigma_m
+        self._P = np.diag([sp * sp, sp * sp, self.noise.prior_sigma_rad ** 2])
 
     # -- queries -----------------------------------------------------------------------
 
@@ -90,6 +136,17 @@ class LeaderEstimator:
         if self._t_meas is None or self._t is None:
             return math.inf
         return self._t - self._t_meas
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """Covariance of the belief (x, y, theta), (3, 3), m^2 / m rad / rad^2."""
+        return self._P.copy()
+
+    @property
+    def position_sigma_m(self) -> float:
+        """1-sigma radius of the believed position: sqrt of the largest eigenvalue of the
+        position block of :attr:`covariance`, m."""
+        return math.sqrt(max(float(np.linalg.eigvalsh(self._P[:2, :2])[-1]), 0.0))
 
     @property
     def measured(self) -> bool:
@@ -149,7 +206,15 @@ class LeaderEstimator:
             v_l, w_l, v_f, w_f = self._v
             d_l = unicycle_increment(v_l, w_l, dt)
             d_f = unicycle_increment(v_f, w_f, dt)
-            self._m = compose(compose(inverse(d_f), self._m), d_l)
+            a = inverse(d_f)
+            inner = compose(self._m, d_l)
+            j_inner, _ = _compose_jacobians(self._m, d_l)
+            _, j_outer = _compose_jacobians(a, inner)
+            j = j_outer @ j_inner
+            n = self.noise
+            self._P = j @ self._P @ j.T + np.diag(
+                [n.walk_xy ** 2 * dt, n.walk_xy ** 2 * dt, n.walk_theta ** 2 * dt])
+            self._m = compose(a, inner)
         self._t = float(t_s)
 
     def update(self, measurement: RelativePose | None, t_s: float, leader_v: float,
@@ -190,9 +255,13 @@ class LeaderEstimator:
         self._v = (float(leader_v), float(leader_omega), float(own_v), float(own_omega))
 
     def _fuse(self, z: np.ndarray, t_s: float) -> None:
+        n = self.noise
+        sxy = n.meas_rel * math.hypot(float(z[0]), float(z[1]))
+        r = np.diag([sxy * sxy, sxy * sxy, n.meas_theta_rad ** 2])
         if self._m is None or not self.measured:
             # first measurement (a prior is only a prior): take it whole
             self._m = z.copy()
+            self._P = r
         else:
             innov = z - self._m
             innov[2] = wrap_angle(float(innov[2]))
@@ -205,7 +274,10 @@ class LeaderEstimator:
                 self._n_gated += 1
             else:
                 self._n_gated = 0
-            self._m = self._m + np.array([self.gain_xy, self.gain_xy, g_th]) * innov
+            gains = np.array([self.gain_xy, self.gain_xy, g_th])
+            self._m = self._m + gains * innov
             self._m[2] = wrap_angle(float(self._m[2]))
+            keep = np.diag(1.0 - gains)
+            self._P = keep @ self._P @ keep.T + np.diag(gains) @ r @ np.diag(gains)
         self._t_meas = t_s
         self._n_meas += 1
