@@ -285,3 +285,12 @@ def test_heading_memory_keeps_its_target_past_square():
     assert heading_error(e, "nearest", facing=1, hysteresis_rad=0.35) == pytest.approx(e)
     assert heading_error(e + 0.3, "nearest", facing=1,
                          hysteresis_rad=0.35) == pytest.approx(e + 0.3 - math.pi)
+
+
+def test_search_zigzag_widens_and_lands_on_its_turning_points():
+    from vision_transport.control.camera_pan import search_offset, search_pan_rate
+
+    assert [search_offset(k, 0.5) for k in range(4)] == [0.5, -1.0, 1.5, -2.0]
+    assert search_pan_rate(0.0, 0.5, 1.0, 0.05) == 1.0  # rate-limited
+    assert search_pan_rate(0.49, 0.5, 1.0, 0.05) == pytest.approx(0.2)  # lands, no overshoot
+    assert search_pan_rate(0.0, 0.5, 1.0, 0.0) == 0.0

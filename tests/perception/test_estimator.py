@@ -61,3 +61,45 @@ def test_prior_is_replaced_by_first_measurement():
     assert est.pose() == pytest.approx([1.5, 0.2, 0.3])
     with pytest.raises(ValueError):
         est.update(None, -1.0, 0, 0, 0, 0)
+
+
+def test_compose_jacobians_match_finite_differences():
+    from vision_transport.control.geometry import compose
+    from vision_transport.perception.estimator import _compose_jacobians
+
+    a, b = np.array([0.3, -1.2, 0.7]), np.array([1.1, 0.4, -0.3])
+    ja, jb = _compose_jacobians(a, b)
+    h = 1e-6
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = h
+        np.testing.assert_allclose((compose(a + e, b) - compose(a - e, b)) / (2 * h),
+                                   ja[:, k], atol=1e-7)
+        np.testing.assert_allclose((compose(a, b + e) - compose(a, b - e)) / (2 * h),
+                                   jb[:, k], atol=1e-7)
+
+
+def test_covariance_grows_while_lost_and_shrinks_on_a_detection():
+    """Lost, the position uncertainty grows (faster while the leader drives: its heading
+    uncertainty turns into position uncertainty); a detection brings it back to the PnP
+    noise at that range."""
+    from vision_transport.perception.estimator import EstimatorNoise
+
+    noise = EstimatorNoise()
+    est = LeaderEstimator(noise=noise)
+    z = RelativePose(1.5, 0.5, 0.0, 0.0, 0, 0.0, 0.0, 0.0)
+    est.update(z, 0.0, 0.5, 0.0, 0.5, 0.0)
+    s0 = est.position_sigma_m
+    assert s0 == pytest.approx(noise.meas_rel * math.hypot(1.5, 0.5))
+    sigmas = []
+    for k in range(1, 41):
+        est.update(None, 0.05 * k, 0.5, 0.0, 0.5, 0.0)
+        sigmas.append(est.position_sigma_m)
+    assert np.all(np.diff(sigmas) > 0) and sigmas[-1] > 3 * s0
+    parked = LeaderEstimator(noise=noise)
+    parked.update(z, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for k in range(1, 41):
+        parked.update(None, 0.05 * k, 0.0, 0.0, 0.0, 0.0)
+    assert parked.position_sigma_m < sigmas[-1]
+    est.update(z, 2.05, 0.5, 0.0, 0.5, 0.0)
+    assert est.position_sigma_m == pytest.approx(s0, rel=1e-6)
