@@ -294,3 +294,12 @@ def test_search_zigzag_widens_and_lands_on_its_turning_points():
     assert search_pan_rate(0.0, 0.5, 1.0, 0.05) == 1.0  # rate-limited
     assert search_pan_rate(0.49, 0.5, 1.0, 0.05) == pytest.approx(0.2)  # lands, no overshoot
     assert search_pan_rate(0.0, 0.5, 1.0, 0.0) == 0.0
+
+
+def test_guarded_law_returns_from_a_broken_bound():
+    """Beyond (2a)'s upper bound Psi = 1 is flat; the guard's merit (Psi plus the
+    violation) still falls, so the follower drives back instead of stopping."""
+    p = params(k_v=0.2, guard_dt=0.05, heading_hysteresis_rad=0.35)
+    vs, psis, procs = _drive(p, np.array([-1.35, -1.15, -2.4]), steps=300)
+    assert psis[0] >= 1.0 and psis[-1] < 1.0
+    assert np.max(np.abs(vs[:20])) > 0.1

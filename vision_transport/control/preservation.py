@@ -274,9 +274,23 @@ def preservation_control(tau, k_v: float, k_omega: float, v_bar: float,
     return v_o, w_o, facing_of(e, err)
 
 
-def predicted_psi(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray,
-                  v: float, omega: float, dt: float, method: str = "fast") -> float:
-    """Psi_i after driving (v, omega) for dt with everything else where it is now.
+def guard_merit(cs: ConstraintSet, margin: np.ndarray, psi: float) -> float:
+    """What the descent guard asks to fall: Psi_i plus the violation beyond the bounds,
+    sum_k max(0, -margin_k) / gamma_k (dimensionless).
+
+    Equal to Psi_i wherever no term is violated. Beyond a bound Q is clamped to 1 and
+    Psi_i = 1 is flat, so Psi alone cannot tell a step back toward the feasible set from
+    one away from it; the violation term can, and it is what tau (whose slope beyond the
+    bound is the on-bound slope, :mod:`.qfunc`) descends there.
+    """
+    viol = np.maximum(-np.asarray(margin, dtype=float), 0.0)
+    return float(psi) + float(np.sum(viol / cs.gamma)) if viol.any() else float(psi)
+
+
+def predicted_merit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray,
+                    v: float, omega: float, dt: float, method: str = "fast") -> float:
+    """:func:`guard_merit` after driving (v, omega) for dt with everything else where it is
+    now.
 
     The robot's displacement over dt is the exact unicycle step of eq. (1) from the body
     frame's origin; the neighbours (n_nb, 2) and obstacle points (M, 2), in the body frame
@@ -286,12 +300,14 @@ def predicted_psi(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarr
     after = unicycle_integrate(0.0, 0.0, 0.0, v, omega, dt)
     nb = inverse_transform_points(after, neighbours)
     obs = inverse_transform_points(after, obstacles) if len(obstacles) else obstacles
-    return float(follower_terms(cs, nb, obs, method)[1])
+    margin, psi = follower_terms(cs, nb, obs, method)[:2]
+    return guard_merit(cs, margin, psi)
 
 
-def descent_guard(psi: float, v: float, omega: float, neighbours: np.ndarray,
+def descent_guard(merit: float, v: float, omega: float, neighbours: np.ndarray,
                   obstacles: np.ndarray, params: FollowerParams) -> float:
-    """The preservation speed, cut until a control period of it lowers Psi_i.
+    """The preservation speed, cut until a control period of it lowers the merit (Psi_i,
+    plus the violation where a bound is broken: :func:`guard_merit`).
 
     Algorithm 3's descent argument (Theorem 1: dPsi/dt = -k_v cos^2(theta - phi)|tau|^2
     <= 0) is a continuous-time one. Held for a control period dt, the saturated v^o =
@@ -299,17 +315,17 @@ def descent_guard(psi: float, v: float, omega: float, neighbours: np.ndarray,
     across a crease of Psi where two constraints meet (a follower between a neighbour
     and its formation-scale bound): tau reverses, v^o reverses, and the follower shakes
     in place at full speed on alternate steps with Psi never falling. The guard predicts
-    Psi after the period (:func:`predicted_psi`) and halves v until it falls, at most
-    ``guard_halvings`` times, then stops (v = 0, omega unchanged: turning in place does
-    not move p_i, so Psi cannot rise). The heading law is untouched.
+    the merit after the period (:func:`predicted_merit`) and halves v until it falls, at
+    most ``guard_halvings`` times, then stops (v = 0, omega unchanged: turning in place
+    does not move p_i, so the merit cannot rise). The heading law is untouched.
 
     Returns:
         v, m/s, with |v| <= the given |v| and the same sign (or 0).
     """
     p = params
     for _ in range(p.guard_halvings + 1):
-        if v == 0.0 or predicted_psi(p.constraints, neighbours, obstacles, v, omega,
-                                     p.guard_dt, p.method) < psi:
+        if v == 0.0 or predicted_merit(p.constraints, neighbours, obstacles, v, omega,
+                                       p.guard_dt, p.method) < merit:
             return v
         v *= 0.5
     return 0.0
@@ -354,7 +370,8 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
                                             p.heading_mode, obs.facing,
                                             p.heading_hysteresis_rad)
     if p.guard_dt > 0.0 and beta > 0.0:  # wherever v^o enters the command
-        v_o = descent_guard(psi, v_o, w_o, obs.neighbours_body, obs.obstacles_body, p)
+        v_o = descent_guard(guard_merit(p.constraints, margin, psi), v_o, w_o,
+                            obs.neighbours_body, obs.obstacles_body, p)
     v, w, process = blend(beta, p.beta_t, v_n, w_n, v_o, w_o)
     # The blend of two points of the box is in the box; the clip only absorbs rounding.
     v = min(max(v, -p.v_bar), p.v_bar)

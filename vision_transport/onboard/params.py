@@ -85,6 +85,37 @@ def scenario_warnings(sc: Scenario) -> list[str]:
     geom = formation_geometry(sc)
     if not geom.feasible:
         out.append(f"payload geometry infeasible (R_f outside [R_min, l + R_s]): {geom}")
+    out += nominal_band_warnings(sc)
+    return out
+
+
+def nominal_band_warnings(sc: Scenario) -> list[str]:
+    """The constraints whose Q band the desired formation itself sits in.
+
+    Each follower's constraint set is evaluated with every robot at its formation slot on
+    a straight path and no obstacle: a term with margin below its width gamma has Q > 0
+    there, so the follower is never in the normal tracking process, and its v^o pushes it
+    off its slot all the time (paper-sim's former gamma_scale 0.35 did this to (2a)).
+    """
+    from vision_transport.control.constraint_set import evaluate_constraints
+    from vision_transport.control.formation import formation_slots, neighbour_robots
+
+    sq = followers_sq(sc)
+    slots = formation_slots(sq)  # (n_f + 1, 2), row 0 the leader
+    out = []
+    for number in range(1, len(sc.followers) + 1):
+        cs = follower_params(sc, number, margins=False).constraints
+        nb = slots[list(neighbour_robots(len(sc.followers), number))] - slots[number]
+        margin = evaluate_constraints(cs, nb, np.zeros((0, 2))).margin
+        kinds = np.searchsorted(cs.kind_starts, np.arange(cs.n_terms), side="right") - 1
+        inside = np.flatnonzero(margin < cs.gamma)
+        for kind in sorted({int(kinds[k]) for k in inside}):
+            rows = [k for k in inside if kinds[k] == kind]
+            worst = min(rows, key=lambda k: margin[k] - cs.gamma[k])
+            kind_name = cs.kind_names[kind]
+            out.append(f"follower {number} sits in the Q band of {kind_name} at its formation "
+                       f"slot: margin {margin[worst]:.3g} < width {cs.gamma[worst]:.3g} "
+                       f"(it never tracks in the normal process)")
     return out
 
 
