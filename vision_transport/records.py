@@ -194,6 +194,9 @@ class FollowerStep:
             renders together, ms (0 without a frame).
         display_frame: the full image of this exposure where the simulation was asked to
             keep one (``Simulation(full_frames_every=N)``), else None.
+        searching: the camera searched for the lost tag instead of tracking.
+        belief_sigma_m: 1-sigma position uncertainty of the belief of the leader, m.
+        trusted: the belief was trusted (else the command was slowed or held).
     """
 
     number: int
@@ -212,6 +215,9 @@ class FollowerStep:
     render_ms: float = 0.0
     noise_ms: float = 0.0
     display_frame: Frame | None = None
+    searching: bool = False
+    belief_sigma_m: float = 0.0
+    trusted: bool = True
 
 
 @dataclass(frozen=True)

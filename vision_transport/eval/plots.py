@@ -18,6 +18,8 @@
   ``omega_o_radps`` (a note says so when the log lacks them);
 - ``camera_angles.png``: pan angles psi_i and the bearings delta_i with +-delta_c;
 - ``tag_detections.png``: detected / lost frames over time per follower (event raster).
+- ``belief.png``: each follower's 1-sigma uncertainty of its belief of the leader against
+  ``estimator.trust_sigma_m``, shaded where the camera searched for a lost tag.
 
 Every figure's suptitle names the run's sensing mode ("sensing: camera" or "sensing:
 ideal", ``scenario.sensing.mode``). Labels follow the paper: L for the leader, Fi for
@@ -40,6 +42,7 @@ from vision_transport.eval.geometry import curvilinear_positions, scale_bounds, 
 from vision_transport.eval.logs import read_camera, read_log
 from vision_transport.eval.rundir import atomic_write_bytes
 from vision_transport.eval.schema import (
+    BELIEF_COLUMNS,
     CAMERA_NAME,
     CONSTRAINT_VELOCITY_COLUMNS,
     LOG_NAME,
@@ -362,11 +365,38 @@ def _plot_detections(path: Path, camera: dict | None, scenario: Scenario,
 # ---------------------------------------------------------------------------------------
 
 
+def _plot_belief(path: Path, log: Any, scenario: Scenario, sensing: str) -> Path:
+    fig, axes = _new_figure(1, 1, 3.2)
+    ax = axes[0, 0]
+    R = len(log.robots)
+    if _has_columns(log, BELIEF_COLUMNS):
+        t = log.t_s
+        top = scenario.estimator.trust_sigma_m
+        for k in range(1, R):
+            sigma = log["belief_sigma_m"][:, k]
+            ax.plot(t, sigma, color=_colour(k), lw=1.0, label=_label(k))
+            top = max(top, float(np.nanmax(sigma)) if np.isfinite(sigma).any() else top)
+        for k in range(1, R):
+            searching = np.nan_to_num(log["searching"][:, k]) > 0
+            ax.fill_between(t, 0.0, top, where=searching, color=_colour(k), alpha=0.12,
+                            step="post", lw=0)
+        ax.axhline(scenario.estimator.trust_sigma_m, color="red", ls=":", lw=1.2,
+                   label="trust_sigma_m")
+        ax.legend(loc="upper right", fontsize=8, ncol=R)
+    else:
+        _note(ax, "log.csv has no belief_sigma_m column")
+    ax.set_ylabel(r"belief 1-$\sigma$ (m)")
+    ax.set_xlabel("t (s)")
+    ax.set_title("Belief of the leader: position uncertainty (shaded: camera searching)")
+    ax.grid(alpha=0.3)
+    return _save(fig, path, sensing)
+
+
 def make_plots(run_dir: Path, scenario: Scenario) -> list[Path]:
     """Write the run's figures under ``run_dir/plots/`` (created) and return their paths.
 
     Needs ``run_dir/log.csv``; ``camera.csv`` is optional (camera figures then say "no
-    camera frames"). The same eight files are written every time, in the order listed in
+    camera frames"). The same nine files are written every time, in the order listed in
     the module docstring.
     """
     run_dir = Path(run_dir)
@@ -387,6 +417,7 @@ def make_plots(run_dir: Path, scenario: Scenario) -> list[Path]:
                                     sensing),
         _plot_camera_angles(plots / "camera_angles.png", log, camera, scenario, sensing),
         _plot_detections(plots / "tag_detections.png", camera, scenario, sensing),
+        _plot_belief(plots / "belief.png", log, scenario, sensing),
     ]
 
 

@@ -59,7 +59,13 @@ TRUE_TRACKING_ERROR_COLUMNS: tuple[str, ...] = tuple(
 """Extension: the tracking errors computed from ground truth (the leader's true path and
 the true relative pose), beside :data:`TRACKING_ERROR_COLUMNS`."""
 
-EXTRA_LOG_COLUMNS: tuple[str, ...] = CONSTRAINT_VELOCITY_COLUMNS + TRUE_TRACKING_ERROR_COLUMNS
+BELIEF_COLUMNS: tuple[str, ...] = ("belief_sigma_m", "searching", "trusted")
+"""Extension: the follower's belief of the leader: its 1-sigma position uncertainty (m),
+whether the camera was searching for a lost tag, and whether the belief was trusted
+(``[estimator]``); empty on the leader's rows."""
+
+EXTRA_LOG_COLUMNS: tuple[str, ...] = (CONSTRAINT_VELOCITY_COLUMNS + TRUE_TRACKING_ERROR_COLUMNS
+                                      + BELIEF_COLUMNS)
 """Extension columns of ``log.csv``, after the DESIGN ones."""
 
 LOG_COLUMNS: tuple[str, ...] = DESIGN_LOG_COLUMNS + EXTRA_LOG_COLUMNS
@@ -132,7 +138,8 @@ MS_DIGITS = 3
 COLUMN_FORMATS: Mapping[str, str] = MappingProxyType({
     "robot": TEXT, "process": TEXT, "other": TEXT,
     "follower": INT, "frame": INT, "tag_id": INT, "detected": INT, "window_px": INT,
-    "fallback": INT, "render_ms": MS, "detect_ms": MS, "pnp_ms": MS, "noise_ms": MS,
+    "fallback": INT, "searching": INT, "trusted": INT, "render_ms": MS, "detect_ms": MS,
+    "pnp_ms": MS, "noise_ms": MS,
 })
 """Format of every run-log column that is not :data:`FLOAT`."""
 

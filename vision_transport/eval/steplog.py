@@ -123,7 +123,8 @@ def follower_row(t: float, pose: Any, fs: FollowerStep, true_ref: FollowerRefere
     row: dict[str, Any] = dict(
         t_s=t, robot=robot_name(fs.number), x_m=pose[0], y_m=pose[1], theta_rad=pose[2],
         v_mps=fs.v_mps, omega_radps=fs.omega_radps, pan_rad=fs.pan_rad,
-        true_xe_m=true_ref.x_e, true_ye_m=true_ref.y_e, true_thetae_rad=true_ref.theta_e)
+        true_xe_m=true_ref.x_e, true_ye_m=true_ref.y_e, true_thetae_rad=true_ref.theta_e,
+        belief_sigma_m=fs.belief_sigma_m, searching=fs.searching, trusted=fs.trusted)
     c = fs.command
     if c is not None:
         row.update(process=c.process, beta=c.beta, rho_o_m=c.rho_o, rho_l_m=c.rho_l,

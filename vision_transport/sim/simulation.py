@@ -494,7 +494,8 @@ class Simulation:
                             out.step_us, first.window_px if first else None, fallback,
                             sum((f.render_ms for f in renders), 0.0),
                             sum((f.noise_ms for f in renders), 0.0),
-                            self._display_frame(k, frame) if frame else None)
+                            self._display_frame(k, frame) if frame else None,
+                            out.searching, out.sigma_m, out.trusted)
 
     def _collide(self, t: float, poses: np.ndarray) -> tuple[CollisionEvent, ...]:
         """The contacts that began at ``t`` (bodies as :meth:`_sense` placed them at
