@@ -258,23 +258,29 @@ def test_guarded_law_descends_psi_in_discrete_time():
 
 @settings(max_examples=60, deadline=None)
 @given(st.floats(-4.0, 2.0), st.floats(-3.0, 3.0), st.floats(-math.pi, math.pi))
-def test_a_guarded_preservation_step_never_raises_psi(x, y, theta):
-    """From any state in the preservation process with Psi < 1, one guarded step held for
-    dt (neighbours still) does not raise Psi (the descent guard's contract)."""
+def test_a_guarded_preservation_step_never_raises_its_merit(x, y, theta):
+    """From any state in the preservation process, one guarded step held for dt
+    (neighbours still) does not raise the guard's merit, the sum of every term's extended
+    Q (the descent guard's contract), violated bounds included."""
+    from vision_transport.control.constraint_set import follower_terms
     from vision_transport.control.geometry import inverse_transform_points, unicycle_integrate
+    from vision_transport.control.preservation import guard_merit
 
     p = params(k_v=0.5, guard_dt=0.05, heading_hysteresis_rad=0.35)
     pose = np.array([x, y, theta])
     nb = inverse_transform_points(pose, _NEIGHBOURS_G)
     obs = FollowerObservation(0.0, 0.0, 0.0, 0.0, 0.0, nb, np.zeros((0, 2)))
     cmd = follower_step(obs, p)
-    if cmd.process != "preservation" or cmd.psi >= 1.0:
+    if cmd.process != "preservation":
         return
     after = np.array(unicycle_integrate(*pose, cmd.v, cmd.omega, 0.05))
-    nxt = follower_step(FollowerObservation(0.0, 0.0, 0.0, 0.0, 0.0,
-                                            inverse_transform_points(after, _NEIGHBOURS_G),
-                                            np.zeros((0, 2))), p)
-    assert nxt.psi <= cmd.psi + 1e-12
+
+    def merit(at):
+        terms = follower_terms(p.constraints, inverse_transform_points(at, _NEIGHBOURS_G),
+                               np.zeros((0, 2)))
+        return guard_merit(p.constraints, terms[0])
+
+    assert merit(after) <= merit(pose) + 1e-9
 
 
 def test_heading_memory_keeps_its_target_past_square():

@@ -47,7 +47,7 @@ from vision_transport.control.geometry import (
     unicycle_integrate,
     wrap_angle,
 )
-from vision_transport.control.qfunc import check_method
+from vision_transport.control.qfunc import check_method, q_margin
 from vision_transport.control.tracking import normal_control, step_bound_ok
 
 PROCESS_NORMAL = "normal"
@@ -274,17 +274,20 @@ def preservation_control(tau, k_v: float, k_omega: float, v_bar: float,
     return v_o, w_o, facing_of(e, err)
 
 
-def guard_merit(cs: ConstraintSet, margin: np.ndarray, psi: float) -> float:
-    """What the descent guard asks to fall: Psi_i plus the violation beyond the bounds,
-    sum_k max(0, -margin_k) / gamma_k (dimensionless).
+def guard_merit(cs: ConstraintSet, margin: np.ndarray) -> float:
+    """What the descent guard asks to fall: sum_k Q_k, each term's Q extended beyond its
+    bound by 1 + violation / gamma_k (dimensionless, >= 0).
 
-    Equal to Psi_i wherever no term is violated. Beyond a bound Q is clamped to 1 and
-    Psi_i = 1 is flat, so Psi alone cannot tell a step back toward the feasible set from
-    one away from it; the violation term can, and it is what tau (whose slope beyond the
-    bound is the on-bound slope, :mod:`.qfunc`) descends there.
+    A sum, not Psi: Psi = 1 - prod_k (1 - Q_k) is flat at 1 as soon as one term is
+    violated, so a step that cuts one violation while running into another bound (a
+    follower backing into its neighbour to close the formation-scale gap to the leader)
+    would look free. In the sum every term's own band counts, and beyond a bound the
+    violation keeps falling toward the feasible set, where tau points (its slope there is
+    the on-bound slope, :mod:`.qfunc`). Where no term is violated and at most one is in
+    its band, the sum orders steps as Psi does.
     """
-    viol = np.maximum(-np.asarray(margin, dtype=float), 0.0)
-    return float(psi) + float(np.sum(viol / cs.gamma)) if viol.any() else float(psi)
+    m = np.asarray(margin, dtype=float)
+    return float(np.sum(q_margin(m, cs.gamma) + np.maximum(-m, 0.0) / cs.gamma))
 
 
 def predicted_merit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray,
@@ -300,14 +303,13 @@ def predicted_merit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.nda
     after = unicycle_integrate(0.0, 0.0, 0.0, v, omega, dt)
     nb = inverse_transform_points(after, neighbours)
     obs = inverse_transform_points(after, obstacles) if len(obstacles) else obstacles
-    margin, psi = follower_terms(cs, nb, obs, method)[:2]
-    return guard_merit(cs, margin, psi)
+    return guard_merit(cs, follower_terms(cs, nb, obs, method)[0])
 
 
 def descent_guard(merit: float, v: float, omega: float, neighbours: np.ndarray,
                   obstacles: np.ndarray, params: FollowerParams) -> float:
-    """The preservation speed, cut until a control period of it lowers the merit (Psi_i,
-    plus the violation where a bound is broken: :func:`guard_merit`).
+    """The preservation speed, cut until a control period of it lowers the merit (the sum
+    of every term's Q, extended beyond the bounds: :func:`guard_merit`).
 
     Algorithm 3's descent argument (Theorem 1: dPsi/dt = -k_v cos^2(theta - phi)|tau|^2
     <= 0) is a continuous-time one. Held for a control period dt, the saturated v^o =
@@ -370,7 +372,7 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
                                             p.heading_mode, obs.facing,
                                             p.heading_hysteresis_rad)
     if p.guard_dt > 0.0 and beta > 0.0:  # wherever v^o enters the command
-        v_o = descent_guard(guard_merit(p.constraints, margin, psi), v_o, w_o,
+        v_o = descent_guard(guard_merit(p.constraints, margin), v_o, w_o,
                             obs.neighbours_body, obs.obstacles_body, p)
     v, w, process = blend(beta, p.beta_t, v_n, w_n, v_o, w_o)
     # The blend of two points of the box is in the box; the clip only absorbs rounding.
