@@ -80,6 +80,10 @@ class LeaderConfig:
                                  lo=0.0, lo_open=True)
     goal_layer_rad: float = _f(0.15, "rad", "omega_l = omega~ sat(alpha_g / this) toward the "
                                "goal", lo=0.0, lo_open=True)
+    goal_turn_radius_m: float = _f(2.0, "m", "turns toward the goal keep at least this "
+                                   "radius (omega_l <= v_l / radius; the avoidance turns "
+                                   "do not), so that the formation can follow; 0: off",
+                                   lo=0.0, hi=100.0)
     turn_hysteresis_rad: float = _f(0.3, "rad", "keep the avoidance turn direction while the "
                                     "nearest point is within this of dead ahead", lo=0.0,
                                     hi=math.pi / 2)
@@ -154,7 +158,7 @@ class PreservationConfig:
                                  lo_open=True)
     gamma_link_m: float = _f(0.8, "m", "width delta_l of the link distance Q", lo=0.0,
                              lo_open=True)
-    heading_hysteresis_rad: float = _f(0.35, "rad", "'nearest' keeps its target of +-tau "
+    heading_hysteresis_rad: float = _f(0.05, "rad", "'nearest' keeps its target of +-tau "
                                        "until the heading is pi/2 + this from it", lo=0.0,
                                        hi=math.pi / 2)
     descent_guard: bool = _f(True, "", "cut v_o until one control period of it lowers Psi "

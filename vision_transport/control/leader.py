@@ -30,6 +30,12 @@ Settled where the paper leaves it open (DESIGN.md):
   leader recedes within ``flag_layer`` of tangent, and in the band d_t - layer < rho_lo <=
   d_t. The direction of the avoidance turn keeps its last sign while the nearest point
   is within ``turn_hysteresis_rad`` of dead ahead, where noise would flip it.
+* Goal turn radius (``"layer"`` only): omega_goal is also bounded by v_l /
+  ``goal_turn_radius_m``. At omega~ = 0.4 rad/s and v~ = 0.5 m/s the leader turns on a
+  1.25 m radius, tighter than the formation is wide: a follower on the outside of such a
+  turn needs v_l (1 + |q| omega_l / v_l), lags, and breaks (2a) (on generated layouts most
+  (2a) violations came from the leader's first turn toward a goal behind it). The
+  avoidance turns keep omega~: they are what Section III-A's d_o condition is made of.
 """
 
 from __future__ import annotations
@@ -73,6 +79,8 @@ class LeaderParams:
         goal_layer_rad: |alpha_g| from which omega_l = omega~ toward the goal, rad.
         turn_hysteresis_rad: the avoidance turn keeps its sign while |alpha_lo| is below
             this, rad.
+        goal_turn_radius_m: with ``"layer"``, the turn toward the goal keeps at least
+            this radius, |omega_goal| <= v_l / radius (0: no limit), m.
     """
 
     v_tilde: float = 0.5
@@ -88,6 +96,7 @@ class LeaderParams:
     distance_layer_m: float = 0.5
     goal_layer_rad: float = 0.15
     turn_hysteresis_rad: float = 0.3
+    goal_turn_radius_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -241,7 +250,10 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
         branch = BRANCH_TURN_LEFT if turn > 0 else BRANCH_TURN_RIGHT
         return LeaderCommand(v, w_avoid, branch, rho, alpha_lo, alpha_g, flag, dist_g, turn,
                              1.0)
-    w_goal = params.omega_tilde * max(-1.0, min(1.0, alpha_g / params.goal_layer_rad))
+    w_goal_max = params.omega_tilde
+    if params.goal_turn_radius_m > 0.0:
+        w_goal_max = min(w_goal_max, v / params.goal_turn_radius_m)
+    w_goal = w_goal_max * max(-1.0, min(1.0, alpha_g / params.goal_layer_rad))
     if rho > params.d_t:
         return LeaderCommand(v, w_goal, BRANCH_FREE, rho, alpha_lo, alpha_g, flag, dist_g)
     # With v = 0 (rho_lo < d_o) eq. (6) predicts no motion, F = 0: avoidance in full.

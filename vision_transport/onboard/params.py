@@ -39,7 +39,8 @@ def leader_params(sc: Scenario) -> LeaderParams:
         d_t=ld.d_t_m, predict_s=ld.predict_s, goal_deadband_rad=ld.goal_deadband_rad,
         goal_tolerance_m=sc.goal.tolerance_m, switching=ld.switching,
         flag_layer=ld.flag_layer, distance_layer_m=ld.distance_layer_m,
-        goal_layer_rad=ld.goal_layer_rad, turn_hysteresis_rad=ld.turn_hysteresis_rad)
+        goal_layer_rad=ld.goal_layer_rad, turn_hysteresis_rad=ld.turn_hysteresis_rad,
+        goal_turn_radius_m=ld.goal_turn_radius_m)
 
 
 def follower_params(sc: Scenario, number: int,
