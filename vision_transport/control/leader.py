@@ -36,6 +36,7 @@ Settled where the paper leaves it open (DESIGN.md):
   turn needs v_l (1 + |q| omega_l / v_l), lags, and breaks (2a) (on generated layouts most
   (2a) violations came from the leader's first turn toward a goal behind it). The
   avoidance turns keep omega~: they are what Section III-A's d_o condition is made of.
+  Within 2 radii of the goal the bound is off (the leader slows there).
 """
 
 from __future__ import annotations
@@ -251,7 +252,9 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
         return LeaderCommand(v, w_avoid, branch, rho, alpha_lo, alpha_g, flag, dist_g, turn,
                              1.0)
     w_goal_max = params.omega_tilde
-    if params.goal_turn_radius_m > 0.0:
+    if params.goal_turn_radius_m > 0.0 and dist_g > 2.0 * params.goal_turn_radius_m:
+        # Not near the goal: there v slows toward 0 and the bound would keep the leader
+        # from ever turning onto it (it circled goals it had passed within 0.5 m).
         w_goal_max = min(w_goal_max, v / params.goal_turn_radius_m)
     w_goal = w_goal_max * max(-1.0, min(1.0, alpha_g / params.goal_layer_rad))
     if rho > params.d_t:
