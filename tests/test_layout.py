@@ -98,7 +98,7 @@ def test_default_ranges_give_the_promised_layouts(robots):
         _check_layout(sc, lay)
         w = passage_widths(sc)
         assert lay.stratum == ("band" if seed % 2 == 0 and w.band_reachable else "wide")
-        assert 3 <= len(lay.obstacles) <= 8
+        assert sc.layout.obstacles_min <= len(lay.obstacles) <= sc.layout.obstacles_max
 
 
 def test_same_seed_same_layout_other_seed_other_layout():
@@ -108,7 +108,10 @@ def test_same_seed_same_layout_other_seed_other_layout():
     assert a == b and dump_toml(a) == dump_toml(b)
     assert a.obstacles != c.obstacles
     # The goal is drawn before anything that depends on the robots.
-    d = load_scenario("paper-experiment", ["layout.kind=random", "layout.seed=5"])
+    # (paper-experiment's own [layout] has lab-sized ranges: back to the defaults here.)
+    defaults = [f"layout.{k}={v}" for k, v in (
+        ("goal_distance_min_m", 15.0), ("goal_distance_max_m", 30.0))]
+    d = load_scenario("paper-experiment", ["layout.kind=random", "layout.seed=5", *defaults])
     assert (a.goal.x_m, a.goal.y_m) == (d.goal.x_m, d.goal.y_m)
 
 
@@ -134,14 +137,14 @@ def test_resolved_scenario_holds_the_layout_and_reruns_without_the_generator():
 
 def test_widths_of_the_built_in_robots():
     """paper-sim: the leader's 2.0 m guidance clearance sets W; paper-experiment: with the
-    default min gap W is above the band width, so its layouts cannot need the bands."""
+    default min gap W is above the band width, so its layouts could not need the bands:
+    its [layout] table sets min_gap_m = 0.2."""
     sim = passage_widths(load_scenario("paper-sim"))
     assert (sim.formation_m, sim.min_m, sim.band_m) == pytest.approx((4.0, 4.5, 4.6))
-    lab = passage_widths(load_scenario("paper-experiment"))
+    lab = passage_widths(load_scenario("paper-experiment", ["layout.min_gap_m=0.5"]))
     assert lab.min_m == pytest.approx(2 * (2.2 - 2 * 0.2 / 0.3) + 0.5)
     assert lab.band_m == pytest.approx(1.0 + 2 * 0.6) and not lab.band_reachable
-    assert passage_widths(load_scenario("paper-experiment", ["layout.min_gap_m=0.2"])
-                          ).band_reachable
+    assert passage_widths(load_scenario("paper-experiment")).band_reachable
 
 
 @pytest.mark.parametrize(("overrides", "key"), [
