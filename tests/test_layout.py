@@ -124,7 +124,7 @@ def test_resolved_scenario_holds_the_layout_and_reruns_without_the_generator():
     assert (sc.goal.x_m, sc.goal.y_m) == lay.goal_xy
     assert sc.scenario.name == "paper-experiment-layout3"
     assert sc.scenario.duration_s == lay.duration_s == math.ceil(
-        2.5 * lay.distance_m / 0.2 + abs(lay.bearing_rad) / 0.3 + 20.0)
+        4.0 * lay.distance_m / 0.2 + abs(lay.bearing_rad) / 0.3 + 30.0)
     import tomllib
 
     again = from_dict(tomllib.loads(dump_toml(sc)))

@@ -58,12 +58,14 @@ it with the exact segment distance (:func:`route_clearance`) and raises if it fa
 not bad input); :func:`passage_width` measures the widest route independently, on a grid
 inside the corridor (bottleneck of the max-min clearance path).
 
-Duration: ``scenario.duration_s`` becomes ``ceil(2.5 D / v~ + |b| / omega~ + 20 s)``: the
-straight run at 40 % of the leader's speed bound (paper-sim's leader averaged 52-68 % of
-v~ on generated layouts, slowing within d_t of obstacles and detouring; paper-experiment's
-75-87 %), the turn to the goal's bearing at omega~, and 20 s. A run ends ``settle_s``
-after the goal anyway, so the slack only costs time where the leader is slow, and a
-timeout means a leader below about 40 % of v~ on average. Unless the scenario's duration
+Duration: ``scenario.duration_s`` becomes ``ceil(4 D / v~ + |b| / omega~ + 30 s)``: the
+straight run at 25 % of the leader's speed bound, the turn to the goal's bearing at
+omega~, and 30 s. paper-sim's leader averaged 52-68 % of v~ on generated layouts (slowing
+within d_t of obstacles and detouring; paper-experiment's 75-87 %), and with 2.5 D / v~
+four of ten paper-sim layouts timed out 0.9-4.2 m from the goal with the leader still
+closing 2-4 m per 10 s. A run ends ``settle_s`` after the goal anyway, so the slack only
+costs time where the leader is slow, and a timeout means a leader below about 25 % of v~
+on average. Unless the scenario's duration
 is given explicitly (``--set``/``--duration``), see :func:`resolve_layout`.
 """
 
@@ -502,10 +504,10 @@ def _draw_gap(rng: np.random.Generator, seed: int, widths: PassageWidths, cap: f
 
 
 def layout_duration(sc: Scenario, distance_m: float, bearing_rad: float) -> float:
-    """``ceil(2.5 D / v~ + |b| / omega~ + 20)``, s (module docstring)."""
+    """``ceil(4 D / v~ + |b| / omega~ + 30)``, s (module docstring)."""
     ld = sc.leader
-    return float(math.ceil(2.5 * distance_m / ld.v_tilde_mps
-                           + abs(bearing_rad) / ld.omega_tilde_radps + 20.0))
+    return float(math.ceil(4.0 * distance_m / ld.v_tilde_mps
+                           + abs(bearing_rad) / ld.omega_tilde_radps + 30.0))
 
 
 def generate_layout(sc: Scenario, source: str = "<layout>") -> Layout:
