@@ -161,6 +161,9 @@ class PreservationConfig:
     heading_hysteresis_rad: float = _f(0.05, "rad", "'nearest' keeps its target of +-tau "
                                        "until the heading is pi/2 + this from it", lo=0.0,
                                        hi=math.pi / 2)
+    transition_follows_normal: bool = _f(True, "", "in the transition process omega_o turns "
+                                         "to the one of +-tau along which v_o drives the "
+                                         "way v_n does (false: the nearer one)")
     descent_guard: bool = _f(True, "", "cut v_o until one control period of it lowers Psi "
                              "(discrete-time guard, see README); false: as printed")
 

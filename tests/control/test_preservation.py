@@ -309,3 +309,20 @@ def test_guarded_law_returns_from_a_broken_bound():
     vs, psis, procs = _drive(p, np.array([-1.35, -1.15, -2.4]), steps=300)
     assert psis[0] >= 1.0 and psis[-1] < 1.0
     assert np.max(np.abs(vs[:20])) > 0.1
+
+
+def test_transition_faces_the_way_the_normal_law_drives():
+    """In the transition blend, omega^o turns to the one of +-tau along which v^o drives
+    the way v^n does (forward along -tau when v^n >= 0): the nearer one backed the
+    follower while v^n drove it forward, and the blend stalled it."""
+    from vision_transport.control.geometry import inverse_transform_points
+
+    # F1 off its slot, heading away from the formation, in the (2a) band.
+    pose = np.array([-1.51, -0.46, -1.79])
+    nb = inverse_transform_points(pose, _NEIGHBOURS_G)
+    obs = FollowerObservation(0.3, 0.0, 0.0, 0.5, 0.0, nb, np.zeros((0, 2)))
+    on = follower_step(obs, params(gamma_scale=0.25, transition_follows_normal=True))
+    off = follower_step(obs, params(gamma_scale=0.25, transition_follows_normal=False))
+    assert on.process == off.process == "transition" and on.v_n > 0
+    assert on.facing == -1
+    assert off.facing == 1 and off.v_o < 0  # the nearer target: backing up

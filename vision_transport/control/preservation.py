@@ -80,6 +80,9 @@ class FollowerParams:
         guard_halvings: how many times the guard halves v^o before it stops the robot.
         heading_hysteresis_rad: how far past pi/2 the "nearest" heading keeps the last
             step's target (:func:`heading_error`), rad; 0: no memory.
+        transition_follows_normal: in the transition process (and ``"nearest"``), omega^o
+            turns to the one of +-tau along which v^o drives the way v^n does (forward
+            along -tau when v^n >= 0), so that the blend does not cancel itself.
     """
 
     v_bar: float
@@ -97,6 +100,7 @@ class FollowerParams:
     guard_dt: float = 0.0
     guard_halvings: int = 4
     heading_hysteresis_rad: float = 0.0
+    transition_follows_normal: bool = False
 
 
 def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: float,
@@ -109,7 +113,8 @@ def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: f
                          margins: bool = True, heading_mode: str = "nearest",
                          method: str = "fast", guard_dt: float = 0.0,
                          guard_halvings: int = 4,
-                         heading_hysteresis_rad: float = 0.0) -> FollowerParams:
+                         heading_hysteresis_rad: float = 0.0,
+                         transition_follows_normal: bool = False) -> FollowerParams:
     """FollowerParams for follower ``index`` (1-based) from plain floats.
 
     ``followers_sq`` is (n_f, 2): every follower's (s_m, q_m). The neighbour order of
@@ -135,7 +140,7 @@ def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: f
         raise ValueError("guard_dt and guard_halvings must be >= 0")
     return FollowerParams(v_bar, omega_bar, c1, c2, c3, k_v, k_omega, beta_t, cs, margins,
                           heading_mode, method, guard_dt, guard_halvings,
-                          heading_hysteresis_rad)
+                          heading_hysteresis_rad, transition_follows_normal)
 
 
 @dataclass(frozen=True)
@@ -368,9 +373,13 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
     # evaluate_constraints then psi_tau, with gradient rows for the active terms only
     margin, psi, tau, beta, rho_o, rho_l = follower_terms(
         p.constraints, obs.neighbours_body, obs.obstacles_body, p.method)
+    facing, hysteresis = obs.facing, p.heading_hysteresis_rad
+    if p.transition_follows_normal and p.heading_mode == "nearest" and 0.0 < beta <= p.beta_t:
+        # In the blend, v^o backing along -tau while v^n drives forward cancel each other
+        # and the follower stalls as the leader pulls away: face the way v^n drives.
+        facing, hysteresis = (-1 if v_n >= 0.0 else 1), math.pi
     v_o, w_o, facing = preservation_control(tau, p.k_v, p.k_omega, p.v_bar, p.omega_bar,
-                                            p.heading_mode, obs.facing,
-                                            p.heading_hysteresis_rad)
+                                            p.heading_mode, facing, hysteresis)
     if p.guard_dt > 0.0 and beta > 0.0:  # wherever v^o enters the command
         v_o = descent_guard(guard_merit(p.constraints, margin), v_o, w_o,
                             obs.neighbours_body, obs.obstacles_body, p)

@@ -67,7 +67,8 @@ def follower_params(sc: Scenario, number: int,
         gamma_link=pv.gamma_link_m, expressions=expressions,
         python=tuple(python_constraints), margins=margins, heading_mode=pv.heading_mode,
         guard_dt=sc.scenario.dt_s if pv.descent_guard else 0.0,
-        heading_hysteresis_rad=pv.heading_hysteresis_rad)
+        heading_hysteresis_rad=pv.heading_hysteresis_rad,
+        transition_follows_normal=pv.transition_follows_normal)
 
 
 def scenario_warnings(sc: Scenario) -> list[str]:
