@@ -94,3 +94,16 @@ def test_goal_missed_with_a_sound_formation(run, tmp_path):
     assert out["failure_class"] == "leader_stuck_or_timeout"
     assert out["failure_detail"].startswith("timed out")  # 0.5 m/s to the end
     assert out["estimate_error_max_m"] == pytest.approx(0.0)
+
+
+def test_smoothness_figures_take_the_worst_robot():
+    from vision_transport.eval.outcome import smoothness_figures
+
+    s = {"smoothness": {"leader": {"omega_sign_changes_per_s": 0.2, "v_sign_changes_per_s": 0.0,
+                                   "period2": False},
+                        "1": {"omega_sign_changes_per_s": 1.5, "v_sign_changes_per_s": 0.4,
+                              "period2": True}}}
+    f = smoothness_figures(s)
+    assert f == {"max_omega_sign_changes_per_s": 1.5, "max_v_sign_changes_per_s": 0.4,
+                 "period2": True}
+    assert smoothness_figures({})["period2"] is False

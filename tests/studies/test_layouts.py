@@ -111,3 +111,20 @@ def test_bad_input_exits_2_in_one_line_and_writes_nothing(tmp_path, capsys, argv
     assert code == 2
     assert fragment in err and len(err.strip().splitlines()) == 1
     assert list(tmp_path.iterdir()) == []
+
+
+def test_mode_aggregate_reports_the_successes_smoothness():
+    from vision_transport.studies.layouts import aggregate_mode
+
+    def row(success, w, v, p2):
+        return {"success": success, "failure_class": "" if success else "collision",
+                "worst_follower_tag_loss_rate": 0.0, "long_tag_loss": False,
+                "entered_band": False, "max_omega_sign_changes_per_s": w,
+                "max_v_sign_changes_per_s": v, "period2": p2}
+
+    a = aggregate_mode([row(True, 0.3, 0.1, False), row(True, 0.8, 0.05, True),
+                        row(False, 9.0, 9.0, True)])
+    assert a["successes"] == 2
+    assert a["success_max_omega_sign_changes_per_s"] == 0.8  # the failure is not counted
+    assert a["success_max_v_sign_changes_per_s"] == 0.1
+    assert a["success_period2_runs"] == 1

@@ -190,6 +190,20 @@ def tag_loss_figures(summary: dict[str, Any]) -> dict[str, Any]:
             "long_tag_loss": bool(math.isfinite(long) and long > LONG_TAG_LOSS_S)}
 
 
+def smoothness_figures(summary: dict[str, Any]) -> dict[str, Any]:
+    """The worst robot's command smoothness (summary.json ``smoothness``): its sign changes
+    per second of omega and of v, and whether any robot oscillated with period 2 (NaN and
+    False for a summary without the block)."""
+    robots = list(summary.get("smoothness", {}).values())
+    w = [_f(r.get("omega_sign_changes_per_s")) for r in robots]
+    v = [_f(r.get("v_sign_changes_per_s")) for r in robots]
+    return {"max_omega_sign_changes_per_s": max((x for x in w if math.isfinite(x)),
+                                                default=math.nan),
+            "max_v_sign_changes_per_s": max((x for x in v if math.isfinite(x)),
+                                            default=math.nan),
+            "period2": any(bool(r.get("period2")) for r in robots)}
+
+
 def band_figures(summary: dict[str, Any], sc: Scenario) -> dict[str, Any]:
     """The followers' smallest true obstacle and link distances, m, and whether either
     went inside its Q band (module docstring)."""
@@ -217,7 +231,8 @@ def classify_run(summary: dict[str, Any], run_dir: Path | str, sc: Scenario) -> 
         success), ``failure_detail`` (text), ``also`` (the other symptoms, text),
         ``collisions``, ``violations`` (total steps), ``violated`` (constraint -> steps,
         the broken ones), ``formation_onset_s``, the :func:`estimate_divergence`,
-        :func:`tag_loss_figures` and :func:`band_figures` keys, ``goal_remaining_m``,
+        :func:`tag_loss_figures`, :func:`band_figures` and :func:`smoothness_figures`
+        keys, ``goal_remaining_m``,
         ``leader_progress_m`` (how much nearer the goal over the last STALL_WINDOW_S).
     """
     log = read_log(Path(run_dir) / LOG_NAME, n_followers=len(sc.followers))
@@ -270,6 +285,7 @@ def classify_run(summary: dict[str, Any], run_dir: Path | str, sc: Scenario) -> 
         "collisions": collisions, "violations": int(sum(counts.values())),
         "violated": violated, "formation_onset_s": onset, **est,
         **tag_loss_figures(summary), **band_figures(summary, sc),
+        **smoothness_figures(summary),
         "goal_remaining_m": remaining, "leader_progress_m": progress,
     }
 

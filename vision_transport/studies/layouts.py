@@ -25,7 +25,10 @@ Per sensing mode: ``success_rate`` (``_lo``, ``_hi``: Wilson), ``failures`` (cla
 count), ``median_worst_follower_tag_loss_rate`` and ``worst_follower_tag_loss_rate`` (the
 median and the largest over runs of each run's worst follower), ``long_tag_losses`` (runs
 with a loss longer than 5 s), ``entered_band_rate`` (runs in which a follower came inside
-d_o + gamma_obstacle of an obstacle or d_l + gamma_link with a link).
+d_o + gamma_obstacle of an obstacle or d_l + gamma_link with a link), and over the
+successful runs the largest worst-robot sign changes per second of omega and v
+(``success_max_omega_sign_changes_per_s``, ``success_max_v_sign_changes_per_s``) and the
+runs with a period-2 oscillation (``success_period2_runs``).
 """
 
 from __future__ import annotations
@@ -117,7 +120,22 @@ def aggregate_mode(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "worst_follower_tag_loss_rate": max(worst) if worst else math.nan,
         "long_tag_losses": sum(bool(r["long_tag_loss"]) for r in rows),
         "entered_band_rate": (sum(bool(r["entered_band"]) for r in rows) / n) if n else math.nan,
+        **_success_smoothness([r for r in rows if r["success"]]),
     }
+
+
+def _success_smoothness(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Over the successful runs: the largest worst-robot sign changes per second of omega
+    and of v, and how many had a period-2 oscillation (the issue's smoothness target:
+    at most one a second, none)."""
+    def worst(key: str) -> float:
+        vals = [r.get(key) for r in rows]
+        vals = [x for x in vals if x is not None and math.isfinite(x)]
+        return max(vals) if vals else math.nan
+
+    return {"success_max_omega_sign_changes_per_s": worst("max_omega_sign_changes_per_s"),
+            "success_max_v_sign_changes_per_s": worst("max_v_sign_changes_per_s"),
+            "success_period2_runs": sum(bool(r.get("period2")) for r in rows)}
 
 
 def run_layouts(spec: str, out_dir: Path, count: int, seeds: int | Sequence[int] = 1,
@@ -206,6 +224,9 @@ def _run_row(mode: str, lay: int, seed: int, res: RunResult, layout: dict[str, A
         "min_link_distance_m": o["min_link_distance_m"], "entered_band": o["entered_band"],
         "estimate_error_max_m": o["estimate_error_max_m"],
         "estimate_off_longest_s": o["estimate_off_longest_s"],
+        "max_omega_sign_changes_per_s": o.get("max_omega_sign_changes_per_s", math.nan),
+        "max_v_sign_changes_per_s": o.get("max_v_sign_changes_per_s", math.nan),
+        "period2": bool(o.get("period2", False)),
         "goal_distance_m": layout["goal_distance_m"],
         "goal_bearing_rad": layout["goal_bearing_rad"], "obstacles": layout["obstacles"],
         "passage_m": layout["passage_m"], "needs_band": layout["needs_band"],
@@ -265,7 +286,8 @@ def format_layouts(result: LayoutsResult) -> list[str]:
            f"{needs} need the (2b)/(2d) Q bands (passage < {w['band_m']:.2f} m)"]
     head = (f"{'sensing':>8} {'runs':>5} {'success [95% CI]':>20} "
             + " ".join(f"{CLASS_LABELS[c]:>13}" for c in FAILURE_CLASSES)
-            + f" {'tag loss med/worst':>19} {'>5 s':>5} {'in band':>8}")
+            + f" {'tag loss med/worst':>19} {'>5 s':>5} {'in band':>8}"
+            + f" {'succ. sc/s w/v':>15} {'p2':>3}")
     out.append(head)
 
     def pct(v: float) -> str:
@@ -279,7 +301,10 @@ def format_layouts(result: LayoutsResult) -> list[str]:
         out.append(f"{mode:>8} {a['runs']:5d} {rate:>20} "
                    + " ".join(f"{a['failures'][c]:13d}" for c in FAILURE_CLASSES)
                    + f" {loss:>19} {a['long_tag_losses']:5d} "
-                   f"{pct(a['entered_band_rate']):>7}%")
+                   f"{pct(a['entered_band_rate']):>7}%"
+                   f" {a['success_max_omega_sign_changes_per_s']:7.2f}/"
+                   f"{a['success_max_v_sign_changes_per_s']:<7.2f} "
+                   f"{a['success_period2_runs']:3d}")
     for r in result.runs:
         if not r["success"]:
             loss = r["worst_follower_tag_loss_rate"]
