@@ -175,3 +175,15 @@ def test_turn_direction_keeps_its_sign_near_dead_ahead():
     assert leader_step(ahead_left, ORIGIN, GOAL, P, prev_turn=1).turn == 1
     abeam_left = np.array([[1.5, 2.0]])  # beyond the hysteresis: the printed direction
     assert leader_step(abeam_left, ORIGIN, GOAL, P, prev_turn=1).turn == -1
+
+
+def test_a_goal_nearer_than_any_obstacle_is_headed_for():
+    """An obstacle 3 m ahead-left within d_t, approaching; the goal 1.5 m ahead-left,
+    short of it: the printed law turns away (right), the layered one (the straight way to
+    the goal lies in the obstacle-free disc) turns toward the goal (left)."""
+    pts = np.array([[2.0, 2.2]])
+    goal = np.array([1.0, 1.1])
+    layered = leader_step(pts, ORIGIN, goal, P)
+    printed = leader_step(pts, ORIGIN, goal, P_SGN)
+    assert printed.branch == BRANCH_TURN_RIGHT and printed.omega_radps < 0
+    assert layered.branch == BRANCH_FREE and layered.omega_radps > 0

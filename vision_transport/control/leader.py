@@ -37,6 +37,10 @@ Settled where the paper leaves it open (DESIGN.md):
   (2a) violations came from the leader's first turn toward a goal behind it). The
   avoidance turns keep omega~: they are what Section III-A's d_o condition is made of.
   Within 2 radii of the goal the bound is off (the leader slows there).
+* Goal nearer than any obstacle (``"layer"`` only): when dist(p_g) < rho_lo the disc of
+  radius rho_lo about the leader is free and holds the goal, so the leader heads for it
+  (branch 1). Without it the boundary-following orbit of an obstacle within d_t of the
+  goal passed the goal 0.5-1 m off, round and round (3 of 10 generated paper-sim layouts).
 """
 
 from __future__ import annotations
@@ -257,7 +261,9 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
         # from ever turning onto it (it circled goals it had passed within 0.5 m).
         w_goal_max = min(w_goal_max, v / params.goal_turn_radius_m)
     w_goal = w_goal_max * max(-1.0, min(1.0, alpha_g / params.goal_layer_rad))
-    if rho > params.d_t:
+    if rho > params.d_t or dist_g < rho:
+        # dist_g < rho_lo: the disc of radius rho_lo about the leader holds no obstacle
+        # point and holds the goal, so the straight way to it is free.
         return LeaderCommand(v, w_goal, BRANCH_FREE, rho, alpha_lo, alpha_g, flag, dist_g)
     # With v = 0 (rho_lo < d_o) eq. (6) predicts no motion, F = 0: avoidance in full.
     lam = _sat01((rho_hat - rho) / (a * params.flag_layer)) if a > 0.0 else 0.0
