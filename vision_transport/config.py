@@ -84,9 +84,9 @@ class LeaderConfig:
                                    "radius (omega_l <= v_l / radius; the avoidance turns "
                                    "do not), so that the formation can follow; 0: off",
                                    lo=0.0, hi=100.0)
-    turn_hysteresis_rad: float = _f(0.3, "rad", "keep the avoidance turn direction while the "
-                                    "nearest point is within this of dead ahead", lo=0.0,
-                                    hi=math.pi / 2)
+    turn_hysteresis_rad: float = _f(0.0, "rad", "with 'layer': keep the avoidance turn "
+                                    "direction while the nearest point is within this of "
+                                    "dead ahead (0: off)", lo=0.0, hi=math.pi / 2)
 
 
 @dataclass(frozen=True)

@@ -170,11 +170,15 @@ def test_layered_omega_is_continuous_in_the_obstacle_bearing():
 
 
 def test_turn_direction_keeps_its_sign_near_dead_ahead():
+    import dataclasses
+
+    hyst = dataclasses.replace(P, turn_hysteresis_rad=0.3)
     ahead_left = np.array([[2.5, 0.05]])  # would turn right
-    assert leader_step(ahead_left, ORIGIN, GOAL, P).turn == -1
-    assert leader_step(ahead_left, ORIGIN, GOAL, P, prev_turn=1).turn == 1
+    assert leader_step(ahead_left, ORIGIN, GOAL, hyst).turn == -1
+    assert leader_step(ahead_left, ORIGIN, GOAL, hyst, prev_turn=1).turn == 1
+    assert leader_step(ahead_left, ORIGIN, GOAL, P, prev_turn=1).turn == -1  # default: off
     abeam_left = np.array([[1.5, 2.0]])  # beyond the hysteresis: the printed direction
-    assert leader_step(abeam_left, ORIGIN, GOAL, P, prev_turn=1).turn == -1
+    assert leader_step(abeam_left, ORIGIN, GOAL, hyst, prev_turn=1).turn == -1
 
 
 def test_a_goal_nearer_than_any_obstacle_is_headed_for():

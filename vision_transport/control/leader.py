@@ -28,8 +28,11 @@ Settled where the paper leaves it open (DESIGN.md):
   turn. (rho^ - rho_lo)/(Delta T v) is about -cos(alpha_lo), so approaching an obstacle
   (F <= 0) still gives the printed avoidance turn in full; the blend acts only while the
   leader recedes within ``flag_layer`` of tangent, and in the band d_t - layer < rho_lo <=
-  d_t. The direction of the avoidance turn keeps its last sign while the nearest point
-  is within ``turn_hysteresis_rad`` of dead ahead, where noise would flip it.
+  d_t. Optionally (``turn_hysteresis_rad`` > 0, default 0) the direction of the
+  avoidance turn keeps its last sign while the nearest point is within that angle of dead
+  ahead; 0.3 rad sent paper-experiment's leader round the far side of its box (goal at
+  86.9 s instead of 57.9 s), and without it the layered law changes the sign of omega_l
+  0.05 times a second in paper-sim.
 * Goal turn radius (``"layer"`` only): omega_goal is also bounded by v_l /
   ``goal_turn_radius_m``. At omega~ = 0.4 rad/s and v~ = 0.5 m/s the leader turns on a
   1.25 m radius, tighter than the formation is wide: a follower on the outside of such a
@@ -100,7 +103,7 @@ class LeaderParams:
     flag_layer: float = 0.25
     distance_layer_m: float = 0.5
     goal_layer_rad: float = 0.15
-    turn_hysteresis_rad: float = 0.3
+    turn_hysteresis_rad: float = 0.0
     goal_turn_radius_m: float = 0.0
 
 
@@ -241,7 +244,8 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
     turn = 0
     if rho <= params.d_t:
         turn = 1 if alpha_lo < 0.0 else -1  # branch 3 turns left, branch 4 right
-        if prev_turn and turn != prev_turn and abs(alpha_lo) < params.turn_hysteresis_rad:
+        if (params.switching != "sgn" and prev_turn and turn != prev_turn
+                and abs(alpha_lo) < params.turn_hysteresis_rad):
             turn = prev_turn
     w_avoid = turn * params.omega_tilde
     if params.switching == "sgn":
