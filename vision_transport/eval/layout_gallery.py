@@ -15,7 +15,7 @@ from typing import Any
 
 from vision_transport.config import Scenario
 from vision_transport.eval.logs import read_log
-from vision_transport.eval.plots import _DPI, _colour, _label, _new_figure, _note
+from vision_transport.eval.plots import _DPI, _colour, _label, _new_figure, _note, draw_obstacles
 from vision_transport.eval.rundir import atomic_write_bytes
 from vision_transport.eval.schema import LOG_NAME
 
@@ -30,22 +30,6 @@ class Panel:
     run_dir: Path
     scenario: Scenario
     title: str
-
-
-def draw_obstacles(ax: Any, scenario: Scenario) -> None:
-    """Cylinders as circles, boxes as rotated rectangles (as in ``trajectories.png``)."""
-    from matplotlib.patches import Circle, Rectangle
-    from matplotlib.transforms import Affine2D
-
-    for ob in scenario.obstacles:
-        if ob.shape == "cylinder":
-            patch = Circle((ob.x_m, ob.y_m), ob.radius_m, facecolor="0.75", edgecolor="0.3")
-        else:
-            patch = Rectangle((ob.x_m - ob.size_x_m / 2, ob.y_m - ob.size_y_m / 2),
-                              ob.size_x_m, ob.size_y_m, facecolor="0.75", edgecolor="0.3")
-            patch.set_transform(Affine2D().rotate_around(ob.x_m, ob.y_m, ob.yaw_rad)
-                                + ax.transData)
-        ax.add_patch(patch)
 
 
 def _panel(ax: Any, panel: Panel) -> None:
@@ -101,4 +85,4 @@ def gallery_png(path: Path, panels: Sequence[Panel], title: str) -> Path:
     return atomic_write_bytes(path, buf.getvalue())
 
 
-__all__ = ["MAX_PANELS", "Panel", "draw_obstacles", "gallery_png"]
+__all__ = ["MAX_PANELS", "Panel", "gallery_png"]

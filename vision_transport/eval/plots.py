@@ -115,13 +115,12 @@ def _shade_processes(ax: Any, t: np.ndarray, process: np.ndarray) -> None:
 # Individual figures
 
 
-def _plot_trajectories(path: Path, log: Any, scenario: Scenario, edges: list,
-                       sensing: str) -> Path:
+def draw_obstacles(ax: Any, scenario: Scenario) -> None:
+    """The scenario's obstacles on ``ax`` in G: cylinders as circles, boxes as rotated
+    rectangles (``trajectories.png`` and the layout gallery)."""
     from matplotlib.patches import Circle, Rectangle
     from matplotlib.transforms import Affine2D
 
-    fig, axes = _new_figure(1, 1, 6.5, width=7.5, sharex=False)
-    ax = axes[0, 0]
     for ob in scenario.obstacles:
         if ob.shape == "cylinder":
             patch = Circle((ob.x_m, ob.y_m), ob.radius_m, facecolor="0.75", edgecolor="0.3")
@@ -131,6 +130,15 @@ def _plot_trajectories(path: Path, log: Any, scenario: Scenario, edges: list,
             patch.set_transform(Affine2D().rotate_around(ob.x_m, ob.y_m, ob.yaw_rad)
                                 + ax.transData)
         ax.add_patch(patch)
+
+
+def _plot_trajectories(path: Path, log: Any, scenario: Scenario, edges: list,
+                       sensing: str) -> Path:
+    from matplotlib.patches import Circle
+
+    fig, axes = _new_figure(1, 1, 6.5, width=7.5, sharex=False)
+    ax = axes[0, 0]
+    draw_obstacles(ax, scenario)
     xy = log.xy
     T, R = xy.shape[0], xy.shape[1]
     # A few snapshots of the formation polygon show how it deforms around obstacles.
@@ -421,4 +429,4 @@ def make_plots(run_dir: Path, scenario: Scenario) -> list[Path]:
     ]
 
 
-__all__ = ["make_plots"]
+__all__ = ["draw_obstacles", "make_plots"]
