@@ -58,7 +58,8 @@ CSV_COLUMNS = (
     "goal_reached", "time_to_goal_s", "collisions", "violations",
     "worst_follower_tag_loss_rate", "longest_tag_loss_s", "long_tag_loss",
     "min_follower_obstacle_distance_m", "min_link_distance_m", "entered_band",
-    "estimate_error_max_m", "estimate_off_longest_s", "goal_distance_m", "goal_bearing_rad",
+    "estimate_error_max_m", "estimate_off_longest_s", "max_omega_sign_changes_per_s",
+    "max_v_sign_changes_per_s", "period2", "goal_distance_m", "goal_bearing_rad",
     "obstacles", "passage_m", "needs_band", "wall_time_s", "run_dir")
 
 
