@@ -20,6 +20,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from vision_transport.control.leader import SWITCHING_MODES
+from vision_transport.control.preservation import HEADING_MODES
 from vision_transport.errors import ConfigError
 
 
@@ -72,7 +74,7 @@ class LeaderConfig:
     body_radius_m: float = _f(0.2, "m", "leader body radius", lo=0.05, hi=1.0)
     switching: str = _f("layer", "", "'layer': Algorithm 1's switches with boundary layers "
                         "(continuous omega_l, see README); 'sgn': as printed",
-                        choices=("layer", "sgn"))
+                        choices=SWITCHING_MODES)
     flag_layer: float = _f(0.25, "", "layer width of the flag: avoidance fades out as "
                            "(rho^ - rho)/(Delta T v) goes from 0 to this", lo=0.0, hi=1.0,
                            lo_open=True)
@@ -153,7 +155,7 @@ class PreservationConfig:
     gamma_scale_m: float = _f(0.2, "m", "width of the formation-scale Q (2a); the paper lists "
                               "none", lo=0.0, lo_open=True)
     heading_mode: str = _f("nearest", "", "omega_o turns to the nearer of +-tau ('nearest') or "
-                           "to +tau as printed ('paper')", choices=("nearest", "paper"))
+                           "to +tau as printed ('paper')", choices=HEADING_MODES)
     gamma_obstacle_m: float = _f(0.8, "m", "width delta_o of the obstacle distance Q", lo=0.0,
                                  lo_open=True)
     gamma_link_m: float = _f(0.8, "m", "width delta_l of the link distance Q", lo=0.0,

@@ -191,3 +191,8 @@ def test_a_goal_nearer_than_any_obstacle_is_headed_for():
     printed = leader_step(pts, ORIGIN, goal, P_SGN)
     assert printed.branch == BRANCH_TURN_RIGHT and printed.omega_radps < 0
     assert layered.branch == BRANCH_FREE and layered.omega_radps > 0
+
+
+def test_unknown_switching_is_refused():
+    with pytest.raises(ValueError, match="switching"):
+        LeaderParams(switching="bang-bang")

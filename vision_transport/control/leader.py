@@ -67,6 +67,10 @@ BRANCH_TURN_LEFT = 3
 BRANCH_TURN_RIGHT = 4
 
 
+#: ``LeaderParams.switching`` values (the config's ``leader.switching`` choices).
+SWITCHING_MODES = ("layer", "sgn")
+
+
 @dataclass(frozen=True)
 class LeaderParams:
     """Constants of Algorithm 1.
@@ -105,6 +109,10 @@ class LeaderParams:
     goal_layer_rad: float = 0.15
     turn_hysteresis_rad: float = 0.0
     goal_turn_radius_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.switching not in SWITCHING_MODES:
+            raise ValueError(f"unknown switching {self.switching!r}; valid: {SWITCHING_MODES}")
 
 
 @dataclass(frozen=True)
@@ -182,9 +190,6 @@ def check_leader_params(v_tilde: float, omega_tilde: float, d_o: float, d_t: flo
         msgs.append(f"omega~ = {omega_tilde:.4g} rad/s must be <= omega_bar = "
                     f"{omega_bar:.4g} rad/s")
     return msgs
-
-
-SWITCHING_MODES = ("layer", "sgn")
 
 
 def _sat01(x: float) -> float:

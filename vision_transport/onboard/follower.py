@@ -118,8 +118,9 @@ class FollowerAgent:
             noise=EstimatorNoise(walk_xy=sc.estimator.walk_xy,
                                  walk_theta=sc.estimator.walk_theta))
         self._trust = sc.estimator
-        # The search zig-zag's next turning point (0: not searching) and its step: most of
-        # the field of view, so consecutive sweeps overlap.
+        # The search zig-zag's next turning point (reset to the first, 0, whenever the
+        # camera is not searching) and its step: most of the field of view, so
+        # consecutive sweeps overlap.
         self._search_k = 0
         self._search_step = 0.8 * math.radians(sc.camera.hfov_deg) / 2.0
         self.pan_rad = float(initial_pan_rad)
