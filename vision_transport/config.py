@@ -600,7 +600,20 @@ def validate(sc: Scenario, source: str) -> Scenario:
     for n, c in enumerate(sc.constraints):
         if not c.lower < c.upper:
             raise ConfigError(source, f"constraints[{n}].upper", "must be greater than lower")
+        _check_expression(c, source, f"constraints[{n}].expr")
     return sc
+
+
+def _check_expression(c: ConstraintConfig, source: str, key: str) -> None:
+    """Compile a scalable constraint's expression now, so that a bad one (syntax, an
+    unknown name or call, attribute access, too long, no finite bound) is bad input found
+    by the loader, not an error once the run has started."""
+    from vision_transport.control.expressions import ExpressionError, expression_constraint
+
+    try:
+        expression_constraint(c.expr, c.lower, c.upper, c.gamma, c.name)
+    except ExpressionError as exc:
+        raise ConfigError(source, key, str(exc)) from None
 
 
 def _validate_faults(sc: Scenario, source: str) -> None:

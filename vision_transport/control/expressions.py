@@ -55,6 +55,13 @@ def _check(node: ast.AST, text: str) -> None:
     if isinstance(node, ast.Constant):
         if isinstance(node.value, bool) or not isinstance(node.value, int | float):
             raise ExpressionError(f"{text!r}: only numbers are allowed, not {node.value!r}")
+        try:
+            finite = math.isfinite(float(node.value))
+        except OverflowError:
+            finite = False
+        if not finite:
+            raise ExpressionError(f"{text!r}: number out of range (numbers must be finite "
+                                  "floats, |x| < 1.8e308)")
         return
     if isinstance(node, ast.Name):
         if node.id not in _VARIABLES:
@@ -69,6 +76,8 @@ def _check(node: ast.AST, text: str) -> None:
         _check(node.right, text)
         if isinstance(node.op, ast.Pow) and _names(node.right):
             raise ExpressionError(f"{text!r}: the exponent of ** must be a constant")
+        if isinstance(node.op, ast.Pow) and not math.isfinite(_const_value(node.right, text)):
+            raise ExpressionError(f"{text!r}: the exponent of ** is not a finite number")
         return
     if isinstance(node, ast.UnaryOp):
         if not isinstance(node.op, ast.USub | ast.UAdd):
@@ -222,7 +231,10 @@ def _const_value(node: ast.AST, text: str) -> float:
     if _names(node):
         raise ExpressionError(f"{text!r}: the bound of a comparison must be a constant")
     with np.errstate(all="ignore"):
-        return float(_point(node)((0.0, 0.0, 0.0, 0.0, 0.0)))
+        value = float(_point(node)((0.0, 0.0, 0.0, 0.0, 0.0)))
+    if math.isnan(value):
+        raise ExpressionError(f"{text!r}: a constant part evaluates to NaN")
+    return value
 
 
 def parse_expression(text: str) -> Expression:
