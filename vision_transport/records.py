@@ -38,6 +38,9 @@ class Frame:
         window_px: the rendered window (x0, y0, w, h) in full-frame pixels (``rgb`` is
             ``full[y0:y0 + h, x0:x0 + w]``), or None for the full frame.
         noise_ms: wall time spent adding pixel noise, ms (0 without noise).
+        dropped: the frame never arrived (camera drop fault): ``rgb`` is empty, (0, 0, 3).
+        frozen: the camera repeated its previous frame (camera freeze fault): ``rgb`` and
+            ``window_px`` are that frame's, ``t_s`` and ``index`` this exposure's.
     """
 
     t_s: float
@@ -48,6 +51,8 @@ class Frame:
     render_ms: float
     window_px: tuple[int, int, int, int] | None = None
     noise_ms: float = 0.0
+    dropped: bool = False
+    frozen: bool = False
 
 
 @dataclass(frozen=True)
@@ -254,6 +259,28 @@ class CollisionEvent:
 
 
 @dataclass(frozen=True)
+class FaultEvent:
+    """Something a fault did at one step (``[faults]``; :mod:`vision_transport.sim.faults`).
+
+    Attributes:
+        t_s: time of the step, s.
+        fault: ``lidar_dropout``, ``lidar_spurious``, ``lidar_outage``, ``camera_drop``,
+            ``camera_freeze``, ``occlusion``, ``message_loss``, ``motor_stop`` or
+            ``odometry_drift``.
+        target: the robot it acted on (``"leader"``, ``"f1"``, ...), or for a message the
+            link ``"<sender>-><receiver>"``.
+        event: ``"start"`` / ``"end"`` of an interval fault, ``"event"`` otherwise.
+        count: beams of a scan, frames or messages affected (1 for a start or an end).
+    """
+
+    t_s: float
+    fault: str
+    target: str
+    event: str
+    count: int = 1
+
+
+@dataclass(frozen=True)
 class StepRecord:
     """One closed-loop step of the simulation.
 
@@ -267,6 +294,7 @@ class StepRecord:
         stopped: the robots halted by a collision (``world.collision = "stop"``), this
             step's onsets included: their commands (``leader``, ``followers``) are what
             their software asked for, but they are not applied from this step on.
+        faults: what ``[faults]`` did at this step (empty with no faults).
     """
 
     index: int
@@ -279,3 +307,4 @@ class StepRecord:
     done: bool
     collisions: tuple[CollisionEvent, ...] = ()
     stopped: tuple[str, ...] = ()
+    faults: tuple[FaultEvent, ...] = ()

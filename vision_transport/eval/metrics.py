@@ -81,6 +81,7 @@ from vision_transport.control.constraint_set import KINDS
 from vision_transport.control.expressions import parse_expression
 from vision_transport.control.geometry import wrap_angle
 from vision_transport.control.preservation import PROCESSES
+from vision_transport.eval.fault_log import fault_summary
 from vision_transport.eval.geometry import (
     TruthGeometry,
     curvilinear_positions,
@@ -532,6 +533,8 @@ def summarize(run_dir: Path, scenario: Scenario, extra: Mapping[str, Any] | None
                         and collisions["count"] == 0),
         "collisions": collisions,
         "smoothness": run_command_smoothness(run.log),
+        "faults": fault_summary(run.run_dir, scenario.faults.active,
+                                float(run.log.t_s[-1]) if run.steps else 0.0),
     }
 
 

@@ -57,6 +57,8 @@ from vision_transport.eval.schema import (
     CAMERA_YAML_NAME,
     COLLISION_COLUMNS,
     COLLISIONS_NAME,
+    FAULT_COLUMNS,
+    FAULTS_NAME,
     FLOAT_DIGITS,
     INT,
     LOG_COLUMNS,
@@ -311,6 +313,17 @@ class RunWriter:
             raise ValueError("collision row: t_s, robot and other are required")
         self._stream(COLLISIONS_NAME).write(
             _format_row(COLLISION_COLUMNS, values, "collision row"))
+
+    def fault_row(self, **values: Any) -> None:
+        """Append one ``faults.csv`` row: ``t_s``, ``fault``, ``target``, ``event``,
+        ``count`` (:data:`~vision_transport.eval.schema.FAULT_COLUMNS`).
+
+        Raises:
+            ValueError: an unknown column, or a missing ``t_s``/``fault``/``target``.
+        """
+        if values.get("t_s") is None or not values.get("fault") or not values.get("target"):
+            raise ValueError("fault row: t_s, fault and target are required")
+        self._stream(FAULTS_NAME).write(_format_row(FAULT_COLUMNS, values, "fault row"))
 
     # -- other files ----------------------------------------------------------------------
 

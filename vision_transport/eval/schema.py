@@ -33,6 +33,7 @@ LOG_NAME = "log.csv"
 CAMERA_NAME = "camera.csv"
 TIMING_NAME = "timing.csv"
 COLLISIONS_NAME = "collisions.csv"
+FAULTS_NAME = "faults.csv"
 SUMMARY_NAME = "summary.json"
 SCENARIO_NAME = "scenario.toml"
 CAMERA_YAML_NAME = "camera.yaml"
@@ -84,11 +85,18 @@ leader's; the names are the control package's."""
 CAMERA_COLUMNS: tuple[str, ...] = (
     "t_s", "follower", "frame", "detected", "tag_id", "est_x_m", "est_y_m", "est_theta_rad",
     "true_x_m", "true_y_m", "true_theta_rad", "pan_rad", "delta_rad", "omega_cam_radps",
-    "render_ms", "detect_ms", "window_px", "fallback",
+    "render_ms", "detect_ms", "window_px", "fallback", "loss_cause",
 )
 """Columns of ``camera.csv``, in order: DESIGN.md's, then the extension ``window_px``
 (pixels of the window rendered first, w x h; 0 for a full frame) and ``fallback`` (1 when
-that window missed and the same exposure was rendered and detected in full)."""
+that window missed and the same exposure was rendered and detected in full) and
+``loss_cause`` (why a frame without a detection lost the tag, from what the simulator
+knows: ``dropped`` for a frame the camera-drop fault lost; empty otherwise).
+
+Loss causes known so far: :data:`LOSS_CAUSES`."""
+
+LOSS_CAUSES: tuple[str, ...] = ("dropped",)
+"""Values of ``camera.csv``'s ``loss_cause``, besides empty."""
 
 CAMERA_TIMING_COLUMNS: tuple[str, ...] = ("render_ms", "detect_ms")
 """The wall-clock columns of ``camera.csv``; empty when the writer does not record timing."""
@@ -107,9 +115,18 @@ contact, :class:`~vision_transport.records.CollisionEvent`): ``robot`` ``leader`
 obstacles) or a robot name, ``distance_m`` the closest distance at the onset (negative:
 overlap)."""
 
+# ---------------------------------------------------------------------------------------
+# faults.csv
+
+FAULT_COLUMNS: tuple[str, ...] = ("t_s", "fault", "target", "event", "count")
+"""Columns of ``faults.csv`` (extension), one row per :class:`~vision_transport.records.
+FaultEvent`: ``fault`` its name, ``target`` the robot (or ``sender->receiver`` link of a
+lost message), ``event`` ``start``/``end`` of an interval fault or ``event``, ``count``
+beams, frames or messages affected. Header only when ``[faults]`` did nothing."""
+
 STREAMED_FILES: Mapping[str, tuple[str, ...]] = MappingProxyType({
     LOG_NAME: LOG_COLUMNS, CAMERA_NAME: CAMERA_COLUMNS, TIMING_NAME: TIMING_COLUMNS,
-    COLLISIONS_NAME: COLLISION_COLUMNS})
+    COLLISIONS_NAME: COLLISION_COLUMNS, FAULTS_NAME: FAULT_COLUMNS})
 """The CSV logs a run streams, file name -> columns, in the order they are opened."""
 
 # ---------------------------------------------------------------------------------------
@@ -136,7 +153,8 @@ MS_DIGITS = 3
 """Decimals of an :data:`MS` cell (wall-clock milliseconds)."""
 
 COLUMN_FORMATS: Mapping[str, str] = MappingProxyType({
-    "robot": TEXT, "process": TEXT, "other": TEXT,
+    "robot": TEXT, "process": TEXT, "other": TEXT, "loss_cause": TEXT, "fault": TEXT,
+    "target": TEXT, "event": TEXT, "count": INT,
     "follower": INT, "frame": INT, "tag_id": INT, "detected": INT, "window_px": INT,
     "fallback": INT, "searching": INT, "trusted": INT, "render_ms": MS, "detect_ms": MS,
     "pnp_ms": MS, "noise_ms": MS,
@@ -168,7 +186,7 @@ def follower_number(text: str) -> int:
 
 
 __all__ = [
-    "COLLISIONS_NAME", "COLLISION_COLUMNS",
+    "COLLISIONS_NAME", "COLLISION_COLUMNS", "FAULTS_NAME", "FAULT_COLUMNS", "LOSS_CAUSES",
     "CAMERA_COLUMNS", "CAMERA_NAME", "CAMERA_TIMING_COLUMNS", "CAMERA_YAML_NAME",
     "COLUMN_FORMATS", "CONSTRAINT_VELOCITY_COLUMNS", "DESIGN_LOG_COLUMNS",
     "EXTRA_LOG_COLUMNS", "FLOAT", "FLOAT_DIGITS", "INT", "LEADER_ROBOT", "LOG_COLUMNS",

@@ -40,6 +40,8 @@ class RowSink(Protocol):
 
     def collision_row(self, **values: Any) -> None: ...
 
+    def fault_row(self, **values: Any) -> None: ...
+
 
 class TrueTracking:
     """Algorithm 2's tracking errors on ground truth, step by step.
@@ -100,7 +102,8 @@ class StepLogger:
             self._sink.log_row(**follower_row(t, poses[k + 1], fs, refs[k]))
             if fs.frame is not None:
                 self._sink.camera_row(**camera_row(t, fs, record.truth.relative[k]))
-                if self._frames_every and fs.frame.index % self._frames_every == 0:
+                if (self._frames_every and fs.frame.index % self._frames_every == 0
+                        and not fs.frame.dropped):
                     shown = fs.display_frame or fs.frame
                     self._sink.save_frame(fs.number, shown.index, shown.rgb)
             elif ideal is not None and ideal[k] is not None:
@@ -110,6 +113,9 @@ class StepLogger:
         for ev in record.collisions:
             self._sink.collision_row(t_s=ev.t_s, robot=ev.robot, other=ev.other,
                                      distance_m=ev.distance_m)
+        for fe in record.faults:
+            self._sink.fault_row(t_s=fe.t_s, fault=fe.fault, target=fe.target,
+                                 event=fe.event, count=fe.count)
 
     def timing(self) -> dict[str, list[float]]:
         """The controller wall times, microseconds, as :func:`summarize` takes them."""
@@ -146,7 +152,8 @@ def camera_row(t: float, fs: FollowerStep, true_rel: Any) -> dict[str, Any]:
         pan_rad=frame.pan_rad, delta_rad=fs.delta_rad, omega_cam_radps=fs.pan_rate_radps,
         render_ms=fs.render_ms, detect_ms=fs.detect_ms,
         window_px=fs.window_px[2] * fs.window_px[3] if fs.window_px else 0,
-        fallback=fs.fallback, pnp_ms=meas.pnp_ms if meas else None, noise_ms=fs.noise_ms)
+        fallback=fs.fallback, pnp_ms=meas.pnp_ms if meas else None, noise_ms=fs.noise_ms,
+        loss_cause="dropped" if frame.dropped else None)
 
 
 def ideal_camera_row(t: float, fs: FollowerStep, true_rel: Any, index: int

@@ -193,12 +193,18 @@ class FollowerAgent:
     # -- messages --------------------------------------------------------------------------
 
     def receive(self, messages: list) -> None:
-        """Take the leader's broadcast and the other followers' shared positions."""
+        """Take the leader's broadcast and the other followers' shared positions; a
+        message older than the one held (latency jitter reorders them) is ignored."""
         for msg in messages:
             if isinstance(msg, TrajectoryMessage):
-                self.trajectory = msg.samples
+                held = self.trajectory
+                if held is None or not held.size or (
+                        msg.samples.size and msg.samples.data[0, -1] >= held.data[0, -1]):
+                    self.trajectory = msg.samples
             elif isinstance(msg, PoseShare) and msg.sender != self.number:
-                self._shared[msg.sender] = msg
+                held = self._shared.get(msg.sender)
+                if held is None or msg.t_s >= held.t_s:
+                    self._shared[msg.sender] = msg
 
     # -- control ---------------------------------------------------------------------------
 
@@ -299,6 +305,13 @@ class FollowerAgent:
         if self._self_G is None:
             return None
         return PoseShare(self.number, t_s, float(self._self_G[0]), float(self._self_G[1]))
+
+    def odometry(self, v_mps: float, omega_radps: float) -> None:
+        """What the wheel odometry measured over the coming step, when it differs from the
+        command (faults: a stalled drive, a drifting odometry): the estimator predicts
+        with it in place of the command. Without faults the command is the odometry and
+        this is never called."""
+        self.estimator.hold_own_velocities(v_mps, omega_radps)
 
     def integrate(self, pan_rate_radps: float, dt_s: float) -> None:
         """Turn the pan motor over ``dt_s`` (rate- and angle-limited)."""

@@ -69,7 +69,10 @@ class LeaderAgent:
         """Take the followers' shared positions (in G)."""
         for msg in messages:
             if isinstance(msg, PoseShare):
-                self._shared[msg.sender] = msg
+                held = self._shared.get(msg.sender)
+                # Latency jitter reorders messages: keep the newest.
+                if held is None or msg.t_s >= held.t_s:
+                    self._shared[msg.sender] = msg
 
     def step(self, t_s: float, scan: LaserScan) -> tuple[LeaderCommand, TrajectoryMessage | None]:
         """One control step at ``t_s``: returns the command and the broadcast (or None)."""

@@ -254,6 +254,12 @@ class LeaderEstimator:
         """
         self._v = (float(leader_v), float(leader_omega), float(own_v), float(own_omega))
 
+    def hold_own_velocities(self, own_v: float, own_omega: float) -> None:
+        """Replace only the follower's own velocities held for the coming interval (its
+        odometry, where it differs from the command)."""
+        v_l, w_l, _, _ = self._v
+        self._v = (v_l, w_l, float(own_v), float(own_omega))
+
     def _fuse(self, z: np.ndarray, t_s: float) -> None:
         n = self.noise
         sxy = n.meas_rel * math.hypot(float(z[0]), float(z[1]))

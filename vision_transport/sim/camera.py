@@ -21,6 +21,7 @@ and contrasty from any follower position.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -179,6 +180,24 @@ class PanCamera:
                       window_px=window_px, noise_ms=noise_ms)
         if not same_exposure:
             self._index += 1
+        return frame
+
+
+    def drop(self, t_s: float) -> Frame:
+        """An exposure that never arrives (camera drop fault): nothing is rendered, the
+        counter advances, the :class:`Frame` has no pixels and ``dropped`` set."""
+        frame = Frame(t_s=float(t_s), follower=self.number, index=self._index,
+                      rgb=np.zeros((0, 0, 3), np.uint8), pan_rad=self.world.pan(self.name),
+                      render_ms=0.0, dropped=True)
+        self._index += 1
+        return frame
+
+    def repeat(self, last: Frame, t_s: float) -> Frame:
+        """The previous frame ``last`` delivered again as this exposure (camera freeze
+        fault): its pixels and window, a new stamp and index, nothing rendered."""
+        frame = dataclasses.replace(last, t_s=float(t_s), index=self._index, render_ms=0.0,
+                                    noise_ms=0.0, frozen=True)
+        self._index += 1
         return frame
 
 

@@ -74,6 +74,7 @@ from vision_transport.perception.pose import (
 from vision_transport.perception.window import panels_from_mounts
 from vision_transport.records import (
     CollisionEvent,
+    FaultEvent,
     FollowerStep,
     Frame,
     LeaderStep,
@@ -85,9 +86,10 @@ from vision_transport.records import (
 from vision_transport.sim.assets import panel_side_m
 from vision_transport.sim.camera import PanCamera
 from vision_transport.sim.collision import CollisionChecker
+from vision_transport.sim.faults import FaultInjector, occluder_pose
 from vision_transport.sim.lidar import Lidar, scan_all
-from vision_transport.sim.network import Network
-from vision_transport.sim.world import World
+from vision_transport.sim.network import GilbertElliott, Network
+from vision_transport.sim.world import OCCLUDER_PARKING, World
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -288,6 +290,13 @@ class Simulation:
                                              panel_side_m(sc.tag.size_m))
             self.K = PanCamera(self._world, 1).K
             self.dist = np.zeros(5)
+            # One occluding board per follower, built only when the occlusion fault can
+            # place one (a scene without faults renders as it always did).
+            self._occluders: dict[int, int] = {}
+            if sc.faults.occlusion_period_s or any(
+                    iv.kind == "occlusion" for iv in sc.faults.intervals):
+                self._occluders = {k: self._world.add_occluder(sc.faults.occluder_side_m)
+                                   for k in range(1, self.n_followers + 1)}
             self.reset()
         except BaseException:
             self._world.close()
@@ -329,15 +338,28 @@ class Simulation:
         self.seed = sc.scenario.seed if seed is None else int(seed)
         # Children by index: lidars 0..n_f, cameras, the network, the noise of the full
         # frames rendered only to be shown (so saving frames changes no result), then
-        # [variation]'s initial conditions. New streams go at the end.
-        seeds = np.random.SeedSequence(self.seed).spawn(3 * n_f + 3)
+        # [variation]'s initial conditions, then [faults]. New streams go at the end.
+        seeds = np.random.SeedSequence(self.seed).spawn(3 * n_f + 4)
         lidar_cfg = (dataclasses.replace(sc.lidar, noise_std_m=0.0) if self._ideal
                      else sc.lidar)
         self._lidars = [Lidar(self._world, lidar_cfg, np.random.default_rng(seeds[r]))
                         for r in range(n_f + 1)]
         self._camera_rng = [np.random.default_rng(s) for s in seeds[n_f + 1: 2 * n_f + 1]]
+        # Without faults none of the faults code runs (and no Generator is drawn from).
+        self._faults = (FaultInjector(sc, seeds[3 * n_f + 3], self.names)
+                        if sc.faults.active else None)
+        burst, jitter_rng = None, None
+        if self._faults is not None:
+            burst_rng, jitter_rng = self._faults.comms_rngs
+            if sc.faults.comms_loss_rate > 0.0:
+                burst = GilbertElliott(sc.faults.comms_loss_rate, sc.faults.comms_burst_mean,
+                                       burst_rng)
         self._net = Network(sc.comms.latency_s, sc.comms.drop_rate,
-                            np.random.default_rng(seeds[2 * n_f + 1]))
+                            np.random.default_rng(seeds[2 * n_f + 1]), burst=burst,
+                            jitter_s=sc.faults.comms_jitter_s, jitter_rng=jitter_rng)
+        self._fault_events: list[FaultEvent] = []
+        for body in self._occluders.values():
+            self._world.set_body_pose(body, OCCLUDER_PARKING)
         self._display_rng = [np.random.default_rng(s) for s in seeds[2 * n_f + 2: 3 * n_f + 2]]
         self.initial = draw_initial_conditions(sc, np.random.default_rng(seeds[3 * n_f + 2]))
         self._cams = [PanCamera(self._world, k) for k in range(1, n_f + 1)]
@@ -369,6 +391,13 @@ class Simulation:
         if self.done:
             raise VisionTransportError("the run is over: call reset() before step()")
         t = self._index * self.dt_s
+        self._fault_events = []
+        if self._faults is not None:
+            self._fault_events += [FaultEvent(t, f, robot, ev)
+                                   for f, robot, ev in self._faults.transitions(t)]
+            if self._index == 0:
+                self._fault_events += [FaultEvent(t, "odometry_drift", n, "start")
+                                       for n in sorted(self._faults.drifting)]
         sensors = self._sense(t)
         # Nothing true is in scope here: _sense keeps its poses to itself, and the truth
         # record is taken after the control phase (the poses only change in _act).
@@ -379,9 +408,14 @@ class Simulation:
         goal_reached, self.done = self._check_end(t, truth.poses)
         if not self.done:
             self._act(leader, followers)
+        if self._net.lost:
+            self._fault_events += [FaultEvent(ts, "message_loss", f"{a}->{b}", "event")
+                                   for ts, a, b in self._net.lost]
+            self._net.lost.clear()
         record = StepRecord(self._index, t, sensors, leader, followers, truth,
                             goal_reached, self.done, collisions,
-                            tuple(self.names[r] for r in sorted(self._stopped)))
+                            tuple(self.names[r] for r in sorted(self._stopped)),
+                            tuple(self._fault_events))
         self._index += 1
         return record
 
@@ -401,9 +435,15 @@ class Simulation:
         for agent in self._followers:
             world.set_pan(f"f{agent.number}", agent.pan_rad)
         world.set_payload_pose(*payload_pose(self.scenario, poses))
+        if self._occluders:
+            self._place_occluders(t, poses)
         t0 = time.perf_counter()
         scans = tuple(scan_all(self._lidars, poses, t, self._body_ids, num_threads=0))
         lidar_ms = (time.perf_counter() - t0) * 1e3
+        if self._faults is not None:
+            scans, counts = self._faults.scans(t, scans)
+            self._fault_events += [FaultEvent(t, f, robot, "event", n)
+                                   for f, robot, n in counts]
         frames: tuple = (None,) * self.n_followers
         ideal: tuple | None = None
         due = t + 1e-9 >= self._frames_taken * self._period_s
@@ -423,8 +463,38 @@ class Simulation:
                                    cam.mount_x_m, cam.mount_z_m, self.tag_mounts[tag_id],
                                    tag_id, t)
 
+    def _place_occluders(self, t: float, poses: np.ndarray) -> None:
+        """Stand each follower's board on its line of sight to the leader's back tag while
+        its occlusion is on, else park it (truth readable)."""
+        cam, fa = self.scenario.camera, self.scenario.faults
+        t_lt = np.asarray(self.tag_mounts[self.scenario.tag.id].t_lt, dtype=float)
+        lc, ls = math.cos(poses[0, 2]), math.sin(poses[0, 2])
+        tag = np.array([poses[0, 0] + lc * t_lt[0] - ls * t_lt[1],
+                        poses[0, 1] + ls * t_lt[0] + lc * t_lt[1], t_lt[2]])
+        for number, body in self._occluders.items():
+            if not self._faults.active("occlusion", f"f{number}", t):
+                self._world.set_body_pose(body, OCCLUDER_PARKING)
+                continue
+            x, y, th = poses[number]
+            _, t_bc = pan_camera_in_body(self._followers[number - 1].pan_rad, cam.mount_x_m,
+                                         cam.mount_z_m)
+            c, s = math.cos(th), math.sin(th)
+            eye = np.array([x + c * t_bc[0] - s * t_bc[1], y + s * t_bc[0] + c * t_bc[1],
+                            t_bc[2]])
+            xyz, yaw = occluder_pose(eye, tag, fa.occluder_fraction)
+            self._world.set_body_pose(body, xyz, (0.0, 0.0, math.sin(yaw / 2.0),
+                                                  math.cos(yaw / 2.0)))
+
     def _expose(self, k: int, t: float) -> Frame:
-        """Follower k's new exposure: the window its software asks for, or in full."""
+        """Follower k's new exposure: the window its software asks for, or in full (or,
+        with faults, a dropped exposure or the frozen camera's last frame)."""
+        if self._faults is not None:
+            fault = self._faults.camera_fault(k + 1, t)
+            if fault == "drop":
+                self._fault_events.append(FaultEvent(t, "camera_drop", f"f{k + 1}", "event"))
+                return self._cams[k].drop(t)
+            if fault == "freeze":
+                return self._cams[k].repeat(self._faults.last_frame(k + 1), t)
         return self._cams[k].render(t, self._camera_rng[k],
                                     window=self._followers[k].window_request(t))
 
@@ -433,10 +503,12 @@ class Simulation:
         (``full_frames_every``), else None. A window's own noisy pixels are pasted into a
         full render whose other pixels get noise from a separate stream, so what the
         detector saw is what is shown and the camera's noise stream is untouched."""
-        if not self._full_every or frame.index % self._full_every:
+        if not self._full_every or frame.index % self._full_every or frame.dropped:
             return None
         if frame.window_px is None:
             return frame
+        if frame.frozen:
+            return None
         full = self._cams[k].render(frame.t_s, self._display_rng[k], same_exposure=True)
         x0, y0, w, h = frame.window_px
         full.rgb[y0:y0 + h, x0:x0 + w] = frame.rgb
@@ -449,13 +521,20 @@ class Simulation:
         the full frame shows. Returns (frame used, measurement, detect ms, fallback)."""
         if frame is None:
             return None, None, math.nan, False
+        if frame.dropped:
+            return frame, None, math.nan, False
         agent = self._followers[k]
         meas, detect_ms = agent.perceive(frame)
-        if meas is not None or frame.window_px is None:
+        # A frozen camera has only its old image to give.
+        if meas is not None or frame.window_px is None or frame.frozen:
+            if self._faults is not None:
+                self._faults.delivered(frame)
             return frame, meas, detect_ms, False
         full = self._cams[k].render(frame.t_s, self._camera_rng[k],
                                     same_exposure=True)
         meas, more_ms = agent.perceive(full)
+        if self._faults is not None:
+            self._faults.delivered(full)
         return full, meas, detect_ms + more_ms, True
 
     def _control(self, t: float, sensors: SensorRecords
@@ -466,7 +545,7 @@ class Simulation:
         self._leader.receive(inbox.pop("leader", []))
         lcmd, broadcast = self._leader.step(t, sensors.scans[0])
         if broadcast is not None:
-            net.send(t, list(names[1:]), broadcast)
+            net.send(t, list(names[1:]), broadcast, sender="leader")
         # What the followers shared last step, then (zero latency) T_l(t).
         for dst, msgs in net.deliver(t).items():
             inbox.setdefault(dst, []).extend(msgs)
@@ -477,7 +556,8 @@ class Simulation:
         for agent in self._followers:
             share = agent.share(t)
             if share is not None:
-                net.send(t, [n for n in names if n != f"f{agent.number}"], share)
+                net.send(t, [n for n in names if n != f"f{agent.number}"], share,
+                         sender=f"f{agent.number}")
         return LeaderStep(lcmd, broadcast is not None, self._leader.step_us), tuple(steps)
 
     def _follower_step(self, k: int, t: float, sensors: SensorRecords) -> FollowerStep:
@@ -530,9 +610,16 @@ class Simulation:
         cmd = leader.command
         if 0 not in stopped:
             new[0] = unicycle_integrate(*new[0], cmd.v_mps, cmd.omega_radps, dt)
+        faults, t = self._faults, self._index * dt
         for k, (agent, fs) in enumerate(zip(self._followers, followers, strict=True)):
-            if k + 1 not in stopped:
+            name = self.names[k + 1]
+            stalled = faults is not None and faults.stalled(name, t)
+            if k + 1 not in stopped and not stalled:
                 new[k + 1] = unicycle_integrate(*new[k + 1], fs.v_mps, fs.omega_radps, dt)
+            if faults is not None:
+                odom = faults.odometry(name, t, fs.v_mps, fs.omega_radps)
+                if odom is not None:
+                    agent.odometry(*odom)
             agent.integrate(fs.pan_rate_radps, dt)
         self._leader.integrate(dt)
         self.truth.poses = new

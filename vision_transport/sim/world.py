@@ -41,6 +41,10 @@ PAN_JOINT_INDEX = 0
 GROUND_HALF_M = 100.0
 _GROUND_RGBA = (0.55, 0.55, 0.55, 1.0)
 _OBSTACLE_RGBA = (0.45, 0.35, 0.25, 1.0)
+_OCCLUDER_RGBA = [0.35, 0.3, 0.25, 1.0]
+#: Where an occluder waits while no occlusion is on: far below the ground, out of every
+#: camera's view and every lidar's scan plane.
+OCCLUDER_PARKING = (0.0, 0.0, -100.0)
 
 
 def _quat_yaw(yaw_rad: float) -> list[float]:
@@ -201,6 +205,19 @@ class World:
             raise VisionTransportError(f"unknown obstacle shape {ob.shape!r}")
         return p.createMultiBody(0, col, vis, basePosition=[ob.x_m, ob.y_m, ob.height_m / 2.0],
                                  baseOrientation=_quat_yaw(yaw), physicsClientId=cid)
+
+    def add_occluder(self, side_m: float) -> int:
+        """A thin square board (``side_m`` x ``side_m``, 1 cm thick) parked out of sight,
+        for the occlusion fault (:mod:`vision_transport.sim.faults`): it has a collision
+        shape, so ray casts (lidar, line-of-sight tests) see it, and the renderer draws it.
+        Returns its body id; move it with :meth:`set_body_pose`."""
+        cid = self._require_open()
+        half = [0.005, side_m / 2.0, side_m / 2.0]
+        col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=cid)
+        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=_OCCLUDER_RGBA,
+                                  physicsClientId=cid)
+        return p.createMultiBody(0, col, vis, basePosition=list(OCCLUDER_PARKING),
+                                 physicsClientId=cid)
 
     def _add_payload(self, mesh_dir: Path) -> int:
         cid = self.client

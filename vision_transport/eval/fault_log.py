@@ -1,0 +1,58 @@
+"""``faults.csv`` in, ``summary.json``'s ``faults`` out: what the faults did in a run.
+
+The faults themselves are :mod:`vision_transport.sim.faults`; the events are
+:class:`~vision_transport.records.FaultEvent` rows (:data:`~vision_transport.eval.schema.
+FAULT_COLUMNS`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from vision_transport.eval.logs import read_csv_columns
+from vision_transport.eval.schema import FAULTS_NAME
+
+
+def fault_summary(run_dir: Path, active: bool, end_t_s: float) -> dict[str, Any]:
+    """``summary.json``'s ``faults``: per fault, the events, what they affected and, for
+    interval faults, how long they lasted.
+
+    Args:
+        run_dir: the run directory (a missing ``faults.csv`` counts no events).
+        active: whether the scenario had any fault on (``FaultsConfig.active``).
+        end_t_s: the run's last step time, s: an interval still on then ends there.
+
+    Returns:
+        ``{"active": bool, "events": int, "by_fault": {fault: {"count": int,
+        "intervals": int, "duration_s": float, "targets": {target: int}}}}``: ``count``
+        sums the rows' counts (beams, frames, messages; 1 per start of an interval),
+        ``intervals`` the starts, ``duration_s`` the time the interval fault was on,
+        summed over targets, ``targets`` the count per robot or link.
+    """
+    path = run_dir / FAULTS_NAME
+    cols = read_csv_columns(path) if path.exists() else None
+    by_fault: dict[str, dict[str, Any]] = {}
+    open_at: dict[tuple[str, str], float] = {}
+    n = 0 if cols is None else len(cols["t_s"])
+    for i in range(n):
+        t, fault, target = float(cols["t_s"][i]), str(cols["fault"][i]), str(cols["target"][i])
+        event, count = str(cols["event"][i]), int(cols["count"][i])
+        entry = by_fault.setdefault(fault, {"count": 0, "intervals": 0, "duration_s": 0.0,
+                                            "targets": {}})
+        if event == "end":
+            start = open_at.pop((fault, target), None)
+            if start is not None:
+                entry["duration_s"] += t - start
+            continue
+        entry["count"] += count
+        entry["targets"][target] = entry["targets"].get(target, 0) + count
+        if event == "start":
+            entry["intervals"] += 1
+            open_at[(fault, target)] = t
+    for (fault, _), start in open_at.items():
+        by_fault[fault]["duration_s"] += max(0.0, end_t_s - start)
+    return {"active": bool(active), "events": n, "by_fault": by_fault}
+
+
+__all__ = ["fault_summary"]
