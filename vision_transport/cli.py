@@ -61,9 +61,13 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     if args.out or args.layout_seed is not None or args.set:
         raise ConfigError("<cli>", "generate", "--out, --layout-seed and --set go with "
                           "--generate ROBOTS")
+    from vision_transport.scenarios.presets import preset_description, preset_names
+
     for name in builtin_names():
         sc = load_scenario(name)
         print(f"{name:18s} {sc.scenario.description}")
+    for name in preset_names():
+        print(f"{'--preset ' + name:18s} {preset_description(name)}")
     return 0
 
 
@@ -96,8 +100,13 @@ def _generate_layout(args: argparse.Namespace) -> int:
 
 
 def _overrides(args: argparse.Namespace) -> list[str]:
-    """``--set`` strings plus ``--seed`` and ``--duration`` as the keys they override."""
-    overrides = list(args.set or [])
+    """``--preset`` keys, then ``--set`` strings (so they win), then ``--seed`` and
+    ``--duration`` as the keys they override."""
+    from vision_transport.scenarios.presets import preset_overrides
+
+    overrides = [o for name in getattr(args, "preset", None) or []
+                 for o in preset_overrides(name)]
+    overrides += list(args.set or [])
     if args.seed is not None:
         overrides.append(f"scenario.seed={args.seed}")
     if args.duration is not None:
@@ -244,6 +253,25 @@ def _cmd_layouts(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_faults(args: argparse.Namespace) -> int:
+    from vision_transport.studies.faults import format_faults, run_faults
+
+    result = run_faults(args.scenario, Path(args.out), args.seeds, args.fault_seeds,
+                        args.faults_preset, args.case, _overrides(args), _backend(args),
+                        variation=not args.no_variation, resume=args.resume,
+                        progress=not args.no_progress)
+    print(f"study folder: {args.out}")
+    for line in format_faults(result):
+        print(line)
+    return 0
+
+
+def _add_preset_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--preset", action="append", metavar="NAME",
+                   help="lay a built-in preset over the scenario (see `vision-transport "
+                        "scenarios`; --set wins over it; repeatable)")
+
+
 def _add_study_options(p: argparse.ArgumentParser, out: str) -> None:
     """Options shared by sweep and tune: scenario input, backend, variation."""
     p.add_argument("--out", default=out, help=f"study folder (default {out})")
@@ -261,6 +289,7 @@ def _add_study_options(p: argparse.ArgumentParser, out: str) -> None:
                    help="leave [variation] as the scenario has it (off in the built-ins); "
                         "by default studies turn it on")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    _add_preset_option(p)
 
 
 def _cmd_bench_loop(args: argparse.Namespace) -> int:
@@ -318,6 +347,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=_positive_float, help="override scenario.duration_s, s")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override one key, e.g. camera.delta_c_rad=0.3 (repeatable)")
+    _add_preset_option(p)
     p.add_argument("--frames", type=_nonneg_int, default=0, metavar="N",
                    help="save every N-th camera frame of every follower (0: none)")
     p.add_argument("--no-plots", action="store_true", help="skip plots/")
@@ -383,6 +413,26 @@ def build_parser() -> argparse.ArgumentParser:
                    help="continue the study in --out (finished runs are read back)")
     _add_study_options(p, "runs/layouts")
     p.set_defaults(func=_cmd_layouts)
+
+    p = sub.add_parser("faults", help="the fault table: each fault alone and a preset's "
+                                      "faults combined, over seeds; success, violations, "
+                                      "tag loss, margins")
+    p.add_argument("scenario", nargs="?", default="paper-experiment",
+                   help="built-in name or path to a .toml file (default paper-experiment)")
+    p.add_argument("--seeds", type=_seeds, default=20, metavar="N|LIST",
+                   help="the combined preset's seeds: N (scenario.seed + 0..N-1) or LIST "
+                        "(default 20)")
+    p.add_argument("--fault-seeds", type=_seeds, default=5, metavar="N|LIST",
+                   help="each single fault's seeds (default 5)")
+    p.add_argument("--faults-preset", default="harsh", metavar="NAME",
+                   help="the combined case's preset (default harsh; '' for none)")
+    p.add_argument("--case", action="append", metavar="NAME",
+                   help="run only these single-fault cases (repeatable; default all; see "
+                        "the README's fault table)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the study in --out (finished runs are read back)")
+    _add_study_options(p, "runs/faults")
+    p.set_defaults(func=_cmd_faults)
 
     p = sub.add_parser("demo", help="run paper-sim at 640x480 and print a short summary")
     p.add_argument("--out", help="run directory (default runs/demo-paper-sim)")

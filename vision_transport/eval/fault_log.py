@@ -7,8 +7,11 @@ FAULT_COLUMNS`).
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from vision_transport.eval.logs import read_csv_columns
 from vision_transport.eval.schema import FAULTS_NAME
@@ -55,4 +58,35 @@ def fault_summary(run_dir: Path, active: bool, end_t_s: float) -> dict[str, Any]
     return {"active": bool(active), "events": n, "by_fault": by_fault}
 
 
-__all__ = ["fault_summary"]
+
+
+def faults_near(run_dir: Path, t_s: float, before_s: float = 3.0) -> str:
+    """The faults that were on at ``t_s`` or began in the ``before_s`` before it (e.g. a
+    failure's onset), as text: ``"occlusion f1 12.0-14.1 s; camera_drop f2 x2"``; empty
+    when none (or no ``faults.csv``, or ``t_s`` is not finite)."""
+    path = run_dir / FAULTS_NAME
+    if not path.exists() or not np.isfinite(t_s):
+        return ""
+    cols = read_csv_columns(path)
+    spans: dict[tuple[str, str], list[list[float]]] = {}
+    counts: dict[tuple[str, str], int] = {}
+    for i in range(len(cols["t_s"])):
+        t, fault, target = float(cols["t_s"][i]), str(cols["fault"][i]), str(cols["target"][i])
+        event = str(cols["event"][i])
+        if event == "start":
+            spans.setdefault((fault, target), []).append([t, math.inf])
+        elif event == "end" and spans.get((fault, target)):
+            spans[(fault, target)][-1][1] = t
+        elif t_s - before_s <= t <= t_s and fault not in ("lidar_dropout", "lidar_spurious"):
+            counts[(fault, target)] = counts.get((fault, target), 0) + 1
+    out = []
+    for (fault, target), items in spans.items():
+        for a, b in items:
+            if a <= t_s and b >= t_s - before_s:
+                end = "" if math.isinf(b) else f"{b:.1f}"
+                out.append(f"{fault} {target} {a:.1f}-{end} s")
+    out += [f"{fault} {target} x{n}" for (fault, target), n in counts.items()]
+    return "; ".join(out)
+
+
+__all__ = ["fault_summary", "faults_near"]

@@ -235,7 +235,8 @@ def _run_row(mode: str, lay: int, seed: int, res: RunResult, layout: dict[str, A
     }
 
 
-def _cell(v: Any) -> str:
+def csv_cell(v: Any) -> str:
+    """One results.csv cell: empty for None/NaN, 1/0 for bools, %.6g floats, quoted text."""
     if v is None:
         return ""
     if isinstance(v, bool):
@@ -249,7 +250,7 @@ def _cell(v: Any) -> str:
 def results_csv(result: LayoutsResult) -> str:
     """results.csv: one row per run, :data:`CSV_COLUMNS`."""
     lines = [",".join(CSV_COLUMNS)]
-    lines += [",".join(_cell(r.get(c)) for c in CSV_COLUMNS) for r in result.runs]
+    lines += [",".join(csv_cell(r.get(c)) for c in CSV_COLUMNS) for r in result.runs]
     return "\n".join(lines) + "\n"
 
 
@@ -321,6 +322,6 @@ def format_layouts(result: LayoutsResult) -> list[str]:
     return out
 
 
-__all__ = ["CSV_COLUMNS", "SENSING_CHOICES", "LayoutsResult", "aggregate_mode",
+__all__ = ["CSV_COLUMNS", "SENSING_CHOICES", "LayoutsResult", "aggregate_mode", "csv_cell",
            "format_layouts", "layout_measure", "results_csv", "run_layouts", "sensing_modes",
            "write_layouts_files"]
