@@ -206,9 +206,9 @@ def run_faults(spec: str, out_dir: Path, seeds: int | Sequence[int] = 20,
     base = study_overrides(overrides, variation)
     sc = load_scenario(spec, base)
     names = list(FAULT_CASES) if cases is None else list(dict.fromkeys(cases))
-    plan = [(c, seed_list(fault_seeds, sc.scenario.seed)) for c in names]
-    if preset:
-        plan.append((f"preset:{preset}", seed_list(seeds, sc.scenario.seed)))
+    # The combined preset first: a study stopped half-way has its headline rows.
+    plan = [(f"preset:{preset}", seed_list(seeds, sc.scenario.seed))] if preset else []
+    plan += [(c, seed_list(fault_seeds, sc.scenario.seed)) for c in names]
     tasks, keys = [], []
     for case, case_seeds in plan:
         extra = case_overrides(case, preset)
