@@ -172,7 +172,7 @@ class FaultInjector:
             if fa.lidar_spurious_rate > 0.0:
                 rng = self._rngs["lidar_spurious"][r]
                 hit = rng.random(ranges.shape[0]) < fa.lidar_spurious_rate
-                top = np.minimum(ranges, scan.range_max)
+                top = np.minimum(scan.ranges, scan.range_max)
                 short = rng.uniform(scan.range_min, np.maximum(top, scan.range_min))
                 if hit.any():
                     ranges = ranges.copy()
