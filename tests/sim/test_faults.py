@@ -232,3 +232,21 @@ def test_odometry_drift_shows_in_the_followers_estimate():
     drift = worst_error("faults.odometry_robot=f1", "faults.odometry_heading_bias_radps=0.4",
                         "faults.odometry_scale_error=0.3")
     assert drift > clean + 0.05
+
+
+def test_an_unheard_neighbour_is_at_its_slot_seen_through_the_belief_of_the_leader():
+    """With f1 turned 0.2 rad off the formation and f2 not heard from, f1 puts f2 at f2's
+    slot relative to the leader through m_l (where f2 is), not at the slot offset in its
+    own body frame (0.2 m off, and f2's body then stays in the lidar points)."""
+    from vision_transport.control.geometry import relative
+
+    sc = _scenario("camera.width_px=160", "camera.height_px=120")
+    with Simulation(sc) as sim:
+        agent = sim._followers[0]
+        poses = np.array([[0.0, 0.0, 0.0], [-1.4, -0.5, -0.2], [-1.4, 0.5, 0.0]])
+        m_l = relative(poses[1], poses[0])
+        nb = agent.neighbour_positions(m_l, poses[1])
+        assert agent._neighbours == [0, 2]
+        np.testing.assert_allclose(nb[0], m_l[:2])
+        np.testing.assert_allclose(nb[1], relative(poses[1], poses[2])[:2], atol=1e-12)
+        assert np.linalg.norm(nb[1] - np.array([0.0, 1.0])) > 0.15

@@ -30,7 +30,7 @@ from vision_transport.control.follower import (
     follower_reference,
     leader_pose_at,
 )
-from vision_transport.control.formation import desired_offset, neighbour_robots
+from vision_transport.control.formation import formation_slots, neighbour_robots
 from vision_transport.control.geometry import compose, inverse, inverse_transform_points
 from vision_transport.control.preservation import (
     PROCESS_NORMAL,
@@ -107,6 +107,8 @@ class FollowerAgent:
         fc = sc.followers[number - 1]
         self.s_m, self.q_m = fc.s_m, fc.q_m
         self._sq = followers_sq(sc)
+        # Every robot's formation slot in the leader frame, as a pose (x, y, 0), (n+1, 3).
+        self._slots = np.column_stack([formation_slots(self._sq), np.zeros(len(sc.followers) + 1)])
         self.camera = sc.camera
         self.tag = sc.tag
         self.K, self.dist = K, dist
@@ -237,17 +239,7 @@ class FollowerAgent:
             leader_G = leader_pose_at(self.trajectory, t_s)
             # G <- body of this follower, from the leader's broadcast pose and m_l.
             self_G = self._self_G = compose(leader_G, inverse(m_l))
-            nb = np.zeros((len(self._neighbours), 2))
-            for k, r in enumerate(self._neighbours):
-                if r == 0:
-                    nb[k] = m_l[:2]
-                elif r in self._shared:
-                    share = self._shared[r]
-                    nb[k] = inverse_transform_points(self_G, np.array([[share.x_m,
-                                                                          share.y_m]]))[0]
-                else:
-                    # Not heard from yet: assume it holds its formation slot.
-                    nb[k] = desired_offset(self._sq, self.number, r)
+            nb = self.neighbour_positions(m_l, self_G)
             # Robots not heard from yet are filtered at their formation slot too.
             points = obstacle_points(scan, nb, self._radii[self._neighbours],
                                      ROBOT_POINT_MARGIN_M)
@@ -284,6 +276,29 @@ class FollowerAgent:
             rate = 0.0 if delta is None else pan_rate(delta, cam.delta_c_rad, cam.k_c,
                                                       cam.pan_rate_max_radps)
         return FollowerOutput(command, rate, delta, step_us, searching, sigma, trusted)
+
+    def neighbour_positions(self, m_l: np.ndarray, self_G: np.ndarray) -> np.ndarray:
+        """Where this follower believes its neighbours N_i are, in its body frame, (|N_i|, 2),
+        m: the leader at m_l, a follower by its last shared position (in G, mapped through
+        ``self_G``, this follower's pose in G), and one not heard from yet at its formation
+        slot relative to the leader, seen through m_l.
+
+        (The slot's offset taken in this follower's own body frame ignores this follower's
+        heading and position error: at a start with 0.2 rad of heading error it put a
+        neighbour 0.2 m from where it stood, the neighbour's body stayed in the lidar points
+        as an obstacle on the link to it, and the false (2d) sent the follower backwards
+        into (2a); see the README's fault table.)
+        """
+        nb = np.zeros((len(self._neighbours), 2))
+        for k, r in enumerate(self._neighbours):
+            if r == 0:
+                nb[k] = m_l[:2]
+            elif r in self._shared:
+                share = self._shared[r]
+                nb[k] = inverse_transform_points(self_G, np.array([[share.x_m, share.y_m]]))[0]
+            else:
+                nb[k] = compose(m_l, self._slots[r])[:2]
+        return nb
 
     def _search_rate(self, delta_rad: float, dt_s: float) -> float:
         """The pan rate of the search zig-zag around the predicted bearing ``delta_rad``
