@@ -208,6 +208,11 @@ def _seeds(text: str) -> int | list[int]:
     return _seed_list(text)
 
 
+def _fault_seeds(text: str) -> int | list[int]:
+    """``--fault-seeds``: as ``--seeds``, and 0 for none (the preset alone)."""
+    return 0 if text.strip() == "0" else _seeds(text)
+
+
 def _backend(args: argparse.Namespace):
     from vision_transport.studies.batch import Backend
 
@@ -422,8 +427,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=_seeds, default=20, metavar="N|LIST",
                    help="the combined preset's seeds: N (scenario.seed + 0..N-1) or LIST "
                         "(default 20)")
-    p.add_argument("--fault-seeds", type=_seeds, default=5, metavar="N|LIST",
-                   help="each single fault's seeds (default 5)")
+    p.add_argument("--fault-seeds", type=_fault_seeds, default=5, metavar="N|LIST",
+                   help="each single fault's seeds (default 5; 0: only the preset)")
     p.add_argument("--faults-preset", default="harsh", metavar="NAME",
                    help="the combined case's preset (default harsh; '' for none)")
     p.add_argument("--case", action="append", metavar="NAME",

@@ -185,7 +185,8 @@ def run_faults(spec: str, out_dir: Path, seeds: int | Sequence[int] = 20,
         spec: built-in scenario name or .toml path.
         out_dir: the study folder.
         seeds: the preset's seeds: N (scenario.seed + 0..N-1) or a list.
-        fault_seeds: each single fault's (and the reference's) seeds, likewise.
+        fault_seeds: each single fault's (and the reference's) seeds, likewise (0: none,
+            only the preset).
         preset: the combined case (a preset name; "" for none).
         cases: the single-fault cases to run (default: all of :data:`FAULT_CASES`).
         overrides: ``KEY=VALUE`` strings for every run (before the faults' own).
@@ -208,7 +209,11 @@ def run_faults(spec: str, out_dir: Path, seeds: int | Sequence[int] = 20,
     names = list(FAULT_CASES) if cases is None else list(dict.fromkeys(cases))
     # The combined preset first: a study stopped half-way has its headline rows.
     plan = [(f"preset:{preset}", seed_list(seeds, sc.scenario.seed))] if preset else []
-    plan += [(c, seed_list(fault_seeds, sc.scenario.seed)) for c in names]
+    # fault_seeds = 0: the preset alone (a later --resume with more seeds adds the rest).
+    if fault_seeds != 0:
+        plan += [(c, seed_list(fault_seeds, sc.scenario.seed)) for c in names]
+    if not plan:
+        raise ConfigError("<cli>", "seeds", "nothing to run: no preset and no fault seeds")
     tasks, keys = [], []
     for case, case_seeds in plan:
         extra = case_overrides(case, preset)
