@@ -20,6 +20,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from vision_transport.control.baselines import CONTROLLER_KINDS
 from vision_transport.control.leader import SWITCHING_MODES
 from vision_transport.control.preservation import HEADING_MODES
 from vision_transport.errors import ConfigError
@@ -464,6 +465,16 @@ class FaultsConfig:
 
 
 @dataclass(frozen=True)
+class ControllerConfig:
+    """``[controller]``: which follower controller runs in the loop, on the same sensed
+    data, with everything else unchanged (``control.baselines``; the README's Table I)."""
+
+    kind: str = _f("paper", "", "'paper': Algorithm 3; 'cbf-qp': a CBF-QP per follower; "
+                   "'hqp': a hierarchical QP per follower (the QP ones need the extra "
+                   "'baselines')", choices=CONTROLLER_KINDS)
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A whole scenario file."""
 
@@ -487,6 +498,7 @@ class Scenario:
     world: WorldConfig = field(default_factory=WorldConfig)
     layout: LayoutConfig = field(default_factory=LayoutConfig)
     faults: FaultsConfig = field(default_factory=FaultsConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
 
 
 # ---------------------------------------------------------------------------------------

@@ -3,8 +3,9 @@
 frame -> AprilTag -> IPPE PnP -> leader estimator -> neighbour positions (leader from the
 estimate, the other followers from their shared positions) -> scan filter -> desired pose
 and reference velocities (Algorithm 2) ->
-:func:`~vision_transport.control.preservation.follower_step` -> (v_i, omega_i); the camera
-law of Algorithm 2 turns the pan motor. The agent never holds a reference to the
+:func:`~vision_transport.control.preservation.follower_step` (or the baseline that
+``[controller] kind`` names) -> (v_i, omega_i); the camera law of Algorithm 2 turns the
+pan motor. The agent never holds a reference to the
 simulator or to ground truth.
 """
 
@@ -36,12 +37,12 @@ from vision_transport.control.preservation import (
     PROCESS_NORMAL,
     FollowerCommand,
     FollowerObservation,
-    follower_step,
 )
 from vision_transport.onboard.leader import ROBOT_POINT_MARGIN_M
 from vision_transport.onboard.messages import PoseShare, TrajectoryMessage
 from vision_transport.onboard.params import (
     desired_relative_leader,
+    follower_controller,
     follower_params,
     followers_sq,
 )
@@ -132,6 +133,8 @@ class FollowerAgent:
         self._radii = np.array([sc.leader.body_radius_m]
                                + [f.body_radius_m for f in sc.followers])
         self.params = follower_params(sc, number, python_constraints)
+        # Algorithm 3, or the baseline ``[controller] kind`` names, on the same params.
+        self._control = follower_controller(sc, self.params)
         self.panels = tuple(panels)
         # Frames in a row whose full image showed no tag (a missed window alone does not
         # count: its full-frame fallback decides).
@@ -248,7 +251,7 @@ class FollowerAgent:
                                       theta_e=reference.theta_e, v_r=reference.v_r,
                                       omega_r=reference.omega_r, neighbours_body=nb,
                                       obstacles_body=points, facing=self._facing)
-            command = follower_step(obs, self.params)
+            command = self._control(obs)
             self._facing = command.facing if command.process != PROCESS_NORMAL else 0
             self.v, self.omega = command.v, command.omega
         else:

@@ -7,7 +7,8 @@ start with. The agents, the benchmarks and the tests all build their parameters 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from functools import partial
 
 import numpy as np
 
@@ -15,7 +16,13 @@ from vision_transport.config import Scenario
 from vision_transport.control.constraint_set import ScalableConstraint, expression_constraint
 from vision_transport.control.leader import LeaderParams, check_leader_params
 from vision_transport.control.payload import PayloadGeometry, payload_geometry
-from vision_transport.control.preservation import FollowerParams, make_follower_params
+from vision_transport.control.preservation import (
+    FollowerCommand,
+    FollowerObservation,
+    FollowerParams,
+    follower_step,
+    make_follower_params,
+)
 from vision_transport.control.tracking import check_tracking_bounds
 
 
@@ -69,6 +76,31 @@ def follower_params(sc: Scenario, number: int,
         guard_dt=sc.scenario.dt_s if pv.descent_guard else 0.0,
         heading_hysteresis_rad=pv.heading_hysteresis_rad,
         transition_follows_normal=pv.transition_follows_normal)
+
+
+def follower_controller(sc: Scenario, params: FollowerParams
+                        ) -> Callable[[FollowerObservation], FollowerCommand]:
+    """The follower controller ``[controller] kind`` selects, as one function of a step's
+    observation: Algorithm 3 (:func:`~vision_transport.control.preservation.follower_step`
+    with ``params``) for ``"paper"``, the distributed CBF-QP or HQP of
+    :mod:`vision_transport.control.baselines.distributed` (on the same constraint set,
+    looking ahead over ``scenario.dt_s``) for ``"cbf-qp"`` and ``"hqp"``.
+
+    Raises:
+        ConfigError: a QP baseline without the optional extra ``baselines``.
+    """
+    kind = sc.controller.kind
+    if kind == "paper":
+        return partial(follower_step, params=params)
+    from vision_transport.control.baselines.distributed import (
+        cbf_qp_step,
+        hqp_step,
+        make_baseline_params,
+    )
+
+    step = {"cbf-qp": cbf_qp_step, "hqp": hqp_step}[kind]
+    bp = make_baseline_params(params, sc.scenario.dt_s)
+    return lambda obs: step(obs, bp).command
 
 
 def scenario_warnings(sc: Scenario) -> list[str]:
