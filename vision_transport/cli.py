@@ -339,6 +339,14 @@ def _cmd_bench(args: argparse.Namespace) -> int:
                          args.json)
 
 
+def _cmd_bench_table1(args: argparse.Namespace) -> int:
+    from vision_transport.eval.table1 import bench_table1, format_table1
+
+    return _print_result(bench_table1(repeats=args.repeats, seed=args.seed,
+                                      min_rounds=args.min_rounds, budget_s=args.budget,
+                                      scaling=not args.no_scaling), format_table1, args.json)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``vision-transport`` argument parser."""
     parser = _Parser(prog="vision-transport", description=__doc__.splitlines()[0])
@@ -486,6 +494,20 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--jobs", type=_positive_int, default=1,
                    help="--compare: runs at a time (local processes)")
     b.set_defaults(func=_cmd_bench_loop)
+    b = bsub.add_parser("table1", help="the paper's Table I: ours against CBF-QP and HQP "
+                                       "(distributed and centralised) per step, and their "
+                                       "growth with followers and constraints")
+    b.add_argument("--json", action="store_true", help="print JSON")
+    b.add_argument("--repeats", type=_positive_int, default=300,
+                   help="the most rounds per setting (default 300)")
+    b.add_argument("--min-rounds", type=_positive_int, default=5,
+                   help="the fewest rounds per setting, whatever --budget (default 5)")
+    b.add_argument("--budget", type=_positive_float, default=3.0, metavar="S",
+                   help="seconds per setting once it has --min-rounds (default 3)")
+    b.add_argument("--no-scaling", action="store_true",
+                   help="the paper's setting only (no follower or constraint scaling rows)")
+    b.add_argument("--seed", type=_nonneg_int, default=0)
+    b.set_defaults(func=_cmd_bench_table1)
     return parser
 
 

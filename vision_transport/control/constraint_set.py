@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vision_transport.control._fast_terms import (
+    _margins,
     distance_blocks,
     evaluate_fast,
     expression_groups,
@@ -56,6 +57,7 @@ __all__ = [
     "ConstraintState", "ExpressionConstraint", "ExpressionError", "Expression",
     "ScalableConstraint", "build_constraint_set", "evaluate_constraints",
     "expression_constraint", "follower_terms", "formation_scale_2a", "kind_margins",
+    "term_margins",
     "link_distance", "link_distance_2d", "neighbour_distances", "obstacle_distance_2b",
     "parse_expression", "robot_distance_2c", "scalable_2g", "sensor_range_2f",
     "velocity_2e",
@@ -486,6 +488,13 @@ def follower_terms(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndar
     check_method(method)
     st = evaluate_constraints(cs, neighbours, obstacles, method)
     return (st.margin, *psi_tau(st.margin, cs.gamma, st.grad, method), st.rho_o, st.rho_l)
+
+
+def term_margins(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray
+                 ) -> np.ndarray:
+    """(n_terms,) the margins of :func:`follower_terms` (method ``"fast"``) alone: no
+    gradients, no Psi (the descent guard's prediction needs no more)."""
+    return _margins(cs, neighbours, obstacles)[0]
 
 
 def kind_margins(cs: ConstraintSet, margin: np.ndarray) -> dict[str, float]:

@@ -39,6 +39,7 @@ from vision_transport.control.constraint_set import (
     build_constraint_set,
     follower_terms,
     kind_margins,
+    term_margins,
     velocity_2e,
 )
 from vision_transport.control.formation import desired_distances, follower_links
@@ -295,6 +296,14 @@ def guard_merit(cs: ConstraintSet, margin: np.ndarray) -> float:
     return float(np.sum(q_margin(m, cs.gamma) + np.maximum(-m, 0.0) / cs.gamma))
 
 
+def _guard_merit_fast(gamma: np.ndarray, margin: np.ndarray) -> float:
+    """:func:`guard_merit` of a float array of margins with the same float operations, in
+    fewer numpy calls (np.clip is max then min; x**2 is x*x; np.sum is add.reduce)."""
+    xc = np.minimum(np.maximum(margin, 0.0), gamma)
+    t = xc - gamma
+    return float((t * t / (xc + gamma * gamma) + np.maximum(-margin, 0.0) / gamma).sum())
+
+
 def predicted_merit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray,
                     v: float, omega: float, dt: float, method: str = "fast") -> float:
     """:func:`guard_merit` after driving (v, omega) for dt with everything else where it is
@@ -306,6 +315,14 @@ def predicted_merit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.nda
     control period their motion is the tracking error the next step sees.
     """
     after = unicycle_integrate(0.0, 0.0, 0.0, v, omega, dt)
+    if method == "fast":
+        # inverse_transform_points inlined, the same float operations; margins only.
+        c, s = math.cos(after[2]), math.sin(after[2])
+        rot = np.array([[c, -s], [s, c]])
+        t = np.array([after[0], after[1]])
+        nb = (np.asarray(neighbours, dtype=float).reshape(-1, 2) - t) @ rot
+        obs = (obstacles - t) @ rot if len(obstacles) else obstacles
+        return _guard_merit_fast(cs.gamma, term_margins(cs, nb, obs))
     nb = inverse_transform_points(after, neighbours)
     obs = inverse_transform_points(after, obstacles) if len(obstacles) else obstacles
     return guard_merit(cs, follower_terms(cs, nb, obs, method)[0])
@@ -381,8 +398,9 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
     v_o, w_o, facing = preservation_control(tau, p.k_v, p.k_omega, p.v_bar, p.omega_bar,
                                             p.heading_mode, facing, hysteresis)
     if p.guard_dt > 0.0 and beta > 0.0:  # wherever v^o enters the command
-        v_o = descent_guard(guard_merit(p.constraints, margin), v_o, w_o,
-                            obs.neighbours_body, obs.obstacles_body, p)
+        merit = (_guard_merit_fast(p.constraints.gamma, margin) if p.method == "fast"
+                 else guard_merit(p.constraints, margin))
+        v_o = descent_guard(merit, v_o, w_o, obs.neighbours_body, obs.obstacles_body, p)
     v, w, process = blend(beta, p.beta_t, v_n, w_n, v_o, w_o)
     # The blend of two points of the box is in the box; the clip only absorbs rounding.
     v = min(max(v, -p.v_bar), p.v_bar)

@@ -71,6 +71,13 @@ def _paper_params(extra: int = 0, seed: int = 0):
     """Follower 1's parameters in paper-sim (:mod:`vision_transport.onboard.params`),
     with ``extra`` further scalable constraints of distinct expressions."""
     sc = load_scenario("paper-sim")
+    return follower_params(replace(sc, constraints=sc.constraints
+                                   + extra_constraints(extra, seed)), 1)
+
+
+def extra_constraints(extra: int, seed: int = 0) -> tuple[ConstraintConfig, ...]:
+    """``extra`` scalable constraints of distinct expressions (three templates, random
+    coefficients from ``seed``), each applying to every neighbour: the scaling figures'."""
     rng = np.random.default_rng(seed + 1)
     templates = ("{a:.6f}*abs(omega) + dist <= {b:.6f}",
                  "{a:.6f}*v**2 + dist**2 <= {b:.6f}",
@@ -80,7 +87,7 @@ def _paper_params(extra: int = 0, seed: int = 0):
         a, b, c = rng.uniform(0.01, 0.5), rng.uniform(9.0, 30.0), rng.uniform(0.01, 0.3)
         added.append(ConstraintConfig(name=f"extra {k}",
                                       expr=templates[k % 3].format(a=a, b=b, c=c)))
-    return follower_params(replace(sc, constraints=sc.constraints + tuple(added)), 1)
+    return tuple(added)
 
 
 def _observations(rng: np.random.Generator) -> list:
