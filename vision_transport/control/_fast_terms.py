@@ -251,6 +251,45 @@ def _margins(cs: ConstraintSet, nb: np.ndarray, obstacles: np.ndarray):
     return margin, dist, V, inv2h, py_grads, g_o, g_l, rho_o, rho_l
 
 
+def margins_only(cs: ConstraintSet, nb: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
+    """The margins of :func:`_margins` alone (n_terms,), with the same float operations on
+    every element: the expressions are evaluated at d only (no [d - h, d + h] for the
+    finite differences; numpy's elementwise results do not depend on the array around
+    an element), and nothing of the gradients is built."""
+    n = cs.n_nb
+    margin = np.empty(cs.n_terms)
+    Kd = cs.n_dist
+    if n:
+        dist = np.hypot(nb[:, 0], nb[:, 1])
+        if cs.groups:
+            vals = [dist] * 4
+            for grp in cs.groups:
+                lo, hi = grp.fn(dist)
+                vals.extend(lo if use_lo else hi for use_lo in grp.row_lower)
+            np.subtract(cs.blk_sign * np.array(vals), cs.blk_sbound,
+                        out=margin[:Kd].reshape(-1, n))
+        else:
+            np.subtract(cs.blk_sign * dist, cs.blk_sbound, out=margin[:Kd].reshape(-1, n))
+    pos = Kd
+    for sc in cs.python:
+        val = sc.value_grad(nb)[0]
+        if math.isfinite(sc.lower):
+            margin[pos] = val - sc.lower
+            pos += 1
+        if math.isfinite(sc.upper):
+            margin[pos] = sc.upper - val
+            pos += 1
+    rho_o = rho_l = math.inf
+    if obstacles.shape[0]:
+        rho_o = nearest_obstacle(obstacles)[0]
+        link = cs.link_idx
+        if link.size:
+            rho_l = link_distance_kernel(nb[link].tolist(), obstacles)[0]
+    margin[-2] = rho_o - cs.d_o
+    margin[-1] = rho_l - cs.d_l
+    return margin
+
+
 def follower_terms_fast(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray):
     """``follower_terms(..., method="fast")``: :func:`evaluate_fast` then the fast
     ``psi_tau``, building gradient rows only for the active terms when there are few."""

@@ -33,12 +33,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vision_transport.control._fast_terms import (
-    _margins,
     distance_blocks,
     evaluate_fast,
     expression_groups,
     follower_terms_fast,
     link_distance_kernel,
+    margins_only,
     nearest_obstacle,
     scalable_gamma,
 )
@@ -494,7 +494,7 @@ def term_margins(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarra
                  ) -> np.ndarray:
     """(n_terms,) the margins of :func:`follower_terms` (method ``"fast"``) alone: no
     gradients, no Psi (the descent guard's prediction needs no more)."""
-    return _margins(cs, neighbours, obstacles)[0]
+    return margins_only(cs, neighbours, obstacles)
 
 
 def kind_margins(cs: ConstraintSet, margin: np.ndarray) -> dict[str, float]:

@@ -296,9 +296,50 @@ def guard_merit(cs: ConstraintSet, margin: np.ndarray) -> float:
     return float(np.sum(q_margin(m, cs.gamma) + np.maximum(-m, 0.0) / cs.gamma))
 
 
-def _guard_merit_fast(gamma: np.ndarray, margin: np.ndarray) -> float:
-    """:func:`guard_merit` of a float array of margins with the same float operations, in
-    fewer numpy calls (np.clip is max then min; x**2 is x*x; np.sum is add.reduce)."""
+def _pairwise_sum(a: list, n: int) -> float:
+    """numpy's pairwise summation of a contiguous float64 array of n <= 128 elements, in
+    the same order (8 accumulators; fewer than 8 elements in a row), so that
+    ``0.0 + _pairwise_sum(a, n)`` is ``np.sum`` of them bit for bit."""
+    if n < 8:
+        res = -0.0
+        for v in a:
+            res += v
+        return res
+    r0, r1, r2, r3, r4, r5, r6, r7 = a[:8]
+    i, end = 8, n - n % 8
+    while i < end:
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    for k in range(i, n):
+        res += a[k]
+    return res
+
+
+def _guard_merit_fast(cs: ConstraintSet, margin: np.ndarray) -> float:
+    """:func:`guard_merit` of a float array of margins with the same float operations:
+    for at most 64 terms in plain floats (q is 0 at x >= gamma and (x - gamma)^2 /
+    (x + gamma^2) with x clipped at 0 below; the sum in numpy's pairwise order), beyond
+    that in fewer numpy calls (np.clip is max then min; x**2 is x*x; np.sum is
+    add.reduce)."""
+    if cs.n_terms <= 64:
+        vals = []
+        for x, g in zip(margin.tolist(), cs.gamma_list, strict=True):
+            if x >= g:
+                vals.append(0.0)
+                continue
+            xc = x if x > 0.0 else 0.0
+            t = xc - g
+            vals.append(t * t / (xc + g * g) + (-x / g if x < 0.0 else 0.0))
+        return 0.0 + _pairwise_sum(vals, len(vals))
+    gamma = cs.gamma
     xc = np.minimum(np.maximum(margin, 0.0), gamma)
     t = xc - gamma
     return float((t * t / (xc + gamma * gamma) + np.maximum(-margin, 0.0) / gamma).sum())
@@ -322,7 +363,7 @@ def predicted_merit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.nda
         t = np.array([after[0], after[1]])
         nb = (np.asarray(neighbours, dtype=float).reshape(-1, 2) - t) @ rot
         obs = (obstacles - t) @ rot if len(obstacles) else obstacles
-        return _guard_merit_fast(cs.gamma, term_margins(cs, nb, obs))
+        return _guard_merit_fast(cs, term_margins(cs, nb, obs))
     nb = inverse_transform_points(after, neighbours)
     obs = inverse_transform_points(after, obstacles) if len(obstacles) else obstacles
     return guard_merit(cs, follower_terms(cs, nb, obs, method)[0])
@@ -398,7 +439,7 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
     v_o, w_o, facing = preservation_control(tau, p.k_v, p.k_omega, p.v_bar, p.omega_bar,
                                             p.heading_mode, facing, hysteresis)
     if p.guard_dt > 0.0 and beta > 0.0:  # wherever v^o enters the command
-        merit = (_guard_merit_fast(p.constraints.gamma, margin) if p.method == "fast"
+        merit = (_guard_merit_fast(p.constraints, margin) if p.method == "fast"
                  else guard_merit(p.constraints, margin))
         v_o = descent_guard(merit, v_o, w_o, obs.neighbours_body, obs.obstacles_body, p)
     v, w, process = blend(beta, p.beta_t, v_n, w_n, v_o, w_o)

@@ -244,6 +244,10 @@ def bench_table1(repeats: int = 200, seed: int = 0, min_rounds: int = 5,
             "paper_cpp_ms": PAPER_CPP_MS, "ratio_target": TARGET_RATIO}
 
 
+def _ratio(r: float) -> str:
+    return f"{r:.1f}x" if r < 10.0 else f"{r:.0f}x"
+
+
 def _ms(s: dict) -> str:
     return f"{s['median'] / 1e3:9.4f} {s['iqr'] / 1e3:8.4f}"
 
@@ -294,7 +298,7 @@ def format_table1(result: dict) -> list[str]:
                  "the centralised per team); ratio over ours")
     head = f"{'setting':18s} {'terms':>6s} {'rows':>6s}"
     for key in METHODS:
-        head += f" {key:>14s}"
+        head += f" {key:>15s}"
     lines.append(head)
     for name, st in result["settings"].items():
         mm = st["methods"]
@@ -302,7 +306,7 @@ def format_table1(result: dict) -> list[str]:
         line = f"{name:18s} {st['terms_per_follower']:6d} {rows:6d}"
         for key in METHODS:
             line += f" {mm[key]['median']:9.1f}"
-            line += f" {mm[key]['ratio']:4.0f}x" if key != "ours" else f" {'':4s}"
+            line += f" {_ratio(mm[key]['ratio']):>5s}" if key != "ours" else f" {'':5s}"
         lines.append(line)
     lines.append("status counts (optimal / relaxed / infeasible) over the timed steps:")
     for name, st in result["settings"].items():
