@@ -295,6 +295,11 @@ class StepRecord:
             step's onsets included: their commands (``leader``, ``followers``) are what
             their software asked for, but they are not applied from this step on.
         faults: what ``[faults]`` did at this step (empty with no faults).
+        tag_views: truth, per follower: how its camera saw each of the leader's tags on a
+            frame without a detection
+            (:class:`~vision_transport.perception.visibility.TagView`, occlusion tested),
+            () where it detected or had no frame (or the frame was dropped or frozen);
+            empty when not computed. For the tag-loss causes.
     """
 
     index: int
@@ -308,3 +313,4 @@ class StepRecord:
     collisions: tuple[CollisionEvent, ...] = ()
     stopped: tuple[str, ...] = ()
     faults: tuple[FaultEvent, ...] = ()
+    tag_views: tuple = ()

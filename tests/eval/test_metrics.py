@@ -36,7 +36,8 @@ def base(tmp_path_factory):
 
 def test_keys_exactly_as_design(base):
     assert list(base) == DESIGN_TOP + ["constraint_margins", "sensing_mode", "success",
-                                       "collisions", "smoothness"]
+                                       "collisions", "smoothness", "faults"]
+    assert base["faults"] == {"active": False, "events": 0, "by_fault": {}}
     assert list(base["smoothness"]) == ["leader", "1", "2"]
     assert base["sensing_mode"] == "camera"
     assert list(base["constraint_violations"]) == [
@@ -51,7 +52,7 @@ def test_keys_exactly_as_design(base):
     for f in base["followers"].values():
         # DESIGN keys in order, then the documented ground-truth extension.
         assert list(f) == DESIGN_FOLLOWER + ["true_tracking_error_rms_m",
-                                             "true_final_tracking_error_m"]
+                                             "true_final_tracking_error_m", "loss_causes"]
         assert list(f["process_fraction"]) == ["normal", "transition", "preservation"]
 
 

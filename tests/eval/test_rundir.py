@@ -31,7 +31,8 @@ def test_column_orders_match_design():
     assert tuple(DESIGN_LOG.split(", ")) == LOG_COLUMNS[:len(DESIGN_LOG.split(", "))]
     design = tuple(DESIGN_CAMERA.split(", "))
     assert CAMERA_COLUMNS[:len(design)] == design
-    assert CAMERA_COLUMNS[len(design):] == ("window_px", "fallback")  # extensions after
+    # extensions after
+    assert CAMERA_COLUMNS[len(design):] == ("window_px", "fallback", "loss_cause")
 
 
 def test_number_formatting_is_fixed():
@@ -75,8 +76,8 @@ def test_success_gives_final_files_and_summary_last(tmp_path):
         assert not (run / "summary.json").exists()
         rw.write_summary({"a": 1.0, "b": math.inf, "c": np.float32(0.5), "d": [np.int64(3)]})
     assert sorted(p.name for p in run.iterdir()) == [
-        "camera.csv", "collisions.csv", "log.csv", "scenario.toml", "summary.json",
-        "timing.csv"]
+        "camera.csv", "collisions.csv", "faults.csv", "log.csv", "scenario.toml",
+        "summary.json", "timing.csv"]
     assert json.loads((run / "summary.json").read_text()) == {"a": 1.0, "b": None, "c": 0.5,
                                                              "d": [3]}
     assert (run / "log.csv").read_text().splitlines()[0] == ",".join(LOG_COLUMNS)

@@ -69,7 +69,8 @@ def test_column_tuples_are_consistent():
                     schema.SENSING_COLUMNS):
         assert len(set(columns)) == len(columns)
     every = (set(schema.LOG_COLUMNS) | set(schema.CAMERA_COLUMNS)
-             | set(schema.TIMING_COLUMNS) | set(schema.COLLISION_COLUMNS))
+             | set(schema.TIMING_COLUMNS) | set(schema.COLLISION_COLUMNS)
+             | set(schema.FAULT_COLUMNS))
     assert set(schema.COLUMN_FORMATS) <= every
     assert every >= schema.ROBOT_COLUMNS
     assert dict(schema.STREAMED_FILES) == {"log.csv": schema.LOG_COLUMNS,

@@ -90,6 +90,7 @@ from vision_transport.eval.geometry import (
     truth_geometry,
 )
 from vision_transport.eval.logs import RunLog, read_camera, read_csv_columns, read_log
+from vision_transport.eval.loss_causes import cause_counts
 from vision_transport.eval.report import format_summary_lines
 from vision_transport.eval.schema import (
     CAMERA_NAME,
@@ -514,6 +515,9 @@ def summarize(run_dir: Path, scenario: Scenario, extra: Mapping[str, Any] | None
     goal = _goal_and_time(run)
     violations = {k: int(violated[k].sum()) for k in CONSTRAINT_KEYS}
     collisions = _collisions(run)
+    followers = {str(i): _follower(run, detected, i) for i in range(1, run.robots)}
+    for i, entry in followers.items():
+        entry["loss_causes"] = cause_counts(run.camera, int(i))
     return {
         "scenario": scenario.scenario.name,
         "seed": int(scenario.scenario.seed),
@@ -526,7 +530,7 @@ def summarize(run_dir: Path, scenario: Scenario, extra: Mapping[str, Any] | None
         "controller_step_us": controller_timing(run.extra),
         "perception_ms": perception_timing(run.run_dir, run.camera, run.extra),
         "leader": _leader(run),
-        "followers": {str(i): _follower(run, detected, i) for i in range(1, run.robots)},
+        "followers": followers,
         "constraint_margins": _margins(run, pairs, scalable_margins, min_h),
         "sensing_mode": scenario.sensing.mode,
         "success": bool(goal["goal_reached"] and not any(violations.values())

@@ -20,6 +20,8 @@
 - ``tag_detections.png``: detected / lost frames over time per follower (event raster).
 - ``belief.png``: each follower's 1-sigma uncertainty of its belief of the leader against
   ``estimator.trust_sigma_m``, shaded where the camera searched for a lost tag.
+- ``loss_causes.png``: why each lost frame lost the tag (camera.csv's ``loss_cause``) over
+  time, and where on the trajectories (:mod:`vision_transport.eval.loss_plots`).
 
 Every figure's suptitle names the run's sensing mode ("sensing: camera" or "sensing:
 ideal", ``scenario.sensing.mode``). Labels follow the paper: L for the leader, Fi for
@@ -40,6 +42,7 @@ from vision_transport.config import Scenario
 from vision_transport.control.preservation import PROCESS_PRESERVATION, PROCESS_TRANSITION
 from vision_transport.eval.geometry import curvilinear_positions, scale_bounds, truth_geometry
 from vision_transport.eval.logs import read_camera, read_log
+from vision_transport.eval.loss_plots import plot_loss_causes
 from vision_transport.eval.rundir import atomic_write_bytes
 from vision_transport.eval.schema import (
     BELIEF_COLUMNS,
@@ -404,7 +407,7 @@ def make_plots(run_dir: Path, scenario: Scenario) -> list[Path]:
     """Write the run's figures under ``run_dir/plots/`` (created) and return their paths.
 
     Needs ``run_dir/log.csv``; ``camera.csv`` is optional (camera figures then say "no
-    camera frames"). The same nine files are written every time, in the order listed in
+    camera frames"). The same ten files are written every time, in the order listed in
     the module docstring.
     """
     run_dir = Path(run_dir)
@@ -426,6 +429,7 @@ def make_plots(run_dir: Path, scenario: Scenario) -> list[Path]:
         _plot_camera_angles(plots / "camera_angles.png", log, camera, scenario, sensing),
         _plot_detections(plots / "tag_detections.png", camera, scenario, sensing),
         _plot_belief(plots / "belief.png", log, scenario, sensing),
+        plot_loss_causes(plots / "loss_causes.png", log, camera, scenario, sensing),
     ]
 
 

@@ -90,13 +90,9 @@ CAMERA_COLUMNS: tuple[str, ...] = (
 """Columns of ``camera.csv``, in order: DESIGN.md's, then the extension ``window_px``
 (pixels of the window rendered first, w x h; 0 for a full frame) and ``fallback`` (1 when
 that window missed and the same exposure was rendered and detected in full) and
-``loss_cause`` (why a frame without a detection lost the tag, from what the simulator
-knows: ``dropped`` for a frame the camera-drop fault lost; empty otherwise).
-
-Loss causes known so far: :data:`LOSS_CAUSES`."""
-
-LOSS_CAUSES: tuple[str, ...] = ("dropped",)
-"""Values of ``camera.csv``'s ``loss_cause``, besides empty."""
+``loss_cause`` (why a frame without a detection lost the tag, from ground truth:
+:data:`vision_transport.eval.loss_causes.LOSS_CAUSES`; empty where the tag was
+detected)."""
 
 CAMERA_TIMING_COLUMNS: tuple[str, ...] = ("render_ms", "detect_ms")
 """The wall-clock columns of ``camera.csv``; empty when the writer does not record timing."""
@@ -186,7 +182,7 @@ def follower_number(text: str) -> int:
 
 
 __all__ = [
-    "COLLISIONS_NAME", "COLLISION_COLUMNS", "FAULTS_NAME", "FAULT_COLUMNS", "LOSS_CAUSES",
+    "COLLISIONS_NAME", "COLLISION_COLUMNS", "FAULTS_NAME", "FAULT_COLUMNS",
     "CAMERA_COLUMNS", "CAMERA_NAME", "CAMERA_TIMING_COLUMNS", "CAMERA_YAML_NAME",
     "COLUMN_FORMATS", "CONSTRAINT_VELOCITY_COLUMNS", "DESIGN_LOG_COLUMNS",
     "EXTRA_LOG_COLUMNS", "FLOAT", "FLOAT_DIGITS", "INT", "LEADER_ROBOT", "LOG_COLUMNS",

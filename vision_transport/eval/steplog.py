@@ -21,6 +21,7 @@ from vision_transport.control.follower import (
     velocities_changed,
 )
 from vision_transport.control.leader import PROCESS_LEADER
+from vision_transport.eval.loss_causes import loss_cause
 from vision_transport.eval.schema import robot_name
 from vision_transport.records import FollowerStep, StepRecord
 
@@ -77,6 +78,7 @@ class StepLogger:
 
     def __init__(self, sc: Scenario, sink: RowSink, frames_every: int = 0) -> None:
         self._sink = sink
+        self._pan_max = sc.camera.pan_max_rad
         self._frames_every = int(frames_every)
         self._true = TrueTracking(sc)
         # Frame counters of ideal sensing, which renders no Frame to carry an index.
@@ -101,7 +103,11 @@ class StepLogger:
                 self.follower_step_us.append(fs.step_us)
             self._sink.log_row(**follower_row(t, poses[k + 1], fs, refs[k]))
             if fs.frame is not None:
-                self._sink.camera_row(**camera_row(t, fs, record.truth.relative[k]))
+                views = record.tag_views[k] if record.tag_views else ()
+                cause = (None if fs.measurement is not None else
+                         loss_cause(views, fs.frame.pan_rad, self._pan_max, fs.frame.dropped,
+                                    fs.frame.frozen))
+                self._sink.camera_row(**camera_row(t, fs, record.truth.relative[k], cause))
                 if (self._frames_every and fs.frame.index % self._frames_every == 0
                         and not fs.frame.dropped):
                     shown = fs.display_frame or fs.frame
@@ -139,8 +145,10 @@ def follower_row(t: float, pose: Any, fs: FollowerStep, true_ref: FollowerRefere
     return row
 
 
-def camera_row(t: float, fs: FollowerStep, true_rel: Any) -> dict[str, Any]:
-    """One frame's ``camera.csv`` row (and its ``timing.csv`` wall times)."""
+def camera_row(t: float, fs: FollowerStep, true_rel: Any, loss_cause: str | None = None
+               ) -> dict[str, Any]:
+    """One frame's ``camera.csv`` row (and its ``timing.csv`` wall times); ``loss_cause``
+    (:mod:`vision_transport.eval.loss_causes`) where nothing was detected."""
     frame, meas = fs.frame, fs.measurement
     assert frame is not None
     return dict(
@@ -153,7 +161,7 @@ def camera_row(t: float, fs: FollowerStep, true_rel: Any) -> dict[str, Any]:
         render_ms=fs.render_ms, detect_ms=fs.detect_ms,
         window_px=fs.window_px[2] * fs.window_px[3] if fs.window_px else 0,
         fallback=fs.fallback, pnp_ms=meas.pnp_ms if meas else None, noise_ms=fs.noise_ms,
-        loss_cause="dropped" if frame.dropped else None)
+        loss_cause=loss_cause)
 
 
 def ideal_camera_row(t: float, fs: FollowerStep, true_rel: Any, index: int

@@ -70,7 +70,9 @@ from vision_transport.perception.pose import (
     TagMount,
     camera_bearing,
     tag_mount_from_link_pose,
+    tag_object_points,
 )
+from vision_transport.perception.visibility import TagView, tag_view
 from vision_transport.perception.window import panels_from_mounts
 from vision_transport.records import (
     CollisionEvent,
@@ -404,6 +406,7 @@ class Simulation:
         with self.truth.sealed():
             leader, followers = self._control(t, sensors)
         truth = self._truth_record()
+        views = self._tag_views(truth.poses, followers)
         collisions = self._collide(t, truth.poses)
         goal_reached, self.done = self._check_end(t, truth.poses)
         if not self.done:
@@ -415,7 +418,7 @@ class Simulation:
         record = StepRecord(self._index, t, sensors, leader, followers, truth,
                             goal_reached, self.done, collisions,
                             tuple(self.names[r] for r in sorted(self._stopped)),
-                            tuple(self._fault_events))
+                            tuple(self._fault_events), views)
         self._index += 1
         return record
 
@@ -576,6 +579,50 @@ class Simulation:
                             sum((f.noise_ms for f in renders), 0.0),
                             self._display_frame(k, frame) if frame else None,
                             out.searching, out.sigma_m, out.trusted)
+
+    def _tag_views(self, poses: np.ndarray, followers: tuple[FollowerStep, ...]
+                   ) -> tuple[tuple[TagView, ...], ...]:
+        """How each follower's camera saw every tag of the leader on a frame without a
+        detection (truth readable; the bodies are where :meth:`_sense` placed them), for
+        the tag-loss causes; () for a follower that detected or had no frame."""
+        sc, out = self.scenario, []
+        cam = sc.camera
+        for k, fs in enumerate(followers):
+            frame = fs.frame
+            if frame is None or fs.measurement is not None or frame.dropped or frame.frozen:
+                out.append(())
+                continue
+            rel = relative(poses[k + 1], poses[0])
+            views = [tag_view(self.K, cam.width_px, cam.height_px, frame.pan_rad,
+                              cam.mount_x_m, cam.mount_z_m, rel, mount, sc.tag.size_m, tag_id)
+                     for tag_id, mount in self.tag_mounts.items()]
+            out.append(tuple(self._with_occlusion(k, frame.pan_rad, poses, v)
+                             for v in views))
+        return tuple(out)
+
+    def _with_occlusion(self, k: int, pan_rad: float, poses: np.ndarray, view: TagView
+                        ) -> TagView:
+        """``view`` with ``occluded`` set by ray tests from follower k's optical centre to
+        the tag's centre and corners (a hit on another body than the leader and the
+        follower itself, before the tag)."""
+        if not view.in_front:
+            return view
+        cam, mount = self.scenario.camera, self.tag_mounts[view.tag_id]
+        R_lt, t_lt = np.asarray(mount.R_lt, float), np.asarray(mount.t_lt, float)
+        pts_l = np.vstack([t_lt, tag_object_points(self.scenario.tag.size_m) @ R_lt.T + t_lt])
+        xl, yl, thl = poses[0]
+        c, s = math.cos(thl), math.sin(thl)
+        pts = np.column_stack([xl + c * pts_l[:, 0] - s * pts_l[:, 1],
+                               yl + s * pts_l[:, 0] + c * pts_l[:, 1], pts_l[:, 2]])
+        x, y, th = poses[k + 1]
+        _, t_bc = pan_camera_in_body(pan_rad, cam.mount_x_m, cam.mount_z_m)
+        c, s = math.cos(th), math.sin(th)
+        eye = [x + c * t_bc[0] - s * t_bc[1], y + s * t_bc[0] + c * t_bc[1], t_bc[2]]
+        hits = self._world.ray_test_batch([eye] * len(pts), pts.tolist())
+        mine = {self._body_ids[0], self._body_ids[k + 1]}
+        blocked = any(body >= 0 and body not in mine and frac < 1.0 - 1e-6
+                      for body, frac in hits)
+        return dataclasses.replace(view, occluded=blocked)
 
     def _collide(self, t: float, poses: np.ndarray) -> tuple[CollisionEvent, ...]:
         """The contacts that began at ``t`` (bodies as :meth:`_sense` placed them at

@@ -310,6 +310,13 @@ class World:
         p.resetBasePositionAndOrientation(body_id, list(map(float, position)),
                                           list(map(float, orientation)), physicsClientId=cid)
 
+    def ray_test_batch(self, starts: list, ends: list) -> list[tuple[int, float]]:
+        """Cast rays ``starts[i] -> ends[i]`` (points in G, m): per ray the body id hit
+        first (-1 for none) and the hit fraction along the ray (1 for none)."""
+        cid = self._require_open()
+        return [(int(r[0]), float(r[2]))
+                for r in p.rayTestBatch(starts, ends, physicsClientId=cid)]
+
     def link_pose(self, name: str, link_name: str) -> tuple[np.ndarray, np.ndarray]:
         """World pose of a named link of robot ``name`` (e.g. "tag_back", "camera_link").
 
