@@ -167,6 +167,15 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
 def _cmd_sensing_check(args: argparse.Namespace) -> int:
     from vision_transport.eval.sensing import run_sensing_check
 
+    if args.visibility:
+        from vision_transport.eval.visibility import run_visibility
+
+        vis = run_visibility(Path(args.out), seed=args.seed, width_px=args.width,
+                             height_px=args.height, per_cell=args.per_cell)
+        for line in vis.summary_lines():
+            print(line)
+        return 0
+
     report = run_sensing_check(out_dir=Path(args.out), n_poses=args.poses, seed=args.seed,
                                width_px=args.width, height_px=args.height,
                                render_mode=args.render_mode)
@@ -469,6 +478,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--render-mode", choices=RENDER_MODES, default="full",
                    help="window: each pose rendered in the window predicted from the truth "
                         "off by 5 cm / 3 deg, as a run renders it (default full)")
+    p.add_argument("--visibility", action="store_true",
+                   help="instead: the detection rate over tilt 0-85 deg x range 0.5-10 m and "
+                        "the too_small / edge_on thresholds (visibility.csv/json/png)")
+    p.add_argument("--per-cell", type=_positive_int, default=4,
+                   help="--visibility: renders per (tilt, range) cell (default 4)")
     p.set_defaults(func=_cmd_sensing_check)
 
     p = sub.add_parser("bench", help="benchmarks that print figures")
