@@ -47,6 +47,10 @@ def test_each_geometric_cause():
     cause, view = _cause((2.0 + 0.27 * math.cos(math.radians(85)),
                           0.27 * math.sin(math.radians(85)), math.radians(85)))
     assert math.degrees(view.tilt_rad) > MAX_TILT_DEG and cause == "edge_on"
+    # 5 m and 60 deg: large enough along the tag, too thin across it.
+    cause, view = _cause((5.0 + 0.27 * math.cos(math.radians(60)),
+                          0.27 * math.sin(math.radians(60)), math.radians(60)))
+    assert view.side_px > MIN_SIDE_PX > view.short_side_px and cause == "edge_on"
     assert _cause((2.4, 0.0, math.pi))[0] in ("edge_on", "out_of_fov")  # its back
     assert loss_cause([], 0.0, PAN_MAX, dropped=True) == "dropped"
     assert loss_cause([], 0.0, PAN_MAX, frozen=True) == "frozen"

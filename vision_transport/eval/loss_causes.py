@@ -16,7 +16,8 @@ that applies:
 - ``too_small``: the tag's size in the image (its longest projected edge) is below
   :data:`MIN_SIDE_PX`;
 - ``edge_on``: its tilt from facing the camera is beyond :data:`MAX_TILT_DEG` (or the
-  camera sees its back);
+  camera sees its back), or the tilt leaves less than :data:`MIN_SIDE_PX` across it (its
+  shortest projected edge) though it is large enough along the other;
 - ``detector_miss``: visible, whole, large and frontal enough, yet not detected.
 
 (``blurred`` joins the list when the camera gets motion blur.) With several tags on the
@@ -62,7 +63,7 @@ def tag_cause(view: TagView, pan_rad: float, pan_max_rad: float,
         return "occluded"
     if view.side_px < min_side_px:
         return "too_small"
-    if not math.degrees(view.tilt_rad) <= max_tilt_deg:
+    if not math.degrees(view.tilt_rad) <= max_tilt_deg or view.short_side_px < min_side_px:
         return "edge_on"
     return "detector_miss"
 

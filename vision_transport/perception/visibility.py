@@ -28,6 +28,8 @@ class TagView:
         side_px: the longest edge of its projected black square, px: its size in the
             image, which the tilt does not shrink (it shortens the other edges); 0 when a
             corner is behind the camera.
+        short_side_px: the shortest edge, px: what the tilt leaves across the tag (0 when
+            a corner is behind the camera).
         tilt_rad: angle between the printed face's normal and the line to the camera, rad
             (0 facing the camera; above pi/2 the camera sees its back).
         bearing_rad: bearing of its centre in the camera frame, on the ground plane, left
@@ -43,6 +45,7 @@ class TagView:
     whole_in_image: bool
     centre_px: tuple[float, float]
     side_px: float
+    short_side_px: float
     tilt_rad: float
     bearing_rad: float
     range_m: float
@@ -82,17 +85,19 @@ def tag_view(K: np.ndarray, width_px: int, height_px: int, pan_rad: float, mount
     in_image = in_front and 0.0 <= u < width_px and 0.0 <= v < height_px
     corners_l = tag_object_points(tag_size_m) @ R_lt.T + t_lt
     z = corners_l @ R_cl[2] + t_cl[2]
-    side, whole = 0.0, False
+    side, short, whole = 0.0, 0.0, False
     if np.all(z > 0.0):
         px = project(K, R_cl, t_cl, corners_l)
-        side = float(np.max(np.linalg.norm(px - np.roll(px, 1, axis=0), axis=1)))
+        edges = np.linalg.norm(px - np.roll(px, 1, axis=0), axis=1)
+        side, short = float(np.max(edges)), float(np.min(edges))
         whole = bool(np.all((px[:, 0] >= 0.0) & (px[:, 0] < width_px) & (px[:, 1] >= 0.0)
                             & (px[:, 1] < height_px)))
     normal = R_cl @ R_lt[:, 2]
     # The printed face's normal (tag z) points out of the face, towards a viewer in front.
     tilt = math.acos(max(-1.0, min(1.0, float(-normal @ centre) / rng))) if rng > 0 else 0.0
     return TagView(tag_id=int(tag_id), in_front=in_front, in_image=bool(in_image),
-                   whole_in_image=whole, centre_px=(u, v), side_px=side, tilt_rad=tilt,
+                   whole_in_image=whole, centre_px=(u, v), side_px=side,
+                   short_side_px=short, tilt_rad=tilt,
                    bearing_rad=camera_bearing(centre), range_m=rng)
 
 
