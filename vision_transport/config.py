@@ -27,9 +27,16 @@ from vision_transport.errors import ConfigError
 
 
 def _f(default: Any, unit: str, doc: str, lo: float | None = None, hi: float | None = None,
-       lo_open: bool = False, choices: tuple[str, ...] | None = None) -> Any:
-    """A dataclass field with unit, doc and range metadata."""
-    meta = {"unit": unit, "doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open, "choices": choices}
+       lo_open: bool = False, choices: tuple[str, ...] | None = None,
+       allow_inf: bool = False) -> Any:
+    """A dataclass field with unit, doc and range metadata.
+
+    Every number has a finite range [lo, hi] (``lo_open``: (lo, hi]); ``inf``/``-inf`` are
+    refused unless ``allow_inf``, which accepts them besides the finite range (for keys
+    whose doc gives infinity a meaning, e.g. "none").
+    """
+    meta = {"unit": unit, "doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open, "choices": choices,
+            "allow_inf": allow_inf}
     if isinstance(default, list | dict):
         return field(default_factory=lambda: type(default)(default), metadata=meta)
     return field(default=default, metadata=meta)
@@ -41,37 +48,42 @@ class ScenarioMeta:
 
     name: str = _f("unnamed", "", "scenario name")
     description: str = _f("", "", "one line shown by `vision-transport scenarios`")
-    duration_s: float = _f(120.0, "s", "simulated time limit", lo=0.0, lo_open=True)
-    dt_s: float = _f(0.05, "s", "control period", lo=1e-4, hi=1.0)
-    seed: int = _f(0, "", "seed of the run's numpy Generator", lo=0)
+    duration_s: float = _f(120.0, "s", "simulated time limit", lo=0.0, hi=1e5,
+                            lo_open=True)
+    dt_s: float = _f(0.05, "s", "control period", lo=1e-3, hi=1.0)
+    seed: int = _f(0, "", "seed of the run's numpy Generator", lo=0, hi=2**63 - 1)
     settle_s: float = _f(8.0, "s", "simulated time after the leader reaches the goal, so the "
-                         "followers settle", lo=0.0)
+                         "followers settle", lo=0.0, hi=1e5)
 
 
 @dataclass(frozen=True)
 class GoalConfig:
     """``[goal]``: p_g in the world frame G."""
 
-    x_m: float = _f(25.0, "m", "goal x")
-    y_m: float = _f(25.0, "m", "goal y")
+    x_m: float = _f(25.0, "m", "goal x", lo=-1e4, hi=1e4)
+    y_m: float = _f(25.0, "m", "goal y", lo=-1e4, hi=1e4)
     tolerance_m: float = _f(0.3, "m", "the leader has arrived within this distance", lo=0.0,
-                            lo_open=True)
+                            hi=100.0, lo_open=True)
 
 
 @dataclass(frozen=True)
 class LeaderConfig:
     """``[leader]``: Algorithm 1 parameters (Section III-A, eq. 5-6)."""
 
-    v_tilde_mps: float = _f(0.5, "m/s", "leader speed bound v~_l", lo=0.0, lo_open=True)
-    omega_tilde_radps: float = _f(0.4, "rad/s", "leader turn rate omega~_l", lo=0.0, lo_open=True)
+    v_tilde_mps: float = _f(0.5, "m/s", "leader speed bound v~_l", lo=0.0, hi=100.0,
+                            lo_open=True)
+    omega_tilde_radps: float = _f(0.4, "rad/s", "leader turn rate omega~_l", lo=0.0,
+                                  hi=100.0, lo_open=True)
     d_o_m: float = _f(1.3, "m", "leader's own obstacle distance d_o (see DESIGN: must exceed "
-                      "v~/omega~)", lo=0.0, lo_open=True)
-    d_t_m: float = _f(4.0, "m", "avoidance threshold d_t", lo=0.0, lo_open=True)
+                      "v~/omega~)", lo=0.0, hi=1e3, lo_open=True)
+    d_t_m: float = _f(4.0, "m", "avoidance threshold d_t", lo=0.0, hi=1e3,
+                      lo_open=True)
     predict_s: float = _f(0.5, "s", "forward prediction time Delta T of eq. (6)", lo=0.0,
-                          lo_open=True)
+                          hi=1e3, lo_open=True)
     goal_deadband_rad: float = _f(0.02, "rad", "|alpha_g| below which omega_l = 0 "
-                                  "(sgn chatter guard)", lo=0.0)
-    buffer_length: int = _f(400, "samples", "length k of the broadcast trajectory T_l(t)", lo=2)
+                                  "(sgn chatter guard)", lo=0.0, hi=math.pi)
+    buffer_length: int = _f(400, "samples", "length k of the broadcast trajectory T_l(t)", lo=2,
+                       hi=100_000)
     body_radius_m: float = _f(0.2, "m", "leader body radius", lo=0.05, hi=1.0)
     switching: str = _f("layer", "", "'layer': Algorithm 1's switches with boundary layers "
                         "(continuous omega_l, see README); 'sgn': as printed",
@@ -80,9 +92,9 @@ class LeaderConfig:
                            "(rho^ - rho)/(Delta T v) goes from 0 to this", lo=0.0, hi=1.0,
                            lo_open=True)
     distance_layer_m: float = _f(0.5, "m", "avoidance fades in from rho_lo = d_t to d_t - this",
-                                 lo=0.0, lo_open=True)
+                                 lo=0.0, hi=1e3, lo_open=True)
     goal_layer_rad: float = _f(0.15, "rad", "omega_l = omega~ sat(alpha_g / this) toward the "
-                               "goal", lo=0.0, lo_open=True)
+                               "goal", lo=0.0, hi=10.0, lo_open=True)
     goal_turn_radius_m: float = _f(2.0, "m", "turns toward the goal keep at least this "
                                    "radius (omega_l <= v_l / radius; the avoidance turns "
                                    "do not), so that the formation can follow; 0: off",
@@ -100,10 +112,13 @@ class FollowerConfig:
     q_m to its left (negative: right).
     """
 
-    s_m: float = _f(1.0, "m", "arc length behind the leader along its path", lo=0.0, lo_open=True)
-    q_m: float = _f(0.0, "m", "lateral offset, left positive")
-    dx0_m: float = _f(0.0, "m", "initial position error along the leader's heading")
-    dy0_m: float = _f(0.0, "m", "initial position error, left of the leader's heading")
+    s_m: float = _f(1.0, "m", "arc length behind the leader along its path", lo=0.0, hi=1e3,
+                    lo_open=True)
+    q_m: float = _f(0.0, "m", "lateral offset, left positive", lo=-1e3, hi=1e3)
+    dx0_m: float = _f(0.0, "m", "initial position error along the leader's heading", lo=-1e3,
+                      hi=1e3)
+    dy0_m: float = _f(0.0, "m", "initial position error, left of the leader's heading",
+                      lo=-1e3, hi=1e3)
     dtheta0_rad: float = _f(0.0, "rad", "initial heading error", lo=-math.pi, hi=math.pi)
     body_radius_m: float = _f(0.2, "m", "follower body radius", lo=0.05, hi=1.0)
 
@@ -112,55 +127,61 @@ class FollowerConfig:
 class FormationConfig:
     """``[formation]``: cable and payload geometry (Section II-B) and distance bounds."""
 
-    cable_length_m: float = _f(0.9, "m", "cable length l", lo=0.0, lo_open=True)
+    cable_length_m: float = _f(0.9, "m", "cable length l", lo=0.0, hi=1e3, lo_open=True)
     attach_height_m: float = _f(1.5, "m", "cable attachment height d on each robot", lo=0.0,
+                                hi=1e3, lo_open=True)
+    payload_height_m: float = _f(0.1, "m", "payload height h_0", lo=0.0, hi=1e3)
+    h_min_m: float = _f(0.1, "m", "minimum safe payload clearance h_min", lo=0.0, hi=1e3)
+    suspension_radius_m: float = _f(0.3, "m", "suspension circle radius R_s", lo=0.0, hi=1e3,
+                                 lo_open=True)
+    formation_radius_m: float = _f(1.0, "m", "formation circle radius R_f", lo=0.0, hi=1e3,
                                 lo_open=True)
-    payload_height_m: float = _f(0.1, "m", "payload height h_0", lo=0.0)
-    h_min_m: float = _f(0.1, "m", "minimum safe payload clearance h_min", lo=0.0)
-    suspension_radius_m: float = _f(0.3, "m", "suspension circle radius R_s", lo=0.0, lo_open=True)
-    formation_radius_m: float = _f(1.0, "m", "formation circle radius R_f", lo=0.0, lo_open=True)
-    rho_c_m: float = _f(0.4, "m", "inter-robot safety distance rho_c (2c)", lo=0.0, lo_open=True)
-    c_max_m: float = _f(10.0, "m", "camera range c_max (2f)", lo=0.0, lo_open=True)
+    rho_c_m: float = _f(0.4, "m", "inter-robot safety distance rho_c (2c)", lo=0.0,
+                     hi=1e3, lo_open=True)
+    c_max_m: float = _f(10.0, "m", "camera range c_max (2f)", lo=0.0, hi=1e3,
+                     lo_open=True)
 
 
 @dataclass(frozen=True)
 class LimitsConfig:
     """``[limits]``: velocity bounds of (2e)."""
 
-    v_bar_mps: float = _f(1.8, "m/s", "linear velocity bound v_bar", lo=0.0, lo_open=True)
+    v_bar_mps: float = _f(1.8, "m/s", "linear velocity bound v_bar", lo=0.0, hi=100.0,
+                          lo_open=True)
     omega_bar_radps: float = _f(1.8, "rad/s", "angular velocity bound omega_bar", lo=0.0,
-                                lo_open=True)
+                                hi=100.0, lo_open=True)
 
 
 @dataclass(frozen=True)
 class TrackingConfig:
     """``[tracking]``: gains of the normal tracking law (Section IV-A)."""
 
-    c1: float = _f(0.4, "m/s", "gain c1", lo=0.0, lo_open=True)
-    c2: float = _f(0.7, "1/m", "gain c2", lo=0.0, lo_open=True)
-    c3: float = _f(0.4, "rad/s", "gain c3", lo=0.0, lo_open=True)
+    c1: float = _f(0.4, "m/s", "gain c1", lo=0.0, hi=1e3, lo_open=True)
+    c2: float = _f(0.7, "1/m", "gain c2", lo=0.0, hi=1e3, lo_open=True)
+    c3: float = _f(0.4, "rad/s", "gain c3", lo=0.0, hi=1e3, lo_open=True)
 
 
 @dataclass(frozen=True)
 class PreservationConfig:
     """``[preservation]``: Algorithm 3 and the widths gamma of the Q functions."""
 
-    k_v: float = _f(0.2, "m/s", "gain k_v^o", lo=0.0, lo_open=True)
-    k_omega: float = _f(0.2, "1/s", "gain k_omega^o", lo=0.0, lo_open=True)
+    k_v: float = _f(0.2, "m/s", "gain k_v^o", lo=0.0, hi=1e3, lo_open=True)
+    k_omega: float = _f(0.2, "1/s", "gain k_omega^o", lo=0.0, hi=1e3, lo_open=True)
     beta_t: float = _f(0.5, "", "preservation threshold beta_t", lo=0.0, hi=1.0, lo_open=True)
-    d_o_m: float = _f(0.5, "m", "follower obstacle distance d_o (2b)", lo=0.0, lo_open=True)
+    d_o_m: float = _f(0.5, "m", "follower obstacle distance d_o (2b)", lo=0.0,
+                      hi=1e3, lo_open=True)
     d_l_m: float = _f(0.4, "m", "link (cable polygon edge) obstacle distance d_l (2d)", lo=0.0,
-                      lo_open=True)
+                      hi=1e3, lo_open=True)
     gamma_robot_m: float = _f(0.5, "m", "width delta_r of the inter-robot distance Q "
-                              "(rho_c..c_max, 2c+2f)", lo=0.0, lo_open=True)
+                              "(rho_c..c_max, 2c+2f)", lo=1e-6, hi=1e3)
     gamma_scale_m: float = _f(0.2, "m", "width of the formation-scale Q (2a); the paper lists "
-                              "none", lo=0.0, lo_open=True)
+                              "none", lo=1e-6, hi=1e3)
     heading_mode: str = _f("nearest", "", "omega_o turns to the nearer of +-tau ('nearest') or "
                            "to +tau as printed ('paper')", choices=HEADING_MODES)
-    gamma_obstacle_m: float = _f(0.8, "m", "width delta_o of the obstacle distance Q", lo=0.0,
-                                 lo_open=True)
-    gamma_link_m: float = _f(0.8, "m", "width delta_l of the link distance Q", lo=0.0,
-                             lo_open=True)
+    gamma_obstacle_m: float = _f(0.8, "m", "width delta_o of the obstacle distance Q", lo=1e-6,
+                                 hi=1e3)
+    gamma_link_m: float = _f(0.8, "m", "width delta_l of the link distance Q", lo=1e-6,
+                             hi=1e3)
     heading_hysteresis_rad: float = _f(0.05, "rad", "'nearest' keeps its target of +-tau "
                                        "until the heading is pi/2 + this from it", lo=0.0,
                                        hi=math.pi / 2)
@@ -182,30 +203,35 @@ class CameraConfig:
     width_px: int = _f(640, "px", "image width", lo=16, hi=4096)
     height_px: int = _f(480, "px", "image height", lo=16, hi=4096)
     hfov_deg: float = _f(70.0, "deg", "horizontal field of view", lo=1.0, hi=170.0)
-    rate_hz: float = _f(10.0, "Hz", "frame rate", lo=0.0, lo_open=True)
-    near_m: float = _f(0.05, "m", "render near plane", lo=0.0, lo_open=True)
-    far_m: float = _f(30.0, "m", "render far plane", lo=0.0, lo_open=True)
-    delta_c_rad: float = _f(0.5, "rad", "dead zone delta_c of the tracking law", lo=0.0)
-    k_c: float = _f(0.2, "1/s", "tracking gain k_c", lo=0.0)
-    pan_rate_max_radps: float = _f(3.0, "rad/s", "pan motor rate limit", lo=0.0, lo_open=True)
+    rate_hz: float = _f(10.0, "Hz", "frame rate", lo=0.0, hi=1e3, lo_open=True)
+    near_m: float = _f(0.05, "m", "render near plane", lo=1e-4, hi=1e3)
+    far_m: float = _f(30.0, "m", "render far plane", lo=1e-4, hi=1e4)
+    delta_c_rad: float = _f(0.5, "rad", "dead zone delta_c of the tracking law", lo=0.0,
+                            hi=math.pi)
+    k_c: float = _f(0.2, "1/s", "tracking gain k_c", lo=0.0, hi=1e3)
+    pan_rate_max_radps: float = _f(3.0, "rad/s", "pan motor rate limit", lo=0.0, hi=1e3,
+                                   lo_open=True)
     pan_max_rad: float = _f(2.97, "rad", "pan angle limit |psi| (170 deg)", lo=0.0, hi=math.pi)
     mount_x_m: float = _f(0.05, "m", "pan axis ahead of the body centre", lo=-1.0, hi=1.0)
     mount_z_m: float = _f(0.60, "m", "optical centre height above the ground; above the tag, "
                           "since a level camera at the tag's height cannot tell a tag yawed "
                           "by +a from one yawed by -a at range", lo=0.01, hi=3.0)
     pixel_noise_std: float = _f(2.0, "intensity", "Gaussian image noise std (0-255 scale)",
-                                lo=0.0)
+                                lo=0.0, hi=255.0)
     render_mode: str = _f("window", "", "'window': only around the predicted tag panels, "
                           "full frame on a miss; 'full': every frame", choices=RENDER_MODES)
-    window_lost_frames: int = _f(3, "frames", "full frames after this many lost in a row", lo=0)
+    window_lost_frames: int = _f(3, "frames", "full frames after this many lost in a row", lo=0,
+                                  hi=100_000)
     window_margin_scale: float = _f(1.2, "", "window grows by (scale - 1) x its larger side",
                                     lo=1.0, hi=4.0)
-    window_margin_px: float = _f(8.0, "px", "and by this much on every side", lo=0.0)
+    window_margin_px: float = _f(8.0, "px", "and by this much on every side", lo=0.0,
+                                    hi=4096.0)
     search_after_s: float = _f(1.0, "s", "with the tag lost this long the camera searches: "
                                "zig-zags around the predicted bearing with growing "
-                               "amplitude (inf: never, the paper's law only)", lo=0.0)
+                               "amplitude (inf: never, the paper's law only)", lo=0.0,
+                               hi=1e5, allow_inf=True)
     search_rate_radps: float = _f(1.0, "rad/s", "pan rate of the search sweep", lo=0.0,
-                                  lo_open=True)
+                                  hi=1e3, lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -228,9 +254,9 @@ class LidarConfig:
     """``[lidar]``: the planar lidar of every robot (rayTestBatch)."""
 
     beams: int = _f(360, "", "beams over 360 deg", lo=4, hi=4096)
-    range_m: float = _f(6.0, "m", "sensing range d_r", lo=0.1, lo_open=True)
+    range_m: float = _f(6.0, "m", "sensing range d_r", lo=0.1, hi=1e3, lo_open=True)
     height_m: float = _f(0.25, "m", "scan plane height (below the payload)", lo=0.01, hi=3.0)
-    noise_std_m: float = _f(0.005, "m", "Gaussian range noise std", lo=0.0)
+    noise_std_m: float = _f(0.005, "m", "Gaussian range noise std", lo=0.0, hi=10.0)
 
 
 @dataclass(frozen=True)
@@ -241,13 +267,13 @@ class ObstacleConfig:
     """
 
     shape: str = _f("cylinder", "", "cylinder or box", choices=("cylinder", "box"))
-    x_m: float = _f(0.0, "m", "centre x in G")
-    y_m: float = _f(0.0, "m", "centre y in G")
-    radius_m: float = _f(0.5, "m", "cylinder radius", lo=0.0, lo_open=True)
-    size_x_m: float = _f(1.0, "m", "box extent along its x", lo=0.0, lo_open=True)
-    size_y_m: float = _f(1.0, "m", "box extent along its y", lo=0.0, lo_open=True)
-    yaw_rad: float = _f(0.0, "rad", "box yaw")
-    height_m: float = _f(1.2, "m", "height", lo=0.0, lo_open=True)
+    x_m: float = _f(0.0, "m", "centre x in G", lo=-1e4, hi=1e4)
+    y_m: float = _f(0.0, "m", "centre y in G", lo=-1e4, hi=1e4)
+    radius_m: float = _f(0.5, "m", "cylinder radius", lo=0.0, hi=1e3, lo_open=True)
+    size_x_m: float = _f(1.0, "m", "box extent along its x", lo=0.0, hi=1e3, lo_open=True)
+    size_y_m: float = _f(1.0, "m", "box extent along its y", lo=0.0, hi=1e3, lo_open=True)
+    yaw_rad: float = _f(0.0, "rad", "box yaw", lo=-2 * math.pi, hi=2 * math.pi)
+    height_m: float = _f(1.2, "m", "height", lo=0.0, hi=1e3, lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -256,16 +282,18 @@ class ConstraintConfig:
 
     name: str = _f("scalable", "", "label in logs and summary")
     expr: str = _f("0", "", "expression in the safe grammar of control.expressions")
-    lower: float = _f(-math.inf, "", "lower bound delta^- (-inf: none)")
-    upper: float = _f(math.inf, "", "upper bound delta^+ (inf: none)")
-    gamma: float = _f(0.5, "", "width gamma of its Q function", lo=0.0, lo_open=True)
+    lower: float = _f(-math.inf, "", "lower bound delta^- (-inf: none)", lo=-1e9, hi=1e9,
+                      allow_inf=True)
+    upper: float = _f(math.inf, "", "upper bound delta^+ (inf: none)", lo=-1e9, hi=1e9,
+                      allow_inf=True)
+    gamma: float = _f(0.5, "", "width gamma of its Q function", lo=1e-6, hi=1e9)
 
 
 @dataclass(frozen=True)
 class CommsConfig:
     """``[comms]``: leader broadcast and follower pose sharing."""
 
-    latency_s: float = _f(0.0, "s", "message latency", lo=0.0)
+    latency_s: float = _f(0.0, "s", "message latency", lo=0.0, hi=100.0)
     drop_rate: float = _f(0.0, "", "probability a message is lost", lo=0.0, hi=1.0)
 
 
@@ -302,14 +330,15 @@ class EstimatorConfig:
     broadcast) and when to stop acting on it."""
 
     trust_sigma_m: float = _f(0.25, "m", "1-sigma position uncertainty beyond which the "
-                              "belief is not trusted", lo=0.0, lo_open=True)
+                              "belief is not trusted", lo=0.0, hi=1e3, lo_open=True)
     untrusted: str = _f("slow", "", "while untrusted: 'hold' still, 'slow' (speeds scaled "
                         "by untrusted_scale), or 'continue' on the prediction as if trusted",
                         choices=UNTRUSTED_ACTIONS)
     untrusted_scale: float = _f(0.5, "", "speed scale of 'slow'", lo=0.0, hi=1.0)
-    walk_xy: float = _f(0.05, "m/sqrt(s)", "position random walk of the prediction", lo=0.0)
+    walk_xy: float = _f(0.05, "m/sqrt(s)", "position random walk of the prediction", lo=0.0,
+                        hi=100.0)
     walk_theta: float = _f(0.03, "rad/sqrt(s)", "heading random walk of the prediction",
-                           lo=0.0)
+                           lo=0.0, hi=100.0)
 
 
 #: ``sensing.mode`` values: the rendered camera and noisy lidar, or exact relative poses
@@ -358,7 +387,8 @@ class LayoutConfig:
 
     kind: str = _f("file", "", "'file': the scenario's obstacles and goal; 'random': drawn "
                    "from layout.seed", choices=LAYOUT_KINDS)
-    seed: int = _f(0, "", "seed of the layout (independent of scenario.seed)", lo=0)
+    seed: int = _f(0, "", "seed of the layout (independent of scenario.seed)", lo=0,
+                   hi=2**63 - 1)
     goal_distance_min_m: float = _f(15.0, "m", "goal distance from the start, low end",
                                     lo=1.0, hi=500.0)
     goal_distance_max_m: float = _f(30.0, "m", "goal distance from the start, high end",
@@ -529,6 +559,8 @@ def _coerce(value: Any, tp: Any, meta: dict, source: str, key: str) -> Any:
         return value
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
+            if isinstance(value, float) and value.is_integer() and abs(value) >= 2.0**63:
+                raise ConfigError(source, key, f"number out of range, got {value!r}")
             if isinstance(value, float) and value.is_integer():
                 value = int(value)
             else:
@@ -536,9 +568,16 @@ def _coerce(value: Any, tp: Any, meta: dict, source: str, key: str) -> Any:
     elif tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(source, key, f"expected a number, got {value!r}")
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:
+            raise ConfigError(source, key, f"number out of range, got {value}") from None
         if math.isnan(value):
             raise ConfigError(source, key, "NaN is not allowed")
+        if math.isinf(value):
+            if meta.get("allow_inf"):
+                return value
+            raise ConfigError(source, key, f"must be a finite number, got {value}")
     elif tp is str:
         if not isinstance(value, str):
             raise ConfigError(source, key, f"expected a string, got {value!r}")
