@@ -245,7 +245,7 @@ def test_an_unheard_neighbour_is_at_its_slot_seen_through_the_belief_of_the_lead
         agent = sim._followers[0]
         poses = np.array([[0.0, 0.0, 0.0], [-1.4, -0.5, -0.2], [-1.4, 0.5, 0.0]])
         m_l = relative(poses[1], poses[0])
-        nb = agent.neighbour_positions(m_l, poses[1])
+        nb = agent.neighbour_positions(m_l, poses[1], 0.0)
         assert agent._neighbours == [0, 2]
         np.testing.assert_allclose(nb[0], m_l[:2])
         np.testing.assert_allclose(nb[1], relative(poses[1], poses[2])[:2], atol=1e-12)

@@ -39,7 +39,12 @@ from vision_transport.control.preservation import (
     FollowerObservation,
 )
 from vision_transport.onboard.leader import ROBOT_POINT_MARGIN_M
-from vision_transport.onboard.messages import PoseShare, TrajectoryMessage
+from vision_transport.onboard.messages import (
+    PoseShare,
+    TrajectoryMessage,
+    share_margin,
+    share_position,
+)
 from vision_transport.onboard.params import (
     desired_relative_leader,
     follower_controller,
@@ -108,6 +113,7 @@ class FollowerAgent:
         fc = sc.followers[number - 1]
         self.s_m, self.q_m = fc.s_m, fc.q_m
         self._sq = followers_sq(sc)
+        self._dt = sc.scenario.dt_s
         # Every robot's formation slot in the leader frame, as a pose (x, y, 0), (n+1, 3).
         self._slots = np.column_stack([formation_slots(self._sq), np.zeros(len(sc.followers) + 1)])
         self.camera = sc.camera
@@ -242,9 +248,12 @@ class FollowerAgent:
             leader_G = leader_pose_at(self.trajectory, t_s)
             # G <- body of this follower, from the leader's broadcast pose and m_l.
             self_G = self._self_G = compose(leader_G, inverse(m_l))
-            nb = self.neighbour_positions(m_l, self_G)
-            # Robots not heard from yet are filtered at their formation slot too.
-            points = obstacle_points(scan, nb, self._radii[self._neighbours],
+            nb = self.neighbour_positions(m_l, self_G, t_s)
+            # Robots not heard from yet are filtered at their formation slot too; a late
+            # share's robot with a wider margin (its position is less sure).
+            late = np.array([share_margin(self._shared[r], t_s, self._dt)
+                             if r in self._shared else 0.0 for r in self._neighbours])
+            points = obstacle_points(scan, nb, self._radii[self._neighbours] + late,
                                      ROBOT_POINT_MARGIN_M)
             reference = follower_reference(self.trajectory, t_s, self.s_m, self.q_m, m_l)
             obs = FollowerObservation(x_e=reference.x_e, y_e=reference.y_e,
@@ -280,11 +289,13 @@ class FollowerAgent:
                                                       cam.pan_rate_max_radps)
         return FollowerOutput(command, rate, delta, step_us, searching, sigma, trusted)
 
-    def neighbour_positions(self, m_l: np.ndarray, self_G: np.ndarray) -> np.ndarray:
-        """Where this follower believes its neighbours N_i are, in its body frame, (|N_i|, 2),
-        m: the leader at m_l, a follower by its last shared position (in G, mapped through
-        ``self_G``, this follower's pose in G), and one not heard from yet at its formation
-        slot relative to the leader, seen through m_l.
+    def neighbour_positions(self, m_l: np.ndarray, self_G: np.ndarray, t_s: float
+                            ) -> np.ndarray:
+        """Where this follower believes its neighbours N_i are at ``t_s``, in its body
+        frame, (|N_i|, 2), m: the leader at m_l, a follower by its last shared pose (in G,
+        carried forward when it is late, :func:`share_position`, and mapped through
+        ``self_G``, this follower's pose in G), and one not heard from yet at its
+        formation slot relative to the leader, seen through m_l.
 
         (The slot's offset taken in this follower's own body frame ignores this follower's
         heading and position error: at a start with 0.2 rad of heading error it put a
@@ -297,8 +308,8 @@ class FollowerAgent:
             if r == 0:
                 nb[k] = m_l[:2]
             elif r in self._shared:
-                share = self._shared[r]
-                nb[k] = inverse_transform_points(self_G, np.array([[share.x_m, share.y_m]]))[0]
+                at = share_position(self._shared[r], t_s, self._dt)
+                nb[k] = inverse_transform_points(self_G, at[None, :])[0]
             else:
                 nb[k] = compose(m_l, self._slots[r])[:2]
         return nb
@@ -322,7 +333,8 @@ class FollowerAgent:
         others; None without a belief or a leader broadcast."""
         if self._self_G is None:
             return None
-        return PoseShare(self.number, t_s, float(self._self_G[0]), float(self._self_G[1]))
+        return PoseShare(self.number, t_s, float(self._self_G[0]), float(self._self_G[1]),
+                         float(self._self_G[2]), float(self.v), float(self.omega))
 
     def odometry(self, v_mps: float, omega_radps: float) -> None:
         """What the wheel odometry measured over the coming step, when it differs from the

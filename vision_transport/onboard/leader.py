@@ -22,7 +22,12 @@ from vision_transport.control.follower import (
 from vision_transport.control.formation import formation_slots
 from vision_transport.control.geometry import inverse_transform_points, unicycle_integrate
 from vision_transport.control.leader import LeaderCommand, leader_step
-from vision_transport.onboard.messages import PoseShare, TrajectoryMessage
+from vision_transport.onboard.messages import (
+    PoseShare,
+    TrajectoryMessage,
+    share_margin,
+    share_position,
+)
 from vision_transport.onboard.params import followers_sq, leader_params
 from vision_transport.perception.scan import obstacle_points
 from vision_transport.records import LaserScan
@@ -56,6 +61,7 @@ class LeaderAgent:
         self.params = leader_params(sc)
         self.goal = np.array([sc.goal.x_m, sc.goal.y_m])
         self.odom = np.array([0.0, 0.0, float(initial_heading_rad)])
+        self._dt = sc.scenario.dt_s
         self.trajectory: LeaderTrajectory = empty_trajectory(sc.leader.buffer_length)
         self._radii = np.array([f.body_radius_m for f in sc.followers])
         # Follower k's formation slot in the leader frame on a straight path, (n_f, 2).
@@ -78,15 +84,18 @@ class LeaderAgent:
         """One control step at ``t_s``: returns the command and the broadcast (or None)."""
         t0 = time.perf_counter_ns()
         robots_body = np.empty((len(self._slots), 2))
+        late = np.zeros(len(self._slots))
         for k, slot in enumerate(self._slots):
             share = self._shared.get(k + 1)
             if share is None:
                 # Not heard from yet: it stands at its formation slot (the start).
                 robots_body[k] = slot
             else:
+                # A late share is carried forward, and its robot filtered more widely.
                 robots_body[k] = inverse_transform_points(
-                    self.odom, np.array([[share.x_m, share.y_m]]))[0]
-        points = obstacle_points(scan, robots_body, self._radii, ROBOT_POINT_MARGIN_M)
+                    self.odom, share_position(share, t_s, self._dt)[None, :])[0]
+                late[k] = share_margin(share, t_s, self._dt)
+        points = obstacle_points(scan, robots_body, self._radii + late, ROBOT_POINT_MARGIN_M)
         prev_turn = self.last_command.turn if self.last_command is not None else 0
         cmd = leader_step(points, self.odom, self.goal, self.params, prev_turn)
         self.step_us = (time.perf_counter_ns() - t0) / 1e3

@@ -9,9 +9,18 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from vision_transport.control.follower import LeaderTrajectory
+from vision_transport.control.geometry import unicycle_integrate
+
+#: How fast the uncertainty of a stale share's position grows, m/s, and its cap, m: the
+#: extra radius of the robot filter around it (:func:`share_margin`).
+SHARE_MARGIN_RATE_MPS = 0.5
+SHARE_MARGIN_MAX_M = 0.3
 
 
 @dataclass(frozen=True)
@@ -29,15 +38,45 @@ class TrajectoryMessage:
 
 @dataclass(frozen=True)
 class PoseShare:
-    """A follower's own position estimate in the leader's odometry frame.
+    """A follower's own pose estimate in the leader's odometry frame, and the velocities it
+    applies from ``t_s`` on (so a receiver can carry a late share forward).
 
     Attributes:
         sender: follower number (1-based).
         t_s: time the estimate refers to, s.
         x_m, y_m: position, m.
+        theta_rad: heading, rad (nan: not shared; the share is then not extrapolated).
+        v_mps, omega_radps: its commanded velocities from ``t_s`` on, m/s and rad/s.
     """
 
     sender: int
     t_s: float
     x_m: float
     y_m: float
+    theta_rad: float = math.nan
+    v_mps: float = 0.0
+    omega_radps: float = 0.0
+
+
+def share_position(share: PoseShare, t_s: float, dt_s: float) -> np.ndarray:
+    """Where ``share``'s sender is at ``t_s``, (2,), m, in the frame of the share.
+
+    A share one control period old (the zero-latency exchange: sent after the sender's
+    step, used at the next) is taken as it is; an older one (latency, lost messages) is
+    carried forward along its shared heading and velocities for the time beyond that
+    period (the exact unicycle step). Without a shared heading it is taken as it is.
+    """
+    late = float(t_s) - share.t_s - dt_s
+    if late <= 1e-9 or not math.isfinite(share.theta_rad):
+        return np.array([share.x_m, share.y_m])
+    x, y, _ = unicycle_integrate(share.x_m, share.y_m, share.theta_rad, share.v_mps,
+                                 share.omega_radps, late)
+    return np.array([x, y])
+
+
+def share_margin(share: PoseShare, t_s: float, dt_s: float) -> float:
+    """Extra radius of the robot filter around a share's position for its age beyond one
+    control period, m: :data:`SHARE_MARGIN_RATE_MPS` per second, at most
+    :data:`SHARE_MARGIN_MAX_M` (0 for a share one period old)."""
+    late = float(t_s) - share.t_s - dt_s
+    return 0.0 if late <= 1e-9 else min(SHARE_MARGIN_MAX_M, SHARE_MARGIN_RATE_MPS * late)
