@@ -3,22 +3,15 @@ command line, and bad input exiting 2 in one line."""
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 
 import pytest
 
+from tests.studies.rows import study_rows as _rows
 from vision_transport.cli import main
 from vision_transport.studies.faults import FAULT_CASES, case_overrides, run_faults
 
 FAST = ["camera.width_px=160", "camera.height_px=120", "scenario.duration_s=1.5"]
-VOLATILE = {"wall_time_s", "run_dir"}
-
-
-def _rows(folder):
-    rows = list(csv.DictReader(io.StringIO((folder / "results.csv").read_text())))
-    return [{k: v for k, v in r.items() if k not in VOLATILE} for r in rows]
 
 
 @pytest.fixture(scope="module")

@@ -3,12 +3,11 @@ resume run by run, the generated scenario file, and bad input exiting 2 in one l
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 
 import pytest
 
+from tests.studies.rows import study_rows as _rows
 from vision_transport.cli import main
 from vision_transport.config import load_scenario
 from vision_transport.errors import ConfigError
@@ -20,12 +19,6 @@ FAST = ["camera.width_px=160", "camera.height_px=120", "scenario.duration_s=3.0"
         "layout.obstacles_min=1", "layout.obstacles_max=3", "layout.clear_start_m=1.5",
         "layout.clear_goal_m=0.5"]
 STUDY = {"count": 2, "seeds": 1, "sensing": ["camera", "ideal"]}
-VOLATILE = {"wall_time_s", "run_dir"}
-
-
-def _rows(folder):
-    rows = list(csv.DictReader(io.StringIO((folder / "results.csv").read_text())))
-    return [{k: v for k, v in r.items() if k not in VOLATILE} for r in rows]
 
 
 @pytest.fixture(scope="module")
