@@ -30,3 +30,13 @@ class ConfigError(VisionTransportError):
 
 class TruthSealedError(VisionTransportError):
     """Ground truth was read (or written) while the robots' software runs."""
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread by the CLI's handler (and in a study's worker
+    processes by theirs), so that a terminated command unwinds exactly as an interrupted
+    one (KeyboardInterrupt): every ``with`` block cleans up, nothing half-written stays.
+
+    A BaseException like KeyboardInterrupt, so that ``except Exception`` does not swallow
+    it; the CLI turns it into one line on stderr and exit status 143.
+    """

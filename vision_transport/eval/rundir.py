@@ -12,9 +12,12 @@ whose presence means the run finished. :class:`RunWriter` keeps that promise:
 - when a run starts in a folder that holds an earlier run, the earlier ``summary.json``
   is removed first (so the folder never claims to be finished while it is being
   rewritten), then the earlier run's logs, frames and plots;
-- when the ``with`` block raises, the partial files, any log this writer already renamed
-  and any summary it wrote are removed, so a failed run never leaves ``summary.json``
-  or a final CSV behind.
+- when the ``with`` block raises (an interrupt included: KeyboardInterrupt, or SIGTERM
+  as :class:`~vision_transport.errors.Terminated` from the CLI), the partial files, any
+  log this writer already renamed and any summary it wrote are removed, so a failed or
+  interrupted run never leaves ``summary.json``, a final CSV or a ``.partial`` behind;
+  a run killed outright (SIGKILL) leaves its ``.partial`` files, which the next run
+  into the same folder removes.
 
 File names, column orders and each column's cell format come from
 :mod:`vision_transport.eval.schema`. Number formatting is fixed (``.6f`` for poses,
@@ -207,7 +210,8 @@ class RunWriter:
         record_timing: fill ``camera.csv``'s ``render_ms``/``detect_ms`` with the measured
             wall times (True) or leave them empty so the file is byte-identical for the
             same seed (False). ``timing.csv`` is written either way.
-        clean: remove a previous run's files (summary first, then logs, ``scenario.toml``,
+        clean: remove a previous run's files (summary first, then logs, any
+            ``*.partial`` and ``.*.tmp`` left by a killed run, ``scenario.toml``,
             ``camera.yaml``, ``frames/f*_*.png``, ``plots/*.png``) on entry. Only files
             with these names are touched; anything else in the folder is left alone.
     """
@@ -233,10 +237,14 @@ class RunWriter:
         self._unlink(self.run_dir / SUMMARY_NAME)
         if self.clean:
             self._remove_previous_run()
-        for name, header in STREAMED_FILES.items():
-            fh = open(self._partial(name), "w", encoding="utf-8", newline="")  # noqa: SIM115
-            fh.write(",".join(header) + "\n")
-            self._files[name] = fh
+        try:
+            for name, header in STREAMED_FILES.items():
+                fh = open(self._partial(name), "w", encoding="utf-8", newline="")  # noqa: SIM115
+                self._files[name] = fh
+                fh.write(",".join(header) + "\n")
+        except BaseException:  # e.g. Ctrl-C here: __exit__ would not run
+            self._abort()
+            raise
         self._entered = True
         return self
 
@@ -383,7 +391,10 @@ class RunWriter:
     def _remove_previous_run(self) -> None:
         for name in STREAMED_FILES:
             self._unlink(self.run_dir / name)
-            self._unlink(self._partial(name))
+        # Every partial log of an earlier run killed before it could clean up (SIGKILL, a
+        # power cut), whatever logs that version streamed, and its atomic writes' temps.
+        for p in (*self.run_dir.glob("*" + PARTIAL_SUFFIX), *self.run_dir.glob(".*.tmp")):
+            self._unlink(p)
         self._unlink(self.run_dir / SCENARIO_NAME)
         self._unlink(self.run_dir / CAMERA_YAML_NAME)
         if self.frames_dir.is_dir():

@@ -15,7 +15,12 @@ seed is the ``scenario.seed`` override). :class:`Batch` executes tasks on a
 Resume: a task whose run directory holds a ``summary.json`` and a ``scenario.toml``
 equal to the resolved scenario's :func:`~vision_transport.config.dump_toml` is not run
 again; its summary is read back. Interrupting a batch therefore loses only the runs that
-were in flight. Every task is resolved (scenario loaded, overrides checked) before any
+were in flight: on KeyboardInterrupt or :class:`~vision_transport.errors.Terminated`
+(SIGTERM in the CLI) the batch stops its local workers' runs (each worker raises the same
+in its run, whose run directory cleans up), cancels the rest, removes any ``.partial``
+left in the unfinished tasks' run directories (a Dask worker's run is killed with its
+cluster), and re-raises; no unfinished run has a ``summary.json``, so none is mistaken
+for a finished one. Every task is resolved (scenario loaded, overrides checked) before any
 run starts, so bad input fails fast. Sweeps, tunes, the layout benchmark and the fault
 table all run through :func:`run_batch` or :class:`Batch`.
 
@@ -25,9 +30,12 @@ missing extra is a :class:`~vision_transport.errors.ConfigError` naming it.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import multiprocessing
+import os
+import signal
 import sys
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -36,7 +44,8 @@ from pathlib import Path
 from typing import Any
 
 from vision_transport.config import dump_toml, load_scenario
-from vision_transport.errors import ConfigError, VisionTransportError
+from vision_transport.errors import ConfigError, Terminated, VisionTransportError
+from vision_transport.eval.rundir import PARTIAL_SUFFIX
 
 #: A measure: (summary, run directory) -> extra figures, computed where the run ran
 #: (and again here for a resumed run). Must be a module-level function (it is pickled).
@@ -208,24 +217,82 @@ class _SerialExecutor:
             done = [futures[0]]
         return done
 
+    def interrupt(self) -> None:
+        pass  # the run was in this process: the interrupt is already unwinding it
+
     def close(self) -> None:
         pass
+
+
+#: A local worker process's state: whether it is in a run, and the first SIGINT/SIGTERM.
+_WORKER = {"busy": False, "signal": 0}
+
+
+def _worker_signal(signum: int, frame: object) -> None:
+    """A local worker's SIGINT/SIGTERM: the first one raises KeyboardInterrupt/Terminated
+    in the run it is in (which then cleans up its run directory); idle, or after the
+    first, nothing (an idle worker must not die with a traceback; it exits when the pool
+    shuts down)."""
+    if _WORKER["signal"]:
+        return
+    _WORKER["signal"] = signum
+    if _WORKER["busy"]:
+        raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+
+def _worker_init() -> None:
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _worker_signal)
+
+
+def _in_worker(fn: Callable, *args: Any) -> Any:
+    """Run ``fn`` in a local worker; none starts after the worker got a signal."""
+    _WORKER["busy"] = True
+    try:
+        if _WORKER["signal"]:
+            raise Terminated() if _WORKER["signal"] == signal.SIGTERM else KeyboardInterrupt()
+        return fn(*args)
+    finally:
+        _WORKER["busy"] = False
 
 
 class _ProcessExecutor:
     def __init__(self, jobs: int) -> None:
         self._pool = ProcessPoolExecutor(max_workers=jobs,
-                                         mp_context=multiprocessing.get_context("spawn"))
+                                         mp_context=multiprocessing.get_context("spawn"),
+                                         initializer=_worker_init)
 
     def submit(self, fn: Callable, *args: Any) -> Any:
-        return self._pool.submit(fn, *args)
+        return self._pool.submit(_in_worker, fn, *args)
 
     def first_done(self, futures: Sequence[Any]) -> list[Any]:
         done, _ = wait(list(futures), return_when=FIRST_COMPLETED)
         return list(done)
 
+    def interrupt(self) -> None:
+        """Stop the runs in flight: SIGTERM to every worker (a no-op for one that already
+        got the terminal's SIGINT); each raises in its run, which cleans up."""
+        for pid in list(getattr(self._pool, "_processes", None) or {}):  # pid -> Process
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGTERM)
+
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Any:
+    """SIGINT ignored within (in the main thread; processes started meanwhile inherit it)."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_DFL if old is None else old)
 
 
 class _DaskExecutor:
@@ -236,9 +303,13 @@ class _DaskExecutor:
         if backend.scheduler:
             self._client = distributed.Client(backend.scheduler)
         else:
-            self._cluster = distributed.LocalCluster(
-                n_workers=backend.dask_workers, threads_per_worker=1, processes=True,
-                dashboard_address=None, silence_logs=40)
+            # The workers start with SIGINT ignored: a terminal's Ctrl-C reaches this
+            # process only, which then closes the cluster (Dask's own workers would print
+            # a traceback each).
+            with _sigint_ignored():
+                self._cluster = distributed.LocalCluster(
+                    n_workers=backend.dask_workers, threads_per_worker=1, processes=True,
+                    dashboard_address=None, silence_logs=40)
             self._client = distributed.Client(self._cluster)
 
     def submit(self, fn: Callable, *args: Any) -> Any:
@@ -247,6 +318,9 @@ class _DaskExecutor:
     def first_done(self, futures: Sequence[Any]) -> list[Any]:
         done, _ = self._distributed.wait(list(futures), return_when="FIRST_COMPLETED")
         return list(done)
+
+    def interrupt(self) -> None:
+        pass  # close() stops the cluster (and its runs); a remote one keeps its own
 
     def close(self) -> None:
         self._client.close()
@@ -293,15 +367,25 @@ class Batch:
     def __enter__(self) -> Batch:
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
+        # An interrupt (KeyboardInterrupt, Terminated) is not an Exception.
+        self.close(interrupted=exc_type is not None and not issubclass(exc_type, Exception))
 
-    def close(self) -> None:
-        """Cancel what has not started and shut the workers down."""
+    def close(self, interrupted: bool = False) -> None:
+        """Cancel what has not started and shut the workers down; ``interrupted``: stop
+        the runs in flight too and remove the partial logs of every unfinished task."""
+        unfinished = [task.run_dir for _, task in self._pending.values()]
         for fut in self._pending:
             fut.cancel()
         self._pending.clear()
+        if interrupted:
+            self._exec.interrupt()
         self._exec.close()
+        if interrupted:
+            for run_dir in unfinished:
+                for partial in Path(run_dir).glob("*" + PARTIAL_SUFFIX):
+                    with contextlib.suppress(OSError):
+                        partial.unlink()
 
     @property
     def pending(self) -> int:
