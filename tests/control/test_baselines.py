@@ -105,16 +105,16 @@ def test_feasible_steps_keep_every_barrier_row_and_the_box(case):
     if cbf.status == "optimal":
         u = np.array([cbf.command.v, cbf.command.omega])
         assert np.all(fr.A @ u >= fr.b - 1e-9)
-        # a feasible CBF-QP means no HQP level needs a slack: the same rows hold
-        assert hqp.status == "optimal"
+        # a feasible CBF-QP means no HQP level needs a slack: the same rows hold, and the
+        # HQP's last level is the same problem: the same command
+        assert hqp.status == "optimal" and max(hqp.slack, default=0.0) == 0.0
         u = np.array([hqp.command.v, hqp.command.omega])
-        assert np.all(fr.A @ u >= fr.b - 1e-5)
-        # and the HQP's last level is the same problem: the same command
-        assert np.allclose([hqp.command.v, hqp.command.omega],
-                           [cbf.command.v, cbf.command.omega], atol=1e-4)
+        assert np.all(fr.A @ u >= fr.b - 1e-9)
+        assert np.allclose(u, [cbf.command.v, cbf.command.omega], atol=1e-9)
     else:
         assert (cbf.command.v, cbf.command.omega) == FALLBACK
         assert cbf.command.process != PROCESS_NORMAL
+        assert hqp.status == "relaxed"
 
 
 def test_the_barrier_row_is_the_margin_after_one_step_to_first_order():

@@ -40,9 +40,7 @@ SLACK_REGULARISATION = 1e-8
 #: The relaxed rhs of the later levels is loosened by this too (the row's unit), for
 #: rounding.
 SLACK_TOL = 1e-9
-#: A level whose largest slack exceeds this (the row's unit) is reported relaxed; below
-#: it the slack is the regularisation's trade-off, not a constraint that cannot hold.
-RELAXED_SLACK = 1e-6
+
 
 
 def displacement_jacobian(v0: float, omega0: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -117,6 +115,7 @@ class CascadeSolution:
             rows hold; a level's QP minimises sum_k s_k^2), in the rows' units.
         solves: QPs solved (a level none of whose rows can be violated inside the
             velocity box needs none).
+        relaxed: some level's rows could not all hold (its slack QP was solved).
         variables: the most variables of any of its QPs (n + that level's slacks).
     """
 
@@ -125,6 +124,7 @@ class CascadeSolution:
     slack: tuple[float, ...]
     solves: int
     variables: int
+    relaxed: bool = False
 
 
 def solve_cascade(A: np.ndarray, b: np.ndarray, level: np.ndarray, n_levels: int,
@@ -135,9 +135,14 @@ def solve_cascade(A: np.ndarray, b: np.ndarray, level: np.ndarray, n_levels: int
     Level l = 0 .. n_levels - 1 minimises the squared slack of its rows, A_l u + s >= b_l,
     s >= 0, with every earlier level's rows held as A u >= b - s* (their optimal slacks);
     the last QP tracks the reference, min sum_j w_j (u_j - r_j)^2 / 2, under all of them.
-    A row that holds everywhere in the velocity box (min over the box of A_r u =
-    -|A_r| . ub >= b_r, the box being symmetric) needs no slack variable (its slack is 0
-    at any optimum) and is a hard row; a level without slack variables needs no QP.
+    Each level first tries its rows as hard ones in that tracking QP: where it has a
+    solution every slack of the level is 0 (exactly, not up to the regularisation) and
+    the slack QP is not needed; the tracking QP of the last level so solved is the
+    answer when no later level needed a slack (so the HQP's command is the CBF-QP's
+    wherever the CBF-QP is feasible). A row that holds everywhere in the velocity box
+    (min over the box of A_r u = -|A_r| . ub >= b_r, the box being symmetric) needs no
+    slack variable (its slack is 0 at any optimum) and is a hard row; a level of such
+    rows only needs no QP.
 
     Args:
         A: (m, n), b: (m,) rows. level: (m,) each row's priority, 0 first.
@@ -149,6 +154,8 @@ def solve_cascade(A: np.ndarray, b: np.ndarray, level: np.ndarray, n_levels: int
     slacks: list[float] = []
     solves, most = 0, n
     u_last = None
+    tracked = np.clip(u_ref, lb, ub)  # the tracking QP over the box alone
+    relaxed = False
     reach = np.abs(A) @ ub  # max over the box of |A_r u|
     for lev in range(n_levels):
         rows = np.flatnonzero(level == lev)
@@ -158,11 +165,22 @@ def solve_cascade(A: np.ndarray, b: np.ndarray, level: np.ndarray, n_levels: int
         Al, bl = A[rows], b[rows]
         need = bl > -reach[rows]
         q = int(np.count_nonzero(need))
-        if q == 0:
+        if q == 0:  # holds for any u in the box: ``tracked`` stays the answer
             hard_cols.append(Al.T)
             hard_rhs.append(bl)
             slacks.append(0.0)
             continue
+        hard = solve_qp(np.diag(weights), weights * u_ref,
+                        np.concatenate(hard_cols + [Al.T, _box_columns(n, n)], axis=1),
+                        np.concatenate(hard_rhs + [bl, lb, -ub]))
+        solves += 1
+        if hard.ok:
+            hard_cols.append(Al.T)
+            hard_rhs.append(bl)
+            slacks.append(0.0)
+            tracked = u_last = hard.x
+            continue
+        tracked, relaxed = None, True
         n_x = n + q
         G = np.diag(np.concatenate([regularisation * weights, np.ones(q)]))
         a = np.concatenate([regularisation * weights * u_ref, np.zeros(q)])
@@ -178,20 +196,22 @@ def solve_cascade(A: np.ndarray, b: np.ndarray, level: np.ndarray, n_levels: int
         solves += 1
         most = max(most, n_x)
         if not sol.ok:
-            return CascadeSolution(False, None, tuple(slacks), solves, most)
+            return CascadeSolution(False, None, tuple(slacks), solves, most, True)
         s = np.maximum(sol.x[n:], 0.0)
-        relaxed = bl.copy()
-        relaxed[need] -= s + SLACK_TOL
+        loosened = bl.copy()
+        loosened[need] -= s + SLACK_TOL
         hard_cols.append(Al.T)
-        hard_rhs.append(relaxed)
+        hard_rhs.append(loosened)
         slacks.append(float(s.max()))
         u_last = sol.x[:n]
+    if tracked is not None:
+        return CascadeSolution(True, tracked, tuple(slacks), solves, most, relaxed)
     C = np.concatenate(hard_cols + [_box_columns(n, n)], axis=1)
     rhs = np.concatenate(hard_rhs + [lb, -ub])
     sol = solve_qp(np.diag(weights), weights * u_ref, C, rhs)
     solves += 1
     if sol.ok:
-        return CascadeSolution(True, sol.x, tuple(slacks), solves, most)
+        return CascadeSolution(True, sol.x, tuple(slacks), solves, most, relaxed)
     if u_last is not None:  # rounding: the last slack level's command holds every row
-        return CascadeSolution(True, u_last, tuple(slacks), solves, most)
-    return CascadeSolution(False, None, tuple(slacks), solves, most)
+        return CascadeSolution(True, u_last, tuple(slacks), solves, most, relaxed)
+    return CascadeSolution(False, None, tuple(slacks), solves, most, True)

@@ -27,7 +27,6 @@ import numpy as np
 
 from vision_transport.control.baselines import FALLBACK
 from vision_transport.control.baselines.barrier import (
-    RELAXED_SLACK,
     displacement_jacobian,
     solve_cascade,
     solve_tracking,
@@ -156,9 +155,6 @@ def central_hqp(team: Sequence[TeamMember]) -> TeamStep:
     pr = team_problem(team)
     sol = solve_cascade(pr.A, pr.b, pr.level, len(HQP_LEVELS), pr.u_ref, pr.weights,
                         -pr.ub, pr.ub)
-    if not sol.ok:
-        status = "infeasible"
-    else:
-        status = "relaxed" if max(sol.slack, default=0.0) > RELAXED_SLACK else "optimal"
+    status = "infeasible" if not sol.ok else "relaxed" if sol.relaxed else "optimal"
     return TeamStep(status, _commands(sol.u, pr), sol.variables, int(pr.b.size),
                     sol.solves, sol.slack)

@@ -26,7 +26,6 @@ from vision_transport.control.baselines import FALLBACK
 from vision_transport.control.baselines._qp import require_quadprog
 from vision_transport.control.baselines.barrier import (
     CBF_GAMMA,
-    RELAXED_SLACK,
     barrier_rows,
     finite_rows,
     solve_cascade,
@@ -203,9 +202,6 @@ def hqp_step(obs: FollowerObservation, params: BaselineParams) -> BaselineStep:
     weights = np.array([1.0, params.weight_omega])
     sol = solve_cascade(fr.A, fr.b, params.levels[fr.rows], len(HQP_LEVELS), fr.u_ref,
                         weights, lb, ub)
-    if not sol.ok:
-        status = "infeasible"
-    else:
-        status = "relaxed" if max(sol.slack, default=0.0) > RELAXED_SLACK else "optimal"
+    status = "infeasible" if not sol.ok else "relaxed" if sol.relaxed else "optimal"
     return BaselineStep(status, make_command(obs, params, fr, sol.u), sol.variables,
                         int(fr.b.size), sol.solves, sol.slack)
