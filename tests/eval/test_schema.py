@@ -76,7 +76,8 @@ def test_column_tuples_are_consistent():
     assert dict(schema.STREAMED_FILES) == {"log.csv": schema.LOG_COLUMNS,
                                            "camera.csv": schema.CAMERA_COLUMNS,
                                            "timing.csv": schema.TIMING_COLUMNS,
-                                           "collisions.csv": schema.COLLISION_COLUMNS}
+                                           "collisions.csv": schema.COLLISION_COLUMNS,
+                                           "faults.csv": schema.FAULT_COLUMNS}
 
 
 def test_names_come_from_the_control_package():

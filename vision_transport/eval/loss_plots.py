@@ -55,10 +55,13 @@ def plot_loss_causes(path: Path, log: Any, camera: dict | None, scenario: Scenar
                                   linewidths=0.9)
                     bottom.plot(xy[idx[hit], k, 0], xy[idx[hit], k, 1], "o", ms=3,
                                 color=colour, ls="none")
-        for cause, colour in zip(LOSS_CAUSES, CAUSE_COLOURS, strict=True):
-            if np.any(causes == cause):
-                top.plot([], [], color=colour, lw=3, label=cause)
-        top.legend(loc="upper left", fontsize=7, ncol=4)
+        shown = [c for c in LOSS_CAUSES if np.any(causes == c)]
+        for cause in shown:
+            top.plot([], [], color=CAUSE_COLOURS[LOSS_CAUSES.index(cause)], lw=3, label=cause)
+        if shown:
+            top.legend(loc="upper left", fontsize=7, ncol=4)
+        else:
+            _note(top, "no frame lost the tag")
         bottom.set_aspect("equal", adjustable="datalim")
         bottom.legend(loc="best", fontsize=7)
     top.set_yticks(range(1, n + 1), [f"F{k}" for k in range(1, n + 1)])
