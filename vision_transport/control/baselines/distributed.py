@@ -183,7 +183,8 @@ def cbf_qp_step(obs: FollowerObservation, params: BaselineParams) -> BaselineSte
     """One CBF-QP step of follower i: track (v^n, omega^n) subject to the discrete barrier
     rows of (2a)-(2d), (2f), (2g) and the velocity box (2e).
 
-    Paper: Section IV-A (the reference it tracks); the constraints of Section II-B.
+    Not the paper's method (no ``Paper:`` marker): a baseline tracking the normal law of
+    Section IV-A under the constraints of Section II-B.
     """
     fr = follower_rows(obs, params)
     lb, ub = _box(params.follower)
