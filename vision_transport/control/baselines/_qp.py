@@ -26,9 +26,10 @@ def require_quadprog() -> Any:
         try:
             import quadprog
         except ImportError:
-            raise ConfigError("<environment>", "controller.kind", "the CBF-QP and HQP "
-                              "baselines need the optional extra 'baselines' (module "
-                              f"'quadprog' is missing): {EXTRA_HINT}") from None
+            raise ConfigError("<environment>", "", "the CBF-QP and HQP baselines "
+                              "(controller.kind, bench table1) need the optional extra "
+                              "'baselines' (module 'quadprog' is missing): "
+                              f"{EXTRA_HINT}") from None
         _SOLVER = quadprog
     return _SOLVER
 
