@@ -32,3 +32,25 @@ def test_fast_merit_and_margins_are_the_plain_floats(extra, seed, shift):
         m = margin.copy()
         m[::3] *= shift  # some violated, some inside their band, some far
         assert _guard_merit_fast(cs, m) == guard_merit(cs, m)
+
+
+def test_follower_step_fast_is_the_reference_within_1e_12():
+    """Algorithm 3 with the descent guard on (paper-sim's parameters), fast against
+    ``method="reference"`` on the benchmark pools, every process: the same command."""
+    from dataclasses import replace
+
+    from vision_transport.control.preservation import follower_step
+
+    seen = set()
+    for extra in (0, 10):
+        fast = P[extra]
+        ref = replace(fast, method="reference")
+        assert fast.guard_dt > 0.0
+        for seed in (0, 1):
+            for obs in _observations(np.random.default_rng(seed)):
+                a, b = follower_step(obs, fast), follower_step(obs, ref)
+                seen.add(a.process)
+                assert a.process == b.process and a.facing == b.facing
+                assert abs(a.v - b.v) <= 1e-12 and abs(a.omega - b.omega) <= 1e-12
+                assert abs(a.v_o - b.v_o) <= 1e-12 and abs(a.psi - b.psi) <= 1e-12
+    assert seen == {"normal", "transition", "preservation"}
