@@ -250,3 +250,21 @@ def test_an_unheard_neighbour_is_at_its_slot_seen_through_the_belief_of_the_lead
         np.testing.assert_allclose(nb[0], m_l[:2])
         np.testing.assert_allclose(nb[1], relative(poses[1], poses[2])[:2], atol=1e-12)
         assert np.linalg.norm(nb[1] - np.array([0.0, 1.0])) > 0.15
+
+
+def test_faults_near_names_intervals_events_and_beams(tmp_path):
+    from vision_transport.eval.fault_log import fault_summary, faults_near
+
+    (tmp_path / "faults.csv").write_text(
+        "t_s,fault,target,event,count\n"
+        "1.0,occlusion,f1,start,1\n1.5,lidar_spurious,leader,event,3\n"
+        "1.5,lidar_spurious,f2,event,2\n2.0,camera_drop,f2,event,1\n"
+        "3.0,occlusion,f1,end,1\n9.0,message_loss,leader->f1,event,1\n")
+    assert faults_near(tmp_path, 2.5) == ("occlusion f1 1.0-3.0 s; lidar_spurious 5 beams; "
+                                          "camera_drop f2 x1")
+    assert faults_near(tmp_path, 9.0) == "message_loss leader->f1 x1"
+    assert faults_near(tmp_path, math.nan) == ""
+    by = fault_summary(tmp_path, True, 10.0)["by_fault"]
+    assert by["occlusion"] == {"count": 1, "intervals": 1, "duration_s": 2.0,
+                               "targets": {"f1": 1}}
+    assert by["lidar_spurious"]["count"] == 5

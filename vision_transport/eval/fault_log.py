@@ -60,9 +60,14 @@ def fault_summary(run_dir: Path, active: bool, end_t_s: float) -> dict[str, Any]
 
 
 
+#: Faults counted in beams of a scan (faults_near sums them over robots).
+BEAM_FAULTS = ("lidar_dropout", "lidar_spurious")
+
+
 def faults_near(run_dir: Path, t_s: float, before_s: float = 3.0) -> str:
     """The faults that were on at ``t_s`` or began in the ``before_s`` before it (e.g. a
-    failure's onset), as text: ``"occlusion f1 12.0-14.1 s; camera_drop f2 x2"``; empty
+    failure's onset), as text: ``"occlusion f1 12.0-14.1 s; camera_drop f2 x2;
+    lidar_spurious 31 beams"``; empty
     when none (or no ``faults.csv``, or ``t_s`` is not finite)."""
     path = run_dir / FAULTS_NAME
     if not path.exists() or not np.isfinite(t_s):
@@ -77,15 +82,19 @@ def faults_near(run_dir: Path, t_s: float, before_s: float = 3.0) -> str:
             spans.setdefault((fault, target), []).append([t, math.inf])
         elif event == "end" and spans.get((fault, target)):
             spans[(fault, target)][-1][1] = t
-        elif t_s - before_s <= t <= t_s and fault not in ("lidar_dropout", "lidar_spurious"):
-            counts[(fault, target)] = counts.get((fault, target), 0) + 1
+        elif t_s - before_s <= t <= t_s:
+            # Beam faults act on every scan of every robot: one entry per fault, in beams.
+            key = (fault, "") if fault in BEAM_FAULTS else (fault, target)
+            counts[key] = counts.get(key, 0) + (int(cols["count"][i])
+                                                if fault in BEAM_FAULTS else 1)
     out = []
     for (fault, target), items in spans.items():
         for a, b in items:
             if a <= t_s and b >= t_s - before_s:
                 end = "" if math.isinf(b) else f"{b:.1f}"
                 out.append(f"{fault} {target} {a:.1f}-{end} s")
-    out += [f"{fault} {target} x{n}" for (fault, target), n in counts.items()]
+    out += [f"{fault} {n} beams" if fault in BEAM_FAULTS else f"{fault} {target} x{n}"
+            for (fault, target), n in counts.items()]
     return "; ".join(out)
 
 
