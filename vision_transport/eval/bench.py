@@ -22,7 +22,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from vision_transport.config import ConstraintConfig, load_scenario
+from vision_transport.config import ConstraintConfig, Scenario, load_scenario
 from vision_transport.control.follower import (
     append_sample,
     empty_trajectory,
@@ -65,6 +65,15 @@ def _scan(rng: np.random.Generator, beams: int = 360) -> np.ndarray:
     r = 6.0 - 5.0 * rng.random() * np.abs(np.sin(ang * rng.integers(1, 4) + rng.random() * 6))
     r = np.clip(r + rng.normal(0.0, 0.05, beams), 0.6, 6.0)
     return np.column_stack((r * np.cos(ang), r * np.sin(ang)))
+
+
+def leader_pool(rng: np.random.Generator, sc: Scenario, n: int) -> list[tuple]:
+    """``n`` argument tuples of ``leader_step``: a random 360-point scan, a random pose in
+    the paper-sim field, the goal and the leader's parameters of ``sc``."""
+    lp = leader_params(sc)
+    goal = np.array([sc.goal.x_m, sc.goal.y_m])
+    return [(_scan(rng), np.array([rng.uniform(0, 20), rng.uniform(0, 20),
+                                   rng.uniform(-3, 3)]), goal, lp) for _ in range(n)]
 
 
 def _paper_params(extra: int = 0, seed: int = 0):
@@ -117,12 +126,7 @@ def bench_controller(repeats: int, seed: int) -> dict:
     repeats = max(1, int(repeats))
     rng = np.random.default_rng(seed)
     sc = load_scenario("paper-sim")
-    lp = leader_params(sc)
-    goal = np.array([sc.goal.x_m, sc.goal.y_m])
-    leader_pool = [(_scan(rng), np.array([rng.uniform(0, 20), rng.uniform(0, 20),
-                                          rng.uniform(-3, 3)]), goal, lp)
-                   for _ in range(_POOL)]
-    leader = _time(leader_step, leader_pool, repeats)
+    leader = _time(leader_step, leader_pool(rng, sc, _POOL), repeats)
 
     params = _paper_params(0, seed)
     obs_pool = _observations(rng)

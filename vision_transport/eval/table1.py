@@ -58,8 +58,8 @@ from vision_transport.control.formation import formation_slots, neighbour_robots
 from vision_transport.control.geometry import inverse_transform_points
 from vision_transport.control.leader import leader_step
 from vision_transport.control.preservation import FollowerObservation, follower_step
-from vision_transport.eval.bench import _scan, _stats, extra_constraints
-from vision_transport.onboard.params import follower_params, followers_sq, leader_params
+from vision_transport.eval.bench import _scan, _stats, extra_constraints, leader_pool
+from vision_transport.onboard.params import follower_params, followers_sq
 
 #: The paper's Table I, ms: (mean, std) of trajectory generation and of tracking.
 PAPER_TABLE_I: dict[str, dict[str, tuple[float, float] | None]] = {
@@ -215,16 +215,12 @@ def bench_table1(repeats: int = 200, seed: int = 0, min_rounds: int = 5,
     min_rounds = min(min_rounds, repeats)
     rng = np.random.default_rng(seed)
     base = load_scenario("paper-sim")
-    lp = leader_params(base)
-    goal = np.array([base.goal.x_m, base.goal.y_m])
-    leader_pool = [(_scan(rng), np.array([rng.uniform(0, 20), rng.uniform(0, 20),
-                                          rng.uniform(-3, 3)]), goal, lp)
-                   for _ in range(_POOL)]
+    leaders = leader_pool(rng, base, _POOL)
     for k in range(min(20, repeats)):
-        leader_step(*leader_pool[k % _POOL])
+        leader_step(*leaders[k % _POOL])
     lns = []
     for k in range(max(repeats, 200)):
-        args = leader_pool[k % _POOL]
+        args = leaders[k % _POOL]
         t0 = time.perf_counter_ns()
         leader_step(*args)
         lns.append(time.perf_counter_ns() - t0)
