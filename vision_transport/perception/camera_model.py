@@ -158,6 +158,16 @@ def pan_camera_in_body(psi_rad: float, mount_x_m: float, mount_z_m: float
     return R_bc, t_bc
 
 
+def camera_from_leader(leader_pose_body, pan_rad: float, mount_x_m: float, mount_z_m: float
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """(R_cl, t_cl): camera <- leader body, from the leader's pose (x, y, theta) in the
+    follower body frame (m, m, rad) and the pan angle, rad."""
+    x, y, th = (float(v) for v in np.asarray(leader_pose_body, dtype=float).reshape(3))
+    R_bc, t_bc = pan_camera_in_body(pan_rad, mount_x_m, mount_z_m)
+    R_cb = R_bc.T
+    return R_cb @ rot_z(th), R_cb @ (np.array([x, y, 0.0]) - t_bc)
+
+
 def pan_camera_in_world(x_m: float, y_m: float, theta_rad: float, psi_rad: float,
                         mount_x_m: float, mount_z_m: float) -> tuple[np.ndarray, np.ndarray]:
     """Camera pose world <- optical frame of a follower at (x, y, theta) in G with pan psi.

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vision_transport.perception.camera_model import pan_camera_in_body, project, rot_z
+from vision_transport.perception.camera_model import camera_from_leader, project
 from vision_transport.perception.pose import TagMount, camera_bearing, tag_object_points
 
 
@@ -52,16 +52,6 @@ class TagView:
     occluded: bool = False
 
 
-def camera_from_leader(leader_pose_body, pan_rad: float, mount_x_m: float, mount_z_m: float
-                       ) -> tuple[np.ndarray, np.ndarray]:
-    """(R_cl, t_cl): camera <- leader body, from the leader's pose (x, y, theta) in the
-    follower body frame (m, m, rad) and the pan angle, rad."""
-    x, y, th = (float(v) for v in np.asarray(leader_pose_body, dtype=float).reshape(3))
-    R_bc, t_bc = pan_camera_in_body(pan_rad, mount_x_m, mount_z_m)
-    R_cb = R_bc.T
-    return R_cb @ rot_z(th), R_cb @ (np.array([x, y, 0.0]) - t_bc)
-
-
 def tag_view(K: np.ndarray, width_px: int, height_px: int, pan_rad: float, mount_x_m: float,
              mount_z_m: float, leader_pose_body, mount: TagMount, tag_size_m: float,
              tag_id: int) -> TagView:
@@ -101,4 +91,4 @@ def tag_view(K: np.ndarray, width_px: int, height_px: int, pan_rad: float, mount
                    bearing_rad=camera_bearing(centre), range_m=rng)
 
 
-__all__ = ["TagView", "camera_from_leader", "tag_view"]
+__all__ = ["TagView", "tag_view"]

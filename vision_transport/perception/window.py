@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vision_transport.perception.camera_model import pan_camera_in_body, project, rot_z
+from vision_transport.perception.camera_model import camera_from_leader, project
 from vision_transport.perception.pose import TagMount
 
 #: default smallest window side, px: a window keeps some context around a far tag.
@@ -106,13 +106,7 @@ def panel_pixels(K: np.ndarray, pan_rad: float, mount_x_m: float, mount_z_m: flo
         One array (N_k, 2) of pixels per counted panel, or None if a counted panel has
         points on both sides of the camera plane (no bounded image).
     """
-    x, y, th = (float(v) for v in np.asarray(leader_pose_body, dtype=float).reshape(3))
-    R_bl, t_bl = rot_z(th), np.array([x, y, 0.0])
-    R_bc, t_bc = pan_camera_in_body(pan_rad, mount_x_m, mount_z_m)
-    R_cb = R_bc.T
-    # camera <- leader
-    R_cl = R_cb @ R_bl
-    t_cl = R_cb @ (t_bl - t_bc)
+    R_cl, t_cl = camera_from_leader(leader_pose_body, pan_rad, mount_x_m, mount_z_m)
     cos_max = math.cos(math.radians(max_incidence_deg))
     out = []
     for panel in panels:

@@ -142,10 +142,6 @@ class FaultInjector:
                 self._was[(fault, robot)] = now
         return out
 
-    def any_active(self, fault: str, t_s: float) -> list[str]:
-        """The robots ``fault`` acts on at ``t_s``."""
-        return [n for n in self.names if self.active(fault, n, t_s)]
-
     # -- lidar ---------------------------------------------------------------------------
 
     def scans(self, t_s: float, scans: Sequence[LaserScan]

@@ -60,12 +60,21 @@ import numpy as np
 
 from vision_transport.config import Scenario
 from vision_transport.control.constraint_set import ScalableConstraint
-from vision_transport.control.geometry import relative, unicycle_integrate, wrap_angle
+from vision_transport.control.geometry import (
+    relative,
+    transform_points,
+    unicycle_integrate,
+    wrap_angle,
+)
 from vision_transport.errors import TruthSealedError, VisionTransportError
 from vision_transport.onboard.follower import FollowerAgent
 from vision_transport.onboard.leader import LeaderAgent
 from vision_transport.onboard.params import formation_geometry, initial_pan
-from vision_transport.perception.camera_model import pan_camera_in_body, rot_z
+from vision_transport.perception.camera_model import (
+    pan_camera_in_body,
+    pan_camera_in_world,
+    rot_z,
+)
 from vision_transport.perception.pose import (
     TagMount,
     camera_bearing,
@@ -237,6 +246,11 @@ def ideal_relative_pose(follower_pose: np.ndarray, leader_pose: np.ndarray, pan_
                         t_s=float(t_s), pnp_ms=0.0, reprojection_error_px=0.0)
 
 
+def _leader_points_in_g(leader_pose: np.ndarray, points_l: np.ndarray) -> np.ndarray:
+    """Points (N, 3) of the leader's body frame in G (the leader at (x, y, theta)), m."""
+    return np.column_stack([transform_points(leader_pose, points_l[:, :2]), points_l[:, 2]])
+
+
 def payload_pose(sc: Scenario, poses: np.ndarray) -> tuple[float, float, float, float]:
     """Where to draw the payload: over the robots' centroid at the height h_p of Section II-B,
     (x_m, y_m, z_m, yaw_rad)."""
@@ -406,7 +420,7 @@ class Simulation:
         with self.truth.sealed():
             leader, followers = self._control(t, sensors)
         truth = self._truth_record()
-        views = self._tag_views(truth.poses, followers)
+        views = self._tag_views(truth, followers)
         collisions = self._collide(t, truth.poses)
         goal_reached, self.done = self._check_end(t, truth.poses)
         if not self.done:
@@ -466,25 +480,22 @@ class Simulation:
                                    cam.mount_x_m, cam.mount_z_m, self.tag_mounts[tag_id],
                                    tag_id, t)
 
+    def _eye(self, poses: np.ndarray, number: int, pan_rad: float) -> np.ndarray:
+        """Follower ``number``'s optical centre in G at pan ``pan_rad``, (3,), m."""
+        cam = self.scenario.camera
+        return pan_camera_in_world(*poses[number], pan_rad, cam.mount_x_m, cam.mount_z_m)[1]
+
     def _place_occluders(self, t: float, poses: np.ndarray) -> None:
         """Stand each follower's board on its line of sight to the leader's back tag while
         its occlusion is on, else park it (truth readable)."""
-        cam, fa = self.scenario.camera, self.scenario.faults
         t_lt = np.asarray(self.tag_mounts[self.scenario.tag.id].t_lt, dtype=float)
-        lc, ls = math.cos(poses[0, 2]), math.sin(poses[0, 2])
-        tag = np.array([poses[0, 0] + lc * t_lt[0] - ls * t_lt[1],
-                        poses[0, 1] + ls * t_lt[0] + lc * t_lt[1], t_lt[2]])
+        tag = _leader_points_in_g(poses[0], t_lt[None, :])[0]
         for number, body in self._occluders.items():
             if not self._faults.active("occlusion", f"f{number}", t):
                 self._world.set_body_pose(body, OCCLUDER_PARKING)
                 continue
-            x, y, th = poses[number]
-            _, t_bc = pan_camera_in_body(self._followers[number - 1].pan_rad, cam.mount_x_m,
-                                         cam.mount_z_m)
-            c, s = math.cos(th), math.sin(th)
-            eye = np.array([x + c * t_bc[0] - s * t_bc[1], y + s * t_bc[0] + c * t_bc[1],
-                            t_bc[2]])
-            xyz, yaw = occluder_pose(eye, tag, fa.occluder_fraction)
+            eye = self._eye(poses, number, self._followers[number - 1].pan_rad)
+            xyz, yaw = occluder_pose(eye, tag, self.scenario.faults.occluder_fraction)
             self._world.set_body_pose(body, xyz, (0.0, 0.0, math.sin(yaw / 2.0),
                                                   math.cos(yaw / 2.0)))
 
@@ -580,7 +591,7 @@ class Simulation:
                             self._display_frame(k, frame) if frame else None,
                             out.searching, out.sigma_m, out.trusted)
 
-    def _tag_views(self, poses: np.ndarray, followers: tuple[FollowerStep, ...]
+    def _tag_views(self, truth: TruthRecord, followers: tuple[FollowerStep, ...]
                    ) -> tuple[tuple[TagView, ...], ...]:
         """How each follower's camera saw every tag of the leader on a frame without a
         detection (truth readable; the bodies are where :meth:`_sense` placed them), for
@@ -592,11 +603,11 @@ class Simulation:
             if frame is None or fs.measurement is not None or frame.dropped or frame.frozen:
                 out.append(())
                 continue
-            rel = relative(poses[k + 1], poses[0])
             views = [tag_view(self.K, cam.width_px, cam.height_px, frame.pan_rad,
-                              cam.mount_x_m, cam.mount_z_m, rel, mount, sc.tag.size_m, tag_id)
+                              cam.mount_x_m, cam.mount_z_m, truth.relative[k], mount,
+                              sc.tag.size_m, tag_id)
                      for tag_id, mount in self.tag_mounts.items()]
-            out.append(tuple(self._with_occlusion(k, frame.pan_rad, poses, v)
+            out.append(tuple(self._with_occlusion(k, frame.pan_rad, truth.poses, v)
                              for v in views))
         return tuple(out)
 
@@ -607,17 +618,11 @@ class Simulation:
         follower itself, before the tag)."""
         if not view.in_front:
             return view
-        cam, mount = self.scenario.camera, self.tag_mounts[view.tag_id]
+        mount = self.tag_mounts[view.tag_id]
         R_lt, t_lt = np.asarray(mount.R_lt, float), np.asarray(mount.t_lt, float)
         pts_l = np.vstack([t_lt, tag_object_points(self.scenario.tag.size_m) @ R_lt.T + t_lt])
-        xl, yl, thl = poses[0]
-        c, s = math.cos(thl), math.sin(thl)
-        pts = np.column_stack([xl + c * pts_l[:, 0] - s * pts_l[:, 1],
-                               yl + s * pts_l[:, 0] + c * pts_l[:, 1], pts_l[:, 2]])
-        x, y, th = poses[k + 1]
-        _, t_bc = pan_camera_in_body(pan_rad, cam.mount_x_m, cam.mount_z_m)
-        c, s = math.cos(th), math.sin(th)
-        eye = [x + c * t_bc[0] - s * t_bc[1], y + s * t_bc[0] + c * t_bc[1], t_bc[2]]
+        pts = _leader_points_in_g(poses[0], pts_l)
+        eye = self._eye(poses, k + 1, pan_rad).tolist()
         hits = self._world.ray_test_batch([eye] * len(pts), pts.tolist())
         mine = {self._body_ids[0], self._body_ids[k + 1]}
         blocked = any(body >= 0 and body not in mine and frac < 1.0 - 1e-6
