@@ -233,16 +233,21 @@ def _backend(args: argparse.Namespace):
     return Backend(jobs=args.jobs, scheduler=args.scheduler, dask_workers=args.dask_workers)
 
 
+def _print_study(out: str, lines: list[str]) -> int:
+    """A finished study: its folder, then its table."""
+    print(f"study folder: {out}")
+    for line in lines:
+        print(line)
+    return 0
+
+
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from vision_transport.studies.sweep import format_sweep, run_sweep
 
     result = run_sweep(args.scenario, Path(args.out), args.delta_c, args.k_c, args.seeds,
                        _overrides(args), _backend(args),
                        variation=not args.no_variation, progress=not args.no_progress)
-    print(f"study folder: {args.out}")
-    for line in format_sweep(result):
-        print(line)
-    return 0
+    return _print_study(args.out, format_sweep(result))
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
@@ -253,10 +258,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
                       storage=args.storage, k_c_range=tuple(args.k_c_range),
                       sampler_seed=args.sampler_seed, variation=not args.no_variation,
                       progress=not args.no_progress)
-    print(f"study folder: {args.out}")
-    for line in format_tune(result):
-        print(line)
-    return 0
+    return _print_study(args.out, format_tune(result))
 
 
 def _cmd_layouts(args: argparse.Namespace) -> int:
@@ -266,10 +268,7 @@ def _cmd_layouts(args: argparse.Namespace) -> int:
                          sensing_modes(args.sensing), _overrides(args), _backend(args),
                          variation=not args.no_variation, resume=args.resume,
                          progress=not args.no_progress)
-    print(f"study folder: {args.out}")
-    for line in format_layouts(result):
-        print(line)
-    return 0
+    return _print_study(args.out, format_layouts(result))
 
 
 def _cmd_faults(args: argparse.Namespace) -> int:
@@ -279,10 +278,7 @@ def _cmd_faults(args: argparse.Namespace) -> int:
                         args.faults_preset, args.case, _overrides(args), _backend(args),
                         variation=not args.no_variation, resume=args.resume,
                         progress=not args.no_progress)
-    print(f"study folder: {args.out}")
-    for line in format_faults(result):
-        print(line)
-    return 0
+    return _print_study(args.out, format_faults(result))
 
 
 def _add_preset_option(p: argparse.ArgumentParser) -> None:

@@ -156,6 +156,24 @@ def finished_summary(run_dir: Path | str, scenario_text: str) -> dict[str, Any] 
         return None
 
 
+def check_tasks(tasks: Iterable[RunTask]) -> None:
+    """Load every task's scenario with its overrides, so that bad input fails before a
+    study makes its folder (ConfigError naming the file and key)."""
+    for task in tasks:
+        load_scenario(task.spec, list(task.overrides))
+
+
+def require_new_study(out_dir: Path, resume: bool) -> None:
+    """Refuse to start a study in a folder that already holds one, unless resuming.
+
+    Raises:
+        ConfigError: ``out_dir/study.toml`` exists and ``resume`` is False.
+    """
+    if (Path(out_dir) / "study.toml").exists() and not resume:
+        raise ConfigError(str(out_dir), "", "already holds a study: pass --resume to continue "
+                          "it, or choose another --out")
+
+
 def execute_task(task: RunTask, measure: Measure | None = None, plots: bool = False,
                  record_timing: bool = False) -> RunResult:
     """Run one task (the worker side; module-level so it pickles). The summary comes

@@ -43,7 +43,14 @@ from vision_transport.scenarios.presets import (
     preset_description,
     preset_overrides,
 )
-from vision_transport.studies.batch import Backend, RunResult, RunTask, run_batch
+from vision_transport.studies.batch import (
+    Backend,
+    RunResult,
+    RunTask,
+    check_tasks,
+    require_new_study,
+    run_batch,
+)
 from vision_transport.studies.layouts import csv_cell
 from vision_transport.studies.stats import wilson_interval
 from vision_transport.studies.sweep import seed_list, study_overrides, write_study_toml
@@ -200,9 +207,7 @@ def run_faults(spec: str, out_dir: Path, seeds: int | Sequence[int] = 20,
             already holds a study and ``resume`` is False (before anything runs).
     """
     out_dir = Path(out_dir)
-    if (out_dir / "study.toml").exists() and not resume:
-        raise ConfigError(str(out_dir), "", "already holds a study: pass --resume to continue "
-                          "it, or choose another --out")
+    require_new_study(out_dir, resume)
     backend = (backend or Backend()).check()
     base = study_overrides(overrides, variation)
     sc = load_scenario(spec, base)
@@ -223,8 +228,7 @@ def run_faults(spec: str, out_dir: Path, seeds: int | Sequence[int] = 20,
                                  str(out_dir / "runs" / folder / f"seed{seed}"),
                                  f"{folder}/seed{seed}"))
             keys.append((case, seed))
-    for task in tasks:  # every run's input is checked before the folder is made
-        load_scenario(task.spec, list(task.overrides))
+    check_tasks(tasks)  # every run's input is checked before the folder is made
     out_dir.mkdir(parents=True, exist_ok=True)
     write_study_toml(out_dir / "study.toml", {
         "kind": "faults", "scenario": spec, "overrides": list(overrides),

@@ -46,7 +46,14 @@ from vision_transport.errors import ConfigError
 from vision_transport.eval.outcome import CLASS_LABELS, FAILURE_CLASSES, classify_run
 from vision_transport.eval.rundir import atomic_write_text, json_safe
 from vision_transport.scenarios.layout import generate_layout, passage_width
-from vision_transport.studies.batch import Backend, RunResult, RunTask, run_batch
+from vision_transport.studies.batch import (
+    Backend,
+    RunResult,
+    RunTask,
+    check_tasks,
+    require_new_study,
+    run_batch,
+)
 from vision_transport.studies.stats import wilson_interval
 from vision_transport.studies.sweep import seed_list, study_overrides, write_study_toml
 
@@ -170,9 +177,7 @@ def run_layouts(spec: str, out_dir: Path, count: int, seeds: int | Sequence[int]
         sensing_modes(m)
     backend = (backend or Backend()).check()
     out_dir = Path(out_dir)
-    if (out_dir / "study.toml").exists() and not resume:
-        raise ConfigError(str(out_dir), "", "already holds a study: pass --resume to continue "
-                          "it, or choose another --out")
+    require_new_study(out_dir, resume)
     base = study_overrides(overrides, variation)
     sc = load_scenario(spec, base)
     seeds = seed_list(seeds, sc.scenario.seed)
@@ -190,8 +195,7 @@ def run_layouts(spec: str, out_dir: Path, count: int, seeds: int | Sequence[int]
                                             f"scenario.seed={seed}", f"sensing.mode={mode}"),
                                      str(run_dir), f"{mode}/layout{lay:03d}/seed{seed}"))
                 keys.append((mode, lay, seed))
-    for task in tasks:  # every run's input is checked before the folder is made
-        load_scenario(task.spec, list(task.overrides))
+    check_tasks(tasks)  # every run's input is checked before the folder is made
     out_dir.mkdir(parents=True, exist_ok=True)
     write_study_toml(out_dir / "study.toml", {
         "kind": "layouts", "scenario": spec, "overrides": list(overrides),

@@ -27,7 +27,7 @@ from typing import Any
 from vision_transport.config import Scenario, load_scenario, to_dict
 from vision_transport.errors import ConfigError
 from vision_transport.eval.rundir import atomic_write_bytes, atomic_write_text, json_safe
-from vision_transport.studies.batch import Backend, RunTask, run_batch
+from vision_transport.studies.batch import Backend, RunTask, check_tasks, run_batch
 from vision_transport.studies.figures import (
     RUN_METRICS,
     aggregate,
@@ -125,8 +125,7 @@ def run_sweep(spec: str, out_dir: Path, delta_c: Sequence[float], k_c: Sequence[
                 tasks.append(RunTask(spec, (*base, *gain_overrides(dc, kc, seed)),
                                      str(run_dir), f"{name}/seed{seed}"))
                 keys.append((name, dc, kc, seed))
-    for task in tasks:  # every run's input is checked before the folder is made
-        load_scenario(task.spec, list(task.overrides))
+    check_tasks(tasks)  # every run's input is checked before the folder is made
     out_dir.mkdir(parents=True, exist_ok=True)
     write_study_toml(out_dir / "study.toml", {
         "kind": "sweep", "scenario": spec, "overrides": list(overrides),
