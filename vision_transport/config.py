@@ -102,6 +102,11 @@ class LeaderConfig:
     turn_hysteresis_rad: float = _f(0.0, "rad", "with 'layer': keep the avoidance turn "
                                     "direction while the nearest point is within this of "
                                     "dead ahead (0: off)", lo=0.0, hi=math.pi / 2)
+    wait_start: float = _f(0.5, "", "formation wait: the leader slows once a robot pair "
+                           "uses this share of (2a)'s upper band (ratio - 1)/(r+ - 1), from "
+                           "the followers' shared positions", lo=0.0, hi=1.0)
+    wait_stop: float = _f(0.85, "", "formation wait: ... and stands at this share (> "
+                          "wait_start; 0: the leader never waits)", lo=0.0, hi=1.0)
 
 
 @dataclass(frozen=True)
@@ -631,6 +636,8 @@ def validate(sc: Scenario, source: str) -> Scenario:
     cam = sc.camera
     if cam.far_m <= cam.near_m:
         raise ConfigError(source, "camera.far_m", "must be greater than camera.near_m")
+    if sc.leader.wait_stop > 0.0 and sc.leader.wait_start >= sc.leader.wait_stop:
+        raise ConfigError(source, "leader.wait_start", "must be less than leader.wait_stop")
     if sc.leader.d_t_m >= sc.lidar.range_m:
         raise ConfigError(source, "leader.d_t_m",
                           f"must be below the lidar range d_r = {sc.lidar.range_m} m")

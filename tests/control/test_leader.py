@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from vision_transport.control.geometry import unicycle_integrate
 from vision_transport.control.leader import (
@@ -14,8 +16,11 @@ from vision_transport.control.leader import (
     BRANCH_TURN_RIGHT,
     LeaderParams,
     check_leader_params,
+    formation_wait,
     leader_step,
+    scale_band_use,
     speed_scale,
+    wait_command,
 )
 from vision_transport.eval.smoothness import sign_changes
 
@@ -196,3 +201,63 @@ def test_a_goal_nearer_than_any_obstacle_is_headed_for():
 def test_unknown_switching_is_refused():
     with pytest.raises(ValueError, match="switching"):
         LeaderParams(switching="bang-bang")
+
+
+# -- the formation wait -------------------------------------------------------------------
+
+def _desired(c):
+    c = np.asarray(c, dtype=float)
+    return np.linalg.norm(c[:, None, :] - c[None, :, :], axis=-1)
+
+
+def test_band_use_known_answers():
+    """Leader at 0, a follower 2 m behind (desired 2 m), r+ = 1.2: at 2.2 m it uses half
+    the band (ratio 1.1), at 2.4 m all of it, at 1.8 m -0.5."""
+    dd = _desired([[0.0, 0.0], [-2.0, 0.0]])
+    for x, use in ((-2.2, 0.5), (-2.4, 1.0), (-1.8, -0.5), (-2.0, 0.0)):
+        got = scale_band_use(np.array([[0.0, 0.0], [x, 0.0]]), dd, 1.2)
+        assert got == pytest.approx(use)
+
+
+def test_band_use_takes_the_worst_pair_and_skips_unknown_robots():
+    c = [[0.0, 0.0], [-1.0, 1.0], [-1.0, -1.0]]
+    dd = _desired(c)
+    pos = np.array(c, dtype=float)
+    pos[2] = [-1.0, -1.4]  # f2 0.4 m further right: f1-f2 at 2.4 m of 2 m (use 1.0),
+    # leader-f2 at 1.72 m of 1.41 m (use 1.09), the worst
+    worst = (math.hypot(1.0, 1.4) / math.sqrt(2.0) - 1.0) / 0.2
+    assert scale_band_use(pos, dd, 1.2) == pytest.approx(worst)
+    pos[2] = np.nan
+    assert scale_band_use(pos, dd, 1.2) == pytest.approx(0.0)
+    assert scale_band_use(pos[:1], dd[:1, :1], 1.2) == -math.inf
+
+
+@given(use=st.floats(-10.0, 10.0), start=st.floats(0.0, 0.9), width=st.floats(0.01, 0.5))
+@settings(max_examples=100, deadline=None)
+def test_wait_factor_is_a_saturated_ramp(use, start, width):
+    stop = start + width
+    w = formation_wait(use, start, stop)
+    assert 0.0 <= w <= 1.0
+    if use <= start:
+        assert w == 1.0
+    if use >= stop:
+        assert w == 0.0
+    # monotone: more band used never speeds the leader up
+    assert formation_wait(use + 0.01, start, stop) <= w
+
+
+def test_wait_scales_both_velocities_and_keeps_the_path():
+    cmd = leader_step(np.zeros((0, 2)), ORIGIN, np.array([3.0, 4.0]), P)
+    assert formation_wait(5.0, 0.0, 0.0) == 1.0  # wait_stop = 0: off
+    assert wait_command(cmd, 1.0) is cmd
+    half = wait_command(cmd, 0.5)
+    assert half.v_mps == pytest.approx(0.5 * cmd.v_mps)
+    assert half.omega_radps == pytest.approx(0.5 * cmd.omega_radps)
+    assert half.wait == 0.5 and half.branch == cmd.branch
+    # same turn radius v / omega: the same path, slower along it
+    assert half.v_mps / half.omega_radps == pytest.approx(cmd.v_mps / cmd.omega_radps)
+
+
+def test_wait_band_must_be_ordered():
+    with pytest.raises(ValueError, match="wait_start"):
+        LeaderParams(wait_start=0.9, wait_stop=0.5)

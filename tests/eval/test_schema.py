@@ -62,7 +62,8 @@ def test_column_tuples_are_consistent():
     assert set(schema.TRACKING_ERROR_COLUMNS) <= set(schema.DESIGN_LOG_COLUMNS)
     assert schema.EXTRA_LOG_COLUMNS == (schema.CONSTRAINT_VELOCITY_COLUMNS
                                         + schema.TRUE_TRACKING_ERROR_COLUMNS
-                                        + schema.BELIEF_COLUMNS)
+                                        + schema.BELIEF_COLUMNS
+                                        + schema.LEADER_WAIT_COLUMNS)
     assert set(schema.CAMERA_TIMING_COLUMNS) <= set(schema.CAMERA_COLUMNS)
     assert set(schema.CAMERA_TIMING_COLUMNS) <= set(schema.TIMING_COLUMNS)
     for columns in (schema.LOG_COLUMNS, schema.CAMERA_COLUMNS, schema.TIMING_COLUMNS,

@@ -90,11 +90,13 @@ def test_builtin_scenarios_start_without_collisions():
 
 
 def test_a_robot_that_hits_an_obstacle_on_its_path_stops():
-    """The leader's avoidance switched off (d_t, d_o tiny), an obstacle straight ahead on
-    the way to the goal: it drives into it, and stops there for the rest of the run."""
+    """The leader's avoidance switched off (d_t, d_o tiny; no formation wait, which held
+    it back while the followers stopped short of the obstacle), an obstacle straight
+    ahead on the way to the goal: it drives into it, and stops there for the rest of the
+    run."""
     base = load_scenario("paper-sim", [*FAST, "scenario.duration_s=7.0", "goal.x_m=8.0",
                                        "goal.y_m=0.0", "leader.d_t_m=0.3",
-                                       "leader.d_o_m=0.01"])
+                                       "leader.d_o_m=0.01", "leader.wait_stop=0"])
     sc = _with(base, obstacles=(ObstacleConfig(shape="cylinder", x_m=3.0, y_m=0.0,
                                                radius_m=0.3),))
     records = _run(sc)

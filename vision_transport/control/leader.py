@@ -44,12 +44,22 @@ Settled where the paper leaves it open (DESIGN.md):
   radius rho_lo about the leader is free and holds the goal, so the leader heads for it
   (branch 1). Without it the boundary-following orbit of an obstacle within d_t of the
   goal passed the goal 0.5-1 m off, round and round (3 of 10 generated paper-sim layouts).
+* Formation wait (``wait_stop`` > 0; an addition, the paper's leader never waits): the
+  leader's own motion is what stretches the formation when a follower cannot keep up (it
+  stands at an obstacle in the preservation process, has not heard T_l through a burst
+  of lost messages, or its motor stalls), and (2a)'s upper bound r+ ||c_ij|| is then the
+  first constraint to break. From the followers' shared positions the leader computes
+  the share u of (2a)'s upper band each robot pair uses, u = (||p_i - p_j|| / ||c_ij|| -
+  1) / (r+ - 1), and scales both velocities of Algorithm 1 by
+  w = sat((wait_stop - max u) / (wait_stop - wait_start)) (:func:`formation_wait`).
+  Scaling v_l and omega_l together keeps the leader's path and slows its progress along
+  it, so the avoidance geometry of Section III-A is unchanged.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -93,6 +103,10 @@ class LeaderParams:
             this, rad.
         goal_turn_radius_m: with ``"layer"``, the turn toward the goal keeps at least
             this radius, |omega_goal| <= v_l / radius (0: no limit), m.
+        wait_start, wait_stop: the formation wait (module docstring) starts to slow the
+            leader when a pair uses ``wait_start`` of (2a)'s upper band and stops it at
+            ``wait_stop`` (fractions of r+ - 1, 0 <= start < stop; ``wait_stop = 0``:
+            the leader never waits).
     """
 
     v_tilde: float = 0.5
@@ -109,10 +123,15 @@ class LeaderParams:
     goal_layer_rad: float = 0.15
     turn_hysteresis_rad: float = 0.0
     goal_turn_radius_m: float = 0.0
+    wait_start: float = 0.0
+    wait_stop: float = 0.0
 
     def __post_init__(self) -> None:
         if self.switching not in SWITCHING_MODES:
             raise ValueError(f"unknown switching {self.switching!r}; valid: {SWITCHING_MODES}")
+        if self.wait_stop > 0.0 and not 0.0 <= self.wait_start < self.wait_stop:
+            raise ValueError(f"need 0 <= wait_start < wait_stop, got {self.wait_start}, "
+                             f"{self.wait_stop}")
 
 
 @dataclass(frozen=True)
@@ -132,6 +151,8 @@ class LeaderCommand:
             obstacle is within d_t), kept for the next step's hysteresis.
         avoid_weight: (1 - lambda) mu of the layered law (1 or 0 with ``"sgn"``): how
             much of omega_l is the avoidance turn.
+        wait: the formation wait's factor w the velocities were scaled by (1: none;
+            :func:`wait_command`).
     """
 
     v_mps: float
@@ -144,6 +165,7 @@ class LeaderCommand:
     goal_distance_m: float
     turn: int = 0
     avoid_weight: float = 0.0
+    wait: float = 1.0
 
 
 def speed_scale(rho_lo: float, d_o: float, d_t: float) -> float:
@@ -156,6 +178,56 @@ def speed_scale(rho_lo: float, d_o: float, d_t: float) -> float:
     if rho_lo < d_o:
         return 0.0
     return (rho_lo - d_o) / (d_t - d_o)
+
+
+def scale_band_use(positions, desired_dist, r_plus: float) -> float:
+    """The largest share of (2a)'s upper band that a robot pair uses, (-).
+
+    Paper: eq. (2a) (its upper bound ||p_ij|| <= r+ ||c_ij^d||)
+
+    Args:
+        positions: every robot's position in one frame, (R, 2), m (rows may be NaN:
+            a robot whose position is unknown is left out).
+        desired_dist: desired pair distances ||c_i - c_j||, (R, R), m; pairs with 0 are
+            left out.
+        r_plus: the maximum scale ratio r+ (> 1).
+
+    Returns:
+        max over pairs of (||p_i - p_j|| / ||c_ij|| - 1) / (r+ - 1): 0 at the desired
+        distance, 1 on the bound, negative when every pair is closer than desired; -inf
+        with no pair to compare.
+    """
+    pos = np.asarray(positions, dtype=float)
+    dd = np.asarray(desired_dist, dtype=float)
+    iu, ju = np.triu_indices(pos.shape[0], k=1)
+    keep = dd[iu, ju] > 1e-12
+    if not np.any(keep) or r_plus <= 1.0:
+        return -math.inf
+    d = np.linalg.norm(pos[iu[keep]] - pos[ju[keep]], axis=-1)
+    use = (d / dd[iu[keep], ju[keep]] - 1.0) / (r_plus - 1.0)
+    use = use[np.isfinite(use)]
+    return float(np.max(use)) if use.size else -math.inf
+
+
+def formation_wait(band_use: float, wait_start: float, wait_stop: float) -> float:
+    """The formation wait's factor w on the leader's velocities, in [0, 1].
+
+    ``sat((wait_stop - band_use) / (wait_stop - wait_start))``: 1 (no wait) while every
+    pair uses at most ``wait_start`` of (2a)'s upper band (:func:`scale_band_use`),
+    0 (the leader stands) from ``wait_stop`` on, linear between; 1 with ``wait_stop = 0``
+    (the wait off). See the module docstring.
+    """
+    if wait_stop <= 0.0:
+        return 1.0
+    return _sat01((wait_stop - band_use) / (wait_stop - wait_start))
+
+
+def wait_command(cmd: LeaderCommand, w: float) -> LeaderCommand:
+    """``cmd`` with both velocities scaled by the formation wait ``w`` (same path, slower
+    along it); ``cmd`` itself when ``w == 1``."""
+    if w >= 1.0:
+        return cmd
+    return replace(cmd, v_mps=w * cmd.v_mps, omega_radps=w * cmd.omega_radps, wait=w)
 
 
 def _sgn(x: float) -> int:

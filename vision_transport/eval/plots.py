@@ -12,7 +12,8 @@
 - ``robot_distances.png``: rho_ir^min and rho_ir^max per follower with the bounds rho_c,
   c_max and r- min_j ||c_ij||, r+ max_j ||c_ij|| (Fig. 4, left);
 - ``velocities.png``: v and omega of every robot against +-v_bar, +-omega_bar, with the
-  follower's transition/preservation processes shaded (v_o/omega_o dashed);
+  follower's transition/preservation processes shaded (v_o/omega_o dashed) and the
+  leader's formation wait shaded to the height 1 - w (``leader_wait``);
 - ``constraint_velocities.png``: Algorithm 3's v_i^o and omega_i^o against +-k_v^o and
   +-k_omega^o (Fig. 5, left), from the log's extension columns ``v_o_mps``/
   ``omega_o_radps`` (a note says so when the log lacks them);
@@ -48,6 +49,7 @@ from vision_transport.eval.schema import (
     BELIEF_COLUMNS,
     CAMERA_NAME,
     CONSTRAINT_VELOCITY_COLUMNS,
+    LEADER_WAIT_COLUMNS,
     LOG_NAME,
     TRACKING_ERROR_COLUMNS,
     TRUE_TRACKING_ERROR_COLUMNS,
@@ -112,6 +114,16 @@ def _shade_processes(ax: Any, t: np.ndarray, process: np.ndarray) -> None:
         if mask.any():
             ax.fill_between(t, 0.0, 1.0, where=mask, step="mid", color=colour, alpha=alpha,
                             linewidth=0, transform=ax.get_xaxis_transform(), label=name)
+
+
+def _shade_wait(ax: Any, t: np.ndarray, wait: np.ndarray) -> None:
+    """The leader's formation wait: shaded where it scaled its velocities (w < 1), the
+    darker the smaller w."""
+    mask = wait < 1.0
+    if mask.any():
+        ax.fill_between(t, 0.0, 1.0 - np.where(mask, wait, 1.0), where=mask, step="mid",
+                        color="#7a5195", alpha=0.25, linewidth=0,
+                        transform=ax.get_xaxis_transform(), label="waiting (1 - w)")
 
 
 # ---------------------------------------------------------------------------------------
@@ -262,6 +274,7 @@ def _plot_velocities(path: Path, log: Any, scenario: Scenario, sensing: str) -> 
     t = log.t_s
     lim = scenario.limits
     has_o = _has_columns(log, CONSTRAINT_VELOCITY_COLUMNS)
+    has_wait = _has_columns(log, LEADER_WAIT_COLUMNS)
     for k in range(R):
         ax_v, ax_w = axes[k, 0], axes[k, 1]
         ax_v.plot(t, log["v_mps"][:, k], color=_colour(k), lw=1.0, label="v")
@@ -275,6 +288,8 @@ def _plot_velocities(path: Path, log: Any, scenario: Scenario, sensing: str) -> 
             ax.axhline(-bound, color="red", ls=":", lw=1.0)
             if k > 0:
                 _shade_processes(ax, t, log["process"][:, k])
+            elif has_wait:
+                _shade_wait(ax, t, log["leader_wait"][:, 0])
             ax.grid(alpha=0.3)
         ax_v.set_ylabel(f"{_label(k)}: v (m/s)")
         ax_w.set_ylabel(rf"{_label(k)}: $\omega$ (rad/s)")
@@ -282,6 +297,8 @@ def _plot_velocities(path: Path, log: Any, scenario: Scenario, sensing: str) -> 
     axes[0, 1].set_title(r"Angular velocity (dotted: $\pm\bar\omega$)")
     if R > 1:
         axes[1, 1].legend(loc="upper right", fontsize=7)
+    if has_wait and np.any(log["leader_wait"][:, 0] < 1.0):
+        axes[0, 0].legend(loc="upper right", fontsize=7)
     axes[-1, 0].set_xlabel("t (s)")
     axes[-1, 1].set_xlabel("t (s)")
     return _save(fig, path, sensing)

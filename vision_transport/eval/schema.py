@@ -65,8 +65,13 @@ BELIEF_COLUMNS: tuple[str, ...] = ("belief_sigma_m", "searching", "trusted")
 whether the camera was searching for a lost tag, and whether the belief was trusted
 (``[estimator]``); empty on the leader's rows."""
 
+LEADER_WAIT_COLUMNS: tuple[str, ...] = ("leader_wait",)
+"""Extension: the factor w in [0, 1] the leader scaled Algorithm 1's velocities by to
+wait for a lagging follower (1: no wait; :func:`vision_transport.control.leader.
+formation_wait`); empty on the followers' rows."""
+
 EXTRA_LOG_COLUMNS: tuple[str, ...] = (CONSTRAINT_VELOCITY_COLUMNS + TRUE_TRACKING_ERROR_COLUMNS
-                                      + BELIEF_COLUMNS)
+                                      + BELIEF_COLUMNS + LEADER_WAIT_COLUMNS)
 """Extension columns of ``log.csv``, after the DESIGN ones."""
 
 LOG_COLUMNS: tuple[str, ...] = DESIGN_LOG_COLUMNS + EXTRA_LOG_COLUMNS

@@ -95,7 +95,7 @@ class StepLogger:
         self._sink.log_row(t_s=t, robot=robot_name(0), x_m=poses[0, 0], y_m=poses[0, 1],
                            theta_rad=poses[0, 2], v_mps=lcmd.v_mps,
                            omega_radps=lcmd.omega_radps, process=PROCESS_LEADER,
-                           rho_o_m=lcmd.rho_lo_m)
+                           rho_o_m=lcmd.rho_lo_m, leader_wait=lcmd.wait)
         refs = self._true.update(record)
         ideal = record.sensors.ideal_poses
         for k, fs in enumerate(record.followers):

@@ -1,8 +1,18 @@
 """The leader's on-board software: Algorithm 1 and the T_l(t) broadcast.
 
 scan -> robot points removed at the followers' shared positions ->
-:func:`~vision_transport.control.leader.leader_step` -> (v_l, omega_l); a sample is
-appended to T_l(t) when the velocities change, and the buffer is broadcast.
+:func:`~vision_transport.control.leader.leader_step` -> the formation wait from the same
+positions (:func:`~vision_transport.control.leader.formation_wait`) -> (v_l, omega_l); a
+sample is appended to T_l(t) when the velocities change, and the buffer is broadcast.
+
+A follower not heard from yet stands at its start, its formation slot about the leader's
+initial pose: the followers start in formation and move only once T_l reaches them. With
+the formation wait on, the leader also does not move until it has heard from every
+follower (the start handshake: a follower shares its position only once it holds T_l and
+a belief of the leader, so its first share says it can follow). Without it, bursts of
+lost messages at the start left a follower standing while the leader and the others drove
+off, and (2a) broke between two followers before the leader's wait could help (paper-sim,
+harsh preset, seeds 10 and 14).
 """
 
 from __future__ import annotations
@@ -20,15 +30,25 @@ from vision_transport.control.follower import (
     velocities_changed,
 )
 from vision_transport.control.formation import formation_slots
-from vision_transport.control.geometry import inverse_transform_points, unicycle_integrate
-from vision_transport.control.leader import LeaderCommand, leader_step
+from vision_transport.control.geometry import (
+    inverse_transform_points,
+    transform_points,
+    unicycle_integrate,
+)
+from vision_transport.control.leader import (
+    LeaderCommand,
+    formation_wait,
+    leader_step,
+    scale_band_use,
+    wait_command,
+)
 from vision_transport.onboard.messages import (
     PoseShare,
     TrajectoryMessage,
     share_margin,
     share_position,
 )
-from vision_transport.onboard.params import followers_sq, leader_params
+from vision_transport.onboard.params import followers_sq, formation_geometry, leader_params
 from vision_transport.perception.scan import obstacle_points
 from vision_transport.records import LaserScan
 
@@ -64,8 +84,14 @@ class LeaderAgent:
         self._dt = sc.scenario.dt_s
         self.trajectory: LeaderTrajectory = empty_trajectory(sc.leader.buffer_length)
         self._radii = np.array([f.body_radius_m for f in sc.followers])
-        # Follower k's formation slot in the leader frame on a straight path, (n_f, 2).
+        # Follower k's formation slot in the leader frame on a straight path, (n_f, 2),
+        # and in G at the start.
         self._slots = formation_slots(followers_sq(sc))[1:]
+        self._start_slots = transform_points(self.odom, self._slots)
+        c = np.vstack((np.zeros((1, 2)), followers_sq(sc)))
+        # ||c_i - c_j||: the desired pair distances of (2a), (n_f + 1, n_f + 1), m.
+        self._desired_dist = np.linalg.norm(c[:, None, :] - c[None, :, :], axis=-1)
+        self._r_plus = formation_geometry(sc).r_plus
         self._shared: dict[int, PoseShare] = {}
         self._last_sent_s = -math.inf
         self.last_command: LeaderCommand | None = None
@@ -83,28 +109,38 @@ class LeaderAgent:
     def step(self, t_s: float, scan: LaserScan) -> tuple[LeaderCommand, TrajectoryMessage | None]:
         """One control step at ``t_s``: returns the command and the broadcast (or None)."""
         t0 = time.perf_counter_ns()
-        robots_body = np.empty((len(self._slots), 2))
+        robots = np.empty((len(self._slots) + 1, 2))  # in G, row 0 the leader
+        robots[0] = self.odom[:2]
         late = np.zeros(len(self._slots))
-        for k, slot in enumerate(self._slots):
+        for k in range(len(self._slots)):
             share = self._shared.get(k + 1)
             if share is None:
-                # Not heard from yet: it stands at its formation slot (the start).
-                robots_body[k] = slot
+                robots[k + 1] = self._start_slots[k]
             else:
                 # A late share is carried forward, and its robot filtered more widely.
-                robots_body[k] = inverse_transform_points(
-                    self.odom, share_position(share, t_s, self._dt)[None, :])[0]
+                robots[k + 1] = share_position(share, t_s, self._dt)
                 late[k] = share_margin(share, t_s, self._dt)
+        robots_body = inverse_transform_points(self.odom, robots[1:])
         points = obstacle_points(scan, robots_body, self._radii + late, ROBOT_POINT_MARGIN_M)
         prev_turn = self.last_command.turn if self.last_command is not None else 0
         cmd = leader_step(points, self.odom, self.goal, self.params, prev_turn)
+        handshake = self.params.wait_stop > 0.0 and len(self._shared) < len(self._slots)
+        if handshake:
+            cmd = wait_command(cmd, 0.0)  # the start handshake (module docstring)
+        else:
+            use = scale_band_use(robots, self._desired_dist, self._r_plus)
+            cmd = wait_command(cmd, formation_wait(use, self.params.wait_start,
+                                                   self.params.wait_stop))
         self.step_us = (time.perf_counter_ns() - t0) / 1e3
         message = None
         changed = velocities_changed(self.trajectory, cmd.v_mps, cmd.omega_radps)
         if changed:
             self.trajectory = append_sample(self.trajectory, t_s, self.odom, cmd.v_mps,
                                             cmd.omega_radps)
-        if changed or t_s - self._last_sent_s >= KEEPALIVE_S - 1e-9:
+        # While a follower has not reported in, T_l goes out every step: at the keep-alive
+        # period a burst of lost messages (counted in messages) held a follower without
+        # T_l, and the leader in its handshake, for 18 s.
+        if changed or handshake or t_s - self._last_sent_s >= KEEPALIVE_S - 1e-9:
             message = TrajectoryMessage(self.trajectory)
             self._last_sent_s = t_s
         self.last_command = cmd

@@ -1,0 +1,91 @@
+"""The leader's on-board software: the start handshake and the formation wait
+(onboard/leader.py, control/leader.py's formation_wait)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vision_transport.config import load_scenario
+from vision_transport.control.leader import scale_band_use
+from vision_transport.onboard.leader import LeaderAgent
+from vision_transport.onboard.messages import PoseShare, TrajectoryMessage
+from vision_transport.onboard.params import followers_sq
+from vision_transport.records import LaserScan
+
+DT = 0.05
+
+
+@pytest.fixture(scope="module")
+def paper_sim():
+    return load_scenario("paper-sim", ["scenario.seed=0"])
+
+
+def _empty_scan(t_s: float) -> LaserScan:
+    n = 360
+    return LaserScan(t_s, -math.pi, math.pi - 2 * math.pi / n, 2 * math.pi / n, 0.1, 8.0,
+                     np.full(n, math.inf))
+
+
+def _shares_at_slots(agent: LeaderAgent, sc, t_s: float, behind_m=None) -> list[PoseShare]:
+    """Every follower at its slot about the leader's odometry pose, heading the leader's
+    and moving with it; follower k in ``behind_m`` that far further back."""
+    x, y, th = agent.odom
+    out = []
+    for k, (s, q) in enumerate(followers_sq(sc), start=1):
+        s = s + (behind_m or {}).get(k, 0.0)
+        px = x - s * math.cos(th) - q * math.sin(th)
+        py = y - s * math.sin(th) + q * math.cos(th)
+        out.append(PoseShare(k, t_s - DT, px, py, th, 0.0, 0.0))
+    return out
+
+
+def test_the_leader_stands_and_broadcasts_every_step_until_every_follower_reported(paper_sim):
+    agent = LeaderAgent(paper_sim)
+    shares = _shares_at_slots(agent, paper_sim, 0.0)
+    for k in range(5):
+        t = k * DT
+        if k == 3:  # f1 and f2 have reported, f3 not
+            agent.receive(shares[:2])
+        cmd, msg = agent.step(t, _empty_scan(t))
+        agent.integrate(DT)
+        assert cmd.v_mps == 0.0 and cmd.omega_radps == 0.0 and cmd.wait == 0.0
+        assert isinstance(msg, TrajectoryMessage)  # not only at the 1 s keep-alive
+    agent.receive(_shares_at_slots(agent, paper_sim, 5 * DT))
+    cmd, _ = agent.step(5 * DT, _empty_scan(5 * DT))
+    assert cmd.wait == 1.0 and cmd.v_mps == pytest.approx(paper_sim.leader.v_tilde_mps)
+
+
+def test_the_leader_slows_then_stands_for_a_follower_that_falls_behind(paper_sim):
+    """f3 (2 m straight behind) stands still from 0.5 s while the leader and the others
+    drive on: the leader's speed falls to 0 once the worst pair (f3 with f1 or f2, which
+    keep their slots) uses wait_stop of (2a)'s upper band, before any pair reaches r+."""
+    agent = LeaderAgent(paper_sim)
+    f3 = None
+    speeds, uses = [], []
+    for k in range(200):
+        t = k * DT
+        shares = _shares_at_slots(agent, paper_sim, t)
+        if k == 10:
+            f3 = shares[2]
+        if f3 is not None:
+            shares[2] = PoseShare(3, t - DT, f3.x_m, f3.y_m, f3.theta_rad, 0.0, 0.0)
+        agent.receive(shares)
+        cmd, _ = agent.step(t, _empty_scan(t))
+        agent.integrate(DT)
+        speeds.append(cmd.v_mps)
+        pos = np.vstack([agent.odom[:2]] + [[s.x_m, s.y_m] for s in shares])
+        uses.append(scale_band_use(pos, agent._desired_dist, agent._r_plus))
+    ld = paper_sim.leader
+    assert speeds[5] == pytest.approx(ld.v_tilde_mps)
+    assert speeds[-1] == pytest.approx(0.0, abs=1e-6)
+    assert ld.wait_start < max(uses) <= ld.wait_stop + 0.01 < 1.0
+
+
+def test_wait_off_drives_on(paper_sim):
+    sc = load_scenario("paper-sim", ["leader.wait_stop=0"])
+    agent = LeaderAgent(sc)
+    cmd, msg = agent.step(0.0, _empty_scan(0.0))  # nobody heard from: no handshake
+    assert cmd.wait == 1.0 and cmd.v_mps > 0.0
