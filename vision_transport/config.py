@@ -262,6 +262,10 @@ class LidarConfig:
     range_m: float = _f(6.0, "m", "sensing range d_r", lo=0.1, hi=1e3, lo_open=True)
     height_m: float = _f(0.25, "m", "scan plane height (below the payload)", lo=0.01, hi=3.0)
     noise_std_m: float = _f(0.005, "m", "Gaussian range noise std", lo=0.0, hi=10.0)
+    isolated_gap_m: float = _f(0.15, "m", "the robots drop a return with no other return "
+                               "within this (+ 2 r dtheta per beam apart) among the 2 beams "
+                               "on either side (spurious returns; 0: keep every return)",
+                               lo=0.0, hi=10.0)
 
 
 @dataclass(frozen=True)

@@ -139,3 +139,17 @@ def test_extrapolated_start_is_straight():
     ref = follower_reference(traj, 1.0, 1.4, -0.5, np.array([1.4, 0.5, 0.0]))
     assert ref.extrapolated
     assert ref.omega_r == 0.0 and ref.v_r == pytest.approx(0.2)
+
+
+def test_a_leader_that_stood_at_its_first_sample_is_followed_at_its_speed_now():
+    """The leader waited at the start (first sample v = 0), then drove on at 0.4 m/s: a
+    follower 2 m behind, before the buffered path, tracks a point moving at 0.4 m/s on the
+    straight line behind the start (not at 0, which held it back)."""
+    traj = append_sample(empty_trajectory(5), 0.0, (0, 0, 0), 0.0, 0.0)
+    traj = append_sample(traj, 0.5, (0, 0, 0), 0.4, 0.0)
+    t = 1.5  # leader at x = 0.4, O_L^i 1.6 m behind the start
+    pt = point_behind(traj, t, 2.0)
+    assert pt.extrapolated and pt.pose == pytest.approx([-1.6, 0.0, 0.0], abs=1e-12)
+    assert pt.v == pytest.approx(0.4)
+    ref = follower_reference(traj, t, 2.0, 0.0, (2.0, 0.0, 0.0))
+    assert (ref.v_r, ref.omega_r) == pytest.approx((0.4, 0.0))

@@ -6,7 +6,11 @@ import math
 
 import numpy as np
 
-from vision_transport.perception.scan import obstacle_points, remove_robot_points
+from vision_transport.perception.scan import (
+    isolated_returns,
+    obstacle_points,
+    remove_robot_points,
+)
 from vision_transport.records import LaserScan
 
 
@@ -31,3 +35,54 @@ def test_robot_discs_removed():
     kept = remove_robot_points(pts, robots, body_radius_m=np.array([0.2, 0.1]), margin_m=0.05)
     assert [0.0, -2.45] in kept.tolist() and [3.0, 0.0] in kept.tolist()
     assert remove_robot_points(pts, np.empty((0, 2)), 0.2).shape == (5, 2)
+
+
+def _wall_and_cylinder(n=360):
+    """A 360-beam scan (1 deg): a wall 3 m ahead across +-30 deg and a cylinder of radius
+    0.2 m at 2 m on the left, exact ranges."""
+    ang = -math.pi + 2 * math.pi * np.arange(n) / n
+    r = np.full(n, np.inf)
+    ahead = np.abs(ang) <= math.radians(30)
+    r[ahead] = 3.0 / np.cos(ang[ahead])
+    c, rad = np.array([0.0, 2.0]), 0.2
+    d = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    b = d @ c
+    disc = b * b - (c @ c - rad * rad)
+    hit = disc >= 0
+    r[hit] = np.minimum(r[hit], b[hit] - np.sqrt(disc[hit]))
+    return ang, r
+
+
+def test_isolated_returns_are_the_spurious_ones():
+    ang, r = _wall_and_cylinder()
+    clean = _scan(r)
+    assert not isolated_returns(clean, 0.15).any()  # every real surface keeps its points
+    rng = np.random.default_rng(3)
+    # 12 beams at least 5 apart (two spurious returns within 2 beams of each other can
+    # hide the farther one: a limitation the filter accepts), in the open and on the wall
+    candidates = np.flatnonzero(np.isinf(r) | (np.abs(ang) < 0.4))
+    spurious = rng.choice(candidates[::5], 12, replace=False)
+    noisy = r.copy()
+    noisy[spurious] = rng.uniform(0.3, np.minimum(noisy[spurious], 6.0) - 0.5)
+    lone = isolated_returns(_scan(noisy), 0.15)
+    assert set(np.flatnonzero(lone)) == set(spurious)
+    pts = obstacle_points(_scan(noisy), isolated_gap_m=0.15)
+    holed = r.copy()
+    holed[spurious] = np.inf  # the wall's beams that returned short lose their point
+    np.testing.assert_allclose(pts, obstacle_points(_scan(holed)), atol=1e-12)
+    assert obstacle_points(_scan(noisy)).shape[0] == pts.shape[0] + 12  # 0: off
+
+
+def test_a_surface_survives_a_dropped_beam_and_a_sliver_behind_a_nearer_body():
+    ang, r = _wall_and_cylinder()
+    holed = r.copy()
+    holed[np.flatnonzero(np.isfinite(r))[::2]] = np.inf  # every other return dropped
+    assert not isolated_returns(_scan(holed), 0.15).any()
+    # one beam of a far obstacle peeking past a nearer body: kept
+    sliver = np.full(360, np.inf)
+    sliver[100:105] = 1.3
+    sliver[105] = 4.1
+    assert not isolated_returns(_scan(sliver), 0.15).any()
+    alone = np.full(360, np.inf)
+    alone[200] = 1.0
+    assert isolated_returns(_scan(alone), 0.15)[200]

@@ -144,6 +144,11 @@ def point_behind(traj: LeaderTrajectory, t: float, s: float) -> PathPoint:
         back = s0 - target
         th0 = float(d[_TH, 0])
         v0 = float(d[_V, 0])
+        if abs(v0) <= 1e-12:
+            # The leader stood at its oldest sample (it waits for its followers at the
+            # start): the straight path behind it is passed at the speed it has now, not
+            # at 0, which gave v_r = 0 and left the followers 0.35 m behind for 20 s.
+            v0 = float(last[_V])
         pose = np.array([float(d[_X, 0]) - back * math.cos(th0),
                          float(d[_Y, 0]) - back * math.sin(th0), th0])
         dt_back = back / abs(v0) if abs(v0) > 1e-12 else 0.0

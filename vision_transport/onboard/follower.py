@@ -136,6 +136,7 @@ class FollowerAgent:
         self.trajectory: LeaderTrajectory | None = None
         self._shared: dict[int, PoseShare] = {}
         self._neighbours = neighbour_robots(len(sc.followers), number)
+        self._isolated_gap = sc.lidar.isolated_gap_m
         self._radii = np.array([sc.leader.body_radius_m]
                                + [f.body_radius_m for f in sc.followers])
         self.params = follower_params(sc, number, python_constraints)
@@ -254,7 +255,7 @@ class FollowerAgent:
             late = np.array([share_margin(self._shared[r], t_s, self._dt)
                              if r in self._shared else 0.0 for r in self._neighbours])
             points = obstacle_points(scan, nb, self._radii[self._neighbours] + late,
-                                     ROBOT_POINT_MARGIN_M)
+                                     ROBOT_POINT_MARGIN_M, self._isolated_gap)
             reference = follower_reference(self.trajectory, t_s, self.s_m, self.q_m, m_l)
             obs = FollowerObservation(x_e=reference.x_e, y_e=reference.y_e,
                                       theta_e=reference.theta_e, v_r=reference.v_r,

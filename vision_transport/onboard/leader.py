@@ -92,6 +92,7 @@ class LeaderAgent:
         # ||c_i - c_j||: the desired pair distances of (2a), (n_f + 1, n_f + 1), m.
         self._desired_dist = np.linalg.norm(c[:, None, :] - c[None, :, :], axis=-1)
         self._r_plus = formation_geometry(sc).r_plus
+        self._isolated_gap = sc.lidar.isolated_gap_m
         self._shared: dict[int, PoseShare] = {}
         self._last_sent_s = -math.inf
         self.last_command: LeaderCommand | None = None
@@ -121,7 +122,8 @@ class LeaderAgent:
                 robots[k + 1] = share_position(share, t_s, self._dt)
                 late[k] = share_margin(share, t_s, self._dt)
         robots_body = inverse_transform_points(self.odom, robots[1:])
-        points = obstacle_points(scan, robots_body, self._radii + late, ROBOT_POINT_MARGIN_M)
+        points = obstacle_points(scan, robots_body, self._radii + late, ROBOT_POINT_MARGIN_M,
+                                 self._isolated_gap)
         prev_turn = self.last_command.turn if self.last_command is not None else 0
         cmd = leader_step(points, self.odom, self.goal, self.params, prev_turn)
         handshake = self.params.wait_stop > 0.0 and len(self._shared) < len(self._slots)

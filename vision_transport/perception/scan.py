@@ -1,12 +1,23 @@
-"""Lidar ranges -> obstacle points, without the points that belong to robots.
+"""Lidar ranges -> obstacle points, without isolated returns and the points that belong
+to robots.
 
 Robots are removed with their ESTIMATED positions (the leader from the tag estimator,
 other followers from the shared pose estimates), a disc of radius ``body_radius +
 margin`` around each; never with simulator body ids (the controller never reads ground
 truth).
+
+Isolated returns (:func:`isolated_returns`, ``lidar.isolated_gap_m``) are dropped first:
+a return with no other return near it among the ``ISOLATED_WINDOW`` beams on either side.
+Every obstacle and robot of a scenario spans several beams at the lidar's range (a 0.2 m
+body at 6 m covers 3.8 deg, 3-4 beams of 1 deg), and its returns lie next to each other;
+a spurious return (dust, a reflection, the ``lidar_spurious`` fault) lies alone, and one
+such point inside d_o + gamma turned on the preservation process as a real obstacle
+would (the fault table). A speckle filter in the sense of ROS ``laser_filters``.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -37,17 +48,74 @@ def remove_robot_points(points: np.ndarray, robot_xy: np.ndarray,
     return pts[keep]
 
 
+#: Beams on either side of a return searched for a neighbouring return (2: a neighbour
+#: survives one dropped beam between them).
+ISOLATED_WINDOW = 2
+
+
+def isolated_returns(scan: LaserScan, gap_m: float, window: int = ISOLATED_WINDOW
+                     ) -> np.ndarray:
+    """Which beams hold an isolated return, bool (N,).
+
+    Beam k's return (finite, >= range_min) is isolated when no return among beams
+    k +- 1..``window`` lies within ``gap_m + 2 r_k j dtheta`` of it (j beams apart,
+    dtheta the beam spacing; the second term is twice the spacing of points on a surface
+    facing the lidar at r_k, so a surface seen up to 60 deg off its normal keeps its
+    points) and none of them is nearer than it: a lone return beside a nearer one may be
+    the sliver of an obstacle that a nearer body hides (paper-experiment's cylinder behind
+    the leader, seen by F2 at 4.1 m in one beam), while a spurious return is short, in
+    front of what its neighbours see. Beams wrap around when the scan covers the full
+    circle.
+
+    Args:
+        scan: the scan.
+        gap_m: the distance allowance at zero range, m (> 0).
+        window: beams searched on either side (>= 1).
+    """
+    r = np.asarray(scan.ranges, dtype=float)
+    n = r.shape[0]
+    ok = np.isfinite(r) & (r >= scan.range_min)
+    full = abs(n * scan.angle_increment - 2.0 * math.pi) < 1e-6
+    near = np.zeros(n, dtype=bool)
+    for j in range(1, min(window, n - 1) + 1):
+        dth = j * scan.angle_increment
+        cos_j = math.cos(dth)
+        for shift in (j, -j):
+            other = np.roll(r, shift)
+            other_ok = np.roll(ok, shift)
+            if not full:  # no wrap: the shifted-in beams do not exist
+                other_ok = other_ok.copy()
+                if shift > 0:
+                    other_ok[:shift] = False
+                else:
+                    other_ok[shift:] = False
+            with np.errstate(invalid="ignore"):
+                d2 = r * r + other * other - 2.0 * r * other * cos_j
+                near |= other_ok & ((d2 <= (gap_m + 2.0 * r * dth) ** 2) | (other < r))
+    return ok & ~near
+
+
 def obstacle_points(scan: LaserScan, robot_xy: np.ndarray | None = None,
-                    body_radius_m: float | np.ndarray = 0.2, margin_m: float = 0.1
-                    ) -> np.ndarray:
-    """Obstacle points of a scan in the body frame, robots removed, shape (M, 2), m.
+                    body_radius_m: float | np.ndarray = 0.2, margin_m: float = 0.1,
+                    isolated_gap_m: float = 0.0) -> np.ndarray:
+    """Obstacle points of a scan in the body frame, isolated returns and robots removed,
+    shape (M, 2), m.
 
     Args:
         scan: the robot's own scan.
         robot_xy: estimated positions of the other robots in this robot's body frame,
             shape (K, 2), m, or None.
         body_radius_m, margin_m: see :func:`remove_robot_points`.
+        isolated_gap_m: drop :func:`isolated_returns` with this allowance, m (0: keep
+            every return).
     """
+    if isolated_gap_m > 0.0:
+        lone = isolated_returns(scan, isolated_gap_m)
+        if lone.any():
+            ranges = scan.ranges.copy()
+            ranges[lone] = math.inf
+            scan = LaserScan(scan.t_s, scan.angle_min, scan.angle_max, scan.angle_increment,
+                             scan.range_min, scan.range_max, ranges)
     pts = scan.points()
     if robot_xy is None:
         return pts
