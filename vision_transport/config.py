@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from vision_transport.control.baselines import CONTROLLER_KINDS
+from vision_transport.control.camera_pan import CAMERA_LAWS
 from vision_transport.control.leader import SWITCHING_MODES
 from vision_transport.control.preservation import HEADING_MODES
 from vision_transport.errors import ConfigError
@@ -237,6 +238,10 @@ class CameraConfig:
                                hi=1e5, allow_inf=True)
     search_rate_radps: float = _f(1.0, "rad/s", "pan rate of the search sweep", lo=0.0,
                                   hi=1e3, lo_open=True)
+    law: str = _f("paper", "", "camera-tracking law: 'paper' (Section III-B) or "
+                  "'feedforward' (plus the bearing rate predicted from the belief, the "
+                  "leader's broadcast velocities and the follower's own)",
+                  choices=CAMERA_LAWS)
 
 
 @dataclass(frozen=True)

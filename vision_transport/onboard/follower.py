@@ -20,8 +20,10 @@ import numpy as np
 
 from vision_transport.config import Scenario
 from vision_transport.control.camera_pan import (
+    bearing_rate,
     pan_integrate,
     pan_rate,
+    pan_rate_feedforward,
     search_offset,
     search_pan_rate,
 )
@@ -288,6 +290,11 @@ class FollowerAgent:
             self._search_k = 0
             rate = 0.0 if delta is None else pan_rate(delta, cam.delta_c_rad, cam.k_c,
                                                       cam.pan_rate_max_radps)
+            if delta is not None and cam.law == "feedforward" and m_l is not None:
+                br = bearing_rate(m_l, cam.mount_x_m, float(self.mount.t_lt[0]), v_l, w_l,
+                                  self.v, self.omega)
+                rate = pan_rate_feedforward(delta, cam.delta_c_rad, cam.k_c,
+                                            cam.pan_rate_max_radps, br)
         return FollowerOutput(command, rate, delta, step_us, searching, sigma, trusted)
 
     def neighbour_positions(self, m_l: np.ndarray, self_G: np.ndarray, t_s: float
