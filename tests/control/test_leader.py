@@ -217,6 +217,9 @@ def test_band_use_known_answers():
     for x, use in ((-2.2, 0.5), (-2.4, 1.0), (-1.8, -0.5), (-2.0, 0.0)):
         got = scale_band_use(np.array([[0.0, 0.0], [x, 0.0]]), dd, 1.2)
         assert got == pytest.approx(use)
+    # the follower's position 0.1 m uncertain: counted 0.1 m further out
+    got = scale_band_use(np.array([[0.0, 0.0], [-2.1, 0.0]]), dd, 1.2, [0.0, 0.1])
+    assert got == pytest.approx(0.5)
 
 
 def test_band_use_takes_the_worst_pair_and_skips_unknown_robots():

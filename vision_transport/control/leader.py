@@ -53,7 +53,11 @@ Settled where the paper leaves it open (DESIGN.md):
   1) / (r+ - 1), and scales both velocities of Algorithm 1 by
   w = sat((wait_stop - max u) / (wait_stop - wait_start)) (:func:`formation_wait`).
   Scaling v_l and omega_l together keeps the leader's path and slows its progress along
-  it, so the avoidance geometry of Section III-A is unchanged.
+  it, so the avoidance geometry of Section III-A is unchanged. A follower knows where it
+  is only through its belief of the leader, and a belief that ran on odometry through a
+  2.7 s occlusion put F3's share 0.15 m short of where it was (paper-sim, harsh, seed 8:
+  (2a) broken while the leader saw the pair inside the band), so each share counts
+  ``wait_sigma`` of its shared 1-sigma uncertainty further out.
 """
 
 from __future__ import annotations
@@ -107,6 +111,9 @@ class LeaderParams:
             leader when a pair uses ``wait_start`` of (2a)'s upper band and stops it at
             ``wait_stop`` (fractions of r+ - 1, 0 <= start < stop; ``wait_stop = 0``:
             the leader never waits).
+        wait_sigma: each follower's shared position counts as this many of its shared
+            1-sigma uncertainties further out (:func:`scale_band_use`'s
+            ``uncertainty``), -.
     """
 
     v_tilde: float = 0.5
@@ -125,6 +132,7 @@ class LeaderParams:
     goal_turn_radius_m: float = 0.0
     wait_start: float = 0.0
     wait_stop: float = 0.0
+    wait_sigma: float = 0.0
 
     def __post_init__(self) -> None:
         if self.switching not in SWITCHING_MODES:
@@ -180,7 +188,7 @@ def speed_scale(rho_lo: float, d_o: float, d_t: float) -> float:
     return (rho_lo - d_o) / (d_t - d_o)
 
 
-def scale_band_use(positions, desired_dist, r_plus: float) -> float:
+def scale_band_use(positions, desired_dist, r_plus: float, uncertainty=None) -> float:
     """The largest share of (2a)'s upper band that a robot pair uses, (-).
 
     Paper: eq. (2a) (its upper bound ||p_ij|| <= r+ ||c_ij^d||)
@@ -191,11 +199,13 @@ def scale_band_use(positions, desired_dist, r_plus: float) -> float:
         desired_dist: desired pair distances ||c_i - c_j||, (R, R), m; pairs with 0 are
             left out.
         r_plus: the maximum scale ratio r+ (> 1).
+        uncertainty: how far each robot may be from ``positions``, (R,), m, or None (0):
+            a pair's distance is taken that much longer (u_i + u_j).
 
     Returns:
-        max over pairs of (||p_i - p_j|| / ||c_ij|| - 1) / (r+ - 1): 0 at the desired
-        distance, 1 on the bound, negative when every pair is closer than desired; -inf
-        with no pair to compare.
+        max over pairs of ((||p_i - p_j|| + u_i + u_j) / ||c_ij|| - 1) / (r+ - 1): 0 at
+        the desired distance, 1 on the bound, negative when every pair is closer than
+        desired; -inf with no pair to compare.
     """
     pos = np.asarray(positions, dtype=float)
     dd = np.asarray(desired_dist, dtype=float)
@@ -204,6 +214,9 @@ def scale_band_use(positions, desired_dist, r_plus: float) -> float:
     if not np.any(keep) or r_plus <= 1.0:
         return -math.inf
     d = np.linalg.norm(pos[iu[keep]] - pos[ju[keep]], axis=-1)
+    if uncertainty is not None:
+        unc = np.asarray(uncertainty, dtype=float)
+        d = d + unc[iu[keep]] + unc[ju[keep]]
     use = (d / dd[iu[keep], ju[keep]] - 1.0) / (r_plus - 1.0)
     use = use[np.isfinite(use)]
     return float(np.max(use)) if use.size else -math.inf

@@ -342,7 +342,8 @@ class FollowerAgent:
         if self._self_G is None:
             return None
         return PoseShare(self.number, t_s, float(self._self_G[0]), float(self._self_G[1]),
-                         float(self._self_G[2]), float(self.v), float(self.omega))
+                         float(self._self_G[2]), float(self.v), float(self.omega),
+                         float(self.estimator.position_sigma_m))
 
     def odometry(self, v_mps: float, omega_radps: float) -> None:
         """What the wheel odometry measured over the coming step, when it differs from the

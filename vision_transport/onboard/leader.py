@@ -113,6 +113,7 @@ class LeaderAgent:
         robots = np.empty((len(self._slots) + 1, 2))  # in G, row 0 the leader
         robots[0] = self.odom[:2]
         late = np.zeros(len(self._slots))
+        sigma = np.zeros(len(self._slots) + 1)
         for k in range(len(self._slots)):
             share = self._shared.get(k + 1)
             if share is None:
@@ -121,6 +122,7 @@ class LeaderAgent:
                 # A late share is carried forward, and its robot filtered more widely.
                 robots[k + 1] = share_position(share, t_s, self._dt)
                 late[k] = share_margin(share, t_s, self._dt)
+                sigma[k + 1] = share.sigma_m
         robots_body = inverse_transform_points(self.odom, robots[1:])
         points = obstacle_points(scan, robots_body, self._radii + late, ROBOT_POINT_MARGIN_M,
                                  self._isolated_gap)
@@ -130,7 +132,8 @@ class LeaderAgent:
         if handshake:
             cmd = wait_command(cmd, 0.0)  # the start handshake (module docstring)
         else:
-            use = scale_band_use(robots, self._desired_dist, self._r_plus)
+            unc = self.params.wait_sigma * sigma if self.params.wait_sigma > 0.0 else None
+            use = scale_band_use(robots, self._desired_dist, self._r_plus, unc)
             cmd = wait_command(cmd, formation_wait(use, self.params.wait_start,
                                                    self.params.wait_stop))
         self.step_us = (time.perf_counter_ns() - t0) / 1e3

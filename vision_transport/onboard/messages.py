@@ -47,6 +47,8 @@ class PoseShare:
         x_m, y_m: position, m.
         theta_rad: heading, rad (nan: not shared; the share is then not extrapolated).
         v_mps, omega_radps: its commanded velocities from ``t_s`` on, m/s and rad/s.
+        sigma_m: the 1-sigma uncertainty of the position, m (the sender's belief of the
+            leader, through which it knows where it is; 0: not shared).
     """
 
     sender: int
@@ -56,6 +58,7 @@ class PoseShare:
     theta_rad: float = math.nan
     v_mps: float = 0.0
     omega_radps: float = 0.0
+    sigma_m: float = 0.0
 
 
 def share_position(share: PoseShare, t_s: float, dt_s: float) -> np.ndarray:
