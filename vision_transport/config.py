@@ -241,6 +241,10 @@ class CameraConfig:
                                hi=1e5, allow_inf=True)
     search_rate_radps: float = _f(1.0, "rad/s", "pan rate of the search sweep", lo=0.0,
                                   hi=1e3, lo_open=True)
+    latency_s: float = _f(0.0, "s", "capture-to-control latency: a frame's measurement "
+                          "reaches the estimator this much after its exposure (carried "
+                          "forward with odometry and the leader's broadcast)", lo=0.0,
+                          hi=2.0)
     law: str = _f("paper", "", "camera-tracking law: 'paper' (Section III-B) or "
                   "'feedforward' (plus the bearing rate predicted from the belief, the "
                   "leader's broadcast velocities and the follower's own)",

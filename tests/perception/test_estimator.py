@@ -103,3 +103,36 @@ def test_covariance_grows_while_lost_and_shrinks_on_a_detection():
     assert parked.position_sigma_m < sigmas[-1]
     est.update(z, 2.05, 0.5, 0.0, 0.5, 0.0)
     assert est.position_sigma_m == pytest.approx(s0, rel=1e-6)
+
+
+def test_a_late_measurement_is_carried_to_now_through_the_velocities_since():
+    """Both robots change velocities at 1.0 s; a measurement of the true relative pose
+    at its exposure (0.9 s) arrives 0.3 s later: fused whole (gains 1), the belief is the
+    true pose of now, though the prior belief had drifted."""
+    leader0, follower0 = np.array([1.5, 0.4, 0.2]), np.array([0.0, 0.0, 0.0])
+    phases = [(0.0, (0.5, 0.2, 0.4, -0.1)), (1.0, (0.3, -0.4, 0.6, 0.3))]
+
+    def world(t):
+        lead, fol, t0 = leader0, follower0, 0.0
+        for k, (start, (vl, wl, vf, wf)) in enumerate(phases):
+            end = phases[k + 1][0] if k + 1 < len(phases) else math.inf
+            dt = min(t, end) - start
+            if dt <= 0:
+                break
+            lead, fol = _world_pose(lead, vl, wl, dt), _world_pose(fol, vf, wf, dt)
+        return compose(inverse(fol), lead)
+
+    est = LeaderEstimator(initial_pose=world(0.0) + [0.3, -0.2, 0.1], gain_theta=1.0)
+    first = RelativePose(*world(0.0), 0.0, 0, 0.0, 0.0, 0.0)
+    est.update(first, 0.0, *phases[0][1])
+    est.update(None, 0.05, *phases[0][1])
+    est._m = est._m + np.array([0.2, 0.1, 0.05])  # the belief drifts
+    late = RelativePose(*world(0.9), 0.0, 0, 0.9, 0.0, 0.0)
+    for k in range(2, 25):
+        t = 0.05 * k
+        vel = phases[1][1] if t >= 1.0 - 1e-9 else phases[0][1]
+        m = est.update(late if abs(t - 1.2) < 1e-9 else None, t, *vel)
+        if abs(t - 1.2) < 1e-9:
+            assert m[:2] == pytest.approx(world(1.2)[:2], abs=1e-9)
+            assert math.remainder(m[2] - world(1.2)[2], 2 * math.pi) == pytest.approx(
+                0.0, abs=1e-9)

@@ -139,6 +139,8 @@ class FollowerAgent:
         self._shared: dict[int, PoseShare] = {}
         self._neighbours = neighbour_robots(len(sc.followers), number)
         self._isolated_gap = sc.lidar.isolated_gap_m
+        self._latency = sc.camera.latency_s
+        self._pending: list[RelativePose] = []
         self._radii = np.array([sc.leader.body_radius_m]
                                + [f.body_radius_m for f in sc.followers])
         self.params = follower_params(sc, number, python_constraints)
@@ -235,10 +237,14 @@ class FollowerAgent:
         Args:
             t_s: time, s.
             measurement: the leader pose from this step's frame, or None (no frame this
-                step, or the tag was not found).
+                step, or the tag was not found). With ``camera.latency_s`` > 0 it reaches
+                the estimator that much later (:meth:`_delivered`).
             scan: this step's lidar scan.
             dt_s: control period, s (for the pan motor).
         """
+        delayed = self._latency > 0.0
+        if delayed:
+            measurement = self._delivered(measurement, t_s)
         v_l, w_l = self._leader_velocities()
         # The velocities held over the coming interval are not known yet; the estimator
         # is propagated with those of the last one and re-armed below.
@@ -278,7 +284,9 @@ class FollowerAgent:
         step_us = (time.perf_counter_ns() - t0) / 1e3
         self.estimator.hold_velocities(v_l, w_l, self.v, self.omega)
 
-        delta = measurement.delta_rad if measurement is not None else (
+        # A late measurement's bearing is of the pan angle at its exposure: the camera law
+        # takes the belief's bearing now (the measurement carried forward and fused).
+        delta = measurement.delta_rad if measurement is not None and not delayed else (
             self.estimator.bearing_in_camera(self.pan_rad, self.camera.mount_x_m,
                                              target_x_m=float(self.mount.t_lt[0])))
         cam = self.camera
@@ -296,6 +304,18 @@ class FollowerAgent:
                 rate = pan_rate_feedforward(delta, cam.delta_c_rad, cam.k_c,
                                             cam.pan_rate_max_radps, br)
         return FollowerOutput(command, rate, delta, step_us, searching, sigma, trusted)
+
+    def _delivered(self, measurement: RelativePose | None, t_s: float
+                   ) -> RelativePose | None:
+        """Queue this step's measurement and return the newest one whose exposure is
+        ``camera.latency_s`` old by ``t_s`` (older ones it supersedes are dropped), or
+        None."""
+        if measurement is not None:
+            self._pending.append(measurement)
+        due = t_s - self._latency + 1e-9
+        ready = [m for m in self._pending if m.t_s <= due]
+        self._pending = [m for m in self._pending if m.t_s > due]
+        return ready[-1] if ready else None
 
     def neighbour_positions(self, m_l: np.ndarray, self_G: np.ndarray, t_s: float
                             ) -> np.ndarray:

@@ -13,6 +13,11 @@ kinematics ``x' = v_l cos(theta) - v_f + omega_f y``, ``y' = v_l sin(theta) - om
 ``theta' = omega_l - omega_f`` without discretisation error for piecewise-constant
 velocities (zero-order hold, as the controller applies them).
 
+A measurement that reaches the estimator late (``camera.latency_s``: stamped with its
+exposure time, delivered later) is first carried from its exposure to now through the
+same compositions, with the velocities held over each interval since (a short history of
+them is kept); a measurement of the present is fused as it is.
+
 A measurement is fused with a fixed-gain complementary filter on the prediction:
 ``m = m_pred + g * (z - m_pred)`` (heading innovation wrapped) with ``g = (gain_xy,
 gain_xy, gain_theta)``. Defaults ``gain_xy = 1.0`` (take the measured position: PnP
@@ -44,6 +49,10 @@ import numpy as np
 
 from vision_transport.control.geometry import compose, inverse, unicycle_integrate, wrap_angle
 from vision_transport.records import RelativePose
+
+
+#: How far back the velocity history for late measurements reaches, s.
+HISTORY_S = 2.5
 
 
 def unicycle_increment(v_mps: float, omega_radps: float, dt_s: float) -> np.ndarray:
@@ -120,6 +129,9 @@ class LeaderEstimator:
         self._n_gated = 0
         self.gate_max_run = int(gate_max_run)
         self._v = (0.0, 0.0, 0.0, 0.0)  # (v_l, omega_l, v_f, omega_f) held since last update
+        # (start time, velocities) of the intervals of the last HISTORY_S, oldest first,
+        # for late measurements (:meth:`carried`).
+        self._history: list[tuple[float, tuple[float, float, float, float]]] = []
         self.noise = noise if noise is not None else EstimatorNoise()
         sp = self.noise.prior_sigma_m
         self._P = np.diag([sp * sp, sp * sp, self.noise.prior_sigma_rad ** 2])
@@ -192,6 +204,31 @@ class LeaderEstimator:
         return compose(compose(inverse(unicycle_increment(v_f, w_f, dt)), self._m),
                        unicycle_increment(v_l, w_l, dt))
 
+    def carried(self, z, t_from_s: float, t_to_s: float) -> np.ndarray:
+        """A relative pose ``z`` (3,) of time ``t_from_s`` carried to ``t_to_s`` (both
+        within the history, ``t_from_s <= t_to_s`` = the last update's time) through the
+        exact compositions with the velocities held over each interval between, (3,)."""
+        m = np.asarray(z, dtype=float).copy()
+        spans = self._history
+        for k, (t0, vel) in enumerate(spans):
+            t1 = spans[k + 1][0] if k + 1 < len(spans) else t_to_s
+            a, b = max(t0, t_from_s), min(t1, t_to_s)
+            if b - a <= 1e-12:
+                continue
+            v_l, w_l, v_f, w_f = vel
+            m = compose(compose(inverse(unicycle_increment(v_f, w_f, b - a)), m),
+                        unicycle_increment(v_l, w_l, b - a))
+        return m
+
+    def _remember(self, t_s: float) -> None:
+        """Record the velocities held from ``t_s`` on (replacing an entry of ``t_s``)."""
+        if self._history and self._history[-1][0] >= t_s - 1e-12:
+            self._history[-1] = (t_s, self._v)
+        else:
+            self._history.append((t_s, self._v))
+        while len(self._history) > 1 and self._history[1][0] < t_s - HISTORY_S:
+            self._history.pop(0)
+
     # -- updates -----------------------------------------------------------------------
 
     def predict_to(self, t_s: float) -> None:
@@ -238,10 +275,14 @@ class LeaderEstimator:
         """
         self.predict_to(t_s)
         if measurement is not None:
-            self._fuse(measurement.as_array(), float(t_s))
+            z = measurement.as_array()
+            if measurement.t_s < t_s - 1e-9:  # a late measurement (camera latency)
+                z = self.carried(z, measurement.t_s, float(t_s))
+            self._fuse(z, float(t_s))
         else:
             self._n_lost_updates += 1
         self._v = (float(leader_v), float(leader_omega), float(own_v), float(own_omega))
+        self._remember(float(t_s))
         return self.pose()
 
     def hold_velocities(self, leader_v: float, leader_omega: float, own_v: float,
@@ -253,12 +294,16 @@ class LeaderEstimator:
         with the command it actually applies over the coming interval.
         """
         self._v = (float(leader_v), float(leader_omega), float(own_v), float(own_omega))
+        if self._t is not None:
+            self._remember(self._t)
 
     def hold_own_velocities(self, own_v: float, own_omega: float) -> None:
         """Replace only the follower's own velocities held for the coming interval (its
         odometry, where it differs from the command)."""
         v_l, w_l, _, _ = self._v
         self._v = (v_l, w_l, float(own_v), float(own_omega))
+        if self._t is not None:
+            self._remember(self._t)
 
     def _fuse(self, z: np.ndarray, t_s: float) -> None:
         n = self.noise
