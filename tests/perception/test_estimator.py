@@ -113,7 +113,7 @@ def test_a_late_measurement_is_carried_to_now_through_the_velocities_since():
     phases = [(0.0, (0.5, 0.2, 0.4, -0.1)), (1.0, (0.3, -0.4, 0.6, 0.3))]
 
     def world(t):
-        lead, fol, t0 = leader0, follower0, 0.0
+        lead, fol = leader0, follower0
         for k, (start, (vl, wl, vf, wf)) in enumerate(phases):
             end = phases[k + 1][0] if k + 1 < len(phases) else math.inf
             dt = min(t, end) - start

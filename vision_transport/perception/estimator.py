@@ -50,7 +50,6 @@ import numpy as np
 from vision_transport.control.geometry import compose, inverse, unicycle_integrate, wrap_angle
 from vision_transport.records import RelativePose
 
-
 #: How far back the velocity history for late measurements reaches, s.
 HISTORY_S = 2.5
 
