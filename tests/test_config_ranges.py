@@ -96,7 +96,7 @@ def _numeric_fields(cls: type = Scenario, prefix: str = ""):
         item = _tuple_item_type(tp)
         if dataclasses.is_dataclass(tp):
             yield from _numeric_fields(tp, f"{prefix}{f.name}.")
-        elif item is not None:
+        elif item is not None and dataclasses.is_dataclass(item):
             yield from _numeric_fields(item, f"{prefix}{f.name}[].")
         elif tp in (int, float):
             yield f"{prefix}{f.name}", tp, dict(f.metadata)

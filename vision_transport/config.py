@@ -55,6 +55,9 @@ class ScenarioMeta:
     seed: int = _f(0, "", "seed of the run's numpy Generator", lo=0, hi=2**63 - 1)
     settle_s: float = _f(8.0, "s", "simulated time after the leader reaches the goal, so the "
                          "followers settle", lo=0.0, hi=1e5)
+    presets: tuple[str, ...] = _f((), "", "built-in presets laid under this file's own keys, "
+                                  "in order (a later one wins over an earlier; the file's "
+                                  "keys, then --preset and --set, over all)")
 
 
 @dataclass(frozen=True)
@@ -635,6 +638,10 @@ def _build(cls: type, data: Any, source: str, prefix: str) -> Any:
         item = _tuple_item_type(tp)
         if dataclasses.is_dataclass(tp):
             kwargs[key] = _build(tp, value, source, dotted)
+        elif item is str:
+            if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+                raise ConfigError(source, dotted, f"expected an array of strings, got {value!r}")
+            kwargs[key] = tuple(value)
         elif item is not None:
             if not isinstance(value, list):
                 raise ConfigError(source, dotted, "expected an array of tables ([[" + key + "]])")
@@ -817,10 +824,49 @@ def load_scenario(spec: str, overrides: list[str] | None = None) -> Scenario:
     data, source = read_scenario_data(spec)
     if overrides:
         data = apply_overrides(data, overrides)
+    data = _lay_presets(data, source)
     # A duration given on the command line outlasts a random layout's own (scenario files
     # set one for their own goal).
     keep = any(o.split("=", 1)[0].strip() == "scenario.duration_s" for o in overrides or ())
     return from_dict(data, source, keep_duration=keep)
+
+
+def _merge(base: dict, top: dict) -> dict:
+    """``top`` laid over ``base``: tables merged key by key, anything else (arrays of
+    tables among them) replaced whole; a new dict."""
+    out = dict(base)
+    for key, value in top.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _lay_presets(data: dict, source: str) -> dict:
+    """``scenario.presets = [...]``: each named built-in preset laid under ``data`` in
+    order (a later one over an earlier, ``data``'s own keys over all).
+
+    Raises:
+        ConfigError: ``scenario.presets`` not an array of strings, or an unknown name.
+    """
+    meta = data.get("scenario")
+    names = meta.get("presets") if isinstance(meta, dict) else None
+    if not names:
+        return data
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise ConfigError(source, "scenario.presets",
+                          f"expected an array of preset names, got {names!r}")
+    from vision_transport.scenarios.presets import read_preset
+
+    base: dict = {}
+    for name in names:
+        try:
+            preset = read_preset(name)
+        except ConfigError as exc:
+            raise ConfigError(source, "scenario.presets", f"{name!r}: {exc.problem}") from None
+        base = _merge(base, {k: v for k, v in preset.items() if k != "description"})
+    return _merge(base, data)
 
 
 def to_dict(obj: Any) -> Any:

@@ -19,7 +19,7 @@ def field_docs(cls: type = Scenario, prefix: str = "") -> list[tuple[str, str, s
         item = _tuple_item_type(tp)
         if dataclasses.is_dataclass(tp):
             rows += field_docs(tp, dotted + ".")
-        elif item is not None:
+        elif item is not None and dataclasses.is_dataclass(item):
             rows += field_docs(item, f"{dotted}[].")
         else:
             default = f.default if f.default is not dataclasses.MISSING else ""
