@@ -244,6 +244,13 @@ class CameraConfig:
                                hi=1e5, allow_inf=True)
     search_rate_radps: float = _f(1.0, "rad/s", "pan rate of the search sweep", lo=0.0,
                                   hi=1e3, lo_open=True)
+    light_ambient_spread: float = _f(0.0, "", "lighting varies by seed: the ambient term "
+                                     "uniform in 0.6 +- this (0: fixed)", lo=0.0, hi=0.6)
+    light_diffuse_spread: float = _f(0.0, "", "... the diffuse term uniform in 0.45 +- this",
+                                     lo=0.0, hi=0.45)
+    light_direction_spread_rad: float = _f(0.0, "rad", "... the light's direction turned "
+                                           "uniformly by +- this in azimuth and elevation",
+                                           lo=0.0, hi=math.pi / 2)
     latency_s: float = _f(0.0, "s", "capture-to-control latency: a frame's measurement "
                           "reaches the estimator this much after its exposure (carried "
                           "forward with odometry and the leader's broadcast)", lo=0.0,

@@ -16,12 +16,16 @@ Generator.
 
 Lighting: shadows off and a light from above and behind the camera, with strong ambient
 and diffuse terms and no specular highlight, so a tag facing the camera is evenly lit
-and contrasty from any follower position.
+and contrasty from any follower position. ``camera.light_*_spread`` keys vary it by seed
+(:func:`draw_lighting`: ambient and diffuse terms, and the light's direction turned in
+azimuth and elevation), one draw per run for every camera; with every spread 0 (the
+default) nothing is drawn and the images are the historical ones.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 
 import numpy as np
@@ -45,6 +49,55 @@ LIGHT_DIFFUSE = 0.45
 LIGHT_SPECULAR = 0.0
 
 
+@dataclasses.dataclass(frozen=True)
+class Lighting:
+    """TinyRenderer's light for a run.
+
+    Attributes:
+        ambient, diffuse: the ambient and diffuse coefficients (-).
+        azimuth_rad, elevation_rad: the turn of the light's direction from "above and
+            behind the camera", about the world z axis and in elevation, rad.
+    """
+
+    ambient: float = LIGHT_AMBIENT
+    diffuse: float = LIGHT_DIFFUSE
+    azimuth_rad: float = 0.0
+    elevation_rad: float = 0.0
+
+    def as_dict(self) -> dict[str, float]:
+        return dataclasses.asdict(self)
+
+    def direction(self, base: np.ndarray) -> np.ndarray:
+        """``base`` (3,) turned by the azimuth and elevation (elevation kept within
+        [-80, 85] deg), unit length; ``base`` itself when both are 0."""
+        if self.azimuth_rad == 0.0 and self.elevation_rad == 0.0:
+            return base
+        b = np.asarray(base, dtype=float)
+        az = math.atan2(b[1], b[0]) + self.azimuth_rad
+        el = math.atan2(b[2], math.hypot(b[0], b[1])) + self.elevation_rad
+        el = min(max(el, math.radians(-80.0)), math.radians(85.0))
+        return np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az),
+                         math.sin(el)])
+
+
+def lighting_varies(cfg: CameraConfig) -> bool:
+    """Whether any ``camera.light_*_spread`` is set."""
+    return (cfg.light_ambient_spread > 0.0 or cfg.light_diffuse_spread > 0.0
+            or cfg.light_direction_spread_rad > 0.0)
+
+
+def draw_lighting(cfg: CameraConfig, rng: np.random.Generator) -> Lighting:
+    """A run's lighting: ambient and diffuse uniform within +-their spread of the
+    defaults (clipped to [0.05, 1]), azimuth and elevation uniform in +-the direction
+    spread (four draws from ``rng``, in that order)."""
+    u = rng.uniform(-1.0, 1.0, 4)
+    return Lighting(
+        ambient=min(1.0, max(0.05, LIGHT_AMBIENT + cfg.light_ambient_spread * u[0])),
+        diffuse=min(1.0, max(0.05, LIGHT_DIFFUSE + cfg.light_diffuse_spread * u[1])),
+        azimuth_rad=cfg.light_direction_spread_rad * float(u[2]),
+        elevation_rad=cfg.light_direction_spread_rad * float(u[3]))
+
+
 class PanCamera:
     """The pan camera of one follower in a :class:`World`.
 
@@ -52,10 +105,13 @@ class PanCamera:
         world: an open world.
         follower: follower name ("f1", ...) or 1-based number.
         camera: intrinsics, clip planes and noise level; defaults to ``world.camera``.
+        lighting: the run's light (:func:`draw_lighting`); None: the default light.
     """
 
     def __init__(self, world: World, follower: str | int,
-                 camera: CameraConfig | None = None) -> None:
+                 camera: CameraConfig | None = None, lighting: Lighting | None = None
+                 ) -> None:
+        self.lighting = lighting if lighting is not None else Lighting()
         self.world = world
         self.name = f"f{follower}" if isinstance(follower, int) else str(follower)
         if not self.name.startswith("f") or not self.name[1:].isdigit():
@@ -93,13 +149,14 @@ class PanCamera:
         R_wc, t_wc = self.pose_world()
         view = gl_view_matrix(R_wc, t_wc)
         # light from above/behind the camera: a tag that faces the camera faces the light
-        light_dir = (-R_wc[:, 2] + np.array([0.0, 0.0, 1.0])).tolist()
+        light = self.lighting
+        light_dir = light.direction(-R_wc[:, 2] + np.array([0.0, 0.0, 1.0])).tolist()
         t0 = time.perf_counter()
         out = p.getCameraImage(w, h, viewMatrix=view, projectionMatrix=projection,
                                renderer=p.ER_TINY_RENDERER, flags=p.ER_NO_SEGMENTATION_MASK,
                                shadow=0, lightDirection=light_dir,
-                               lightAmbientCoeff=LIGHT_AMBIENT,
-                               lightDiffuseCoeff=LIGHT_DIFFUSE,
+                               lightAmbientCoeff=light.ambient,
+                               lightDiffuseCoeff=light.diffuse,
                                lightSpecularCoeff=LIGHT_SPECULAR, physicsClientId=cid)
         rgba = np.asarray(out[2], dtype=np.uint8).reshape(h, w, 4)
         rgb = np.ascontiguousarray(rgba[:, :, :3])

@@ -95,7 +95,7 @@ from vision_transport.records import (
     TruthRecord,
 )
 from vision_transport.sim.assets import panel_side_m
-from vision_transport.sim.camera import PanCamera
+from vision_transport.sim.camera import PanCamera, draw_lighting, lighting_varies
 from vision_transport.sim.collision import CollisionChecker
 from vision_transport.sim.faults import FaultInjector, occluder_pose
 from vision_transport.sim.lidar import Lidar, scan_all
@@ -354,8 +354,9 @@ class Simulation:
         self.seed = sc.scenario.seed if seed is None else int(seed)
         # Children by index: lidars 0..n_f, cameras, the network, the noise of the full
         # frames rendered only to be shown (so saving frames changes no result), then
-        # [variation]'s initial conditions, then [faults]. New streams go at the end.
-        seeds = np.random.SeedSequence(self.seed).spawn(3 * n_f + 4)
+        # [variation]'s initial conditions, then [faults], the lighting. New streams go at
+        # the end.
+        seeds = np.random.SeedSequence(self.seed).spawn(3 * n_f + 5)
         lidar_cfg = (dataclasses.replace(sc.lidar, noise_std_m=0.0) if self._ideal
                      else sc.lidar)
         self._lidars = [Lidar(self._world, lidar_cfg, np.random.default_rng(seeds[r]))
@@ -378,7 +379,10 @@ class Simulation:
             self._world.set_body_pose(body, OCCLUDER_PARKING)
         self._display_rng = [np.random.default_rng(s) for s in seeds[2 * n_f + 2: 3 * n_f + 2]]
         self.initial = draw_initial_conditions(sc, np.random.default_rng(seeds[3 * n_f + 2]))
-        self._cams = [PanCamera(self._world, k) for k in range(1, n_f + 1)]
+        self.lighting = (draw_lighting(sc.camera, np.random.default_rng(seeds[3 * n_f + 4]))
+                         if lighting_varies(sc.camera) else None)
+        self._cams = [PanCamera(self._world, k, lighting=self.lighting)
+                      for k in range(1, n_f + 1)]
         self.truth = GroundTruth(initial_poses(sc, self.initial))
         self._leader = LeaderAgent(sc, self.initial.leader_heading_rad)
         self._followers = [FollowerAgent(sc, k, self.K, self.dist, self.tag_mounts,

@@ -80,6 +80,8 @@ def run_scenario(sc: Scenario, out_dir: Path | None = None, frames_every: int = 
         summary["warnings"] = scenario_warnings(sc)
         if sc.variation.enabled:
             summary["initial_conditions"] = sim.initial.as_dict()
+        if sim.lighting is not None:
+            summary["lighting"] = sim.lighting.as_dict()
         summary["wall_time_s"] = time.perf_counter() - wall0
         summary["real_time_factor"] = (summary.get("sim_time_s") or 0.0) / summary["wall_time_s"]
         writer.write_summary(summary)
