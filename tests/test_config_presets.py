@@ -67,3 +67,23 @@ def test_bad_presets_name_the_file_and_key(tmp_path, presets, fragment):
         load_scenario(path)
     assert err.value.key == "scenario.presets" and err.value.source == path
     assert fragment in err.value.problem
+
+
+def test_an_override_reaches_into_what_only_a_preset_supplies(tmp_path, monkeypatch):
+    """--set on a key of an array that only the listed preset has, and a --set of
+    scenario.presets itself."""
+    import vision_transport.scenarios.presets as presets
+
+    real = presets.read_preset
+
+    def fake(name):
+        if name == "two-boxes":
+            return {"obstacles": [{"shape": "box", "x_m": 2.0, "y_m": 1.0},
+                                  {"shape": "box", "x_m": 3.0, "y_m": -1.0}]}
+        return real(name)
+
+    monkeypatch.setattr(presets, "read_preset", fake)
+    sc = load_scenario(_write(tmp_path, presets='["two-boxes"]'), ["obstacles[1].x_m=5.0"])
+    assert [o.x_m for o in sc.obstacles] == [2.0, 5.0]
+    sc2 = load_scenario(_write(tmp_path, presets="[]"), ['scenario.presets=["harsh"]'])
+    assert sc2.scenario.presets == ("harsh",) and sc2.faults.comms_loss_rate == 0.2

@@ -250,7 +250,7 @@ class CameraConfig:
                                      lo=0.0, hi=0.45)
     light_direction_spread_rad: float = _f(0.0, "rad", "... the light's direction turned "
                                            "uniformly by +- this in azimuth and elevation",
-                                           lo=0.0, hi=math.pi / 2)
+                                           lo=0.0, hi=0.6)
     latency_s: float = _f(0.0, "s", "capture-to-control latency: a frame's measurement "
                           "reaches the estimator this much after its exposure (carried "
                           "forward with odometry and the leader's broadcast)", lo=0.0,
@@ -829,9 +829,17 @@ def load_scenario(spec: str, overrides: list[str] | None = None) -> Scenario:
         ConfigError: naming the file and key of the first problem found.
     """
     data, source = read_scenario_data(spec)
+    # The presets the file names (or a --set of scenario.presets) go under the file's
+    # keys first, so that an override can reach into what only a preset supplies.
+    meta = data.get("scenario")
+    names = meta.get("presets") if isinstance(meta, dict) else None
+    for item in overrides or ():
+        key, _, raw = item.partition("=")
+        if key.strip() == "scenario.presets":
+            names = _parse_value(raw.strip())
+    data = _lay_presets(data, source, names)
     if overrides:
         data = apply_overrides(data, overrides)
-    data = _lay_presets(data, source)
     # A duration given on the command line outlasts a random layout's own (scenario files
     # set one for their own goal).
     keep = any(o.split("=", 1)[0].strip() == "scenario.duration_s" for o in overrides or ())
@@ -850,15 +858,13 @@ def _merge(base: dict, top: dict) -> dict:
     return out
 
 
-def _lay_presets(data: dict, source: str) -> dict:
-    """``scenario.presets = [...]``: each named built-in preset laid under ``data`` in
+def _lay_presets(data: dict, source: str, names: Any) -> dict:
+    """``scenario.presets = names``: each named built-in preset laid under ``data`` in
     order (a later one over an earlier, ``data``'s own keys over all).
 
     Raises:
-        ConfigError: ``scenario.presets`` not an array of strings, or an unknown name.
+        ConfigError: ``names`` not an array of strings, or an unknown name.
     """
-    meta = data.get("scenario")
-    names = meta.get("presets") if isinstance(meta, dict) else None
     if not names:
         return data
     if not isinstance(names, list) or not all(isinstance(n, str) for n in names):

@@ -131,8 +131,11 @@ def test_a_late_measurement_is_carried_to_now_through_the_velocities_since():
     for k in range(2, 25):
         t = 0.05 * k
         vel = phases[1][1] if t >= 1.0 - 1e-9 else phases[0][1]
-        m = est.update(late if abs(t - 1.2) < 1e-9 else None, t, *vel)
+        m = est.update(late if abs(t - 1.2) < 1e-9 else None, t, *vel, late=True)
         if abs(t - 1.2) < 1e-9:
             assert m[:2] == pytest.approx(world(1.2)[:2], abs=1e-9)
             assert math.remainder(m[2] - world(1.2)[2], 2 * math.pi) == pytest.approx(
                 0.0, abs=1e-9)
+
+    # it counts as lost since its exposure, and its noise grew over its age
+    assert est.lost_for_s == pytest.approx(0.3)

@@ -4,10 +4,14 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+import pybullet as p
 
 from vision_transport.config import CameraConfig, TagConfig, load_scenario
+from vision_transport.perception.camera_model import gl_view_matrix
 from vision_transport.sim.camera import (
     LIGHT_AMBIENT,
+    LIGHT_DIFFUSE,
+    LIGHT_SPECULAR,
     Lighting,
     PanCamera,
     draw_lighting,
@@ -26,9 +30,29 @@ def _shot(lighting):
         return PanCamera(w, 1, lighting=lighting).render().rgb
 
 
+def _historical_shot():
+    """The image as the renderer drew it before lighting could vary: getCameraImage
+    called directly with the fixed LIGHT_* terms and the light above/behind the camera."""
+    with World(camera=CFG, tag=TagConfig(id=7), followers=1) as w:
+        w.set_robot_pose("leader", 2.0, 0.0, 0.0)
+        w.set_robot_pose("f1", 0.0, 0.0, 0.0)
+        cam = PanCamera(w, 1)
+        R_wc, t_wc = cam.pose_world()
+        out = p.getCameraImage(
+            CFG.width_px, CFG.height_px, viewMatrix=gl_view_matrix(R_wc, t_wc),
+            projectionMatrix=cam.model.projection_matrix(), renderer=p.ER_TINY_RENDERER,
+            flags=p.ER_NO_SEGMENTATION_MASK, shadow=0,
+            lightDirection=(-R_wc[:, 2] + np.array([0.0, 0.0, 1.0])).tolist(),
+            lightAmbientCoeff=LIGHT_AMBIENT, lightDiffuseCoeff=LIGHT_DIFFUSE,
+            lightSpecularCoeff=LIGHT_SPECULAR, physicsClientId=w.client)
+        rgba = np.asarray(out[2], dtype=np.uint8).reshape(CFG.height_px, CFG.width_px, 4)
+        return np.ascontiguousarray(rgba[:, :, :3])
+
+
 def test_the_default_light_is_the_historical_one_and_a_dimmer_one_darkens():
-    base, default = _shot(None), _shot(Lighting())
-    assert base.tobytes() == default.tobytes()
+    base = _shot(None)
+    assert base.tobytes() == _historical_shot().tobytes()
+    assert base.tobytes() == _shot(Lighting()).tobytes()
     dim = _shot(Lighting(ambient=0.3, diffuse=0.2))
     turned = _shot(Lighting(azimuth_rad=0.8, elevation_rad=-0.3))
     ground = slice(2 * CFG.height_px // 3, None)  # the sky is unlit white

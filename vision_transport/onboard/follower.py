@@ -248,7 +248,7 @@ class FollowerAgent:
         v_l, w_l = self._leader_velocities()
         # The velocities held over the coming interval are not known yet; the estimator
         # is propagated with those of the last one and re-armed below.
-        self.estimator.update(measurement, t_s, v_l, w_l, self.v, self.omega)
+        self.estimator.update(measurement, t_s, v_l, w_l, self.v, self.omega, late=delayed)
         m_l = self.estimator.pose()
         t0 = time.perf_counter_ns()
         command = None

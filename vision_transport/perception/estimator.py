@@ -254,7 +254,8 @@ class LeaderEstimator:
         self._t = float(t_s)
 
     def update(self, measurement: RelativePose | None, t_s: float, leader_v: float,
-               leader_omega: float, own_v: float, own_omega: float) -> np.ndarray | None:
+               leader_omega: float, own_v: float, own_omega: float, late: bool = False
+               ) -> np.ndarray | None:
         """One estimator step.
 
         Propagates the belief to ``t_s`` with the velocities given at the previous call
@@ -268,6 +269,11 @@ class LeaderEstimator:
                 applied from ``t_s`` on.
             own_v, own_omega: the follower's own velocities (odometry / command) from
                 ``t_s`` on.
+            late: the measurement may be older than ``t_s`` (camera latency): one of an
+                earlier exposure (``measurement.t_s``) is carried to ``t_s`` first
+                (:meth:`carried`), its noise grown by the random walk over its age, and
+                the time since the last measurement counts from its exposure. False:
+                taken as of ``t_s``.
 
         Returns:
             The belief after the step, shape (3,), or None if there is none yet.
@@ -275,9 +281,11 @@ class LeaderEstimator:
         self.predict_to(t_s)
         if measurement is not None:
             z = measurement.as_array()
-            if measurement.t_s < t_s - 1e-9:  # a late measurement (camera latency)
+            age = 0.0
+            if late and measurement.t_s < t_s - 1e-9:
                 z = self.carried(z, measurement.t_s, float(t_s))
-            self._fuse(z, float(t_s))
+                age = float(t_s) - measurement.t_s
+            self._fuse(z, float(t_s), age)
         else:
             self._n_lost_updates += 1
         self._v = (float(leader_v), float(leader_omega), float(own_v), float(own_omega))
@@ -304,10 +312,16 @@ class LeaderEstimator:
         if self._t is not None:
             self._remember(self._t)
 
-    def _fuse(self, z: np.ndarray, t_s: float) -> None:
+    def _fuse(self, z: np.ndarray, t_s: float, age_s: float = 0.0) -> None:
+        """Fuse ``z`` of time ``t_s - age_s``, carried to ``t_s``: its noise grows by the
+        random walk over the carried ``age_s``, and the time since the last measurement
+        counts from its exposure."""
         n = self.noise
         sxy = n.meas_rel * math.hypot(float(z[0]), float(z[1]))
         r = np.diag([sxy * sxy, sxy * sxy, n.meas_theta_rad ** 2])
+        if age_s > 0.0:
+            r = r + np.diag([n.walk_xy ** 2 * age_s, n.walk_xy ** 2 * age_s,
+                             n.walk_theta ** 2 * age_s])
         if self._m is None or not self.measured:
             # first measurement (a prior is only a prior): take it whole
             self._m = z.copy()
@@ -329,5 +343,5 @@ class LeaderEstimator:
             self._m[2] = wrap_angle(float(self._m[2]))
             keep = np.diag(1.0 - gains)
             self._P = keep @ self._P @ keep.T + np.diag(gains) @ r @ np.diag(gains)
-        self._t_meas = t_s
+        self._t_meas = t_s - age_s
         self._n_meas += 1

@@ -72,6 +72,8 @@ def isolated_returns(scan: LaserScan, gap_m: float, window: int = ISOLATED_WINDO
         gap_m: the distance allowance at zero range, m (> 0).
         window: beams searched on either side (>= 1).
     """
+    if window < 1:
+        raise ValueError(f"window must be >= 1, got {window}")
     r = np.asarray(scan.ranges, dtype=float)
     n = r.shape[0]
     ok = np.isfinite(r) & (r >= scan.range_min)
