@@ -111,7 +111,7 @@ class LeaderConfig:
                            "the followers' shared positions", lo=0.0, hi=1.0)
     wait_stop: float = _f(0.85, "", "formation wait: ... and stands at this share (> "
                           "wait_start; 0: the leader never waits)", lo=0.0, hi=1.0)
-    wait_sigma: float = _f(1.0, "", "formation wait: a follower's shared position counts "
+    wait_sigma: float = _f(0.0, "", "formation wait: a follower's shared position counts "
                            "as this many of its shared 1-sigma uncertainties further out",
                            lo=0.0, hi=10.0)
 

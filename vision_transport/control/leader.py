@@ -56,8 +56,10 @@ Settled where the paper leaves it open (DESIGN.md):
   it, so the avoidance geometry of Section III-A is unchanged. A follower knows where it
   is only through its belief of the leader, and a belief that ran on odometry through a
   2.7 s occlusion put F3's share 0.15 m short of where it was (paper-sim, harsh, seed 8:
-  (2a) broken while the leader saw the pair inside the band), so each share counts
-  ``wait_sigma`` of its shared 1-sigma uncertainty further out.
+  (2a) broken while the leader saw the pair inside the band), so each share can count
+  ``wait_sigma`` of its shared 1-sigma uncertainty further out (default 0: off; on, a
+  follower that lost the tag for good shared a sigma that only grew and the leader stood
+  for good, the README's "The leader waits for its followers").
 """
 
 from __future__ import annotations
