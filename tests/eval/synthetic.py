@@ -103,6 +103,18 @@ def trajectory() -> Trajectory:
                       process=process, xe=xe, ye=ye)
 
 
+#: The leader's formation wait w: standing at the start (steps 0-2) and for 40 steps
+#: (100-139), at half speed for 20 (50-69), else 1.
+LEADER_STANDS = (range(0, 3), range(100, 140))
+LEADER_SLOWS = range(50, 70)
+
+
+def leader_wait(step: int) -> float:
+    if any(step in r for r in LEADER_STANDS):
+        return 0.0
+    return 0.5 if step in LEADER_SLOWS else 1.0
+
+
 def lost_mask(follower: int) -> np.ndarray:
     runs = F1_LOST if follower == 1 else F2_LOST
     mask = np.zeros(T, dtype=bool)
@@ -133,7 +145,8 @@ def write_run(run_dir: Path, traj: Trajectory | None = None, record_timing: bool
                     v_o_mps=0.1 if follower else None, omega_o_radps=-0.1 if follower else None,
                     # Ground-truth errors: |e| = 1.0 for F1, 0.2 for F2.
                     true_xe_m=(None, 0.6, 0.2)[r], true_ye_m=(None, 0.8, 0.0)[r],
-                    true_thetae_rad=0.0 if follower else None)
+                    true_thetae_rad=0.0 if follower else None,
+                    leader_wait=None if follower else leader_wait(s))
             for f in (1, 2):
                 lost = lost_mask(f)[s]
                 true = (1.0, 1.0 if f == 1 else -1.0, 3.1 if f == 2 else 0.0)

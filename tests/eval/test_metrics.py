@@ -47,7 +47,7 @@ def test_keys_exactly_as_design(base):
                                                 "follower_std"]
     assert list(base["perception_ms"]) == ["render_mean", "detect_mean"]
     assert list(base["leader"]) == ["min_obstacle_distance_m", "max_abs_v_mps",
-                                    "max_abs_omega_radps"]
+                                    "max_abs_omega_radps", "wait_fraction", "longest_stand_s"]
     assert list(base["followers"]) == ["1", "2"]
     for f in base["followers"].values():
         # DESIGN keys in order, then the documented ground-truth extension.
@@ -104,6 +104,9 @@ def test_geometry_values(base):
 def test_velocity_tracking_and_process(base):
     f1, f2 = base["followers"]["1"], base["followers"]["2"]
     assert base["leader"]["max_abs_v_mps"] == pytest.approx(0.5)
+    # the formation wait: 3 + 40 steps standing, 20 at half speed; the longest stand 40
+    assert base["leader"]["wait_fraction"] == pytest.approx(63 / synthetic.T)
+    assert base["leader"]["longest_stand_s"] == pytest.approx(40 * synthetic.DT)
     assert base["leader"]["max_abs_omega_radps"] == pytest.approx(2.0)
     assert (f1["max_abs_v_mps"], f1["max_abs_omega_radps"]) == pytest.approx((2.0, 0.0))
     assert (f2["max_abs_v_mps"], f2["max_abs_omega_radps"]) == pytest.approx((0.5, 2.5))

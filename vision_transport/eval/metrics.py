@@ -410,11 +410,25 @@ def _follower(run: _Run, detected: np.ndarray, i: int) -> dict[str, Any]:
 
 
 def _leader(run: _Run) -> dict[str, float]:
-    """The leader's block: its true obstacle distance and velocities."""
+    """The leader's block: its true obstacle distance and velocities (DESIGN), then the
+    formation wait (extension, from ``leader_wait``; NaN where the log has none): the
+    share of steps on which it slowed for its followers (w < 1), and its longest stand
+    (w = 0, the start handshake included), s."""
+    wait = run.log.columns.get("leader_wait")
+    w = wait[:, 0] if wait is not None else np.full(run.steps, np.nan)
+    known = np.isfinite(w)
+    if known.any():
+        dt = run.scenario.scenario.dt_s
+        wait_fraction = float(np.mean(w[known] < 1.0))
+        longest_stand = longest_run(known & (w <= 0.0)) * dt
+    else:
+        wait_fraction = longest_stand = math.nan
     return {
         "min_obstacle_distance_m": _finite_min(run.geo.rho_o[:, 0]),
         "max_abs_v_mps": _finite_max(np.abs(run.log["v_mps"][:, 0])),
         "max_abs_omega_radps": _finite_max(np.abs(run.log["omega_radps"][:, 0])),
+        "wait_fraction": wait_fraction,
+        "longest_stand_s": float(longest_stand),
     }
 
 
