@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["desired_distances", "desired_offset", "follower_links", "formation_slots",
-           "neighbour_robots", "polygon_edges", "polygon_neighbours"]
+__all__ = ["desired_distances", "desired_offset", "desired_pair_distances", "follower_links",
+           "formation_slots", "neighbour_robots", "polygon_edges", "polygon_neighbours"]
 
 
 def formation_slots(sq) -> np.ndarray:
@@ -42,6 +42,18 @@ def neighbour_robots(n_followers: int, i: int) -> list[int]:
         i: the follower, 1-based.
     """
     return [r for r in range(n_followers + 1) if r != i]
+
+
+def desired_pair_distances(sq) -> np.ndarray:
+    """||c_i^d - c_j^d|| for every robot pair, (n_f + 1, n_f + 1), m, robot 0 the leader:
+    the desired distances that scale (2a)'s bounds, between the slots of
+    :func:`formation_slots` (0 on the diagonal).
+
+    Args:
+        sq: (n_f, 2) desired curvilinear displacements (s_k, q_k), m.
+    """
+    c = formation_slots(sq)
+    return np.linalg.norm(c[:, None, :] - c[None, :, :], axis=-1)
 
 
 def desired_offset(sq, i: int, r: int) -> np.ndarray:

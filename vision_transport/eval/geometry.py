@@ -187,6 +187,13 @@ def curvilinear_positions(scenario: Scenario) -> np.ndarray:
     return np.vstack((np.zeros((1, 2)), followers_sq(scenario)))
 
 
+def desired_pair_distances(scenario: Scenario) -> np.ndarray:
+    """||c_i - c_j|| for every robot pair, (n + 1, n + 1), m: the control package's
+    (:func:`vision_transport.control.formation.desired_pair_distances`), which the
+    leader's formation wait uses too."""
+    return formation.desired_pair_distances(followers_sq(scenario))
+
+
 def polygon_edges(scenario: Scenario) -> list[tuple[int, int]]:
     """Edges (i, j), i < j, of the formation polygon (robot indices, 0 = leader), sorted.
 
@@ -296,6 +303,7 @@ def truth_geometry(log: RunLog, scenario: Scenario) -> TruthGeometry:
 
 __all__ = [
     "TruthGeometry", "analytic_ranges", "cable_depth", "curvilinear_positions",
+    "desired_pair_distances",
     "desired_positions", "link_obstacle_distance", "obstacle_distance", "payload_height",
     "point_obstacle_distance", "point_segment_distance", "polygon_edges",
     "ray_distance_box", "ray_distance_cylinder", "scale_bounds",

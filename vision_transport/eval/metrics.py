@@ -84,7 +84,7 @@ from vision_transport.control.preservation import PROCESSES
 from vision_transport.eval.fault_log import fault_summary
 from vision_transport.eval.geometry import (
     TruthGeometry,
-    curvilinear_positions,
+    desired_pair_distances,
     payload_height,
     scale_bounds,
     truth_geometry,
@@ -236,8 +236,7 @@ def _robot_pairs(run: _Run) -> _Pairs:
     T, R = run.steps, run.robots
     iu, ju = np.triu_indices(R, k=1)
     dist = run.geo.pair_dist[:, iu, ju] if iu.size else np.zeros((T, 0))
-    c = curvilinear_positions(run.scenario)
-    c_norm = np.linalg.norm(c[iu] - c[ju], axis=-1) if iu.size else np.zeros(0)
+    c_norm = desired_pair_distances(run.scenario)[iu, ju]
     r_minus, r_plus = scale_bounds(run.scenario)
     return _Pairs(dist=dist, c_norm=c_norm, scaled=c_norm > 1e-12, r_minus=r_minus,
                   r_plus=r_plus)

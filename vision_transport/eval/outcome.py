@@ -45,7 +45,12 @@ from typing import Any
 import numpy as np
 
 from vision_transport.config import Scenario
-from vision_transport.eval.geometry import curvilinear_positions, scale_bounds, truth_geometry
+from vision_transport.eval.geometry import (
+    curvilinear_positions,
+    desired_pair_distances,
+    scale_bounds,
+    truth_geometry,
+)
 from vision_transport.eval.logs import RunLog, read_log
 from vision_transport.eval.metrics import CONSTRAINT_KEYS, VIOLATION_TOL
 from vision_transport.eval.schema import LOG_NAME
@@ -143,8 +148,7 @@ def formation_onset(log: RunLog, sc: Scenario, broken: list[str]) -> float:
     R = len(log.robots)
     iu, ju = np.triu_indices(R, k=1)
     dist = geo.pair_dist[:, iu, ju]
-    c = curvilinear_positions(sc)
-    cn = np.linalg.norm(c[iu] - c[ju], axis=-1)
+    cn = desired_pair_distances(sc)[iu, ju]
     r_minus, r_plus = scale_bounds(sc)
     scaled = dist[:, cn > 1e-12]
     cs = cn[cn > 1e-12]

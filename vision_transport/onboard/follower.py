@@ -296,13 +296,15 @@ class FollowerAgent:
             rate = self._search_rate(delta, dt_s)
         else:
             self._search_k = 0
-            rate = 0.0 if delta is None else pan_rate(delta, cam.delta_c_rad, cam.k_c,
-                                                      cam.pan_rate_max_radps)
-            if delta is not None and cam.law == "feedforward" and m_l is not None:
+            if delta is None:
+                rate = 0.0
+            elif cam.law == "feedforward" and m_l is not None:
                 br = bearing_rate(m_l, cam.mount_x_m, float(self.mount.t_lt[0]), v_l, w_l,
                                   self.v, self.omega)
                 rate = pan_rate_feedforward(delta, cam.delta_c_rad, cam.k_c,
                                             cam.pan_rate_max_radps, br)
+            else:
+                rate = pan_rate(delta, cam.delta_c_rad, cam.k_c, cam.pan_rate_max_radps)
         return FollowerOutput(command, rate, delta, step_us, searching, sigma, trusted)
 
     def _delivered(self, measurement: RelativePose | None, t_s: float

@@ -29,7 +29,7 @@ from vision_transport.control.follower import (
     empty_trajectory,
     velocities_changed,
 )
-from vision_transport.control.formation import formation_slots
+from vision_transport.control.formation import desired_pair_distances, formation_slots
 from vision_transport.control.geometry import (
     inverse_transform_points,
     transform_points,
@@ -88,9 +88,7 @@ class LeaderAgent:
         # and in G at the start.
         self._slots = formation_slots(followers_sq(sc))[1:]
         self._start_slots = transform_points(self.odom, self._slots)
-        c = np.vstack((np.zeros((1, 2)), followers_sq(sc)))
-        # ||c_i - c_j||: the desired pair distances of (2a), (n_f + 1, n_f + 1), m.
-        self._desired_dist = np.linalg.norm(c[:, None, :] - c[None, :, :], axis=-1)
+        self._desired_dist = desired_pair_distances(followers_sq(sc))
         self._r_plus = formation_geometry(sc).r_plus
         self._isolated_gap = sc.lidar.isolated_gap_m
         self._shared: dict[int, PoseShare] = {}
