@@ -8,7 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from vision_transport.config import ConfigError, load_scenario
+from vision_transport.config import load_scenario
+from vision_transport.errors import ConfigError
 from vision_transport.eval.logs import read_csv_columns
 from vision_transport.records import LaserScan
 from vision_transport.scenarios.presets import data_overrides, preset_overrides
