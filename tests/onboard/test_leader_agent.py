@@ -89,3 +89,41 @@ def test_wait_off_drives_on(paper_sim):
     agent = LeaderAgent(sc)
     cmd, msg = agent.step(0.0, _empty_scan(0.0))  # nobody heard from: no handshake
     assert cmd.wait == 1.0 and cmd.v_mps > 0.0
+
+
+def _broadcast_times(sc, n_steps: int, stop_at: int) -> list[float]:
+    """When the leader sends T_l while it drives (every follower at its slot) and, from
+    step ``stop_at``, stands (its goal put where it is)."""
+    agent = LeaderAgent(sc)
+    sent = []
+    for k in range(n_steps):
+        t = k * DT
+        if k == stop_at:
+            agent.goal = agent.odom[:2].copy()
+        agent.receive(_shares_at_slots(agent, sc, t))
+        _, msg = agent.step(t, _empty_scan(t))
+        agent.integrate(DT)
+        if msg is not None:
+            sent.append(round(t, 6))
+    return sent
+
+
+def test_after_a_stop_the_leader_repeats_t_l_for_repeat_s_then_keeps_alive(paper_sim):
+    """comms.repeat_s: a stop's last sample goes out every step for repeat_s (a burst of
+    losses cannot hide it), then at the keep-alive; repeat_s = 0 sends only the change
+    and the keep-alive."""
+    stop = 100
+    every = _broadcast_times(paper_sim, 200, stop)
+    changes = [t for t in every if t < stop * DT]
+    assert len(changes) > 10
+    after = [t for t in every if t >= stop * DT]
+    last_change = after[0]
+    assert [t for t in after if t < last_change + 1.0 - 1e-9] == pytest.approx(
+        [last_change + k * DT for k in range(20)])
+    quiet = [t for t in after if t >= last_change + 1.0 - 1e-9]
+    assert np.diff(quiet) == pytest.approx(np.full(len(quiet) - 1, 1.0))
+
+    off = load_scenario("paper-sim", ["scenario.seed=0", "comms.repeat_s=0",
+                                      "comms.keepalive_s=0.5"])
+    after = [t for t in _broadcast_times(off, 200, stop) if t >= stop * DT]
+    assert np.diff(after[1:]) == pytest.approx(np.full(len(after) - 2, 0.5))

@@ -278,6 +278,12 @@ class LidarConfig:
                                "within this (+ 2 r dtheta per beam apart) among the 2 beams "
                                "on either side (spurious returns; 0: keep every return)",
                                lo=0.0, hi=10.0)
+    belief_margin_sigmas: float = _f(2.0, "", "a follower widens the robot filter around "
+                                     "each teammate by this many 1-sigma of its own belief "
+                                     "of the leader (position, plus heading times the "
+                                     "teammate's distance from the leader), at most "
+                                     "0.4 m (0: the body radius and share age only)",
+                                     lo=0.0, hi=10.0)
 
 
 @dataclass(frozen=True)
@@ -316,6 +322,12 @@ class CommsConfig:
 
     latency_s: float = _f(0.0, "s", "message latency", lo=0.0, hi=100.0)
     drop_rate: float = _f(0.0, "", "probability a message is lost", lo=0.0, hi=1.0)
+    keepalive_s: float = _f(1.0, "s", "the leader re-sends T_l at least this often when "
+                            "its velocities do not change", lo=0.0, hi=100.0, lo_open=True)
+    repeat_s: float = _f(1.0, "s", "the leader sends T_l every step for this long after "
+                         "its velocities last changed, so that the last sample before a "
+                         "stop gets through a burst of losses (0: only on a change and "
+                         "the keep-alive)", lo=0.0, hi=100.0)
 
 
 @dataclass(frozen=True)

@@ -44,6 +44,7 @@ from vision_transport.onboard.leader import ROBOT_POINT_MARGIN_M
 from vision_transport.onboard.messages import (
     PoseShare,
     TrajectoryMessage,
+    belief_margin,
     share_margin,
     share_position,
 )
@@ -139,6 +140,7 @@ class FollowerAgent:
         self._shared: dict[int, PoseShare] = {}
         self._neighbours = neighbour_robots(len(sc.followers), number)
         self._isolated_gap = sc.lidar.isolated_gap_m
+        self._belief_sigmas = sc.lidar.belief_margin_sigmas
         self._latency = sc.camera.latency_s
         self._pending: list[RelativePose] = []
         self._radii = np.array([sc.leader.body_radius_m]
@@ -262,6 +264,9 @@ class FollowerAgent:
             # share's robot with a wider margin (its position is less sure).
             late = np.array([share_margin(self._shared[r], t_s, self._dt)
                              if r in self._shared else 0.0 for r in self._neighbours])
+            if self._belief_sigmas > 0.0:
+                late += belief_margin(nb, m_l, self.estimator.covariance,
+                                      self._belief_sigmas)
             points = obstacle_points(scan, nb, self._radii[self._neighbours] + late,
                                      ROBOT_POINT_MARGIN_M, self._isolated_gap)
             reference = follower_reference(self.trajectory, t_s, self.s_m, self.q_m, m_l)

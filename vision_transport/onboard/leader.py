@@ -56,10 +56,6 @@ from vision_transport.records import LaserScan
 #: to belong to that robot, m (covers estimate error and the body's outline).
 ROBOT_POINT_MARGIN_M = 0.15
 
-#: The leader re-broadcasts T_l at least this often even when its velocities do not
-#: change, so a dropped message heals, s.
-KEEPALIVE_S = 1.0
-
 
 class LeaderAgent:
     """The leader's on-board software (Algorithm 1 and the T_l broadcast).
@@ -92,6 +88,9 @@ class LeaderAgent:
         self._r_plus = formation_geometry(sc).r_plus
         self._isolated_gap = sc.lidar.isolated_gap_m
         self._shared: dict[int, PoseShare] = {}
+        self._keepalive_s = sc.comms.keepalive_s
+        self._repeat_s = sc.comms.repeat_s
+        self._last_change_s = -math.inf
         self._last_sent_s = -math.inf
         self.last_command: LeaderCommand | None = None
         self.step_us = 0.0
@@ -140,10 +139,16 @@ class LeaderAgent:
         if changed:
             self.trajectory = append_sample(self.trajectory, t_s, self.odom, cmd.v_mps,
                                             cmd.omega_radps)
+            self._last_change_s = t_s
         # While a follower has not reported in, T_l goes out every step: at the keep-alive
         # period a burst of lost messages (counted in messages) held a follower without
-        # T_l, and the leader in its handshake, for 18 s.
-        if changed or handshake or t_s - self._last_sent_s >= KEEPALIVE_S - 1e-9:
+        # T_l, and the leader in its handshake, for 18 s. For comms.repeat_s after a
+        # change too: a lost stop sample left followers extrapolating the leader at
+        # 0.15 m/s for 2 s, their positions in G (and the shares) 0.35 m off, teammates'
+        # bodies taken for obstacles (paper-sim harsh seed 19, see the README).
+        repeat = t_s - self._last_change_s < self._repeat_s - 1e-9
+        if (changed or handshake or repeat
+                or t_s - self._last_sent_s >= self._keepalive_s - 1e-9):
             message = TrajectoryMessage(self.trajectory)
             self._last_sent_s = t_s
         self.last_command = cmd
