@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import math
 import signal
 import sys
 import threading
@@ -49,6 +50,20 @@ def _positive_float(text: str) -> float:
     if not value > 0:
         raise argparse.ArgumentTypeError(f"must be > 0, got {value}")
     return value
+
+
+def _distortion(text: str) -> tuple[float, ...]:
+    """``k1,k2,p1,p2,k3`` (fewer: the rest 0), each finite and within [-2, 2]."""
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected up to 5 numbers k1,k2,p1,p2,k3, got "
+                                         f"{text!r}") from None
+    if not 1 <= len(values) <= 5 or not all(math.isfinite(v) and abs(v) <= 2.0
+                                            for v in values):
+        raise argparse.ArgumentTypeError(f"expected 1 to 5 finite numbers in [-2, 2] "
+                                         f"(k1,k2,p1,p2,k3), got {text!r}")
+    return tuple(values + [0.0] * (5 - len(values)))
 
 
 class _Parser(argparse.ArgumentParser):
@@ -161,7 +176,8 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     from vision_transport.config import CameraConfig
     from vision_transport.sim.calibrate import run_calibration
 
-    camera = CameraConfig(width_px=args.width, height_px=args.height, hfov_deg=args.hfov)
+    camera = CameraConfig(width_px=args.width, height_px=args.height, hfov_deg=args.hfov,
+                          distortion=args.distortion)
     result = run_calibration(out_dir=Path(args.out), camera=camera, n_poses=args.poses,
                              seed=args.seed)
     for line in result.summary_lines():
@@ -468,6 +484,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--width", type=_positive_int, default=640, help="image width, px")
     p.add_argument("--height", type=_positive_int, default=480, help="image height, px")
     p.add_argument("--hfov", type=_positive_float, default=70.0, help="horizontal FOV, deg")
+    p.add_argument("--distortion", type=_distortion, default=(0.0,) * 5,
+                   metavar="K1,K2,P1,P2,K3",
+                   help="render through this lens (OpenCV's model, as camera.distortion) "
+                        "and fit it (default: none)")
     p.set_defaults(func=_cmd_calibrate)
 
     p = sub.add_parser("sensing-check", help="measure tag detection, PnP and lidar on truth")

@@ -91,3 +91,25 @@ def test_occluded_behind_a_body_in_a_closed_loop():
     assert loss_cause(views, fs.frame.pan_rad, sc.camera.pan_max_rad) == "occluded"
     assert record.tag_views[1] == ()                      # f2 sees the tag
     assert record.followers[1].measurement is not None
+
+
+def test_blurred_once_the_corners_travel_one_module():
+    """A frontal, large tag whose corners moved one bit cell (side / 8) or more during
+    the exposure is ``blurred``; less, and the miss is the detector's."""
+    import dataclasses
+
+    from vision_transport.eval.loss_causes import TAG_MODULES
+
+    cause, view = _cause((2.4, 0.0, 0.0))
+    assert cause == "detector_miss" and view.blur_px == 0.0
+    cell = view.side_px / TAG_MODULES
+    assert loss_cause([dataclasses.replace(view, blur_px=cell)], 0.0, PAN_MAX) == "blurred"
+    assert loss_cause([dataclasses.replace(view, blur_px=0.9 * cell)], 0.0,
+                      PAN_MAX) == "detector_miss"
+    # edge_on comes first
+    _, tilted = _cause((2.0 + 0.27 * math.cos(math.radians(85)),
+                        0.27 * math.sin(math.radians(85)), math.radians(85)))
+    assert loss_cause([dataclasses.replace(tilted, blur_px=100.0)], 0.0,
+                      PAN_MAX) == "edge_on"
+    assert LOSS_CAUSES.index("edge_on") < LOSS_CAUSES.index("blurred") < LOSS_CAUSES.index(
+        "detector_miss")

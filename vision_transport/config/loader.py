@@ -106,6 +106,15 @@ def _build(cls: type, data: Any, source: str, prefix: str) -> Any:
             if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
                 raise ConfigError(source, dotted, f"expected an array of strings, got {value!r}")
             kwargs[key] = tuple(value)
+        elif item is float:
+            meta = dict(fields[key].metadata)
+            n = meta.get("length")
+            if not isinstance(value, list) or (n is not None and len(value) != n):
+                size = f"{n} " if n is not None else ""
+                raise ConfigError(source, dotted,
+                                  f"expected an array of {size}numbers, got {value!r}")
+            kwargs[key] = tuple(_coerce(v, float, meta, source, f"{dotted}[{k}]")
+                                for k, v in enumerate(value))
         elif item is not None:
             if not isinstance(value, list):
                 raise ConfigError(source, dotted, "expected an array of tables ([[" + key + "]])")

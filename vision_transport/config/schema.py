@@ -19,7 +19,7 @@ from vision_transport.control.preservation import HEADING_MODES
 
 def _f(default: Any, unit: str, doc: str, lo: float | None = None, hi: float | None = None,
        lo_open: bool = False, choices: tuple[str, ...] | None = None,
-       allow_inf: bool = False) -> Any:
+       allow_inf: bool = False, length: int | None = None) -> Any:
     """A dataclass field with unit, doc and range metadata.
 
     Every number has a finite range [lo, hi] (``lo_open``: (lo, hi]); ``inf``/``-inf`` are
@@ -27,7 +27,7 @@ def _f(default: Any, unit: str, doc: str, lo: float | None = None, hi: float | N
     whose doc gives infinity a meaning, e.g. "none").
     """
     meta = {"unit": unit, "doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open, "choices": choices,
-            "allow_inf": allow_inf}
+            "allow_inf": allow_inf, "length": length}
     if isinstance(default, list | dict):
         return field(default_factory=lambda: type(default)(default), metadata=meta)
     return field(default=default, metadata=meta)
@@ -249,6 +249,19 @@ class CameraConfig:
                   "'feedforward' (plus the bearing rate predicted from the belief, the "
                   "leader's broadcast velocities and the follower's own)",
                   choices=CAMERA_LAWS)
+    distortion: tuple[float, ...] = _f((0.0, 0.0, 0.0, 0.0, 0.0), "",
+                                       "lens distortion k1, k2, p1, p2, k3 (OpenCV's model), "
+                                       "applied to the rendered image (a wider view "
+                                       "remapped); all 0: an ideal pinhole",
+                                       lo=-2.0, hi=2.0, length=5)
+    calibration: str = _f("", "", "camera YAML (as `calibrate` writes it) whose K and "
+                          "distortion the followers' PnP uses, relative to the working "
+                          "directory; '': the true ones")
+    exposure_ms: float = _f(0.0, "ms", "motion blur: each image averages "
+                            "camera.blur_samples renders across this exposure, the camera "
+                            "and every robot moving at their velocities (0: none)",
+                            lo=0.0, hi=100.0)
+    blur_samples: int = _f(5, "", "renders averaged over an exposure", lo=2, hi=32)
 
 
 @dataclass(frozen=True)

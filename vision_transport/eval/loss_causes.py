@@ -18,9 +18,12 @@ that applies:
 - ``edge_on``: its tilt from facing the camera is beyond :data:`MAX_TILT_DEG` (or the
   camera sees its back), or the tilt leaves less than :data:`MIN_SIDE_PX` across it (its
   shortest projected edge) though it is large enough along the other;
-- ``detector_miss``: visible, whole, large and frontal enough, yet not detected.
+- ``blurred``: its corners travelled at least one of the tag's modules (its projected
+  side / :data:`TAG_MODULES`, the width of one bit cell) across the image during the
+  exposure (``camera.exposure_ms``; never without motion blur);
+- ``detector_miss``: visible, whole, large, frontal and sharp enough, yet not detected.
 
-(``blurred`` joins the list when the camera gets motion blur.) With several tags on the
+With several tags on the
 leader (``tag.side_panels``) the frame's cause is that of the tag that came nearest to
 being detected: the latest in the list. The thresholds are measured by
 ``vision-transport sensing-check --visibility`` (640x480, hfov 70 deg, the 0.2 m tag, seed
@@ -36,12 +39,15 @@ from vision_transport.perception.visibility import TagView
 
 #: The causes, in the order they are tried.
 LOSS_CAUSES = ("dropped", "frozen", "out_of_fov", "pan_limit", "occluded", "too_small",
-               "edge_on", "detector_miss")
+               "edge_on", "blurred", "detector_miss")
 #: Tag size in the image below which fewer than half of the frontal renders are detected,
 #: px (``sensing-check --visibility``).
 MIN_SIDE_PX = 12.4
 #: Tilt beyond which fewer than half of the large enough renders are detected, deg.
 MAX_TILT_DEG = 77.5
+#: Cells across a tag36h11 black square (6 data bits and the black border on either
+#: side): a smear of one cell mixes neighbouring bits.
+TAG_MODULES = 8
 #: A pan this close to its limit counts as at the limit, rad.
 PAN_LIMIT_TOL_RAD = 1e-6
 
@@ -65,6 +71,8 @@ def tag_cause(view: TagView, pan_rad: float, pan_max_rad: float,
         return "too_small"
     if not math.degrees(view.tilt_rad) <= max_tilt_deg or view.short_side_px < min_side_px:
         return "edge_on"
+    if view.blur_px > 0.0 and view.blur_px >= view.side_px / TAG_MODULES:
+        return "blurred"
     return "detector_miss"
 
 
@@ -102,5 +110,6 @@ def cause_counts(camera: dict | None, follower: int) -> dict[str, int]:
     return out
 
 
-__all__ = ["LOSS_CAUSES", "MAX_TILT_DEG", "MIN_SIDE_PX", "cause_counts", "loss_cause",
+__all__ = ["LOSS_CAUSES", "MAX_TILT_DEG", "MIN_SIDE_PX", "TAG_MODULES", "cause_counts",
+           "loss_cause",
            "tag_cause"]

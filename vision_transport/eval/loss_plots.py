@@ -12,7 +12,7 @@ from vision_transport.eval.loss_causes import LOSS_CAUSES
 
 #: A colour per cause, in :data:`LOSS_CAUSES` order.
 CAUSE_COLOURS = ("#7f7f7f", "#bcbd22", "#1f77b4", "#17becf", "#9467bd", "#ff7f0e",
-                 "#8c564b", "#d62728")
+                 "#8c564b", "#e377c2", "#d62728")
 
 
 def plot_loss_causes(path: Path, log: Any, camera: dict | None, scenario: Scenario,

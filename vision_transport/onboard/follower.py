@@ -180,7 +180,7 @@ class FollowerAgent:
         return predict_window(self.K, cam.width_px, cam.height_px, self.pan_rad,
                               cam.mount_x_m, cam.mount_z_m, pose, self.panels,
                               margin_scale=cam.window_margin_scale,
-                              margin_px=cam.window_margin_px, clip=True)
+                              margin_px=cam.window_margin_px, clip=True, dist=self.dist)
 
     def perceive(self, frame: Frame) -> tuple[RelativePose | None, float]:
         """Detect the leader's tag in ``frame`` (a full frame or a window of one) and

@@ -187,39 +187,114 @@ def invert_pose(R_ab: np.ndarray, t_ab: np.ndarray) -> tuple[np.ndarray, np.ndar
     return R_ba, -R_ba @ np.asarray(t_ab, dtype=float)
 
 
+def has_distortion(dist) -> bool:
+    """True when ``dist`` (None or OpenCV coefficients) distorts at all."""
+    return dist is not None and bool(np.any(np.asarray(dist, dtype=float) != 0.0))
+
+
+def _coefficients(dist) -> tuple[float, float, float, float, float]:
+    d = np.zeros(5)
+    given = np.asarray(dist, dtype=float).ravel()[:5]
+    d[:given.size] = given
+    return tuple(float(v) for v in d)
+
+
+def distortion_radius_limit(dist) -> float:
+    """The normalised radius r = |(x/z, y/z)| up to which OpenCV's radial factor
+    r (1 + k1 r^2 + k2 r^4 + k3 r^6) still grows (inf if it grows up to r = 10).
+
+    Beyond it the polynomial folds back (a strong barrel term maps far-off rays into the
+    image), so :func:`distort_normalized` marks such points NaN: no real lens images them.
+    """
+    k1, k2, _, _, k3 = _coefficients(dist)
+    r = np.linspace(0.0, 10.0, 20001)
+    grow = 1.0 + 3.0 * k1 * r ** 2 + 5.0 * k2 * r ** 4 + 7.0 * k3 * r ** 6
+    bad = np.nonzero(grow <= 0.0)[0]
+    return math.inf if bad.size == 0 else float(r[bad[0]])
+
+
+def distort_normalized(xy: np.ndarray, dist) -> np.ndarray:
+    """OpenCV's distortion model on normalised image coordinates (x/z, y/z), (N, 2).
+
+    x'' = x r_f + 2 p1 x y + p2 (r^2 + 2 x^2), y'' = y r_f + p1 (r^2 + 2 y^2) + 2 p2 x y,
+    r_f = 1 + k1 r^2 + k2 r^4 + k3 r^6 (as ``cv2.projectPoints``); points beyond
+    :func:`distortion_radius_limit` give NaN.
+    """
+    k1, k2, p1, p2, k3 = _coefficients(dist)
+    x, y = xy[:, 0], xy[:, 1]
+    r2 = x * x + y * y
+    radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    out = np.stack([x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x),
+                    y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y], axis=1)
+    limit = distortion_radius_limit(dist)
+    if math.isfinite(limit):
+        out[r2 > limit * limit] = np.nan
+    return out
+
+
 def project(K: np.ndarray, R_cw: np.ndarray, t_cw: np.ndarray,
-            points_world: np.ndarray) -> np.ndarray:
+            points_world: np.ndarray, dist=None) -> np.ndarray:
     """Project world points to pixels with the extrinsics camera <- world.
 
     Args:
-        K: camera matrix, shape (3, 3) (no distortion).
+        K: camera matrix, shape (3, 3).
         R_cw, t_cw: ``x_cam = R_cw @ x_world + t_cw``, shapes (3, 3) and (3,).
         points_world: shape (N, 3) or (3,), m.
+        dist: None (an ideal pinhole) or OpenCV's (k1, k2, p1, p2, k3)
+            (:func:`distort_normalized`).
 
     Returns:
         Pixels (u, v), float64, shape (N, 2) (or (2,) for one point). Points behind the
-        camera (z <= 0) give NaN.
+        camera (z <= 0), and with distortion points beyond its fold, give NaN.
     """
     pts = np.asarray(points_world, dtype=float)
     single = pts.ndim == 1
     pts = pts.reshape(-1, 3)
     pc = pts @ np.asarray(R_cw, dtype=float).T + np.asarray(t_cw, dtype=float)
     z = pc[:, 2]
+    K = np.asarray(K, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore"):
-        uvw = pc @ np.asarray(K, dtype=float).T
-        uv = uvw[:, :2] / z[:, None]
+        if has_distortion(dist):
+            xy = distort_normalized(pc[:, :2] / z[:, None], dist)
+            uv = xy @ K[:2, :2].T + K[:2, 2]
+        else:
+            uvw = pc @ K.T
+            uv = uvw[:, :2] / z[:, None]
     uv[z <= 0.0] = np.nan
     return uv[0] if single else uv
 
 
+def undistortion_map(K: np.ndarray, dist, width_px: int, height_px: int
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Where each pixel of the distorted image looks in the ideal pinhole image of the
+    same K: ``(map_u, map_v)``, float32 (H, W) each, for ``cv2.remap`` of an ideal render
+    (the renderer draws the ideal image; a lens makes the distorted one).
+
+    Computed with ``cv2.undistortPointsIter`` (to 1e-10 in normalised coordinates, at
+    most 50 iterations); ``tests/perception/test_distortion.py`` checks that
+    distorting the result again returns every pixel centre within 1e-3 px.
+    """
+    u, v = np.meshgrid(np.arange(width_px, dtype=np.float64),
+                       np.arange(height_px, dtype=np.float64))
+    pix = np.stack([u.ravel(), v.ravel()], axis=1).reshape(-1, 1, 2)
+    crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-10)
+    K = np.asarray(K, dtype=np.float64)
+    ideal = cv2.undistortPointsIter(pix, K, np.asarray(_coefficients(dist), np.float64),
+                                    None, K, crit).reshape(height_px, width_px, 2)
+    return (np.ascontiguousarray(ideal[..., 0], dtype=np.float32),
+            np.ascontiguousarray(ideal[..., 1], dtype=np.float32))
+
+
 @dataclass(frozen=True)
 class CameraModel:
-    """An ideal (distortion-free) pinhole camera with an OpenGL twin for rendering.
+    """A pinhole camera with OpenCV's lens distortion and an OpenGL twin for rendering
+    (the renderer draws the ideal image, :func:`undistortion_map` makes the lens's).
 
     Attributes:
         width_px, height_px: image size, px.
-        hfov_deg: horizontal field of view, deg.
+        hfov_deg: horizontal field of view, deg (of the ideal pinhole: K's focal length).
         near_m, far_m: render clip planes, m.
+        distortion: (k1, k2, p1, p2, k3); all 0 (default): an ideal pinhole.
     """
 
     width_px: int
@@ -227,12 +302,14 @@ class CameraModel:
     hfov_deg: float
     near_m: float = 0.05
     far_m: float = 30.0
+    distortion: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0)
 
     @classmethod
     def from_config(cls, camera) -> CameraModel:
         """From a :class:`vision_transport.config.CameraConfig`."""
         return cls(int(camera.width_px), int(camera.height_px), float(camera.hfov_deg),
-                   float(camera.near_m), float(camera.far_m))
+                   float(camera.near_m), float(camera.far_m),
+                   tuple(float(v) for v in camera.distortion))
 
     @property
     def K(self) -> np.ndarray:  # noqa: N802 (K is the standard name)
@@ -241,8 +318,8 @@ class CameraModel:
 
     @property
     def dist(self) -> np.ndarray:
-        """Distortion coefficients (all zero: the renderer is an ideal pinhole), shape (5,)."""
-        return np.zeros(5)
+        """Distortion coefficients (k1, k2, p1, p2, k3), shape (5,)."""
+        return np.asarray(_coefficients(self.distortion))
 
     def projection_matrix(self) -> list[float]:
         """OpenGL projection matrix, column-major list of 16 floats."""
@@ -257,8 +334,8 @@ class CameraModel:
 
     def project(self, R_cw: np.ndarray, t_cw: np.ndarray, points_world: np.ndarray
                 ) -> np.ndarray:
-        """:func:`project` with this camera's K."""
-        return project(self.K, R_cw, t_cw, points_world)
+        """:func:`project` with this camera's K and distortion."""
+        return project(self.K, R_cw, t_cw, points_world, self.dist)
 
 
 def write_camera_yaml(path: Path, K: np.ndarray, dist: np.ndarray, width: int, height: int,

@@ -37,6 +37,8 @@ class TagView:
         range_m: distance from the optical centre to its centre, m.
         occluded: a ray from the optical centre to its centre or a corner hits another
             body first (filled by the simulation, which can cast rays; False here).
+        blur_px: how far its corners travelled in the image over the exposure, px (the
+            largest of the four; filled by the simulation with motion blur, 0 here).
     """
 
     tag_id: int
@@ -50,11 +52,25 @@ class TagView:
     bearing_rad: float
     range_m: float
     occluded: bool = False
+    blur_px: float = 0.0
+
+
+def tag_corners_px(K: np.ndarray, pan_rad: float, mount_x_m: float, mount_z_m: float,
+                   leader_pose_body, mount: TagMount, tag_size_m: float, dist=None
+                   ) -> np.ndarray | None:
+    """The four corners of the tag's black square in the image, (4, 2) px, or None when
+    one is behind the camera (arguments as :func:`tag_view`)."""
+    R_cl, t_cl = camera_from_leader(leader_pose_body, pan_rad, mount_x_m, mount_z_m)
+    R_lt, t_lt = np.asarray(mount.R_lt, float), np.asarray(mount.t_lt, float)
+    corners_l = tag_object_points(tag_size_m) @ R_lt.T + t_lt
+    if not np.all(corners_l @ R_cl[2] + t_cl[2] > 0.0):
+        return None
+    return project(K, R_cl, t_cl, corners_l, dist)
 
 
 def tag_view(K: np.ndarray, width_px: int, height_px: int, pan_rad: float, mount_x_m: float,
              mount_z_m: float, leader_pose_body, mount: TagMount, tag_size_m: float,
-             tag_id: int) -> TagView:
+             tag_id: int, dist=None) -> TagView:
     """How the camera at ``pan_rad`` sees the tag at ``mount`` on the leader.
 
     Args:
@@ -64,20 +80,21 @@ def tag_view(K: np.ndarray, width_px: int, height_px: int, pan_rad: float, mount
         leader_pose_body: the leader's (x, y, theta) in the follower body frame, (3,).
         mount: the tag's placement on the leader. tag_size_m: its black square's edge, m.
         tag_id: its id.
+        dist: the lens's distortion (None: an ideal pinhole).
     """
     R_cl, t_cl = camera_from_leader(leader_pose_body, pan_rad, mount_x_m, mount_z_m)
     R_lt, t_lt = np.asarray(mount.R_lt, float), np.asarray(mount.t_lt, float)
     centre = R_cl @ t_lt + t_cl
     rng = float(np.linalg.norm(centre))
     in_front = bool(centre[2] > 0.0)
-    u, v = (float(c) for c in project(K, R_cl, t_cl, t_lt)) if in_front else (math.nan,
+    u, v = (float(c) for c in project(K, R_cl, t_cl, t_lt, dist)) if in_front else (math.nan,
                                                                                math.nan)
     in_image = in_front and 0.0 <= u < width_px and 0.0 <= v < height_px
     corners_l = tag_object_points(tag_size_m) @ R_lt.T + t_lt
     z = corners_l @ R_cl[2] + t_cl[2]
     side, short, whole = 0.0, 0.0, False
     if np.all(z > 0.0):
-        px = project(K, R_cl, t_cl, corners_l)
+        px = project(K, R_cl, t_cl, corners_l, dist)
         edges = np.linalg.norm(px - np.roll(px, 1, axis=0), axis=1)
         side, short = float(np.max(edges)), float(np.min(edges))
         whole = bool(np.all((px[:, 0] >= 0.0) & (px[:, 0] < width_px) & (px[:, 1] >= 0.0)
@@ -91,4 +108,4 @@ def tag_view(K: np.ndarray, width_px: int, height_px: int, pan_rad: float, mount
                    bearing_rad=camera_bearing(centre), range_m=rng)
 
 
-__all__ = ["TagView", "tag_view"]
+__all__ = ["TagView", "tag_corners_px", "tag_view"]

@@ -86,7 +86,8 @@ def panels_from_mounts(mounts: Iterable[TagMount], panel_side_m: float,
 
 def panel_pixels(K: np.ndarray, pan_rad: float, mount_x_m: float, mount_z_m: float,
                  leader_pose_body, panels: Iterable[Panel],
-                 max_incidence_deg: float = MAX_INCIDENCE_DEG) -> list[np.ndarray] | None:
+                 max_incidence_deg: float = MAX_INCIDENCE_DEG, dist=None
+                 ) -> list[np.ndarray] | None:
     """Image points of the panels the camera may see, from a leader pose.
 
     A panel counts when its printed face is turned towards the camera by less than
@@ -101,6 +102,7 @@ def panel_pixels(K: np.ndarray, pan_rad: float, mount_x_m: float, mount_z_m: flo
             shape (3,).
         panels: the leader's panels (:func:`panels_from_mounts`).
         max_incidence_deg: visibility limit, deg.
+        dist: the lens's distortion (None: an ideal pinhole), :func:`.camera_model.project`.
 
     Returns:
         One array (N_k, 2) of pixels per counted panel, or None if a counted panel has
@@ -112,15 +114,15 @@ def panel_pixels(K: np.ndarray, pan_rad: float, mount_x_m: float, mount_z_m: flo
     for panel in panels:
         centre_c = R_cl @ panel.centre_l + t_cl
         normal_c = R_cl @ panel.normal_l
-        dist = float(np.linalg.norm(centre_c))
-        if dist <= 0.0 or float(-normal_c @ centre_c) / dist < cos_max:
+        rng = float(np.linalg.norm(centre_c))
+        if rng <= 0.0 or float(-normal_c @ centre_c) / rng < cos_max:
             continue  # seen edge-on or from behind its printed face
         z = panel.points_l @ R_cl[2] + t_cl[2]
         if np.all(z <= 0.0):
             continue
         if np.any(z <= 0.0):
             return None
-        out.append(project(K, R_cl, t_cl, panel.points_l))
+        out.append(project(K, R_cl, t_cl, panel.points_l, dist))
     return out
 
 
@@ -128,7 +130,7 @@ def predict_window(K: np.ndarray, width: int, height: int, pan_rad: float, mount
                    mount_z_m: float, leader_pose_body, panels: Iterable[Panel],
                    margin_scale: float = 1.4, margin_px: float = 16.0,
                    min_px: int = MIN_WINDOW_PX, max_incidence_deg: float = MAX_INCIDENCE_DEG,
-                   clip: bool = False) -> tuple[int, int, int, int] | None:
+                   clip: bool = False, dist=None) -> tuple[int, int, int, int] | None:
     """The window to render around the leader's tag panels, or None (render in full).
 
     The bounding box (size ``(bw, bh)``) of the projected corners of every visible panel
@@ -154,6 +156,7 @@ def predict_window(K: np.ndarray, width: int, height: int, pan_rad: float, mount
         max_incidence_deg: see :func:`panel_pixels`.
         clip: False: None where the grown box leaves the image. True: clip it to the
             image instead (None only if nothing is left).
+        dist: the lens's distortion (None: an ideal pinhole).
 
     Returns:
         (x0, y0, w, h) in integer full-frame pixels, inside the image; or None where no
@@ -161,7 +164,7 @@ def predict_window(K: np.ndarray, width: int, height: int, pan_rad: float, mount
         the window would leave the image (``clip=False``).
     """
     pix = panel_pixels(K, pan_rad, mount_x_m, mount_z_m, leader_pose_body, panels,
-                       max_incidence_deg)
+                       max_incidence_deg, dist)
     if not pix:
         return None
     uv = np.vstack(pix)

@@ -4,8 +4,12 @@ A chessboard (:func:`vision_transport.sim.assets.write_chessboard`) is placed at
 tilted poses in front of a follower's pan camera, rendered with
 :class:`~vision_transport.sim.camera.PanCamera`, and its inner corners are found with
 ``cv2.findChessboardCorners`` + ``cv2.cornerSubPix``. ``cv2.calibrateCamera`` then
-estimates K and distortion, which should agree with the analytic K (the renderer is an
-ideal pinhole): that checks the whole render -> pixel chain.
+estimates K and distortion, which should agree with the analytic K and the lens's
+``camera.distortion`` (all 0 by default: the renderer is an ideal pinhole); that checks
+the whole render -> pixel chain. ``calibrate --distortion k1,k2,p1,p2,k3`` renders
+through that lens (:class:`~vision_transport.sim.camera.PanCamera`) and fits it: k1, k2
+always, p1, p2 and k3 only when the lens has them (free, they trade off against the
+principal point).
 """
 
 from __future__ import annotations
@@ -44,6 +48,7 @@ class CalibrationResult:
         K: estimated camera matrix, shape (3, 3).
         dist: estimated distortion coefficients, shape (5,).
         K_analytic: camera matrix from the FOV, shape (3, 3).
+        dist_true: the rendered lens's distortion, shape (5,).
         rms_px: RMS reprojection error of cv2.calibrateCamera, px.
         width_px, height_px: image size, px.
         n_poses: poses rendered.
@@ -54,6 +59,7 @@ class CalibrationResult:
     K: np.ndarray
     dist: np.ndarray
     K_analytic: np.ndarray
+    dist_true: np.ndarray
     rms_px: float
     width_px: int
     height_px: int
@@ -81,6 +87,12 @@ class CalibrationResult:
         """cy - cy_analytic, px."""
         return float(self.K[1, 2] - self.K_analytic[1, 2])
 
+    @property
+    def k1_rel_error(self) -> float:
+        """(k1 - k1_true) / k1_true (nan for a lens without k1)."""
+        k1 = float(self.dist_true[0])
+        return float(self.dist[0] / k1 - 1.0) if k1 != 0.0 else math.nan
+
     def summary_lines(self) -> list[str]:
         """Human-readable lines: RMS, estimated vs analytic K, where the file went."""
         Ka, K = self.K_analytic, self.K
@@ -92,7 +104,10 @@ class CalibrationResult:
             f"fy {K[1, 1]:.2f} (analytic {Ka[1, 1]:.2f}, {100 * self.fy_rel_error:+.3f} %)",
             f"cx {K[0, 2]:.2f} (analytic {Ka[0, 2]:.2f}, {self.cx_error_px:+.2f} px)",
             f"cy {K[1, 2]:.2f} (analytic {Ka[1, 2]:.2f}, {self.cy_error_px:+.2f} px)",
-            "distortion " + " ".join(f"{d:+.4f}" for d in self.dist),
+            "distortion " + " ".join(f"{d:+.4f}" for d in self.dist)
+            + " (rendered " + " ".join(f"{d:+.4f}" for d in self.dist_true) + ")"
+            + ("" if math.isnan(self.k1_rel_error)
+               else f", k1 {100 * self.k1_rel_error:+.2f} %"),
             f"wrote {self.path}",
         ]
 
@@ -180,7 +195,7 @@ def sample_board_poses(camera: CameraConfig, R_wc: np.ndarray, t_wc: np.ndarray,
         pts_c = local @ R_c_board.T + centre_c
         R_w_board = R_wc @ R_c_board
         t_w_board = R_wc @ centre_c + t_wc
-        uv = project(K, R_cw, t_cw, local @ R_w_board.T + t_w_board)
+        uv = project(K, R_cw, t_cw, local @ R_w_board.T + t_w_board, model.dist)
         if (np.all(pts_c[:, 2] > 0.1) and np.all(np.isfinite(uv))
                 and uv[:, 0].min() > margin and uv[:, 0].max() < w - 1 - margin
                 and uv[:, 1].min() > margin and uv[:, 1].max() < h - 1 - margin):
@@ -196,7 +211,7 @@ def run_calibration(out_dir: Path, camera: CameraConfig, n_poses: int, seed: int
 
     Args:
         out_dir: folder for the YAML (created if missing).
-        camera: the camera to calibrate (size, FOV, pixel noise).
+        camera: the camera to calibrate (size, FOV, pixel noise, lens distortion).
         n_poses: chessboard poses to render, >= 15.
         seed: seed of the pose sampler and pixel noise.
         tag_size_m: written into the YAML with the intrinsics.
@@ -239,14 +254,17 @@ def run_calibration(out_dir: Path, camera: CameraConfig, n_poses: int, seed: int
     if len(img_points) < max(10, MIN_POSES // 2):
         raise VisionTransportError(f"chessboard found in only {len(img_points)} of {n_poses} "
                                    "renders; cannot calibrate")
-    # radial k1, k2 only: tangential terms and k3 trade off against the principal point
-    # and are not needed for a renderer without decentring
+    # radial k1, k2 only unless the lens has more: tangential terms and k3 trade off
+    # against the principal point and are not needed for a lens without them
+    true = model.dist
+    flags = (0 if true[4] != 0.0 else cv2.CALIB_FIX_K3) | (
+        0 if np.any(true[2:4] != 0.0) else cv2.CALIB_ZERO_TANGENT_DIST)
     rms, K, dist, _, _ = cv2.calibrateCamera(
-        obj_points, img_points, (w, h), None, None,
-        flags=cv2.CALIB_FIX_K3 | cv2.CALIB_ZERO_TANGENT_DIST)
+        obj_points, img_points, (w, h), None, None, flags=flags)
     dist = np.asarray(dist, dtype=float).ravel()[:5]
     path = write_camera_yaml(Path(out_dir) / f"follower_{w}x{h}.yaml", K, dist, w, h,
                              tag_size_m, reprojection_rms=rms)
     return CalibrationResult(K=np.asarray(K, dtype=float), dist=dist, K_analytic=model.K,
+                             dist_true=true,
                              rms_px=float(rms), width_px=w, height_px=h, n_poses=n_poses,
                              n_used=len(img_points), path=path)

@@ -20,6 +20,12 @@ and contrasty from any follower position. ``camera.light_*_spread`` keys vary it
 (:func:`draw_lighting`: ambient and diffuse terms, and the light's direction turned in
 azimuth and elevation), one draw per run for every camera; with every spread 0 (the
 default) nothing is drawn and the images are the historical ones.
+
+Lens: with ``camera.distortion`` not all 0 every image (full frame or window) is the
+ideal render of the bounding box of where its pixels look, remapped through
+:func:`~vision_transport.perception.camera_model.undistortion_map` (a barrel lens sees
+more than the pinhole of the same K: the webcam preset's ideal canvas for 640x480 is
+about 780x585). Without distortion this path is never taken.
 """
 
 from __future__ import annotations
@@ -27,17 +33,23 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from pathlib import Path
 
+import cv2
 import numpy as np
 
 from vision_transport.config import CameraConfig
-from vision_transport.errors import VisionTransportError
+from vision_transport.errors import ConfigError, VisionTransportError
 from vision_transport.perception.camera_model import (
     CameraModel,
     check_window,
     gl_view_matrix,
+    gl_window_projection,
+    has_distortion,
     invert_pose,
     pan_camera_in_world,
+    read_camera_yaml,
+    undistortion_map,
 )
 from vision_transport.records import Frame
 from vision_transport.sim._pybullet import p
@@ -122,6 +134,11 @@ class PanCamera:
         self.model = CameraModel.from_config(self.config)
         self._projection = self.model.projection_matrix()
         self._index = 0
+        # With a lens, where each distorted pixel looks in the ideal image (one map per
+        # camera: 0.3 s at 640x480).
+        self._lens = (undistortion_map(self.model.K, self.model.dist, self.model.width_px,
+                                       self.model.height_px)
+                      if has_distortion(self.model.dist) else None)
 
     @property
     def K(self) -> np.ndarray:  # noqa: N802 (K is the standard name)
@@ -164,12 +181,32 @@ class PanCamera:
         return rgb, render_ms
 
     def render_rgb(self) -> tuple[np.ndarray, float]:
-        """Render the full frame without noise.
+        """Render the full frame without noise (through the lens, if it distorts).
 
         Returns:
             (rgb uint8 (H, W, 3) with row 0 at the top, render wall time in ms).
         """
+        if self._lens is not None:
+            return self._through_lens((0, 0, self.model.width_px, self.model.height_px))
         return self._get_image(self.model.width_px, self.model.height_px, self._projection)
+
+    def _through_lens(self, window) -> tuple[np.ndarray, float]:
+        """``window = (x0, y0, w, h)`` of the distorted image: the ideal image is rendered
+        over the bounding box of where the window's pixels look (wider than the window
+        for a barrel lens, so the view is wider than the pinhole's) and remapped
+        (bilinear) through :func:`undistortion_map`. Render time includes the remap."""
+        x0, y0, w, h = window
+        mu = self._lens[0][y0:y0 + h, x0:x0 + w]
+        mv = self._lens[1][y0:y0 + h, x0:x0 + w]
+        bx0, by0 = math.floor(float(mu.min())) - 1, math.floor(float(mv.min())) - 1
+        bw = math.ceil(float(mu.max())) + 2 - bx0
+        bh = math.ceil(float(mv.max())) + 2 - by0
+        ideal, ms = self._get_image(bw, bh, gl_window_projection(
+            self.model.K, (bx0, by0, bw, bh), self.model.near_m, self.model.far_m))
+        t0 = time.perf_counter()
+        rgb = cv2.remap(ideal, mu - np.float32(bx0), mv - np.float32(by0), cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_REPLICATE)
+        return rgb, ms + (time.perf_counter() - t0) * 1e3
 
     def render_window(self, window) -> tuple[np.ndarray, float]:
         """Render only ``window = (x0, y0, w, h)`` of the full frame, without noise.
@@ -190,10 +227,12 @@ class PanCamera:
             VisionTransportError: the window is not 4 integers or leaves the image.
         """
         x0, y0, w, h = check_window(window, self.model.width_px, self.model.height_px)
+        if self._lens is not None:
+            return self._through_lens((x0, y0, w, h))
         return self._get_image(w, h, self.model.window_projection_matrix((x0, y0, w, h)))
 
     def render(self, t_s: float = 0.0, rng: np.random.Generator | None = None, *,
-               window=None, same_exposure: bool = False) -> Frame:
+               window=None, same_exposure: bool = False, motion=None) -> Frame:
         """Render one frame (the full frame, or a window of it).
 
         With the defaults this is the historical path, byte for byte.
@@ -208,6 +247,10 @@ class PanCamera:
                 True: render the exposure of the previous call again (e.g. the full-frame
                 fallback after a window that missed the tag): the frame gets the previous
                 call's index and the counter does not advance.
+            motion: None (an instantaneous exposure), or ``place(tau_s)`` that puts every
+                body where it was ``tau_s`` (<= 0) before the exposure's end: the image
+                then averages ``config.blur_samples`` renders at tau from
+                ``-config.exposure_ms`` to 0 (motion blur; :meth:`_blurred`).
 
         Returns:
             A :class:`Frame` (rgb uint8 (H, W, 3) or (h, w, 3) for a window, row 0 at the
@@ -219,12 +262,13 @@ class PanCamera:
         """
         if same_exposure and self._index == 0:
             raise VisionTransportError("same_exposure=True before the first exposure")
-        if window is None:
+        if motion is not None and self.config.exposure_ms > 0.0:
+            rgb, render_ms = self._blurred(window, motion)
+        elif window is None:
             rgb, render_ms = self.render_rgb()
-            window_px = None
         else:
             rgb, render_ms = self.render_window(window)
-            window_px = tuple(int(v) for v in window)
+        window_px = None if window is None else tuple(int(v) for v in window)
         std = self.config.pixel_noise_std
         noise_ms = 0.0
         if rng is not None and std > 0.0:
@@ -239,6 +283,24 @@ class PanCamera:
             self._index += 1
         return frame
 
+
+    def _blurred(self, window, place) -> tuple[np.ndarray, float]:
+        """Motion blur: the mean of ``config.blur_samples`` renders (the full frame or
+        ``window``) with the bodies placed by ``place(tau)`` at tau evenly from
+        ``-config.exposure_ms`` to 0 s, rounded to uint8; ``place(0.0)`` last, so the
+        scene is left as it was. The camera's own motion (its base and pan) and every
+        other body's are in it, not a blur kernel. Returns (rgb, total render ms)."""
+        n = int(self.config.blur_samples)
+        acc, total = None, 0.0
+        for tau in np.linspace(-self.config.exposure_ms * 1e-3, 0.0, n):
+            place(float(tau))
+            rgb, ms = self.render_rgb() if window is None else self.render_window(window)
+            total += ms
+            acc = rgb.astype(np.float32) if acc is None else acc + rgb
+        place(0.0)
+        acc /= np.float32(n)
+        np.rint(acc, out=acc)
+        return acc.astype(np.uint8), total
 
     def drop(self, t_s: float) -> Frame:
         """An exposure that never arrives (camera drop fault): nothing is rendered, the
@@ -256,6 +318,32 @@ class PanCamera:
                                     noise_ms=0.0, frozen=True)
         self._index += 1
         return frame
+
+
+def follower_intrinsics(camera, lens) -> tuple[np.ndarray, np.ndarray]:
+    """The K (3, 3) and distortion (5,) the followers' PnP and window prediction use: those
+    of the camera YAML ``camera.calibration`` names (as ``calibrate`` writes it), or the
+    true ones of ``lens`` (a :class:`~vision_transport.perception.camera_model.CameraModel`)
+    without one.
+
+    Raises:
+        ConfigError: the file is missing or unreadable, or its image size is not the
+            camera's (key ``camera.calibration``).
+    """
+    if not camera.calibration:
+        return lens.K, lens.dist
+    path = Path(camera.calibration)
+    try:
+        cal = read_camera_yaml(path)
+    except (VisionTransportError, cv2.error) as exc:
+        raise ConfigError(str(path), "camera.calibration", str(exc)) from None
+    if (cal.width, cal.height) != (camera.width_px, camera.height_px):
+        raise ConfigError(str(path), "camera.calibration",
+                          f"calibrated at {cal.width}x{cal.height}, the camera is "
+                          f"{camera.width_px}x{camera.height_px}")
+    dist = np.zeros(5)
+    dist[:min(5, cal.dist.size)] = cal.dist[:5]
+    return np.asarray(cal.K, dtype=float), dist
 
 
 def add_pixel_noise(rgb: np.ndarray, std: float, rng: np.random.Generator) -> np.ndarray:

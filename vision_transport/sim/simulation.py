@@ -81,7 +81,7 @@ from vision_transport.perception.pose import (
     tag_mount_from_link_pose,
     tag_object_points,
 )
-from vision_transport.perception.visibility import TagView, tag_view
+from vision_transport.perception.visibility import TagView, tag_corners_px, tag_view
 from vision_transport.perception.window import panels_from_mounts
 from vision_transport.records import (
     CollisionEvent,
@@ -95,7 +95,12 @@ from vision_transport.records import (
     TruthRecord,
 )
 from vision_transport.sim.assets import panel_side_m
-from vision_transport.sim.camera import PanCamera, draw_lighting, lighting_varies
+from vision_transport.sim.camera import (
+    PanCamera,
+    draw_lighting,
+    follower_intrinsics,
+    lighting_varies,
+)
 from vision_transport.sim.collision import CollisionChecker
 from vision_transport.sim.faults import FaultInjector, occluder_pose
 from vision_transport.sim.lidar import Lidar, scan_all
@@ -275,7 +280,9 @@ class Simulation:
         scenario: the scenario. names: ("leader", "f1", ...).
         sensing_mode: ``scenario.sensing.mode``, "camera" or "ideal" (module docstring).
         dt_s: control period, s. n_steps: the last step index the duration allows.
-        K: (3, 3) camera matrix of the followers' cameras. dist: (5,) distortion.
+        K: (3, 3) camera matrix the followers' perception uses. dist: (5,) its
+            distortion: ``camera.calibration``'s, or the true lens's without one
+            (:func:`follower_intrinsics`).
         tag_mounts: where each of the leader's tags sits on it, by tag id.
         truth: the sealed :class:`GroundTruth`.
     """
@@ -304,8 +311,9 @@ class Simulation:
             self.tag_mounts = self._calibrate_mounts(side_ids)
             self.panels = panels_from_mounts(self.tag_mounts.values(),
                                              panel_side_m(sc.tag.size_m))
-            self.K = PanCamera(self._world, 1).K
-            self.dist = np.zeros(5)
+            lens = PanCamera(self._world, 1).model
+            self._true_K, self._true_dist = lens.K, lens.dist
+            self.K, self.dist = follower_intrinsics(sc.camera, lens)
             # One occluding board per follower, built only when the occlusion fault can
             # place one (a scene without faults renders as it always did).
             self._occluders: dict[int, int] = {}
@@ -390,6 +398,10 @@ class Simulation:
                            for k in range(1, n_f + 1)]
         self._index = 0
         self._frames_taken = 0
+        # The velocities and pan rates applied over the last step (motion blur).
+        self._applied = np.zeros((n_f + 1, 2))
+        self._pan_rates = np.zeros(n_f)
+        self._exposure_poses: list | None = None
         self._goal_t: float | None = None
         self._in_contact: dict[tuple[str, str], float] = {}
         self._stopped: set[int] = set()
@@ -472,6 +484,7 @@ class Simulation:
             ideal = (tuple(self._ideal_pose(k, t, poses) for k in range(self.n_followers))
                      if due else (None,) * self.n_followers)
         elif due:
+            self._exposure_poses = self._exposure_path(poses)
             frames = tuple(self._expose(k, t) for k in range(self.n_followers))
         if due:
             self._frames_taken += 1
@@ -503,6 +516,37 @@ class Simulation:
             self._world.set_body_pose(body, xyz, (0.0, 0.0, math.sin(yaw / 2.0),
                                                   math.cos(yaw / 2.0)))
 
+    def _exposure_path(self, poses: np.ndarray) -> list | None:
+        """Where every robot (and pan) was over the exposure ending now, for motion blur
+        (``camera.exposure_ms`` > 0; else None): per sample tau from -exposure to 0, the
+        poses (n_robots, 3) integrated back along the velocities applied over the last
+        step, and the pans. Taken while truth is readable, so a render inside the sealed
+        control phase (a window's full-frame fallback) blurs alike."""
+        cam = self.scenario.camera
+        if cam.exposure_ms <= 0.0:
+            return None
+        pans = np.array([a.pan_rad for a in self._followers])
+        path = []
+        for tau in np.linspace(-cam.exposure_ms * 1e-3, 0.0, cam.blur_samples):
+            at = np.array([unicycle_integrate(*poses[r], *self._applied[r], float(tau))
+                           for r in range(len(poses))])
+            path.append((float(tau), at, pans + self._pan_rates * float(tau)))
+        return path
+
+    def _place_exposure(self, tau: float) -> None:
+        """Put the bodies where :meth:`_exposure_path` had them at ``tau`` (<= 0) s."""
+        _, at, pans = min(self._exposure_poses, key=lambda e: abs(e[0] - tau))
+        world = self._world
+        for r, name in enumerate(self.names):
+            world.set_robot_pose(name, *at[r])
+        for k, pan in enumerate(pans):
+            world.set_pan(f"f{k + 1}", float(pan))
+        world.set_payload_pose(*payload_pose(self.scenario, at))
+
+    def _motion(self):
+        """The ``motion`` argument of :meth:`PanCamera.render`: None without blur."""
+        return self._place_exposure if self._exposure_poses is not None else None
+
     def _expose(self, k: int, t: float) -> Frame:
         """Follower k's new exposure: the window its software asks for, or in full (or,
         with faults, a dropped exposure or the frozen camera's last frame)."""
@@ -514,7 +558,8 @@ class Simulation:
             if fault == "freeze":
                 return self._cams[k].repeat(self._faults.last_frame(k + 1), t)
         return self._cams[k].render(t, self._camera_rng[k],
-                                    window=self._followers[k].window_request(t))
+                                    window=self._followers[k].window_request(t),
+                                    motion=self._motion())
 
     def _display_frame(self, k: int, frame: Frame) -> Frame | None:
         """The full image of ``frame``'s exposure when one is to be shown
@@ -527,7 +572,8 @@ class Simulation:
             return frame
         if frame.frozen:
             return None
-        full = self._cams[k].render(frame.t_s, self._display_rng[k], same_exposure=True)
+        full = self._cams[k].render(frame.t_s, self._display_rng[k], same_exposure=True,
+                                    motion=self._motion())
         x0, y0, w, h = frame.window_px
         full.rgb[y0:y0 + h, x0:x0 + w] = frame.rgb
         return full
@@ -549,7 +595,7 @@ class Simulation:
                 self._faults.delivered(frame)
             return frame, meas, detect_ms, False
         full = self._cams[k].render(frame.t_s, self._camera_rng[k],
-                                    same_exposure=True)
+                                    same_exposure=True, motion=self._motion())
         meas, more_ms = agent.perceive(full)
         if self._faults is not None:
             self._faults.delivered(full)
@@ -607,13 +653,32 @@ class Simulation:
             if frame is None or fs.measurement is not None or frame.dropped or frame.frozen:
                 out.append(())
                 continue
-            views = [tag_view(self.K, cam.width_px, cam.height_px, frame.pan_rad,
+            views = [tag_view(self._true_K, cam.width_px, cam.height_px, frame.pan_rad,
                               cam.mount_x_m, cam.mount_z_m, truth.relative[k], mount,
-                              sc.tag.size_m, tag_id)
+                              sc.tag.size_m, tag_id, self._true_dist)
                      for tag_id, mount in self.tag_mounts.items()]
-            out.append(tuple(self._with_occlusion(k, frame.pan_rad, truth.poses, v)
+            out.append(tuple(self._with_blur(k, frame.pan_rad, truth.relative[k],
+                                             self._with_occlusion(k, frame.pan_rad,
+                                                                  truth.poses, v))
                              for v in views))
         return tuple(out)
+
+    def _with_blur(self, k: int, pan_rad: float, rel_end: np.ndarray, view: TagView
+                   ) -> TagView:
+        """``view`` with ``blur_px``, the largest travel of a tag corner in follower k's
+        image from the exposure's start to its end (0 without motion blur)."""
+        if self._exposure_poses is None:
+            return view
+        cam, mount = self.scenario.camera, self.tag_mounts[view.tag_id]
+        _, start, pans = self._exposure_poses[0]
+        ends = [tag_corners_px(self._true_K, pan, cam.mount_x_m, cam.mount_z_m, rel, mount,
+                               self.scenario.tag.size_m, self._true_dist)
+                for pan, rel in ((pans[k], relative(start[k + 1], start[0])),
+                                 (pan_rad, rel_end))]
+        if any(c is None or not np.all(np.isfinite(c)) for c in ends):
+            return view
+        blur = float(np.max(np.linalg.norm(ends[1] - ends[0], axis=1)))
+        return dataclasses.replace(view, blur_px=blur)
 
     def _with_occlusion(self, k: int, pan_rad: float, poses: np.ndarray, view: TagView
                         ) -> TagView:
@@ -664,18 +729,23 @@ class Simulation:
         dt, stopped = self.dt_s, self._stopped
         new = np.array(self.truth.poses)
         cmd = leader.command
+        self._applied[:] = 0.0
         if 0 not in stopped:
             new[0] = unicycle_integrate(*new[0], cmd.v_mps, cmd.omega_radps, dt)
+            self._applied[0] = cmd.v_mps, cmd.omega_radps
         faults, t = self._faults, self._index * dt
         for k, (agent, fs) in enumerate(zip(self._followers, followers, strict=True)):
             name = self.names[k + 1]
             stalled = faults is not None and faults.stalled(name, t)
             if k + 1 not in stopped and not stalled:
                 new[k + 1] = unicycle_integrate(*new[k + 1], fs.v_mps, fs.omega_radps, dt)
+                self._applied[k + 1] = fs.v_mps, fs.omega_radps
             if faults is not None:
                 odom = faults.odometry(name, t, fs.v_mps, fs.omega_radps)
                 if odom is not None:
                     agent.odometry(*odom)
+            pan = agent.pan_rad
             agent.integrate(fs.pan_rate_radps, dt)
+            self._pan_rates[k] = (agent.pan_rad - pan) / dt
         self._leader.integrate(dt)
         self.truth.poses = new
