@@ -199,7 +199,7 @@ def _cmd_sensing_check(args: argparse.Namespace) -> int:
 
     report = run_sensing_check(out_dir=Path(args.out), n_poses=args.poses, seed=args.seed,
                                width_px=args.width, height_px=args.height,
-                               render_mode=args.render_mode)
+                               render_mode=args.render_mode, distortion=args.distortion)
     for line in report.summary_lines():
         print(line)
     return 0
@@ -504,6 +504,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "the too_small / edge_on thresholds (visibility.csv/json/png)")
     p.add_argument("--per-cell", type=_positive_int, default=4,
                    help="--visibility: renders per (tilt, range) cell (default 4)")
+    p.add_argument("--distortion", type=_distortion, default=(0.0,) * 5,
+                   metavar="K1,K2,P1,P2,K3",
+                   help="render through this lens and tell PnP (default: none; e.g. "
+                        "--distortion=-0.25,0.08, the webcam's)")
     p.set_defaults(func=_cmd_sensing_check)
 
     p = sub.add_parser("bench", help="benchmarks that print figures")

@@ -49,3 +49,20 @@ def test_window_mode_measures_the_same_poses_through_windows(tmp_path, monkeypat
         fa, fb = a.split(","), b.split(",")
         assert [fa[i] for i in keep] == [fb[i] for i in keep]
     assert win["detection_rate"] == full["detection_rate"]
+
+
+def test_pnp_through_the_webcam_lens_keeps_the_accuracy_targets(tmp_path):
+    """The webcam's k1 = -0.25, k2 = 0.08 rendered in and given to PnP: near poses are
+    found and placed within the per-pose bound, in windows as a run renders them (the
+    window predicted through the lens); camera.yaml records the distortion."""
+    from vision_transport.perception.camera_model import read_camera_yaml
+
+    rep = run_sensing_check(tmp_path, n_poses=30, seed=3, width_px=640, height_px=480,
+                            n_false_positive_frames=3, save_frames=False, compare=False,
+                            render_mode="window", distortion=(-0.25, 0.08, 0.0, 0.0, 0.0))
+    m = rep.metrics
+    assert m["distortion"] == [-0.25, 0.08, 0.0, 0.0, 0.0]
+    assert m["detection_rate_near"] >= 0.99
+    t = m["targets"]
+    assert t["detection_rate_near"] and t["position"] and t["false_positives"], t
+    assert read_camera_yaml(tmp_path / "camera.yaml").dist[0] == -0.25

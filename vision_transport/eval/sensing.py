@@ -200,7 +200,7 @@ class _Check:
 
 def _setup(out_dir: Path, tag: TagConfig, width_px: int, height_px: int, hfov_deg: float,
            refinement: str, compare: bool, save_frames: bool,
-           prior_heading_std_deg: float) -> _Check:
+           prior_heading_std_deg: float, distortion=(0.0,) * 5) -> _Check:
     """Configs and detectors (the main refinement plus, with ``compare``, every other)."""
     methods = list(REFINEMENTS) if compare else [refinement]
     if refinement not in methods:
@@ -208,7 +208,8 @@ def _setup(out_dir: Path, tag: TagConfig, width_px: int, height_px: int, hfov_de
     return _Check(
         out_dir=out_dir, tag=tag,
         cam_cfg=CameraConfig(width_px=int(width_px), height_px=int(height_px),
-                             hfov_deg=float(hfov_deg)),
+                             hfov_deg=float(hfov_deg),
+                             distortion=tuple(float(v) for v in distortion)),
         lidar_cfg=LidarConfig(), refinement=refinement, methods=methods,
         detectors={m: TagDetector(tag.family, allowed_ids=[tag.id], refinement=m)
                    for m in methods},
@@ -235,14 +236,14 @@ def _true_corners_px(check: _Check) -> np.ndarray:
     R_wk, t_wk = check.world.link_pose("leader", "tag_back")
     corners_w = check.obj @ (R_wk @ R_LINK_TAG).T + t_wk
     R_cw, t_cw = check.camera.extrinsics()
-    return project(check.camera.K, R_cw, t_cw, corners_w)
+    return project(check.camera.K, R_cw, t_cw, corners_w, check.camera.model.dist)
 
 
 def _estimate(check: _Check, d: Any, pan: float, **kwargs: Any) -> Any:
-    """Single-frame PnP of a detection (no distortion), or None."""
+    """Single-frame PnP of a detection (with the lens's true distortion), or None."""
     cam = check.cam_cfg
-    return estimate_leader_pose(d, check.camera.K, None, check.tag.size_m, pan, cam.mount_x_m,
-                                cam.mount_z_m, check.mount, **kwargs)
+    return estimate_leader_pose(d, check.camera.K, check.camera.model.dist, check.tag.size_m,
+                                pan, cam.mount_x_m, cam.mount_z_m, check.mount, **kwargs)
 
 
 def _pose_row(i: int, pl: Placement, truth: np.ndarray, d: Any, est: Any,
@@ -312,7 +313,7 @@ def _expose(check: _Check, pl: Placement, i: int) -> tuple[Any, float, list | No
     window = predict_window(cam.K, cfg.width_px, cfg.height_px, pl.pan_rad, cfg.mount_x_m,
                             cfg.mount_z_m, predicted, check.panels,
                             margin_scale=cfg.window_margin_scale,
-                            margin_px=cfg.window_margin_px, clip=True)
+                            margin_px=cfg.window_margin_px, clip=True, dist=cam.model.dist)
     frame = cam.render(t_s=float(i), rng=check.noise_rng, window=window)
     render_ms = frame.render_ms
     if window is None:
@@ -402,7 +403,7 @@ def _write_outputs(check: _Check, records: SensingRecords, metrics: dict[str, An
     atomic_write_text(out_dir / SENSING_JSON_NAME,
                       json.dumps(json_safe(metrics), indent=2, sort_keys=True) + "\n")
     # the sizes as the caller gave them (they are in sensing.json too)
-    write_camera_yaml(out_dir / CAMERA_YAML_NAME, check.camera.K, np.zeros(5),
+    write_camera_yaml(out_dir / CAMERA_YAML_NAME, check.camera.K, check.camera.model.dist,
                       metrics["width_px"], metrics["height_px"], check.tag.size_m)
 
 
@@ -411,7 +412,7 @@ def run_sensing_check(out_dir: Path, n_poses: int = 200, seed: int = 0, width_px
                       tag: TagConfig | None = None, refinement: str = DEFAULT_REFINEMENT,
                       n_false_positive_frames: int = 200, save_frames: bool = True,
                       compare: bool = True, prior_heading_std_deg: float = 10.0,
-                      render_mode: str = "full") -> SensingReport:
+                      render_mode: str = "full", distortion=(0.0,) * 5) -> SensingReport:
     """Measure detection, PnP and lidar against truth and write the check's files.
 
     Args:
@@ -431,6 +432,8 @@ def run_sensing_check(out_dir: Path, n_poses: int = 200, seed: int = 0, width_px
             to the full frame when it misses), as a run renders it. The poses are the same
             in both modes (placements, pixel noise and perturbations draw from separate
             streams of the seed).
+        distortion: the lens's (k1, k2, p1, p2, k3) (``camera.distortion``): rendered
+            through, and PnP told (as a calibrated camera would be).
 
     Returns:
         :class:`SensingReport`.
@@ -449,7 +452,7 @@ def run_sensing_check(out_dir: Path, n_poses: int = 200, seed: int = 0, width_px
                                   for s in np.random.SeedSequence(seed).spawn(3))
     tag = tag or TagConfig()
     check = _setup(out_dir, tag, width_px, height_px, hfov_deg, refinement, compare,
-                   save_frames, prior_heading_std_deg)
+                   save_frames, prior_heading_std_deg, distortion)
     check.render_mode, check.noise_rng, check.window_rng = render_mode, noise_rng, window_rng
     records = SensingRecords.for_methods(check.methods)
     with World(camera=check.cam_cfg, tag=tag, followers=1, obstacles=CHECK_OBSTACLES,
@@ -465,7 +468,8 @@ def run_sensing_check(out_dir: Path, n_poses: int = 200, seed: int = 0, width_px
         "n_poses": n_poses, "seed": seed, "width_px": width_px, "height_px": height_px,
         "hfov_deg": hfov_deg, "tag_size_m": tag.size_m, "tag_id": tag.id,
         "refinement": refinement, "pixel_noise_std": check.cam_cfg.pixel_noise_std,
-        "render_mode": render_mode, "windows": len(check.windows),
+        "render_mode": render_mode, "distortion": list(check.cam_cfg.distortion),
+        "windows": len(check.windows),
         "median_window_px": float(np.median(check.windows)) if check.windows else 0.0,
         "window_fallbacks": check.fallbacks,
         **pose_statistics(errors, records, prior_heading_std_deg),

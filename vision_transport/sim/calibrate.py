@@ -207,7 +207,8 @@ def sample_board_poses(camera: CameraConfig, R_wc: np.ndarray, t_wc: np.ndarray,
 
 def run_calibration(out_dir: Path, camera: CameraConfig, n_poses: int, seed: int,
                     tag_size_m: float = TagConfig.size_m) -> CalibrationResult:
-    """Calibrate the rendered follower camera and write ``follower_<W>x<H>.yaml``.
+    """Calibrate the rendered follower camera and write ``follower_<W>x<H>.yaml``
+    (``follower_<W>x<H>_lens.yaml`` for a camera with ``distortion``).
 
     Args:
         out_dir: folder for the YAML (created if missing).
@@ -262,8 +263,10 @@ def run_calibration(out_dir: Path, camera: CameraConfig, n_poses: int, seed: int
     rms, K, dist, _, _ = cv2.calibrateCamera(
         obj_points, img_points, (w, h), None, None, flags=flags)
     dist = np.asarray(dist, dtype=float).ravel()[:5]
-    path = write_camera_yaml(Path(out_dir) / f"follower_{w}x{h}.yaml", K, dist, w, h,
-                             tag_size_m, reprojection_rms=rms)
+    # a lens's fit does not overwrite the pinhole's
+    name = f"follower_{w}x{h}" + ("_lens" if np.any(true != 0.0) else "") + ".yaml"
+    path = write_camera_yaml(Path(out_dir) / name, K, dist, w, h, tag_size_m,
+                             reprojection_rms=rms)
     return CalibrationResult(K=np.asarray(K, dtype=float), dist=dist, K_analytic=model.K,
                              dist_true=true,
                              rms_px=float(rms), width_px=w, height_px=h, n_poses=n_poses,
