@@ -29,16 +29,21 @@ def _empty_scan(t_s: float) -> LaserScan:
                      np.full(n, math.inf))
 
 
-def _shares_at_slots(agent: LeaderAgent, sc, t_s: float, behind_m=None) -> list[PoseShare]:
+def _shares_at_slots(agent: LeaderAgent, sc, t_s: float, behind_m=None,
+                     deaf=()) -> list[PoseShare]:
     """Every follower at its slot about the leader's odometry pose, heading the leader's
-    and moving with it; follower k in ``behind_m`` that far further back."""
+    and moving with it; follower k in ``behind_m`` that far further back. Each holds T_l's
+    newest sample (acknowledges it) unless it is in ``deaf``."""
     x, y, th = agent.odom
+    tr = agent.trajectory
+    newest = float(tr.data[0, -1]) if tr.size else -math.inf
     out = []
     for k, (s, q) in enumerate(followers_sq(sc), start=1):
         s = s + (behind_m or {}).get(k, 0.0)
         px = x - s * math.cos(th) - q * math.sin(th)
         py = y - s * math.sin(th) + q * math.cos(th)
-        out.append(PoseShare(k, t_s - DT, px, py, th, 0.0, 0.0))
+        out.append(PoseShare(k, t_s - DT, px, py, th, 0.0, 0.0,
+                             heard_t_s=-math.inf if k in deaf else newest))
     return out
 
 
@@ -91,16 +96,18 @@ def test_wait_off_drives_on(paper_sim):
     assert cmd.wait == 1.0 and cmd.v_mps > 0.0
 
 
-def _broadcast_times(sc, n_steps: int, stop_at: int) -> list[float]:
+def _broadcast_times(sc, n_steps: int, stop_at: int, deaf_until: int = 0) -> list[float]:
     """When the leader sends T_l while it drives (every follower at its slot) and, from
-    step ``stop_at``, stands (its goal put where it is)."""
+    step ``stop_at``, stands (its goal put where it is); f2 hears nothing (acknowledges
+    nothing new) before step ``deaf_until``."""
     agent = LeaderAgent(sc)
     sent = []
     for k in range(n_steps):
         t = k * DT
         if k == stop_at:
             agent.goal = agent.odom[:2].copy()
-        agent.receive(_shares_at_slots(agent, sc, t))
+        deaf = (2,) if k < deaf_until else ()
+        agent.receive(_shares_at_slots(agent, sc, t, deaf=deaf))
         _, msg = agent.step(t, _empty_scan(t))
         agent.integrate(DT)
         if msg is not None:
@@ -127,3 +134,43 @@ def test_after_a_stop_the_leader_repeats_t_l_for_repeat_s_then_keeps_alive(paper
                                       "comms.keepalive_s=0.5"])
     after = [t for t in _broadcast_times(off, 200, stop) if t >= stop * DT]
     assert np.diff(after[1:]) == pytest.approx(np.full(len(after) - 2, 0.5))
+
+
+def test_the_leader_resends_t_l_until_every_follower_acknowledges_its_newest_sample(
+        paper_sim):
+    """comms.acknowledge: f2's shares hold an old sample until step 160 (a long burst of
+    losses): T_l goes out every step until then, well past the stop's repeats, and only
+    at the keep-alive after; without acknowledgements the keep-alive alone."""
+    stop = 100
+    sc = load_scenario("paper-sim", ["scenario.seed=0", "comms.repeat_s=0"])
+    after = [t for t in _broadcast_times(sc, 220, stop, deaf_until=160) if t >= stop * DT]
+    assert after[:60] == pytest.approx([(stop + k) * DT for k in range(60)])
+    assert np.all(np.diff(after[61:]) > 0.9)
+    off = load_scenario("paper-sim", ["scenario.seed=0", "comms.repeat_s=0",
+                                      "comms.acknowledge=false"])
+    after = [t for t in _broadcast_times(off, 220, stop, deaf_until=160) if t >= stop * DT]
+    assert np.all(np.diff(after[1:]) > 0.9)
+
+
+def test_the_leader_slows_with_a_follower_unsure_of_it(paper_sim):
+    """leader.slow_with_followers: a share whose 1-sigma is beyond
+    estimator.trust_sigma_m (the follower slows, estimator.untrusted = "slow") slows the
+    leader by untrusted_scale too; off, or with the follower sure again, full speed."""
+    import dataclasses
+
+    def speed(sc, sigma):
+        agent = LeaderAgent(sc)
+        for k in range(3):
+            t = k * DT
+            shares = [dataclasses.replace(s, sigma_m=sigma if s.sender == 2 else 0.02)
+                      for s in _shares_at_slots(agent, sc, t)]
+            agent.receive(shares)
+            cmd, _ = agent.step(t, _empty_scan(t))
+            agent.integrate(DT)
+        return cmd.v_mps, cmd.wait
+
+    v_tilde, scale = paper_sim.leader.v_tilde_mps, paper_sim.estimator.untrusted_scale
+    assert speed(paper_sim, 0.3) == pytest.approx((scale * v_tilde, scale))
+    assert speed(paper_sim, 0.2) == pytest.approx((v_tilde, 1.0))
+    off = load_scenario("paper-sim", ["scenario.seed=0", "leader.slow_with_followers=false"])
+    assert speed(off, 0.3) == pytest.approx((v_tilde, 1.0))

@@ -84,3 +84,33 @@ def test_a_teammate_misplaced_by_a_lost_belief_is_filtered_out_with_the_belief_m
 
     assert near(plain, 0) > 0 and near(widened, 0) == 0
     assert near(widened, 1) == near(plain, 1) > 0
+
+
+def test_an_unheard_leader_makes_the_belief_doubt_its_motion():
+    """estimator.stale_speed_sigma_mps: once the leader is silent for longer than the
+    keep-alive + latency + 2 dt, the belief's position variance reaches (s tau)^2, step
+    by step; a message from the leader resets the count; a heard leader changes nothing."""
+    from vision_transport.config import load_scenario
+    from vision_transport.onboard.messages import TrajectoryMessage
+    from vision_transport.sim.simulation import Simulation
+
+    sc = load_scenario("paper-experiment", ["camera.width_px=160", "camera.height_px=120",
+                                            "scenario.duration_s=0.5"])
+    with Simulation(sc) as sim:
+        while not sim.done:
+            sim.step()
+        agent = sim._followers[0]
+        est = agent.estimator
+        t = 10.0
+        silent_for = sc.comms.keepalive_s + sc.comms.latency_s + 2 * sc.scenario.dt_s
+        agent.receive([TrajectoryMessage(agent.trajectory, t - silent_for)])
+        p0 = est.covariance[0, 0]
+        agent._doubt_stale_broadcast(t)               # just within: nothing
+        assert est.covariance[0, 0] == p0
+        agent._doubt_stale_broadcast(t + 1.0)
+        agent._doubt_stale_broadcast(t + 2.0)         # tau = 2 s: + (0.25 * 2)^2
+        assert est.covariance[0, 0] - p0 == pytest.approx((0.25 * 2.0) ** 2)
+        agent.receive([TrajectoryMessage(agent.trajectory, t + 2.0)])
+        p1 = est.covariance[0, 0]
+        agent._doubt_stale_broadcast(t + 2.5)
+        assert est.covariance[0, 0] == p1

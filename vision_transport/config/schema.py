@@ -104,6 +104,10 @@ class LeaderConfig:
     wait_sigma: float = _f(0.0, "", "formation wait: a follower's shared position counts "
                            "as this many of its shared 1-sigma uncertainties further out",
                            lo=0.0, hi=10.0)
+    slow_with_followers: bool = _f(True, "", "while a follower's shared 1-sigma is beyond "
+                                   "estimator.trust_sigma_m and estimator.untrusted is "
+                                   "'slow', the leader slows by estimator.untrusted_scale "
+                                   "too (the formation slows together)")
 
 
 @dataclass(frozen=True)
@@ -341,6 +345,9 @@ class CommsConfig:
                          "its velocities last changed, so that the last sample before a "
                          "stop gets through a burst of losses (0: only on a change and "
                          "the keep-alive)", lo=0.0, hi=100.0)
+    acknowledge: bool = _f(True, "", "each follower's share says the newest T_l sample it "
+                           "holds, and the leader re-sends T_l every step until every "
+                           "follower holds its newest")
 
 
 @dataclass(frozen=True)
@@ -383,6 +390,11 @@ class EstimatorConfig:
     untrusted_scale: float = _f(0.5, "", "speed scale of 'slow'", lo=0.0, hi=1.0)
     walk_xy: float = _f(0.05, "m/sqrt(s)", "position random walk of the prediction", lo=0.0,
                         hi=100.0)
+    stale_speed_sigma_mps: float = _f(0.25, "m/s", "once nothing has come from the leader "
+                                      "for comms.keepalive_s + comms.latency_s + 2 dt, the "
+                                      "belief's position 1-sigma grows by this times the "
+                                      "time since (the leader's velocities may have changed "
+                                      "unheard; 0: never)", lo=0.0, hi=10.0)
     walk_theta: float = _f(0.03, "rad/sqrt(s)", "heading random walk of the prediction",
                            lo=0.0, hi=100.0)
 

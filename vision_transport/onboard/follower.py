@@ -140,6 +140,12 @@ class FollowerAgent:
         self._shared: dict[int, PoseShare] = {}
         self._neighbours = neighbour_robots(len(sc.followers), number)
         self._isolated_gap = sc.lidar.isolated_gap_m
+        # When the leader was last heard from (a T_l message's send time), and from how
+        # long after that the belief counts its motion as unknown.
+        self._heard_s = -math.inf
+        self._stale_after_s = sc.comms.keepalive_s + sc.comms.latency_s + 2.0 * sc.scenario.dt_s
+        self._stale_sigma = sc.estimator.stale_speed_sigma_mps
+        self._stale_s = 0.0
         self._belief_sigmas = sc.lidar.belief_margin_sigmas
         self._latency = sc.camera.latency_s
         self._pending: list[RelativePose] = []
@@ -215,6 +221,7 @@ class FollowerAgent:
         message older than the one held (latency jitter reorders them) is ignored."""
         for msg in messages:
             if isinstance(msg, TrajectoryMessage):
+                self._heard_s = max(self._heard_s, msg.sent_t_s)
                 held = self.trajectory
                 if held is None or not held.size or (
                         msg.samples.size and msg.samples.data[0, -1] >= held.data[0, -1]):
@@ -248,6 +255,7 @@ class FollowerAgent:
         if delayed:
             measurement = self._delivered(measurement, t_s)
         v_l, w_l = self._leader_velocities()
+        self._doubt_stale_broadcast(t_s)
         # The velocities held over the coming interval are not known yet; the estimator
         # is propagated with those of the last one and re-armed below.
         self.estimator.update(measurement, t_s, v_l, w_l, self.v, self.omega, late=delayed)
@@ -312,6 +320,22 @@ class FollowerAgent:
                 rate = pan_rate(delta, cam.delta_c_rad, cam.k_c, cam.pan_rate_max_radps)
         return FollowerOutput(command, rate, delta, step_us, searching, sigma, trusted)
 
+    def _doubt_stale_broadcast(self, t_s: float) -> None:
+        """Grow the belief's position variance while the leader is unheard for longer
+        than it can be silent (the keep-alive, latency and two periods): its velocities
+        may have changed, so the prediction with the last broadcast ones is off by up to
+        ``stale_speed_sigma_mps`` x the time since (1-sigma; variance (s tau)^2 reached
+        step by step, reset when a message comes). In paper-sim harsh seed 0 F1 heard
+        nothing for 3.8 s across the leader's stop at the goal: its belief ran on at
+        0.22 m/s, 0.64 m off while its 1-sigma said 0.10 m."""
+        if self._stale_sigma <= 0.0 or not math.isfinite(self._heard_s):
+            return
+        tau = max(0.0, t_s - self._heard_s - self._stale_after_s)
+        if tau > self._stale_s:
+            self.estimator.inflate_position(self._stale_sigma ** 2
+                                            * (tau * tau - self._stale_s * self._stale_s))
+        self._stale_s = tau
+
     def _delivered(self, measurement: RelativePose | None, t_s: float
                    ) -> RelativePose | None:
         """Queue this step's measurement and return the newest one whose exposure is
@@ -368,9 +392,11 @@ class FollowerAgent:
         others; None without a belief or a leader broadcast."""
         if self._self_G is None:
             return None
+        heard = (float(self.trajectory.data[0, -1])
+                 if self.trajectory is not None and self.trajectory.size else -math.inf)
         return PoseShare(self.number, t_s, float(self._self_G[0]), float(self._self_G[1]),
                          float(self._self_G[2]), float(self.v), float(self.omega),
-                         float(self.estimator.position_sigma_m))
+                         float(self.estimator.position_sigma_m), heard)
 
     def odometry(self, v_mps: float, omega_radps: float) -> None:
         """What the wheel odometry measured over the coming step, when it differs from the

@@ -90,6 +90,12 @@ class LeaderAgent:
         self._shared: dict[int, PoseShare] = {}
         self._keepalive_s = sc.comms.keepalive_s
         self._repeat_s = sc.comms.repeat_s
+        self._acknowledge = sc.comms.acknowledge
+        est = sc.estimator
+        self._slow_scale = (est.untrusted_scale
+                            if sc.leader.slow_with_followers and est.untrusted == "slow"
+                            else 1.0)
+        self._trust_sigma = est.trust_sigma_m
         self._last_change_s = -math.inf
         self._last_sent_s = -math.inf
         self.last_command: LeaderCommand | None = None
@@ -131,8 +137,13 @@ class LeaderAgent:
         else:
             unc = self.params.wait_sigma * sigma if self.params.wait_sigma > 0.0 else None
             use = scale_band_use(robots, self._desired_dist, self._r_plus, unc)
-            cmd = wait_command(cmd, formation_wait(use, self.params.wait_start,
-                                                   self.params.wait_stop))
+            w = formation_wait(use, self.params.wait_start, self.params.wait_stop)
+            if self._slow_scale < 1.0 and np.any(sigma[1:] > self._trust_sigma):
+                # A follower unsure of the leader slows (estimator.untrusted = "slow"):
+                # driving on at full speed, the leader left it behind past (2a)
+                # (paper-sim harsh seed 14, see the README).
+                w *= self._slow_scale
+            cmd = wait_command(cmd, w)
         self.step_us = (time.perf_counter_ns() - t0) / 1e3
         message = None
         changed = velocities_changed(self.trajectory, cmd.v_mps, cmd.omega_radps)
@@ -147,12 +158,26 @@ class LeaderAgent:
         # 0.15 m/s for 2 s, their positions in G (and the shares) 0.35 m off, teammates'
         # bodies taken for obstacles (paper-sim harsh seed 19, see the README).
         repeat = t_s - self._last_change_s < self._repeat_s - 1e-9
-        if (changed or handshake or repeat
+        if (changed or handshake or repeat or self._unacknowledged()
                 or t_s - self._last_sent_s >= self._keepalive_s - 1e-9):
-            message = TrajectoryMessage(self.trajectory)
+            message = TrajectoryMessage(self.trajectory, float(t_s))
             self._last_sent_s = t_s
         self.last_command = cmd
         return cmd, message
+
+    def _unacknowledged(self) -> bool:
+        """With ``comms.acknowledge``: some follower's latest share does not hold T_l's
+        newest sample (or it has not shared yet), so T_l goes out again this step. A
+        burst of losses can outlast the repeats after a change (36 messages in a row to
+        F1 in paper-sim harsh seed 0, the stop sample and the next keep-alive among
+        them): then the sample goes through with the first message after the burst
+        rather than at the keep-alive after that."""
+        if not self._acknowledge or not self.trajectory.size:
+            return False
+        newest = float(self.trajectory.data[0, -1])
+        return any(self._shared.get(k + 1) is None
+                   or self._shared[k + 1].heard_t_s < newest - 1e-9
+                   for k in range(len(self._slots)))
 
     def integrate(self, dt_s: float) -> None:
         """Dead-reckon the commanded velocities over ``dt_s`` (exact unicycle step)."""

@@ -34,9 +34,12 @@ class TrajectoryMessage:
         samples: the immutable buffer of the last k samples g_l = (t, x, y, theta, v,
             omega) in the leader's odometry frame, oldest first
             (:class:`~vision_transport.control.follower.LeaderTrajectory`).
+        sent_t_s: when the leader sent it, s (a keep-alive repeats old samples: this
+            says the leader was heard from; -inf: not stamped).
     """
 
     samples: LeaderTrajectory
+    sent_t_s: float = -math.inf
 
 
 @dataclass(frozen=True)
@@ -52,6 +55,8 @@ class PoseShare:
         v_mps, omega_radps: its commanded velocities from ``t_s`` on, m/s and rad/s.
         sigma_m: the 1-sigma uncertainty of the position, m (the sender's belief of the
             leader, through which it knows where it is; 0: not shared).
+        heard_t_s: the time of the newest T_l sample the sender holds, s: the leader's
+            acknowledgement (``comms.acknowledge``; -inf: none).
     """
 
     sender: int
@@ -62,6 +67,7 @@ class PoseShare:
     v_mps: float = 0.0
     omega_radps: float = 0.0
     sigma_m: float = 0.0
+    heard_t_s: float = -math.inf
 
 
 def share_position(share: PoseShare, t_s: float, dt_s: float) -> np.ndarray:

@@ -230,6 +230,14 @@ class LeaderEstimator:
 
     # -- updates -----------------------------------------------------------------------
 
+    def inflate_position(self, variance_m2: float) -> None:
+        """Add ``variance_m2`` (m^2, >= 0) to both position variances of the belief: what
+        the follower no longer knows about the leader's motion (a broadcast unheard for
+        longer than the keep-alive, see ``estimator.stale_speed_sigma_mps``)."""
+        if self._m is not None and variance_m2 > 0.0:
+            self._P[0, 0] += variance_m2
+            self._P[1, 1] += variance_m2
+
     def predict_to(self, t_s: float) -> None:
         """Propagate the belief to ``t_s`` with the velocities held since the last update."""
         if self._t is None:
