@@ -98,7 +98,7 @@ def _numeric_fields(cls: type = Scenario, prefix: str = ""):
             yield from _numeric_fields(tp, f"{prefix}{f.name}.")
         elif item is not None and dataclasses.is_dataclass(item):
             yield from _numeric_fields(item, f"{prefix}{f.name}[].")
-        elif tp in (int, float):
+        elif tp in (int, float) or item is float:
             yield f"{prefix}{f.name}", tp, dict(f.metadata)
 
 
@@ -157,6 +157,10 @@ def _scenario_keys(name: str = "paper-experiment") -> list[tuple[str, dict]]:
         if isinstance(value, dict):
             for k, v in value.items():
                 walk(v, [*parts, k], [*generic, k])
+        elif isinstance(value, list) and value and all(
+                isinstance(v, int | float) and not isinstance(v, bool) for v in value):
+            # an array of numbers (camera.distortion) is set whole: its first item varies
+            out.append((".".join(parts), {**metas[".".join(generic)], "array": len(value)}))
         elif isinstance(value, list):
             for n, v in enumerate(value):
                 walk(v, [*parts, str(n)], [*generic[:-1], generic[-1] + "[]"])
@@ -184,6 +188,9 @@ def _candidates(meta: dict) -> list[str]:
     lo, hi = meta["lo"], meta["hi"]
     values = [lo, hi, lo - 1e-6 * max(1.0, abs(lo)), hi + 1e-6 * max(1.0, abs(hi)),
               1e300, -1e300, 1e-300, -1.0, math.nan, math.inf, -math.inf]
+    if meta.get("array"):
+        rest = ", 0.0" * (meta["array"] - 1)
+        return [f"[{_literal(v)}{rest}]" for v in values]
     return [_literal(v) for v in values]
 
 

@@ -62,7 +62,6 @@ from vision_transport.config import Scenario
 from vision_transport.control.constraint_set import ScalableConstraint
 from vision_transport.control.geometry import (
     relative,
-    transform_points,
     unicycle_integrate,
     wrap_angle,
 )
@@ -72,16 +71,14 @@ from vision_transport.onboard.leader import LeaderAgent
 from vision_transport.onboard.params import formation_geometry, initial_pan
 from vision_transport.perception.camera_model import (
     pan_camera_in_body,
-    pan_camera_in_world,
     rot_z,
 )
 from vision_transport.perception.pose import (
     TagMount,
     camera_bearing,
     tag_mount_from_link_pose,
-    tag_object_points,
 )
-from vision_transport.perception.visibility import TagView, tag_corners_px, tag_view
+from vision_transport.perception.visibility import TagView
 from vision_transport.perception.window import panels_from_mounts
 from vision_transport.records import (
     CollisionEvent,
@@ -102,9 +99,11 @@ from vision_transport.sim.camera import (
     lighting_varies,
 )
 from vision_transport.sim.collision import CollisionChecker
+from vision_transport.sim.exposure import ExposureSample, exposure_path, sample_at
 from vision_transport.sim.faults import FaultInjector, occluder_pose
 from vision_transport.sim.lidar import Lidar, scan_all
 from vision_transport.sim.network import GilbertElliott, Network
+from vision_transport.sim.tag_views import TagViewer, eye_in_g, leader_points_in_g
 from vision_transport.sim.world import OCCLUDER_PARKING, World
 
 
@@ -251,11 +250,6 @@ def ideal_relative_pose(follower_pose: np.ndarray, leader_pose: np.ndarray, pan_
                         t_s=float(t_s), pnp_ms=0.0, reprojection_error_px=0.0)
 
 
-def _leader_points_in_g(leader_pose: np.ndarray, points_l: np.ndarray) -> np.ndarray:
-    """Points (N, 3) of the leader's body frame in G (the leader at (x, y, theta)), m."""
-    return np.column_stack([transform_points(leader_pose, points_l[:, :2]), points_l[:, 2]])
-
-
 def payload_pose(sc: Scenario, poses: np.ndarray) -> tuple[float, float, float, float]:
     """Where to draw the payload: over the robots' centroid at the height h_p of Section II-B,
     (x_m, y_m, z_m, yaw_rad)."""
@@ -312,7 +306,8 @@ class Simulation:
             self.panels = panels_from_mounts(self.tag_mounts.values(),
                                              panel_side_m(sc.tag.size_m))
             lens = PanCamera(self._world, 1).model
-            self._true_K, self._true_dist = lens.K, lens.dist
+            self._viewer = TagViewer(self._world, sc.camera, sc.tag.size_m, lens.K, lens.dist,
+                                     self.tag_mounts, tuple(self._body_ids))
             self.K, self.dist = follower_intrinsics(sc.camera, lens)
             # One occluding board per follower, built only when the occlusion fault can
             # place one (a scene without faults renders as it always did).
@@ -401,7 +396,7 @@ class Simulation:
         # The velocities and pan rates applied over the last step (motion blur).
         self._applied = np.zeros((n_f + 1, 2))
         self._pan_rates = np.zeros(n_f)
-        self._exposure_poses: list | None = None
+        self._exposure_poses: tuple[ExposureSample, ...] | None = None
         self._goal_t: float | None = None
         self._in_contact: dict[tuple[str, str], float] = {}
         self._stopped: set[int] = set()
@@ -497,51 +492,41 @@ class Simulation:
                                    cam.mount_x_m, cam.mount_z_m, self.tag_mounts[tag_id],
                                    tag_id, t)
 
-    def _eye(self, poses: np.ndarray, number: int, pan_rad: float) -> np.ndarray:
-        """Follower ``number``'s optical centre in G at pan ``pan_rad``, (3,), m."""
-        cam = self.scenario.camera
-        return pan_camera_in_world(*poses[number], pan_rad, cam.mount_x_m, cam.mount_z_m)[1]
-
     def _place_occluders(self, t: float, poses: np.ndarray) -> None:
         """Stand each follower's board on its line of sight to the leader's back tag while
         its occlusion is on, else park it (truth readable)."""
         t_lt = np.asarray(self.tag_mounts[self.scenario.tag.id].t_lt, dtype=float)
-        tag = _leader_points_in_g(poses[0], t_lt[None, :])[0]
+        tag = leader_points_in_g(poses[0], t_lt[None, :])[0]
         for number, body in self._occluders.items():
             if not self._faults.active("occlusion", f"f{number}", t):
                 self._world.set_body_pose(body, OCCLUDER_PARKING)
                 continue
-            eye = self._eye(poses, number, self._followers[number - 1].pan_rad)
+            eye = eye_in_g(self.scenario.camera, poses, number,
+                           self._followers[number - 1].pan_rad)
             xyz, yaw = occluder_pose(eye, tag, self.scenario.faults.occluder_fraction)
             self._world.set_body_pose(body, xyz, (0.0, 0.0, math.sin(yaw / 2.0),
                                                   math.cos(yaw / 2.0)))
 
-    def _exposure_path(self, poses: np.ndarray) -> list | None:
-        """Where every robot (and pan) was over the exposure ending now, for motion blur
-        (``camera.exposure_ms`` > 0; else None): per sample tau from -exposure to 0, the
-        poses (n_robots, 3) integrated back along the velocities applied over the last
-        step, and the pans. Taken while truth is readable, so a render inside the sealed
-        control phase (a window's full-frame fallback) blurs alike."""
+    def _exposure_path(self, poses: np.ndarray) -> tuple[ExposureSample, ...] | None:
+        """The exposure ending now for motion blur (:func:`.exposure.exposure_path`;
+        None with ``camera.exposure_ms`` 0), from the velocities and pan rates applied
+        over the last step."""
         cam = self.scenario.camera
         if cam.exposure_ms <= 0.0:
             return None
         pans = np.array([a.pan_rad for a in self._followers])
-        path = []
-        for tau in np.linspace(-cam.exposure_ms * 1e-3, 0.0, cam.blur_samples):
-            at = np.array([unicycle_integrate(*poses[r], *self._applied[r], float(tau))
-                           for r in range(len(poses))])
-            path.append((float(tau), at, pans + self._pan_rates * float(tau)))
-        return path
+        return exposure_path(poses, self._applied, pans, self._pan_rates, cam.exposure_ms,
+                             cam.blur_samples)
 
     def _place_exposure(self, tau: float) -> None:
         """Put the bodies where :meth:`_exposure_path` had them at ``tau`` (<= 0) s."""
-        _, at, pans = min(self._exposure_poses, key=lambda e: abs(e[0] - tau))
+        at = sample_at(self._exposure_poses, tau)
         world = self._world
         for r, name in enumerate(self.names):
-            world.set_robot_pose(name, *at[r])
-        for k, pan in enumerate(pans):
+            world.set_robot_pose(name, *at.poses[r])
+        for k, pan in enumerate(at.pans):
             world.set_pan(f"f{k + 1}", float(pan))
-        world.set_payload_pose(*payload_pose(self.scenario, at))
+        world.set_payload_pose(*payload_pose(self.scenario, at.poses))
 
     def _motion(self):
         """The ``motion`` argument of :meth:`PanCamera.render`: None without blur."""
@@ -645,58 +630,17 @@ class Simulation:
                    ) -> tuple[tuple[TagView, ...], ...]:
         """How each follower's camera saw every tag of the leader on a frame without a
         detection (truth readable; the bodies are where :meth:`_sense` placed them), for
-        the tag-loss causes; () for a follower that detected or had no frame."""
-        sc, out = self.scenario, []
-        cam = sc.camera
+        the tag-loss causes (:class:`~vision_transport.sim.tag_views.TagViewer`); () for
+        a follower that detected or had no frame."""
+        out = []
         for k, fs in enumerate(followers):
             frame = fs.frame
             if frame is None or fs.measurement is not None or frame.dropped or frame.frozen:
                 out.append(())
                 continue
-            views = [tag_view(self._true_K, cam.width_px, cam.height_px, frame.pan_rad,
-                              cam.mount_x_m, cam.mount_z_m, truth.relative[k], mount,
-                              sc.tag.size_m, tag_id, self._true_dist)
-                     for tag_id, mount in self.tag_mounts.items()]
-            out.append(tuple(self._with_blur(k, frame.pan_rad, truth.relative[k],
-                                             self._with_occlusion(k, frame.pan_rad,
-                                                                  truth.poses, v))
-                             for v in views))
+            out.append(self._viewer.views(k, frame.pan_rad, truth.poses, truth.relative[k],
+                                          self._exposure_poses))
         return tuple(out)
-
-    def _with_blur(self, k: int, pan_rad: float, rel_end: np.ndarray, view: TagView
-                   ) -> TagView:
-        """``view`` with ``blur_px``, the largest travel of a tag corner in follower k's
-        image from the exposure's start to its end (0 without motion blur)."""
-        if self._exposure_poses is None:
-            return view
-        cam, mount = self.scenario.camera, self.tag_mounts[view.tag_id]
-        _, start, pans = self._exposure_poses[0]
-        ends = [tag_corners_px(self._true_K, pan, cam.mount_x_m, cam.mount_z_m, rel, mount,
-                               self.scenario.tag.size_m, self._true_dist)
-                for pan, rel in ((pans[k], relative(start[k + 1], start[0])),
-                                 (pan_rad, rel_end))]
-        if any(c is None or not np.all(np.isfinite(c)) for c in ends):
-            return view
-        blur = float(np.max(np.linalg.norm(ends[1] - ends[0], axis=1)))
-        return dataclasses.replace(view, blur_px=blur)
-
-    def _with_occlusion(self, k: int, pan_rad: float, poses: np.ndarray, view: TagView
-                        ) -> TagView:
-        """``view`` with ``occluded`` set by ray tests from follower k's optical centre to
-        the tag's centre and corners (a hit on another body than the leader and the
-        follower itself, before the tag)."""
-        if not view.in_front:
-            return view
-        mount = self.tag_mounts[view.tag_id]
-        R_lt, t_lt = np.asarray(mount.R_lt, float), np.asarray(mount.t_lt, float)
-        pts_l = np.vstack([t_lt, tag_object_points(self.scenario.tag.size_m) @ R_lt.T + t_lt])
-        pts = _leader_points_in_g(poses[0], pts_l)
-        eye = self._eye(poses, k + 1, pan_rad).tolist()
-        hits = self._world.ray_test_batch([eye] * len(pts), pts.tolist())
-        mine = {self._body_ids[0], self._body_ids[k + 1]}
-        blocked = any(body >= 0 and body not in mine and frac < 1.0 - 1e-6
-                      for body, frac in hits)
-        return dataclasses.replace(view, occluded=blocked)
 
     def _collide(self, t: float, poses: np.ndarray) -> tuple[CollisionEvent, ...]:
         """The contacts that began at ``t`` (bodies as :meth:`_sense` placed them at

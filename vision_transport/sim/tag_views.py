@@ -1,0 +1,110 @@
+"""How each follower's camera saw the leader's tags on a frame without a detection (truth,
+after sensing; never seen by the controller): the geometry of
+:func:`~vision_transport.perception.visibility.tag_view`, with occlusion from ray tests in
+the world and motion blur from the exposure path, for the loss causes of
+:mod:`vision_transport.eval.loss_causes`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+
+import numpy as np
+
+from vision_transport.config import CameraConfig
+from vision_transport.control.geometry import relative, transform_points
+from vision_transport.perception.camera_model import pan_camera_in_world
+from vision_transport.perception.pose import TagMount, tag_object_points
+from vision_transport.perception.visibility import TagView, tag_corners_px, tag_view
+from vision_transport.sim.exposure import ExposureSample
+
+
+def leader_points_in_g(leader_pose: np.ndarray, points_l: np.ndarray) -> np.ndarray:
+    """Points (N, 3) of the leader's body frame in G (the leader at (x, y, theta)), m."""
+    return np.column_stack([transform_points(leader_pose, points_l[:, :2]), points_l[:, 2]])
+
+
+def eye_in_g(camera: CameraConfig, poses: np.ndarray, number: int, pan_rad: float
+             ) -> np.ndarray:
+    """Follower ``number``'s optical centre in G at pan ``pan_rad``, (3,), m."""
+    return pan_camera_in_world(*poses[number], pan_rad, camera.mount_x_m, camera.mount_z_m)[1]
+
+
+@dataclasses.dataclass(frozen=True)
+class TagViewer:
+    """The truth-side view of the leader's tags (one per simulation).
+
+    Attributes:
+        world: the open :class:`~vision_transport.sim.world.World` (for ray tests).
+        camera: the followers' camera config. tag_size_m: the tags' black square, m.
+        K, dist: the true lens (3, 3) and (5,).
+        mounts: the leader's tag mounts by id.
+        body_ids: every robot's body id, row 0 the leader.
+    """
+
+    world: object
+    camera: CameraConfig
+    tag_size_m: float
+    K: np.ndarray
+    dist: np.ndarray
+    mounts: Mapping[int, TagMount]
+    body_ids: tuple[int, ...]
+
+    def views(self, k: int, pan_rad: float, poses: np.ndarray, rel: np.ndarray,
+              exposure: tuple[ExposureSample, ...] | None) -> tuple[TagView, ...]:
+        """Follower k (0-based) at ``pan_rad``: every tag as its frame showed it, with
+        ``occluded`` and, with an exposure path, ``blur_px``.
+
+        Args:
+            poses: the true poses (n_robots, 3) where the bodies stand. rel: the
+                leader's true pose in follower k's body frame, (3,).
+            exposure: the frame's exposure path, or None (no motion blur).
+        """
+        cam = self.camera
+        out = []
+        for tag_id, mount in self.mounts.items():
+            view = tag_view(self.K, cam.width_px, cam.height_px, pan_rad, cam.mount_x_m,
+                            cam.mount_z_m, rel, mount, self.tag_size_m, tag_id, self.dist)
+            view = self._with_occlusion(k, pan_rad, poses, view)
+            out.append(self._with_blur(k, pan_rad, rel, view, exposure))
+        return tuple(out)
+
+    def _with_blur(self, k: int, pan_rad: float, rel_end: np.ndarray, view: TagView,
+                   exposure: tuple[ExposureSample, ...] | None) -> TagView:
+        """``view`` with ``blur_px``, the largest travel of a tag corner in follower k's
+        image from the exposure's start to its end (unchanged without an exposure)."""
+        if exposure is None:
+            return view
+        cam, mount = self.camera, self.mounts[view.tag_id]
+        start = exposure[0]
+        ends = [tag_corners_px(self.K, pan, cam.mount_x_m, cam.mount_z_m, rel, mount,
+                               self.tag_size_m, self.dist)
+                for pan, rel in ((start.pans[k], relative(start.poses[k + 1],
+                                                          start.poses[0])),
+                                 (pan_rad, rel_end))]
+        if any(c is None or not np.all(np.isfinite(c)) for c in ends):
+            return view
+        blur = float(np.max(np.linalg.norm(ends[1] - ends[0], axis=1)))
+        return dataclasses.replace(view, blur_px=blur)
+
+    def _with_occlusion(self, k: int, pan_rad: float, poses: np.ndarray, view: TagView
+                        ) -> TagView:
+        """``view`` with ``occluded`` set by ray tests from follower k's optical centre to
+        the tag's centre and corners (a hit on another body than the leader and the
+        follower itself, before the tag)."""
+        if not view.in_front:
+            return view
+        mount = self.mounts[view.tag_id]
+        R_lt, t_lt = np.asarray(mount.R_lt, float), np.asarray(mount.t_lt, float)
+        pts_l = np.vstack([t_lt, tag_object_points(self.tag_size_m) @ R_lt.T + t_lt])
+        pts = leader_points_in_g(poses[0], pts_l)
+        eye = eye_in_g(self.camera, poses, k + 1, pan_rad).tolist()
+        hits = self.world.ray_test_batch([eye] * len(pts), pts.tolist())
+        mine = {self.body_ids[0], self.body_ids[k + 1]}
+        blocked = any(body >= 0 and body not in mine and frac < 1.0 - 1e-6
+                      for body, frac in hits)
+        return dataclasses.replace(view, occluded=blocked)
+
+
+__all__ = ["TagViewer", "eye_in_g", "leader_points_in_g"]
