@@ -170,3 +170,31 @@ def test_blur_in_a_closed_loop_is_seeded_and_off_by_default():
     assert all(np.array_equal(a, b) for a, b in zip(blurred, again, strict=True))
     assert not all(np.array_equal(a, b) for a, b in zip(sharp, blurred, strict=True))
     assert all(b == 0.0 for b in blur0)
+
+
+def test_tag_views_carry_how_far_the_corners_travelled_over_the_exposure():
+    """TagViewer's blur_px: the leader 2 m ahead moving 5 cm sideways over the exposure
+    moves the tag's corners by ~fx * 0.05 / 2 px; without an exposure path, 0."""
+    import dataclasses as dc
+
+    from vision_transport.perception.camera_model import intrinsics_from_fov
+    from vision_transport.perception.pose import R_LEADER_TAG, TagMount
+    from vision_transport.perception.visibility import tag_view
+    from vision_transport.sim.exposure import ExposureSample
+    from vision_transport.sim.tag_views import TagViewer
+
+    cam = CameraConfig(width_px=640, height_px=480)
+    K = intrinsics_from_fov(640, 480, 70.0)
+    mount = TagMount(R_LEADER_TAG.copy(), np.array([-0.27, 0.0, 0.4]))
+    viewer = TagViewer(None, cam, 0.2, K, np.zeros(5), {0: mount}, (0, 1))
+    end = np.array([[2.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    start = end.copy()
+    start[0, 1] = -0.05
+    rel = np.array([2.0, 0.0, 0.0])
+    view = tag_view(K, 640, 480, 0.0, cam.mount_x_m, cam.mount_z_m, rel, mount, 0.2, 0)
+    path = (ExposureSample(-0.01, start, np.zeros(1)), ExposureSample(0.0, end, np.zeros(1)))
+    blurred = viewer._with_blur(0, 0.0, rel, view, path)
+    expected = K[0, 0] * 0.05 / (2.0 - 0.27 - cam.mount_x_m)
+    assert blurred.blur_px == pytest.approx(expected, rel=0.1)
+    assert viewer._with_blur(0, 0.0, rel, view, None) == view
+    assert dc.replace(blurred, blur_px=0.0) == view
