@@ -47,11 +47,10 @@ def test_a_share_without_heading_is_not_extrapolated():
 def test_the_belief_margin_grows_with_the_beliefs_position_and_heading_sigma():
     m_l = np.array([1.5, 0.0, 0.0])
     nb = np.array([[1.5, 0.0], [0.5, 1.0], [1.5, -2.0]])  # the leader, 1.41 m, 2 m from it
-    cov = np.diag([0.05 ** 2, 0.03 ** 2, 0.05 ** 2])
-    np.testing.assert_allclose(belief_margin(nb, m_l, cov, 2.0),
+    np.testing.assert_allclose(belief_margin(nb, m_l, 0.05, 0.05, 2.0),
                                2.0 * (0.05 + 0.05 * np.array([0.0, math.sqrt(2.0), 2.0])))
-    assert np.all(belief_margin(nb, m_l, cov, 0.0) == 0.0)
-    assert np.all(belief_margin(nb, m_l, cov * 100.0, 2.0) == BELIEF_MARGIN_MAX_M)
+    assert np.all(belief_margin(nb, m_l, 0.05, 0.05, 0.0) == 0.0)
+    assert np.all(belief_margin(nb, m_l, 0.5, 0.5, 2.0) == BELIEF_MARGIN_MAX_M)
 
 
 def test_a_teammate_misplaced_by_a_lost_belief_is_filtered_out_with_the_belief_margin():
@@ -74,10 +73,9 @@ def test_a_teammate_misplaced_by_a_lost_belief_is_filtered_out_with_the_belief_m
     scan = LaserScan(0.0, -math.pi, angles[-1], 2 * math.pi / n, 0.05, 8.0, ranges)
     believed = np.array([[0.9, 0.3]])  # 0.4 m short of the teammate's body centre
     m_l = np.array([2.5, 0.0, 0.0])
-    cov = np.diag([0.2 ** 2, 0.2 ** 2, 0.05 ** 2])
     plain = obstacle_points(scan, believed, 0.2, 0.15)
-    widened = obstacle_points(scan, believed, 0.2 + belief_margin(believed, m_l, cov, 2.0),
-                              0.15)
+    widened = obstacle_points(scan, believed,
+                              0.2 + belief_margin(believed, m_l, 0.2, 0.05, 2.0), 0.15)
 
     def near(pts, k):
         return int(np.sum(np.linalg.norm(pts - bodies[k][0], axis=1) < 0.3))

@@ -270,12 +270,12 @@ class FollowerAgent:
             nb = self.neighbour_positions(m_l, self_G, t_s)
             # Robots not heard from yet are filtered at their formation slot too; a late
             # share's robot with a wider margin (its position is less sure).
-            late = np.array([share_margin(self._shared[r], t_s, self._dt)
-                             if r in self._shared else 0.0 for r in self._neighbours])
+            widen = np.array([share_margin(self._shared[r], t_s, self._dt)
+                              if r in self._shared else 0.0 for r in self._neighbours])
             if self._belief_sigmas > 0.0:
-                late += belief_margin(nb, m_l, self.estimator.covariance,
-                                      self._belief_sigmas)
-            points = obstacle_points(scan, nb, self._radii[self._neighbours] + late,
+                widen += belief_margin(nb, m_l, self.estimator.position_sigma_m,
+                                       self.estimator.heading_sigma_rad, self._belief_sigmas)
+            points = obstacle_points(scan, nb, self._radii[self._neighbours] + widen,
                                      ROBOT_POINT_MARGIN_M, self._isolated_gap)
             reference = follower_reference(self.trajectory, t_s, self.s_m, self.q_m, m_l)
             obs = FollowerObservation(x_e=reference.x_e, y_e=reference.y_e,

@@ -94,14 +94,15 @@ def share_margin(share: PoseShare, t_s: float, dt_s: float) -> float:
     return 0.0 if late <= 1e-9 else min(SHARE_MARGIN_MAX_M, SHARE_MARGIN_RATE_MPS * late)
 
 
-def belief_margin(neighbours_body: np.ndarray, m_l: np.ndarray, covariance: np.ndarray,
-                  n_sigma: float) -> np.ndarray:
+def belief_margin(neighbours_body: np.ndarray, m_l: np.ndarray, sigma_p_m: float,
+                  sigma_theta_rad: float, n_sigma: float) -> np.ndarray:
     """Extra radius of a follower's robot filter around each neighbour for the follower's
     own belief of the leader, (K,), m.
 
     ``n_sigma (sigma_p + sigma_theta d_k)``, at most :data:`BELIEF_MARGIN_MAX_M`: sigma_p
-    is the belief's 1-sigma position radius (the largest eigenvalue of the position block),
-    sigma_theta its heading 1-sigma, d_k neighbour k's distance from the believed leader.
+    is the belief's 1-sigma position radius, sigma_theta its heading 1-sigma
+    (``LeaderEstimator.position_sigma_m``, ``heading_sigma_rad``), d_k neighbour k's
+    distance from the believed leader.
     Every neighbour's body-frame position comes through the belief m_l (a teammate at q
     in the leader's frame is at ``m_l * q``), so it is off by about the belief's error:
     with the tag lost for 8 s (sigma 0.2 m) a teammate's body stayed in the points as an
@@ -112,12 +113,9 @@ def belief_margin(neighbours_body: np.ndarray, m_l: np.ndarray, covariance: np.n
         neighbours_body: believed neighbour positions in the follower's body frame,
             (K, 2), m.
         m_l: the believed leader pose in the body frame, (3,), m and rad.
-        covariance: the belief's covariance of (x, y, theta), (3, 3), m^2 / m rad / rad^2.
+        sigma_p_m, sigma_theta_rad: the belief's 1-sigma in position (m) and heading (rad).
         n_sigma: how many sigmas (>= 0).
     """
     nb = np.asarray(neighbours_body, dtype=float).reshape(-1, 2)
-    cov = np.asarray(covariance, dtype=float)
-    sigma_p = math.sqrt(max(float(np.linalg.eigvalsh(cov[:2, :2])[-1]), 0.0))
-    sigma_theta = math.sqrt(max(float(cov[2, 2]), 0.0))
     d = np.hypot(nb[:, 0] - m_l[0], nb[:, 1] - m_l[1])
-    return np.minimum(n_sigma * (sigma_p + sigma_theta * d), BELIEF_MARGIN_MAX_M)
+    return np.minimum(n_sigma * (sigma_p_m + sigma_theta_rad * d), BELIEF_MARGIN_MAX_M)

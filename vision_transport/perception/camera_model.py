@@ -22,6 +22,7 @@ Conventions:
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from dataclasses import dataclass
@@ -199,18 +200,24 @@ def _coefficients(dist) -> tuple[float, float, float, float, float]:
     return tuple(float(v) for v in d)
 
 
+@functools.lru_cache(maxsize=16)
+def _radius_limit(coefficients: tuple[float, ...]) -> float:
+    k1, k2, _, _, k3 = coefficients
+    r = np.linspace(0.0, 10.0, 20001)
+    grow = 1.0 + 3.0 * k1 * r ** 2 + 5.0 * k2 * r ** 4 + 7.0 * k3 * r ** 6
+    bad = np.nonzero(grow <= 0.0)[0]
+    return math.inf if bad.size == 0 else float(r[bad[0]])
+
+
 def distortion_radius_limit(dist) -> float:
     """The normalised radius r = |(x/z, y/z)| up to which OpenCV's radial factor
     r (1 + k1 r^2 + k2 r^4 + k3 r^6) still grows (inf if it grows up to r = 10).
 
     Beyond it the polynomial folds back (a strong barrel term maps far-off rays into the
     image), so :func:`distort_normalized` marks such points NaN: no real lens images them.
+    Scanned once per lens (cached): :func:`project` needs it for every point set.
     """
-    k1, k2, _, _, k3 = _coefficients(dist)
-    r = np.linspace(0.0, 10.0, 20001)
-    grow = 1.0 + 3.0 * k1 * r ** 2 + 5.0 * k2 * r ** 4 + 7.0 * k3 * r ** 6
-    bad = np.nonzero(grow <= 0.0)[0]
-    return math.inf if bad.size == 0 else float(r[bad[0]])
+    return _radius_limit(_coefficients(dist))
 
 
 def distort_normalized(xy: np.ndarray, dist) -> np.ndarray:

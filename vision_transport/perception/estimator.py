@@ -160,6 +160,11 @@ class LeaderEstimator:
         return math.sqrt(max(float(np.linalg.eigvalsh(self._P[:2, :2])[-1]), 0.0))
 
     @property
+    def heading_sigma_rad(self) -> float:
+        """1-sigma of the believed heading, rad."""
+        return math.sqrt(max(float(self._P[2, 2]), 0.0))
+
+    @property
     def measured(self) -> bool:
         """True once a measurement has been fused."""
         return self._n_meas > 0

@@ -90,11 +90,10 @@ def tag_view(K: np.ndarray, width_px: int, height_px: int, pan_rad: float, mount
     u, v = (float(c) for c in project(K, R_cl, t_cl, t_lt, dist)) if in_front else (math.nan,
                                                                                math.nan)
     in_image = in_front and 0.0 <= u < width_px and 0.0 <= v < height_px
-    corners_l = tag_object_points(tag_size_m) @ R_lt.T + t_lt
-    z = corners_l @ R_cl[2] + t_cl[2]
     side, short, whole = 0.0, 0.0, False
-    if np.all(z > 0.0):
-        px = project(K, R_cl, t_cl, corners_l, dist)
+    px = tag_corners_px(K, pan_rad, mount_x_m, mount_z_m, leader_pose_body, mount,
+                        tag_size_m, dist)
+    if px is not None:
         edges = np.linalg.norm(px - np.roll(px, 1, axis=0), axis=1)
         side, short = float(np.max(edges)), float(np.min(edges))
         whole = bool(np.all((px[:, 0] >= 0.0) & (px[:, 0] < width_px) & (px[:, 1] >= 0.0)

@@ -114,8 +114,8 @@ def panel_pixels(K: np.ndarray, pan_rad: float, mount_x_m: float, mount_z_m: flo
     for panel in panels:
         centre_c = R_cl @ panel.centre_l + t_cl
         normal_c = R_cl @ panel.normal_l
-        rng = float(np.linalg.norm(centre_c))
-        if rng <= 0.0 or float(-normal_c @ centre_c) / rng < cos_max:
+        range_m = float(np.linalg.norm(centre_c))
+        if range_m <= 0.0 or float(-normal_c @ centre_c) / range_m < cos_max:
             continue  # seen edge-on or from behind its printed face
         z = panel.points_l @ R_cl[2] + t_cl[2]
         if np.all(z <= 0.0):
