@@ -150,7 +150,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else None
     summary, run_dir = run_scenario(scenario, out_dir=out, frames_every=args.frames,
                                     plots=not args.no_plots, progress=sys.stderr.isatty(),
-                                    record_timing=not args.no_timing)
+                                    record_timing=not args.no_timing, record=args.record,
+                                    video=args.video)
     print(f"run directory: {run_dir}")
     for line in format_summary_lines(summary):
         print(line)
@@ -169,6 +170,25 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print(f"run directory: {run_dir}")
     for line in format_summary_lines(summary):
         print(line)
+    return 0
+
+
+def _cmd_video(args: argparse.Namespace) -> int:
+    from vision_transport.eval.video import make_video
+
+    path = make_video(Path(args.run_dir), Path(args.out) if args.out else None,
+                      progress=sys.stderr.isatty())
+    print(f"video: {path}")
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from vision_transport.eval.mcap_export import export_mcap
+
+    path, counts = export_mcap(Path(args.run_dir), Path(args.mcap))
+    print(f"mcap: {path}")
+    for topic, n in counts.items():
+        print(f"  {topic}: {n} messages")
     return 0
 
 
@@ -389,6 +409,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_preset_option(p)
     p.add_argument("--frames", type=_nonneg_int, default=0, metavar="N",
                    help="save every N-th camera frame of every follower (0: none)")
+    p.add_argument("--record", action="store_true",
+                   help="keep every exposure's full image, the detections and every scan "
+                        "under record/ (for video and export; costs a full render per "
+                        "exposure in window mode)")
+    p.add_argument("--video", action="store_true",
+                   help="also write video.mp4 (implies --record; extra 'viz')")
     p.add_argument("--no-plots", action="store_true", help="skip plots/")
     p.add_argument("--no-timing", action="store_true",
                    help="leave camera.csv's wall-clock columns empty, so that camera.csv is "
@@ -472,6 +498,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="continue the study in --out (finished runs are read back)")
     _add_study_options(p, "runs/faults")
     p.set_defaults(func=_cmd_faults)
+
+    p = sub.add_parser("video", help="the MP4 of a recorded run: camera views with "
+                                     "detections beside a top-down map (extra 'viz')")
+    p.add_argument("run_dir", help="a run directory made with run --record or --video")
+    p.add_argument("--out", help="video file (default RUN_DIR/video.mp4)")
+    p.set_defaults(func=_cmd_video)
+
+    p = sub.add_parser("export", help="export a recorded run for Foxglove (extra 'viz')")
+    p.add_argument("run_dir", help="a run directory made with run --record")
+    p.add_argument("--mcap", required=True, metavar="OUT.mcap", help="the MCAP file to write")
+    p.set_defaults(func=_cmd_export)
 
     p = sub.add_parser("demo", help="run paper-sim at 640x480 and print a short summary")
     p.add_argument("--out", help="run directory (default runs/demo-paper-sim)")

@@ -16,7 +16,7 @@ layer above ``control`` may import.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -85,6 +85,9 @@ class RelativePose:
         t_s: exposure time, s.
         pnp_ms: wall time of solvePnP and disambiguation, ms.
         reprojection_error_px: RMS reprojection error of the chosen solution, px.
+        corners_px: the detected corners the pose came from, full-frame pixels, (4, 2),
+            aruco order; None for a pose not measured from an image (ideal sensing).
+            For display (video, MCAP); not compared by ``==``.
     """
 
     x_m: float
@@ -95,6 +98,7 @@ class RelativePose:
     t_s: float
     pnp_ms: float
     reprojection_error_px: float
+    corners_px: np.ndarray | None = field(default=None, compare=False, repr=False)
 
     def as_array(self) -> np.ndarray:
         """Return ``[x_m, y_m, theta_rad]``, shape (3,)."""

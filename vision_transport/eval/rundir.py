@@ -86,6 +86,10 @@ _FRAME_RE = re.compile(r"^f\d+_\d+\.png$")
 # Atomic files
 
 
+#: The run's video (``run --video``, ``vision-transport video``).
+VIDEO_NAME = "video.mp4"
+
+
 def atomic_write_bytes(path: Path | str, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically.
 
@@ -404,6 +408,10 @@ class RunWriter:
         if self.plots_dir.is_dir():
             for p in self.plots_dir.glob("*.png"):
                 self._unlink(p)
+        self._unlink(self.run_dir / VIDEO_NAME)
+        from vision_transport.eval.recording import remove_recording
+
+        remove_recording(self.run_dir)
 
     def _abort(self) -> None:
         """Undo a failed run: no partial or final logs, no summary."""

@@ -470,4 +470,5 @@ def estimate_leader_pose(detection: TagDetection, K: np.ndarray, dist: np.ndarra
     return RelativePose(x_m=float(pose[0]), y_m=float(pose[1]),
                         theta_rad=wrap_angle(float(pose[2])),
                         delta_rad=camera_bearing(t_ct), tag_id=int(detection.tag_id),
-                        t_s=float(t_s), pnp_ms=ms, reprojection_error_px=float(rms[pick]))
+                        t_s=float(t_s), pnp_ms=ms, reprojection_error_px=float(rms[pick]),
+                        corners_px=np.array(detection.corners_px, dtype=float))

@@ -53,7 +53,7 @@ import contextlib
 import dataclasses
 import math
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -413,8 +413,16 @@ class Simulation:
 
     # -- the step --------------------------------------------------------------------------
 
-    def step(self) -> StepRecord:
-        """Advance one control period: sense, control (truth sealed), act."""
+    def step(self, pan_rates: Mapping[int, float] | None = None) -> StepRecord:
+        """Advance one control period: sense, control (truth sealed), act.
+
+        Args:
+            pan_rates: follower number -> pan rate, rad/s, that replaces the camera law's
+                omega_i^c over this step (an outside agent driving the pan motor, e.g.
+                :mod:`vision_transport.envs`); clipped to ``camera.pan_rate_max_radps``
+                and recorded as the step's ``pan_rate_radps``. None: every camera runs
+                its own law.
+        """
         if self.done:
             raise VisionTransportError("the run is over: call reset() before step()")
         t = self._index * self.dt_s
@@ -430,6 +438,8 @@ class Simulation:
         # record is taken after the control phase (the poses only change in _act).
         with self.truth.sealed():
             leader, followers = self._control(t, sensors)
+        if pan_rates:
+            followers = self._override_pan(followers, pan_rates)
         truth = self._truth_record()
         views = self._tag_views(truth, followers)
         collisions = self._collide(t, truth.poses)
@@ -446,6 +456,18 @@ class Simulation:
                             tuple(self._fault_events), views)
         self._index += 1
         return record
+
+    def _override_pan(self, followers: tuple[FollowerStep, ...],
+                      pan_rates: Mapping[int, float]) -> tuple[FollowerStep, ...]:
+        """``followers`` with the pan rates of ``pan_rates`` in place of the camera law's."""
+        unknown = set(pan_rates) - {fs.number for fs in followers}
+        if unknown:
+            raise VisionTransportError(f"pan_rates names no follower: {sorted(unknown)}")
+        limit = self.scenario.camera.pan_rate_max_radps
+        return tuple(
+            dataclasses.replace(fs, pan_rate_radps=min(limit, max(-limit, float(
+                pan_rates[fs.number])))) if fs.number in pan_rates else fs
+            for fs in followers)
 
     def _truth_record(self) -> TruthRecord:
         """The true poses and the leader's true pose in each follower's frame."""

@@ -11,6 +11,7 @@ from typing import Any
 from vision_transport.config import Scenario, dump_toml
 from vision_transport.control.constraint_set import ScalableConstraint
 from vision_transport.eval.metrics import summarize
+from vision_transport.eval.recording import Recorder, recording_meta
 from vision_transport.eval.rundir import RunWriter
 from vision_transport.eval.steplog import StepLogger
 from vision_transport.onboard.params import scenario_warnings
@@ -44,7 +45,8 @@ def steps(sim: Simulation, progress: bool = False) -> Iterator[StepRecord]:
 
 def run_scenario(sc: Scenario, out_dir: Path | None = None, frames_every: int = 0,
                  plots: bool = True, progress: bool = False, record_timing: bool = True,
-                 constraints: Sequence[ScalableConstraint] = ()) -> tuple[dict[str, Any], Path]:
+                 constraints: Sequence[ScalableConstraint] = (), record: bool = False,
+                 video: bool = False) -> tuple[dict[str, Any], Path]:
     """Run one scenario headless and write its run directory.
 
     Args:
@@ -56,20 +58,42 @@ def run_scenario(sc: Scenario, out_dir: Path | None = None, frames_every: int = 
         record_timing: fill camera.csv's wall-clock columns (False makes camera.csv
             byte-identical across runs with the same seed; timing.csv has them anyway).
         constraints: extra scalable constraints (2g) from Python, for every follower.
+        record: keep every exposure's full image, the detections and every scan under
+            ``record/`` (:mod:`vision_transport.eval.recording`; for video and MCAP).
+            Renders the full image of every exposure beside the window, which costs a
+            full frame per exposure; no result changes.
+        video: also write ``video.mp4`` from the recording (implies ``record``; the extra
+            ``viz``).
 
     Returns:
         (the summary dict, the run directory).
     """
     run_dir = Path(out_dir) if out_dir is not None else default_run_dir(sc)
+    record = record or video
+    if video:
+        from vision_transport.eval.video import require_viz
+
+        require_viz()  # before the run, not after minutes of it
     wall0 = time.perf_counter()
-    with Simulation(sc, constraints, full_frames_every=frames_every) as sim, \
+    full_every = 1 if record else frames_every
+    with Simulation(sc, constraints, full_frames_every=full_every) as sim, \
             RunWriter(run_dir, record_timing=record_timing) as writer:
         writer.write_scenario(dump_toml(sc))
         write_camera_yaml(run_dir / "camera.yaml", sim.K, sim.dist, sc.camera.width_px,
                           sc.camera.height_px, sc.tag.size_m)
         logger = StepLogger(sc, writer, frames_every)
-        for record in steps(sim, progress):
-            logger.write(record)
+        recorder = Recorder(run_dir, recording_meta(sim)) if record else None
+        try:
+            for step in steps(sim, progress):
+                logger.write(step)
+                if recorder is not None:
+                    recorder.write(step)
+        except BaseException:
+            if recorder is not None:
+                recorder.abort()
+            raise
+        if recorder is not None:
+            recorder.finish()
         writer.finish()
         summary = summarize(run_dir, sc, {"wall_time_s": time.perf_counter() - wall0,
                                           **logger.timing()})
@@ -84,5 +108,9 @@ def run_scenario(sc: Scenario, out_dir: Path | None = None, frames_every: int = 
             summary["lighting"] = sim.lighting.as_dict()
         summary["wall_time_s"] = time.perf_counter() - wall0
         summary["real_time_factor"] = (summary.get("sim_time_s") or 0.0) / summary["wall_time_s"]
+        if video:
+            from vision_transport.eval.video import make_video
+
+            summary["video"] = make_video(run_dir, progress=progress).name
         writer.write_summary(summary)
     return summary, run_dir

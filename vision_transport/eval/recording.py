@@ -1,0 +1,220 @@
+"""``run --record``: keep what the sensors gave, for video and replay.
+
+A recording is the folder ``record/`` of a run directory:
+
+- ``frames/f<i>_<frame:06d>.jpg``: the full image of every exposure of every follower
+  (JPEG, :data:`JPEG_QUALITY`; in window mode the window's own pixels pasted into a full
+  render, as ``run --frames``), none for a dropped frame;
+- ``frames.csv``: one row per exposure, ``t_s, follower, frame, file, detected, tag_id,
+  u0, v0, u1, v1, u2, v2, u3, v3`` (the detected tag's corners in full-frame pixels,
+  aruco order; empty without a detection; ``file`` empty for a dropped frame);
+- ``scans.npz``: every robot's lidar scan of every step: ``t_s`` (S,), ``robots`` (R,),
+  ``ranges`` (S, R, N) float32 (inf: no return), ``angle_min``, ``angle_increment``,
+  ``range_min``, ``range_max`` (R,);
+- ``meta.json``: what a viewer needs beside camera.yaml: the tag mounts on the leader
+  (id -> R_lt, t_lt), the camera mount (``mount_x_m``, ``mount_z_m``), the tag size, the
+  robots' names.
+
+Files are written atomically; ``frames.csv`` streams to ``frames.csv.partial`` and is
+renamed, like the scans and meta, by :meth:`Recorder.finish`, so a recording without
+``frames.csv`` is unfinished. A paper-sim run (110 s, 2 followers at 10 Hz, 640x480)
+records about 2200 JPEGs.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+import re
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vision_transport.eval.rundir import atomic_write_bytes, atomic_write_text, format_float
+from vision_transport.records import StepRecord
+
+RECORD_DIR = "record"
+FRAMES_CSV = "frames.csv"
+SCANS_NAME = "scans.npz"
+META_NAME = "meta.json"
+#: JPEG quality of recorded frames (OpenCV's 0-100).
+JPEG_QUALITY = 90
+FRAME_COLUMNS = ("t_s", "follower", "frame", "file", "detected", "tag_id",
+                 "u0", "v0", "u1", "v1", "u2", "v2", "u3", "v3")
+_FRAME_RE = re.compile(r"^f\d+_\d{6}\.jpg$")
+
+
+def record_dir(run_dir: Path | str) -> Path:
+    """``run_dir/record``."""
+    return Path(run_dir) / RECORD_DIR
+
+
+def remove_recording(run_dir: Path | str) -> None:
+    """Remove an earlier run's recording (only files with the recording's names)."""
+    rec = record_dir(run_dir)
+    if not rec.is_dir():
+        return
+    frames = rec / "frames"
+    if frames.is_dir():
+        for p in frames.iterdir():
+            if _FRAME_RE.match(p.name):
+                p.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):
+            frames.rmdir()
+    for name in (FRAMES_CSV, FRAMES_CSV + ".partial", SCANS_NAME, META_NAME):
+        (rec / name).unlink(missing_ok=True)
+    for p in rec.glob(".*.tmp"):
+        p.unlink(missing_ok=True)
+    with contextlib.suppress(OSError):
+        rec.rmdir()
+
+
+class Recorder:
+    """Writes a run's ``record/`` from its step records.
+
+    Args:
+        run_dir: the run directory (``record/`` is created in it; an earlier recording is
+            removed first).
+        meta: the run's constants for ``meta.json`` (JSON-able).
+        quality: JPEG quality, 0-100.
+    """
+
+    def __init__(self, run_dir: Path | str, meta: Mapping[str, Any],
+                 quality: int = JPEG_QUALITY) -> None:
+        self.dir = record_dir(run_dir)
+        remove_recording(run_dir)
+        self._frames = self.dir / "frames"
+        self._frames.mkdir(parents=True, exist_ok=True)
+        self._meta = dict(meta)
+        self._quality = int(quality)
+        self._csv = open(self.dir / (FRAMES_CSV + ".partial"), "w",  # noqa: SIM115
+                         encoding="utf-8", newline="")
+        self._csv.write(",".join(FRAME_COLUMNS) + "\n")
+        self._t: list[float] = []
+        self._ranges: list[np.ndarray] = []
+        self._scan_meta: tuple[np.ndarray, ...] | None = None
+        self.frames_written = 0
+
+    def write(self, record: StepRecord) -> None:
+        """Keep this step's scans and every follower's exposure."""
+        scans = record.sensors.scans
+        if self._scan_meta is None:
+            self._scan_meta = tuple(np.array([getattr(s, a) for s in scans], dtype=float)
+                                    for a in ("angle_min", "angle_increment", "range_min",
+                                              "range_max"))
+        self._t.append(record.t_s)
+        self._ranges.append(np.stack([s.ranges for s in scans]).astype(np.float32))
+        for fs in record.followers:
+            frame = fs.frame
+            if frame is None:
+                continue
+            name = ""
+            if not frame.dropped:
+                shown = fs.display_frame or frame
+                if shown.window_px is None:
+                    name = f"f{fs.number}_{frame.index:06d}.jpg"
+                    self._save_jpeg(self._frames / name, shown.rgb)
+            meas = fs.measurement
+            corners = (meas.corners_px if meas is not None and meas.corners_px is not None
+                       else None)
+            cells = [format_float(record.t_s), str(fs.number), str(frame.index),
+                     f"frames/{name}" if name else "", "1" if meas is not None else "0",
+                     str(meas.tag_id) if meas is not None else ""]
+            cells += ([format_float(c, 3) for c in np.asarray(corners).reshape(8)]
+                      if corners is not None else [""] * 8)
+            self._csv.write(",".join(cells) + "\n")
+
+    def _save_jpeg(self, path: Path, rgb: np.ndarray) -> None:
+        import cv2
+
+        ok, buf = cv2.imencode(".jpg", np.ascontiguousarray(rgb[:, :, ::-1]),
+                               [cv2.IMWRITE_JPEG_QUALITY, self._quality])
+        if not ok:
+            raise ValueError(f"cv2.imencode failed to encode {path.name} as JPEG")
+        atomic_write_bytes(path, buf.tobytes())
+        self.frames_written += 1
+
+    def finish(self) -> None:
+        """Write ``scans.npz`` and ``meta.json`` and give ``frames.csv`` its name."""
+        if self._csv.closed:
+            return
+        robots = np.array(self._meta.get("robots", []), dtype=str)
+        buf = io.BytesIO()
+        n_r = len(self._scan_meta[0]) if self._scan_meta else 0
+        ranges = (np.stack(self._ranges) if self._ranges
+                  else np.zeros((0, n_r, 0), np.float32))
+        meta = self._scan_meta or tuple(np.zeros(0) for _ in range(4))
+        np.savez_compressed(buf, t_s=np.array(self._t), robots=robots, ranges=ranges,
+                            angle_min=meta[0], angle_increment=meta[1], range_min=meta[2],
+                            range_max=meta[3])
+        atomic_write_bytes(self.dir / SCANS_NAME, buf.getvalue())
+        atomic_write_text(self.dir / META_NAME, json.dumps(self._meta, indent=2) + "\n")
+        self._csv.flush()
+        os.fsync(self._csv.fileno())
+        self._csv.close()
+        os.replace(self.dir / (FRAMES_CSV + ".partial"), self.dir / FRAMES_CSV)
+
+    def abort(self) -> None:
+        """Drop the unfinished ``frames.csv`` (the frames written stay, like ``frames/``)."""
+        if not self._csv.closed:
+            self._csv.close()
+        (self.dir / (FRAMES_CSV + ".partial")).unlink(missing_ok=True)
+
+
+def recording_meta(sim: Any) -> dict[str, Any]:
+    """``meta.json``'s content from a :class:`~vision_transport.sim.simulation.Simulation`."""
+    sc = sim.scenario
+    return {
+        "robots": list(sim.names),
+        "tag_size_m": sc.tag.size_m,
+        "mount_x_m": sc.camera.mount_x_m,
+        "mount_z_m": sc.camera.mount_z_m,
+        "tag_mounts": {str(i): {"R_lt": np.asarray(m.R_lt, float).tolist(),
+                                "t_lt": np.asarray(m.t_lt, float).tolist()}
+                       for i, m in sim.tag_mounts.items()},
+        "jpeg_quality": JPEG_QUALITY,
+    }
+
+
+def read_frames_csv(run_dir: Path | str) -> dict[str, np.ndarray]:
+    """``record/frames.csv`` as columns: ``t_s`` float, ``follower``, ``frame``,
+    ``detected``, ``tag_id`` int (-1: none), ``file`` str, ``corners`` (M, 4, 2) float
+    with nan where nothing was detected.
+
+    Raises:
+        FileNotFoundError: the run has no finished recording.
+    """
+    import csv
+
+    path = record_dir(run_dir) / FRAMES_CSV
+    if not path.is_file():
+        raise FileNotFoundError(path)
+    with open(path, encoding="utf-8", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    def num(r: dict, c: str) -> float:
+        return float(r[c]) if r[c] else np.nan
+    return {
+        "t_s": np.array([float(r["t_s"]) for r in rows]),
+        "follower": np.array([int(r["follower"]) for r in rows], dtype=int),
+        "frame": np.array([int(r["frame"]) for r in rows], dtype=int),
+        "file": np.array([r["file"] for r in rows], dtype=str),
+        "detected": np.array([r["detected"] == "1" for r in rows], dtype=bool),
+        "tag_id": np.array([int(r["tag_id"]) if r["tag_id"] else -1 for r in rows], dtype=int),
+        "corners": np.array([[num(r, c) for c in FRAME_COLUMNS[6:]] for r in rows],
+                            dtype=float).reshape(len(rows), 4, 2),
+    }
+
+
+def read_meta(run_dir: Path | str) -> dict[str, Any]:
+    """``record/meta.json``."""
+    return json.loads((record_dir(run_dir) / META_NAME).read_text(encoding="utf-8"))
+
+
+def read_scans(run_dir: Path | str) -> dict[str, np.ndarray]:
+    """``record/scans.npz`` as a dict of arrays."""
+    with np.load(record_dir(run_dir) / SCANS_NAME) as z:
+        return {k: z[k] for k in z.files}
