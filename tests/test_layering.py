@@ -1,5 +1,5 @@
 """The package graph: every import (lazy ones inside functions included) points down
-control <- perception <- onboard <- sim <- eval <- studies <- cli, with config, records
+control <- perception <- onboard <- sim <- eval <- studies, envs <- cli, with config, records
 and errors as the ground floor that imports nothing above control."""
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ PACKAGE = Path(vision_transport.__file__).parent
 LAYERS = {
     "errors": -1, "config": -1, "config_docs": -1, "records": -1, "scenarios": -1, "__init__": -1,
     "control": 0, "perception": 1, "onboard": 2, "sim": 3, "eval": 4, "studies": 5,
-    "cli": 6, "__main__": 6,
+    "envs": 5, "cli": 6, "__main__": 6,
 }
 GROUND_MAY_IMPORT = {"errors", "config", "config_docs", "records", "scenarios", "__init__",
                      "control"}
