@@ -129,6 +129,16 @@ def test_video_of_an_unrecorded_run_is_a_one_line_error(tmp_path, capsys):
     assert not (tmp_path / "run" / "video.mp4").exists()
 
 
+def test_video_of_an_ideal_sensing_run_says_there_is_nothing_to_show(tmp_path):
+    from vision_transport.eval.video import make_video
+
+    sc = load_scenario("paper-experiment", ["scenario.duration_s=0.3", "sensing.mode=ideal"])
+    run_scenario(sc, out_dir=tmp_path / "run", plots=False, record=True)
+    with pytest.raises(ConfigError, match="no camera frame"):
+        make_video(tmp_path / "run")
+    assert not list((tmp_path / "run").glob("*.mp4"))
+
+
 def test_rerun_without_record_removes_the_old_recording(tmp_path):
     sc = load_scenario("paper-experiment", ["scenario.duration_s=0.2", "camera.width_px=160",
                                             "camera.height_px=120"])

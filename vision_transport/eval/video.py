@@ -125,11 +125,13 @@ class _RunView:
         # Camera rows and recorded frames by (follower, frame index).
         self._cam_row = {(int(f), int(i)): r for r, (f, i) in enumerate(
             zip(self.camera["follower"], self.camera["frame"], strict=True))}
-        self._rec_row = {(int(f), int(i)): r for r, (f, i) in enumerate(
-            zip(self.frames["follower"], self.frames["frame"], strict=True))}
+        self._rec_at = {(int(f), round(float(t), 6)): r for r, (f, t) in enumerate(
+            zip(self.frames["follower"], self.frames["t_s"], strict=True))}
         f1 = self.frames["follower"] == 1
         self.times = self.frames["t_s"][f1]
-        self.indices = self.frames["frame"][f1]
+        if not len(self.times):
+            raise ConfigError(str(run_dir), "", "record/frames.csv holds no camera frame "
+                              "(sensing.mode = 'ideal' renders none): nothing to show")
         self._broadcast = self._broadcast_samples()
 
     def _broadcast_samples(self) -> np.ndarray:
@@ -149,9 +151,7 @@ class _RunView:
 
     def recorded(self, follower: int, t: float) -> int | None:
         """frames.csv row of ``follower``'s exposure at time ``t``, or None."""
-        rows = np.flatnonzero((self.frames["follower"] == follower)
-                              & (np.abs(self.frames["t_s"] - t) < 1e-6))
-        return int(rows[0]) if rows.size else None
+        return self._rec_at.get((follower, round(float(t), 6)))
 
     def map_transform(self, size_px: int, t: float) -> _Map:
         """A square view that follows the formation: centred on the robots' centroid at
