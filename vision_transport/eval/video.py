@@ -281,26 +281,29 @@ def _map_panel(view: _RunView, tf: _Map, t: float, size: int,
         sq = centroid + np.array([[-half, -half], [half, -half], [half, half], [-half, half]])
         cv2.fillPoly(img, [tf.ipx(sq)], (90, 60, 20), cv2.LINE_AA)
     hfov = math.radians(sc.camera.hfov_deg)
-    for r in range(view.n_f + 1):
-        x, y, th = log["x_m"][s, r], log["y_m"][s, r], log["theta_rad"][s, r]
+    poses = [(log["x_m"][s, r], log["y_m"][s, r], log["theta_rad"][s, r])
+             for r in range(view.n_f + 1)]
+    # The wedges first, translucent, so that no robot is tinted by one.
+    for r in range(1, view.n_f + 1):
+        (x, y, th), pan = poses[r], log["pan_rad"][s, r]
+        if not (np.isfinite(x) and np.isfinite(pan)):
+            continue
+        a = th + pan
+        wedge = np.array([[x, y]] + [[x + WEDGE_M * math.cos(a + d),
+                                      y + WEDGE_M * math.sin(a + d)]
+                                     for d in np.linspace(-hfov / 2, hfov / 2, 9)])
+        state = seen.get(r)
+        overlay = img.copy()
+        cv2.fillPoly(overlay, [tf.ipx(wedge)],
+                     GREEN if state else (RED if state is False else GREY), cv2.LINE_AA)
+        img = cv2.addWeighted(overlay, 0.25, img, 0.75, 0.0)
+    for r, (x, y, th) in enumerate(poses):
         if not np.isfinite(x):
             continue
-        colour = ROBOT_COLOURS[r % len(ROBOT_COLOURS)]
         radius = (sc.leader.body_radius_m if r == 0 else sc.followers[r - 1].body_radius_m)
-        if r > 0:
-            pan = log["pan_rad"][s, r]
-            if np.isfinite(pan):
-                a = th + pan
-                wedge = np.array([[x, y]] + [[x + WEDGE_M * math.cos(a + d),
-                                              y + WEDGE_M * math.sin(a + d)]
-                                             for d in np.linspace(-hfov / 2, hfov / 2, 9)])
-                state = seen.get(r)
-                wc = GREEN if state else (RED if state is False else GREY)
-                overlay = img.copy()
-                cv2.fillPoly(overlay, [tf.ipx(wedge)], wc, cv2.LINE_AA)
-                img = cv2.addWeighted(overlay, 0.25, img, 0.75, 0.0)
         centre = tf.ipx([x, y])
-        cv2.circle(img, tuple(centre), max(2, int(radius * tf.scale)), colour, -1, cv2.LINE_AA)
+        cv2.circle(img, tuple(centre), max(2, int(radius * tf.scale)),
+                   ROBOT_COLOURS[r % len(ROBOT_COLOURS)], -1, cv2.LINE_AA)
         tip = tf.ipx([x + 2.5 * radius * math.cos(th), y + 2.5 * radius * math.sin(th)])
         cv2.line(img, tuple(centre), tuple(tip), DARK, 2, cv2.LINE_AA)
         cv2.putText(img, log.robots[r], tuple(centre + [6, -6]), cv2.FONT_HERSHEY_SIMPLEX,
