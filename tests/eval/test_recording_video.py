@@ -58,10 +58,10 @@ def test_recording_holds_every_exposure_and_scan(recorded):
 def test_recorded_corners_are_where_the_tag_was(recorded):
     """The corners kept are the detection's: the tag's true outline, projected, is within
     a few pixels (320x240)."""
-    from vision_transport.eval.video import _RunView
+    from vision_transport.eval.recording import RecordedRun
     from vision_transport.perception.visibility import tag_corners_px
 
-    view = _RunView(recorded)
+    view = RecordedRun(recorded)
     cam, frames = view.camera, view.frames
     checked = 0
     for k in np.flatnonzero(frames["detected"])[:20]:

@@ -75,6 +75,9 @@ from typing import Any
 import numpy as np
 
 from vision_transport.errors import ConfigError
+from vision_transport.eval.logs import read_csv_columns
+from vision_transport.eval.recording import RecordedRun, record_dir
+from vision_transport.eval.schema import LOG_NAME
 
 EXTRA_HINT = "pip install vision-transport[viz]"
 #: Foxglove image coordinates minus OpenCV's, px (u, v): Foxglove's origin is the top-left
@@ -144,94 +147,6 @@ def compression_type(writer_module: Any) -> Any:
 
 
 # ---------------------------------------------------------------------------------------
-# Reading the run directory
-
-
-@dataclass(frozen=True)
-class _Run:
-    """What the export reads of a finished, recorded run directory."""
-
-    dir: Path
-    sc: Any                          # Scenario
-    cam: Any                         # CameraYaml: K, dist, width, height
-    log: Any                         # RunLog (per step and robot)
-    log_cols: dict[str, np.ndarray]  # log.csv's columns, row by row
-    camera_cols: dict[str, np.ndarray]
-    frames: dict[str, np.ndarray]    # record/frames.csv
-    scans: dict[str, np.ndarray]     # record/scans.npz
-    meta: dict[str, Any]             # record/meta.json
-    summary: dict[str, Any]
-
-    loss_causes: dict[tuple[int, int], str]  # (follower, frame) -> camera.csv's loss_cause
-
-    @property
-    def n_followers(self) -> int:
-        return len(self.sc.followers)
-
-    def loss_cause(self, follower: int, frame: int) -> str:
-        """camera.csv's ``loss_cause`` of that exposure ("" where unknown)."""
-        return self.loss_causes.get((follower, frame), "")
-
-
-def _missing(run_dir: Path, what: str) -> ConfigError:
-    return ConfigError(str(run_dir), "", f"{what}; `vision-transport run SCENARIO --record` "
-                       "makes a run directory that can be exported")
-
-
-def _read_run(run_dir: Path) -> _Run:
-    """Read ``run_dir``, checking first that it is a finished run with a finished recording.
-
-    Raises:
-        ConfigError: not a directory, no ``record/``, an unfinished recording or run.
-    """
-    from vision_transport.config import load_scenario
-    from vision_transport.eval.logs import read_csv_columns, read_log
-    from vision_transport.eval.recording import (
-        FRAMES_CSV,
-        META_NAME,
-        RECORD_DIR,
-        SCANS_NAME,
-        read_frames_csv,
-        read_meta,
-        read_scans,
-    )
-    from vision_transport.eval.schema import (
-        CAMERA_NAME,
-        CAMERA_YAML_NAME,
-        LOG_NAME,
-        SCENARIO_NAME,
-        SUMMARY_NAME,
-        follower_number,
-    )
-    from vision_transport.perception.camera_model import read_camera_yaml
-
-    if not run_dir.is_dir():
-        raise _missing(run_dir, "no such run directory")
-    rec = run_dir / RECORD_DIR
-    if not rec.is_dir():
-        raise _missing(run_dir, f"no {RECORD_DIR}/: the run was not recorded")
-    for name in (FRAMES_CSV, SCANS_NAME, META_NAME):
-        if not (rec / name).is_file():
-            raise _missing(run_dir, f"no {RECORD_DIR}/{name}: the recording is unfinished "
-                           "(the run stopped early)")
-    for name in (SUMMARY_NAME, SCENARIO_NAME, CAMERA_YAML_NAME, LOG_NAME, CAMERA_NAME):
-        if not (run_dir / name).is_file():
-            raise _missing(run_dir, f"no {name}: not a finished run directory")
-    sc = load_scenario(str(run_dir / SCENARIO_NAME))
-    camera_cols = read_csv_columns(run_dir / CAMERA_NAME)
-    causes = camera_cols.get("loss_cause", np.full(len(camera_cols["t_s"]), "", dtype=str))
-    loss_causes = {(follower_number(str(f)), int(i)): str(c) for f, i, c in zip(
-        camera_cols["follower"], camera_cols["frame"], causes, strict=True)}
-    return _Run(
-        dir=run_dir, sc=sc, cam=read_camera_yaml(run_dir / CAMERA_YAML_NAME),
-        log=read_log(run_dir / LOG_NAME, len(sc.followers)),
-        log_cols=read_csv_columns(run_dir / LOG_NAME),
-        camera_cols=camera_cols, loss_causes=loss_causes,
-        frames=read_frames_csv(run_dir), scans=read_scans(run_dir), meta=read_meta(run_dir),
-        summary=json.loads((run_dir / SUMMARY_NAME).read_text(encoding="utf-8")))
-
-
-# ---------------------------------------------------------------------------------------
 # Small conversions
 
 
@@ -242,25 +157,12 @@ def t_ns(t_s: float) -> int:
 
 def quaternion_from_matrix(R: np.ndarray) -> tuple[float, float, float, float]:
     """Unit quaternion (x, y, z, w), w >= 0, of the rotation matrix ``R`` (3, 3)."""
-    m = np.asarray(R, dtype=float)
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    if tr > 0.0:
-        s = 2.0 * math.sqrt(tr + 1.0)
-        q = (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, s / 4
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-        q = s / 4, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s
-    elif m[1, 1] > m[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-        q = (m[0, 1] + m[1, 0]) / s, s / 4, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s
-    else:
-        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-        q = (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, s / 4, (m[1, 0] - m[0, 1]) / s
-    v = np.array(q, dtype=float)
-    v /= np.linalg.norm(v)
-    if v[3] < 0.0:
-        v = -v
-    return float(v[0]), float(v[1]), float(v[2]), float(v[3])
+    from scipy.spatial.transform import Rotation
+
+    q = Rotation.from_matrix(np.asarray(R, dtype=float)).as_quat()
+    if q[3] < 0.0:
+        q = -q
+    return float(q[0]), float(q[1]), float(q[2]), float(q[3])
 
 
 def _yaw_quaternion(yaw_rad: float) -> tuple[float, float, float, float]:
@@ -345,8 +247,9 @@ _Event = tuple[int, str, bytes]
 class _Builder:
     """Makes the messages of a run; one generator per stream, each in time order."""
 
-    def __init__(self, run: _Run, fx: SimpleNamespace) -> None:
+    def __init__(self, run: RecordedRun, fx: SimpleNamespace) -> None:
         self.run, self.fx = run, fx
+        self.scan_arrays = run.scans()  # record/scans.npz
 
     # -- helpers ---------------------------------------------------------------------
     def stamp(self, t: int) -> Any:
@@ -385,7 +288,7 @@ class _Builder:
 
     def _images(self, follower: int, rows: np.ndarray) -> Iterator[_Event]:
         fx, fr = self.fx, self.run.frames
-        rec = self.run.dir / "record"
+        rec = record_dir(self.run.dir)
         for r in rows:
             name = str(fr["file"][r])
             if not name:
@@ -427,7 +330,7 @@ class _Builder:
     # -- lidar -------------------------------------------------------------------------
     def scans(self) -> Iterator[_Event]:
         """Every robot's scan of every step (robots in scans.npz's order within a step)."""
-        fx, sc = self.fx, self.run.scans
+        fx, sc = self.fx, self.scan_arrays
         robots = [str(r) for r in sc["robots"]]
         ranges = np.asarray(sc["ranges"], dtype=np.float32)
         origin = self.pose((0.0, 0.0, float(self.run.sc.lidar.height_m)))
@@ -532,8 +435,8 @@ class _Builder:
             yield t_ns(t_s), topic, data
 
 
-def _topics(run: _Run, fx: SimpleNamespace, log_kinds: dict[str, str],
-            camera_kinds: dict[str, str]) -> list[_Topic]:
+def _topics(run: RecordedRun, robots: list[str], fx: SimpleNamespace,
+            log_kinds: dict[str, str], camera_kinds: dict[str, str]) -> list[_Topic]:
     """Every channel, in the order of the returned counts."""
     out: list[_Topic] = []
     for k in range(1, run.n_followers + 1):
@@ -544,7 +447,7 @@ def _topics(run: _Run, fx: SimpleNamespace, log_kinds: dict[str, str],
                 _Topic(f"/f{k}/camera/annotations", "foxglove.ImageAnnotations",
                        proto=fx.ImageAnnotations)]
     out += [_Topic(f"/{r}/scan", "foxglove.LaserScan", proto=fx.LaserScan)
-            for r in (str(r) for r in run.scans["robots"])]
+            for r in robots]
     out += [_Topic("/tf", "foxglove.FrameTransforms", proto=fx.FrameTransforms),
             _Topic("/scene", "foxglove.SceneUpdate", proto=fx.SceneUpdate),
             _Topic("/scene/payload", "foxglove.SceneUpdate", proto=fx.SceneUpdate),
@@ -579,18 +482,19 @@ def export_mcap(run_dir: Path | str, out: Path | str) -> tuple[Path, dict[str, i
     """
     fx = require_mcap()
     run_dir, target = Path(run_dir), Path(out)
-    run = _read_run(run_dir)
+    run = RecordedRun(run_dir)
     if target.is_dir():
         raise ConfigError("<cli>", "mcap", f"{target} is a directory, not an .mcap file")
-    log_kinds, camera_kinds = _column_kinds(run.log_cols), _column_kinds(run.camera_cols)
-    topics = _topics(run, fx, log_kinds, camera_kinds)
+    log_cols = read_csv_columns(run_dir / LOG_NAME)  # row by row, for /log
+    log_kinds, camera_kinds = _column_kinds(log_cols), _column_kinds(run.camera)
     b = _Builder(run, fx)
+    topics = _topics(run, [str(r) for r in b.scan_arrays["robots"]], fx, log_kinds, camera_kinds)
     streams: list[Iterator[_Event]] = []
     for k in range(1, run.n_followers + 1):
         streams += list(b.camera_streams(k))
     streams += [b.scans(), b.transforms(), b.static_scene(), b.payload(),
-                b.table("/log", run.log_cols, log_kinds),
-                b.table("/camera_rows", run.camera_cols, camera_kinds)]
+                b.table("/log", log_cols, log_kinds),
+                b.table("/camera_rows", run.camera, camera_kinds)]
     # Merge in log-time order; ties keep the streams' order (stable: key includes rank).
     ranked = [((t, rank, i, topic, data) for i, (t, topic, data) in enumerate(stream))
               for rank, stream in enumerate(streams)]
@@ -610,7 +514,7 @@ def export_mcap(run_dir: Path | str, out: Path | str) -> tuple[Path, dict[str, i
     return target, counts
 
 
-def _write(fh: Any, fx: SimpleNamespace, run: _Run, topics: list[_Topic],
+def _write(fh: Any, fx: SimpleNamespace, run: RecordedRun, topics: list[_Topic],
            events: Iterator[_Event]) -> dict[str, int]:
     """Write the MCAP records to ``fh``; returns topic -> message count."""
     from vision_transport import __version__
@@ -632,7 +536,7 @@ def _write(fh: Any, fx: SimpleNamespace, run: _Run, topics: list[_Topic],
             encoding = "json"
         channel[tp.topic] = w.register_channel(topic=tp.topic, message_encoding=encoding,
                                                schema_id=schema_id)
-    summary = run.summary
+    summary = run.summary()
     w.add_metadata("vision_transport", {
         "scenario": str(summary.get("scenario", "")),
         "seed": str(summary.get("seed", "")),

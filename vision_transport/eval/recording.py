@@ -34,7 +34,15 @@ from typing import Any
 
 import numpy as np
 
+from vision_transport.errors import ConfigError
 from vision_transport.eval.rundir import atomic_write_bytes, atomic_write_text, format_float
+from vision_transport.eval.schema import (
+    CAMERA_NAME,
+    CAMERA_YAML_NAME,
+    LOG_NAME,
+    SCENARIO_NAME,
+    SUMMARY_NAME,
+)
 from vision_transport.records import StepRecord
 
 RECORD_DIR = "record"
@@ -218,3 +226,95 @@ def read_scans(run_dir: Path | str) -> dict[str, np.ndarray]:
     """``record/scans.npz`` as a dict of arrays."""
     with np.load(record_dir(run_dir) / SCANS_NAME) as z:
         return {k: z[k] for k in z.files}
+
+
+class RecordedRun:
+    """A finished run directory with its finished recording, read once: what the video
+    (:mod:`.video`) and the MCAP export (:mod:`.mcap_export`) draw from.
+
+    Args:
+        run_dir: the run directory.
+        need_summary: also require ``summary.json`` (False for the video ``run --video``
+            makes before the summary is written).
+
+    Attributes:
+        dir: the run directory. sc: its resolved scenario. cam: camera.yaml
+            (:class:`~vision_transport.perception.camera_model.CameraYaml`).
+        log: log.csv per step and robot (:class:`~vision_transport.eval.logs.RunLog`).
+        camera: camera.csv's columns (``follower`` as int). frames: record/frames.csv
+            (:func:`read_frames_csv`). meta: record/meta.json.
+        mounts: tag id -> :class:`~vision_transport.perception.pose.TagMount`.
+        mount_x_m, mount_z_m: the pan axis ahead of the body centre and the optical
+            centre's height, m. tag_size_m: tag edge, m. n_followers: followers.
+
+    Raises:
+        ConfigError: no such directory, no ``record/``, an unfinished recording or an
+            unfinished run (one line, naming the directory and what is missing).
+    """
+
+    def __init__(self, run_dir: Path | str, need_summary: bool = True) -> None:
+        from vision_transport.config import load_scenario
+        from vision_transport.eval.logs import read_camera, read_log
+        from vision_transport.perception.camera_model import read_camera_yaml
+        from vision_transport.perception.pose import TagMount
+
+        run_dir = Path(run_dir)
+        if not run_dir.is_dir():
+            raise _not_recorded(run_dir, "no such run directory")
+        rec = record_dir(run_dir)
+        if not rec.is_dir():
+            raise _not_recorded(run_dir, f"no {RECORD_DIR}/: the run was not recorded")
+        for name in (FRAMES_CSV, SCANS_NAME, META_NAME):
+            if not (rec / name).is_file():
+                raise _not_recorded(run_dir, f"no {RECORD_DIR}/{name}: the recording is "
+                                    "unfinished (the run stopped early)")
+        needed = (SCENARIO_NAME, CAMERA_YAML_NAME, LOG_NAME, CAMERA_NAME)
+        for name in needed + ((SUMMARY_NAME,) if need_summary else ()):
+            if not (run_dir / name).is_file():
+                raise _not_recorded(run_dir, f"no {name}: not a finished run directory")
+        self.dir = run_dir
+        self.sc = load_scenario(str(run_dir / SCENARIO_NAME))
+        self.n_followers = len(self.sc.followers)
+        self.cam = read_camera_yaml(run_dir / CAMERA_YAML_NAME)
+        self.log = read_log(run_dir / LOG_NAME, self.n_followers)
+        self.camera = read_camera(run_dir / CAMERA_NAME)
+        self.frames = read_frames_csv(run_dir)
+        self.meta = read_meta(run_dir)
+        self.mounts = {int(k): TagMount(np.array(v["R_lt"]), np.array(v["t_lt"]))
+                       for k, v in self.meta["tag_mounts"].items()}
+        self.mount_x_m = float(self.meta["mount_x_m"])
+        self.mount_z_m = float(self.meta["mount_z_m"])
+        self.tag_size_m = float(self.meta["tag_size_m"])
+        self._camera_rows = {(int(f), int(i)): r for r, (f, i) in enumerate(
+            zip(self.camera["follower"], self.camera["frame"], strict=True))}
+        self._frame_rows = {(int(f), round(float(t), 6)): r for r, (f, t) in enumerate(
+            zip(self.frames["follower"], self.frames["t_s"], strict=True))}
+
+    def camera_row(self, follower: int, frame: int) -> int | None:
+        """camera.csv's row of ``follower``'s frame ``frame``, or None."""
+        return self._camera_rows.get((int(follower), int(frame)))
+
+    def frame_at(self, follower: int, t_s: float) -> int | None:
+        """record/frames.csv's row of ``follower``'s exposure at time ``t_s``, or None."""
+        return self._frame_rows.get((int(follower), round(float(t_s), 6)))
+
+    def loss_cause(self, follower: int, frame: int) -> str:
+        """camera.csv's ``loss_cause`` of that frame ("" where none or unknown)."""
+        row = self.camera_row(follower, frame)
+        if row is None or "loss_cause" not in self.camera:
+            return ""
+        return str(self.camera["loss_cause"][row])
+
+    def scans(self) -> dict[str, np.ndarray]:
+        """record/scans.npz (read on each call: only the export needs it)."""
+        return read_scans(self.dir)
+
+    def summary(self) -> dict[str, Any]:
+        """summary.json ({} where the run has none yet)."""
+        path = self.dir / SUMMARY_NAME
+        return json.loads(path.read_text(encoding="utf-8")) if path.is_file() else {}
+
+
+def _not_recorded(run_dir: Path, what: str) -> ConfigError:
+    return ConfigError(str(run_dir), "", f"{what}; `vision-transport run SCENARIO --record` "
+                       "makes a recorded run directory")

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from vision_transport.errors import ConfigError
+from vision_transport.eval.recording import RecordedRun, record_dir
 from vision_transport.eval.rundir import VIDEO_NAME
 
 EXTRA_HINT = "pip install vision-transport[viz]"
@@ -93,42 +94,14 @@ def _even16(n: int) -> int:
     return int(math.ceil(n / 16.0) * 16)
 
 
-class _RunView:
-    """A finished, recorded run directory, read once."""
+class _RunView(RecordedRun):
+    """A recorded run (:class:`~.recording.RecordedRun`; its summary not needed, since
+    ``run --video`` encodes before writing it) with what the video adds: the camera
+    times of the video frames and the leader's broadcast path."""
 
     def __init__(self, run_dir: Path) -> None:
-        from vision_transport.config import load_scenario
-        from vision_transport.eval.logs import read_camera, read_log
-        from vision_transport.eval.recording import read_frames_csv, read_meta
-        from vision_transport.perception.camera_model import read_camera_yaml
-        from vision_transport.perception.pose import TagMount
-
-        self.dir = run_dir
-        for name in ("scenario.toml", "camera.yaml", "log.csv", "camera.csv"):
-            if not (run_dir / name).is_file():
-                raise ConfigError(str(run_dir), "", f"no {name}: not a finished run directory")
-        try:
-            self.frames = read_frames_csv(run_dir)
-        except FileNotFoundError:
-            raise ConfigError(str(run_dir), "", "no record/frames.csv: the run was not "
-                              "recorded (run it with --record or --video)") from None
-        self.sc = load_scenario(str(run_dir / "scenario.toml"))
-        self.cam = read_camera_yaml(run_dir / "camera.yaml")
-        self.log = read_log(run_dir / "log.csv", len(self.sc.followers))
-        self.camera = read_camera(run_dir / "camera.csv")
-        meta = read_meta(run_dir)
-        self.mounts = {int(k): TagMount(np.array(v["R_lt"]), np.array(v["t_lt"]))
-                       for k, v in meta["tag_mounts"].items()}
-        self.mount_x_m, self.mount_z_m = meta["mount_x_m"], meta["mount_z_m"]
-        self.tag_size_m = meta["tag_size_m"]
-        self.n_f = len(self.sc.followers)
-        # Camera rows and recorded frames by (follower, frame index).
-        self._cam_row = {(int(f), int(i)): r for r, (f, i) in enumerate(
-            zip(self.camera["follower"], self.camera["frame"], strict=True))}
-        self._rec_at = {(int(f), round(float(t), 6)): r for r, (f, t) in enumerate(
-            zip(self.frames["follower"], self.frames["t_s"], strict=True))}
-        f1 = self.frames["follower"] == 1
-        self.times = self.frames["t_s"][f1]
+        super().__init__(run_dir, need_summary=False)
+        self.times = self.frames["t_s"][self.frames["follower"] == 1]
         if not len(self.times):
             raise ConfigError(str(run_dir), "", "record/frames.csv holds no camera frame "
                               "(sensing.mode = 'ideal' renders none): nothing to show")
@@ -145,13 +118,6 @@ class _RunView:
     def step_at(self, t: float) -> int:
         """Index of the log step at time ``t`` (the last one at or before it)."""
         return max(0, int(np.searchsorted(self.log.t_s, t + 1e-9)) - 1)
-
-    def camera_row(self, follower: int, frame: int) -> int | None:
-        return self._cam_row.get((follower, frame))
-
-    def recorded(self, follower: int, t: float) -> int | None:
-        """frames.csv row of ``follower``'s exposure at time ``t``, or None."""
-        return self._rec_at.get((follower, round(float(t), 6)))
 
     def map_transform(self, size_px: int, t: float) -> _Map:
         """A square view that follows the formation: centred on the robots' centroid at
@@ -177,13 +143,13 @@ def _camera_panel(view: _RunView, follower: int, t: float, width: int, height: i
 
     from vision_transport.perception.visibility import tag_corners_px
 
-    row = view.recorded(follower, t)
+    row = view.frame_at(follower, t)
     img = np.zeros((height, width, 3), np.uint8)
     if row is None:
         return img, None
     path = view.frames["file"][row]
     if path:
-        loaded = cv2.imread(str(view.dir / "record" / path), cv2.IMREAD_COLOR)
+        loaded = cv2.imread(str(record_dir(view.dir) / path), cv2.IMREAD_COLOR)
         if loaded is not None and loaded.shape[:2] == (height, width):
             img = loaded
     else:
@@ -222,10 +188,8 @@ def _camera_panel(view: _RunView, follower: int, t: float, width: int, height: i
     fs = 0.4 if width < 480 else 0.5
     if not detected:
         cv2.rectangle(img, (0, 0), (width - 1, height - 1), RED, 6)
-        cause = ""
-        if c is not None and "loss_cause" in cam:
-            cause = str(cam["loss_cause"][c])
-        _text(img, f"LOST {cause}".strip(), (12, height - 14), RED, fs + 0.1, 2)
+        _text(img, f"LOST {view.loss_cause(follower, frame_index)}".strip(),
+              (12, height - 14), RED, fs + 0.1, 2)
     _text(img, f"f{follower}  frame {frame_index}  pan {math.degrees(pan):+.0f} deg", (10, 20),
           WHITE, fs)
     x = 10
@@ -268,7 +232,7 @@ def _map_panel(view: _RunView, tf: _Map, t: float, size: int,
         pts = np.vstack((path, [[log["x_m"][s, 0], log["y_m"][s, 0]]]))
         cv2.polylines(img, [tf.ipx(pts)], False, (120, 120, 255), 1, cv2.LINE_AA)
     xy = log.xy
-    for r in range(1, view.n_f + 1):
+    for r in range(1, view.n_followers + 1):
         trail = xy[: s + 1, r]
         trail = trail[np.all(np.isfinite(trail), axis=1)]
         if len(trail) > 1:
@@ -282,9 +246,9 @@ def _map_panel(view: _RunView, tf: _Map, t: float, size: int,
         cv2.fillPoly(img, [tf.ipx(sq)], (90, 60, 20), cv2.LINE_AA)
     hfov = math.radians(sc.camera.hfov_deg)
     poses = [(log["x_m"][s, r], log["y_m"][s, r], log["theta_rad"][s, r])
-             for r in range(view.n_f + 1)]
+             for r in range(view.n_followers + 1)]
     # The wedges first, translucent, so that no robot is tinted by one.
-    for r in range(1, view.n_f + 1):
+    for r in range(1, view.n_followers + 1):
         (x, y, th), pan = poses[r], log["pan_rad"][s, r]
         if not (np.isfinite(x) and np.isfinite(pan)):
             continue
@@ -311,7 +275,7 @@ def _map_panel(view: _RunView, tf: _Map, t: float, size: int,
     fs = 0.4 if size < 400 else 0.5
     step_px = int(34 * fs) + 4
     _text(img, f"t = {log.t_s[s]:.1f} s", (8, step_px), WHITE, fs)
-    for r in range(1, view.n_f + 1):
+    for r in range(1, view.n_followers + 1):
         _text(img, f"f{r}: {log['process'][s, r]}", (8, step_px * (r + 1)),
               _light(ROBOT_COLOURS[r % len(ROBOT_COLOURS)]), fs)
     span_m = size / tf.scale
@@ -334,7 +298,7 @@ def compose_frame(view: _RunView, t: float, map_size: int) -> np.ndarray:
 
     w, h = view.cam.width, view.cam.height
     panels, seen = [], {}
-    for k in range(1, view.n_f + 1):
+    for k in range(1, view.n_followers + 1):
         img, detected = _camera_panel(view, k, t, w, h)
         panels.append(img)
         seen[k] = detected
