@@ -13,7 +13,8 @@ from vision_transport.control.geometry import relative
 from vision_transport.perception.pose import tag_mount_on_leader
 from vision_transport.sim import camera as camera_module
 from vision_transport.sim import simulation as simulation_module
-from vision_transport.sim.simulation import Simulation, ideal_relative_pose
+from vision_transport.sim.simulation import Simulation
+from vision_transport.sim.truth import ideal_relative_pose
 
 SMALL = ["camera.width_px=160", "camera.height_px=120", "scenario.duration_s=0.5"]
 IDEAL = [*SMALL, 'sensing.mode="ideal"']

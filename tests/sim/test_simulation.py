@@ -14,7 +14,8 @@ from vision_transport.onboard import follower as follower_module
 from vision_transport.onboard import leader as leader_module
 from vision_transport.records import StepRecord, TruthRecord
 from vision_transport.sim import simulation as simulation_module
-from vision_transport.sim.simulation import GroundTruth, Simulation
+from vision_transport.sim.simulation import Simulation
+from vision_transport.sim.truth import GroundTruth
 
 SHORT = ["camera.width_px=320", "camera.height_px=240", "scenario.duration_s=0.5"]
 

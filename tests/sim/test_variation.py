@@ -8,11 +8,8 @@ import numpy as np
 import pytest
 
 from vision_transport.config import load_scenario
-from vision_transport.sim.simulation import (
-    Simulation,
-    draw_initial_conditions,
-    initial_poses,
-)
+from vision_transport.sim.simulation import Simulation
+from vision_transport.sim.truth import draw_initial_conditions, initial_poses
 
 SHORT = ["camera.width_px=160", "camera.height_px=120", "scenario.duration_s=0.2"]
 ON = ["variation.enabled=true", "variation.position_m=0.2", "variation.heading_rad=0.2",

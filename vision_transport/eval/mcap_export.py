@@ -409,7 +409,7 @@ class _Builder:
     def payload(self) -> Iterator[_Event]:
         """The payload (a cylinder of radius R_s and height h_0 over the robots' centroid at
         the height of Section II-B, as the simulation draws it) at every step."""
-        from vision_transport.sim.simulation import payload_pose
+        from vision_transport.sim.truth import payload_pose
 
         fx, sc, log = self.fx, self.run.sc, self.run.log
         poses = np.stack((log["x_m"], log["y_m"], log["theta_rad"]), axis=-1)
