@@ -158,18 +158,6 @@ class World:
         leader_urdf, _ = assets.write_robot_assets(
             tmp / "leader", self.geometry, self.tag.id, self.side_tag_ids,
             self.camera.pan_max_rad)
-        if self._with_ground:
-            col = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=cid)
-            # One upward square of two triangles: TinyRenderer shades every face it is
-            # given, and a thin box's hidden bottom face doubled the cost of every ground
-            # pixel (measured: a 142x160 window of ground 24.7 -> 11.5 ms; the images are
-            # identical to the box's, 0 pixels differ).
-            h = GROUND_HALF_M
-            vis = p.createVisualShape(p.GEOM_MESH, vertices=[[-h, -h, 0], [h, -h, 0], [h, h, 0],
-                                                             [-h, h, 0]],
-                                      indices=[0, 1, 2, 0, 2, 3], normals=[[0, 0, 1]] * 4,
-                                      rgbaColor=_GROUND_RGBA, physicsClientId=cid)
-            self._ground = p.createMultiBody(0, col, vis, physicsClientId=cid)
         for ob in self.obstacle_configs:
             self._obstacles.append(self._add_obstacle(ob))
         self._robots["leader"] = p.loadURDF(str(leader_urdf), useFixedBase=True,
@@ -183,6 +171,22 @@ class World:
             self._robots[f"f{k}"] = body
         if self._with_payload:
             self._payload = self._add_payload(tmp / "leader")
+        if self._with_ground:
+            # Created last: TinyRenderer draws bodies in creation order, and with the
+            # robots, payload and obstacles already in its depth buffer it rejects the
+            # ground pixels they cover before shading them (measured: a paper-experiment
+            # window 12.4 -> 10.1 ms, 0 pixels differ in 200 frames).
+            col = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=cid)
+            # One upward square of two triangles: TinyRenderer shades every face it is
+            # given, and a thin box's hidden bottom face doubled the cost of every ground
+            # pixel (measured: a 142x160 window of ground 24.7 -> 11.5 ms; the images are
+            # identical to the box's, 0 pixels differ).
+            h = GROUND_HALF_M
+            vis = p.createVisualShape(p.GEOM_MESH, vertices=[[-h, -h, 0], [h, -h, 0], [h, h, 0],
+                                                             [-h, h, 0]],
+                                      indices=[0, 1, 2, 0, 2, 3], normals=[[0, 0, 1]] * 4,
+                                      rgbaColor=_GROUND_RGBA, physicsClientId=cid)
+            self._ground = p.createMultiBody(0, col, vis, physicsClientId=cid)
         # park every robot apart so an unplaced robot does not overlap another
         for k, name in enumerate(self._robots):
             self.set_robot_pose(name, -10.0 * (k + 1), -50.0, 0.0)
