@@ -41,6 +41,11 @@ class Frame:
         dropped: the frame never arrived (camera drop fault): ``rgb`` is empty, (0, 0, 3).
         frozen: the camera repeated its previous frame (camera freeze fault): ``rgb`` and
             ``window_px`` are that frame's, ``t_s`` and ``index`` this exposure's.
+        culled: a full-frame exposure of which the simulator rendered only
+            ``window_px``, the part of the image where the leader's tags can appear
+            (window mode, ``camera.cull_full_frames``): to the follower it is the full
+            frame. ``window_px`` (0, 0, 0, 0) and an empty ``rgb``: no tag could be in
+            the image, nothing was rendered.
     """
 
     t_s: float
@@ -53,6 +58,7 @@ class Frame:
     noise_ms: float = 0.0
     dropped: bool = False
     frozen: bool = False
+    culled: bool = False
 
 
 @dataclass(frozen=True)
@@ -201,6 +207,7 @@ class FollowerStep:
         fallback: the window missed and the same exposure was rendered in full.
         render_ms, noise_ms: wall time of rendering and pixel noise of this exposure, all
             renders together, ms (0 without a frame).
+        rendered_px: the pixels those renders drew.
         display_frame: the full image of this exposure where the simulation was asked to
             keep one (``Simulation(full_frames_every=N)``), else None.
         searching: the camera searched for the lost tag instead of tracking.
@@ -227,6 +234,7 @@ class FollowerStep:
     searching: bool = False
     belief_sigma_m: float = 0.0
     trusted: bool = True
+    rendered_px: int = 0
 
 
 @dataclass(frozen=True)

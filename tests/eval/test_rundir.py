@@ -83,7 +83,7 @@ def test_success_gives_final_files_and_summary_last(tmp_path):
     assert (run / "log.csv").read_text().splitlines()[0] == ",".join(LOG_COLUMNS)
     cam = (run / "camera.csv").read_text().splitlines()
     assert cam[1] == "0.000000,1,0,0,,,,,,,,,,,1.000,2.000,,,"
-    assert (run / "timing.csv").read_text().splitlines()[1] == "0.000000,1,0,1.000,2.000,,,,"
+    assert (run / "timing.csv").read_text().splitlines()[1] == "0.000000,1,0,1.000,2.000,,,,,"
 
 
 def test_collision_rows(tmp_path):

@@ -86,3 +86,42 @@ def test_a_surface_survives_a_dropped_beam_and_a_sliver_behind_a_nearer_body():
     alone = np.full(360, np.inf)
     alone[200] = 1.0
     assert isolated_returns(_scan(alone), 0.15)[200]
+
+
+def _isolated_reference(scan: LaserScan, gap_m: float, window: int = 2) -> np.ndarray:
+    """The plain whole-scan form of :func:`isolated_returns` (every beam against its rolled
+    neighbours), the reference the fast form is held to."""
+    r = np.asarray(scan.ranges, dtype=float)
+    n = r.shape[0]
+    ok = np.isfinite(r) & (r >= scan.range_min)
+    full = abs(n * scan.angle_increment - 2.0 * math.pi) < 1e-6
+    near = np.zeros(n, dtype=bool)
+    for j in range(1, min(window, n - 1) + 1):
+        dth = j * scan.angle_increment
+        for shift in (j, -j):
+            other, other_ok = np.roll(r, shift), np.roll(ok, shift).copy()
+            if not full:
+                if shift > 0:
+                    other_ok[:shift] = False
+                else:
+                    other_ok[shift:] = False
+            with np.errstate(invalid="ignore"):
+                d2 = r * r + other * other - 2.0 * r * other * math.cos(dth)
+                near |= other_ok & ((d2 <= (gap_m + 2.0 * r * dth) ** 2) | (other < r))
+    return ok & ~near
+
+
+def test_isolated_returns_equal_the_whole_scan_reference():
+    rng = np.random.default_rng(7)
+    for trial in range(300):
+        n = int(rng.integers(3, 400))
+        r = rng.uniform(0.1, 6.0, n)
+        r[rng.random(n) < rng.uniform(0.0, 1.0)] = np.inf
+        if trial % 3 == 0:  # clustered surfaces: runs of nearby ranges
+            r = np.where(np.isfinite(r), np.round(r, 1), r)
+        cover = 2 * math.pi if trial % 2 else math.radians(float(rng.uniform(30, 300)))
+        scan = LaserScan(0.0, -cover / 2, cover / 2, cover / n, 0.2, 6.0, r)
+        for window in (1, 2, 3):
+            gap = float(rng.uniform(0.05, 0.5))
+            np.testing.assert_array_equal(isolated_returns(scan, gap, window),
+                                          _isolated_reference(scan, gap, window))

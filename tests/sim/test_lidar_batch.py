@@ -105,3 +105,39 @@ def test_batched_checks_arguments(world):
         scan_all(lids, POSES)
     with pytest.raises(VisionTransportError):
         scan_all(lids, POSES[:2], exclude_bodies=[None])
+
+
+def test_culled_casts_equal_casting_every_ray(world):
+    """Rays culled against the shapes' bounding circles and the ground plane get what
+    Bullet gives them: random segments at every height, some inside bodies, some along
+    the ground, every body's own shapes counted."""
+    lid = Lidar(world, CFG)
+    rng = np.random.default_rng(3)
+    n = 4000
+    starts = np.column_stack([rng.uniform(-1.0, 4.0, (n, 2)), rng.uniform(-0.2, 1.5, n)])
+    ends = starts + np.column_stack([rng.uniform(-4.0, 4.0, (n, 2)),
+                                     np.where(rng.random(n) < 0.5, 0.0,
+                                              rng.uniform(-0.5, 0.5, n))])
+    ids_c, fr_c = lid._cast(starts, ends, cull=True)
+    ids_a, fr_a = lid._cast(starts, ends, cull=False)
+    np.testing.assert_array_equal(ids_c, ids_a)
+    np.testing.assert_array_equal(fr_c, fr_a)
+    assert 0.05 * n < np.count_nonzero(ids_a >= 0) < 0.95 * n  # hits and misses both
+    assert np.count_nonzero(~lid._parts.reached(starts, ends)) > 0.1 * n  # culling works
+
+
+def test_culled_scans_equal_uncut_scans_with_the_own_body_discarded(world, monkeypatch):
+    """A robot's own body makes no ray worth casting (its returns are recast or dropped),
+    so the scans with culling equal those casting every ray, array for array."""
+    bodies = _bodies(world)
+    scans = {}
+    for cull in (True, False):
+        orig = Lidar._cast
+        monkeypatch.setattr(Lidar, "_cast", lambda self, s, e, num_threads=1, cull=True,
+                            own=None, _c=cull, _o=orig: _o(self, s, e, num_threads, _c, own))
+        lidars = _lidars(world, [1, 2, 3], start_radius_m=0.15)
+        scans[cull] = scan_all(lidars, POSES, 0.0, bodies)
+        monkeypatch.setattr(Lidar, "_cast", orig)
+    for a, b in zip(scans[True], scans[False], strict=True):
+        np.testing.assert_array_equal(a.ranges, b.ranges)
+    assert all(np.isfinite(s.ranges).sum() > 10 for s in scans[True])

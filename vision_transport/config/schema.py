@@ -232,6 +232,9 @@ class CameraConfig:
                                     lo=1.0, hi=4.0)
     window_margin_px: float = _f(8.0, "px", "and by this much on every side", lo=0.0,
                                     hi=4096.0)
+    cull_full_frames: bool = _f(True, "", "window mode: a full frame renders only the part "
+                                "where the true geometry can put a tag panel (nothing when "
+                                "none is in view); its detections are the full frame's")
     search_after_s: float = _f(1.0, "s", "with the tag lost this long the camera searches: "
                                "zig-zags around the predicted bearing with growing "
                                "amplitude (inf: never, the paper's law only)", lo=0.0,

@@ -303,12 +303,12 @@ class RunWriter:
         """Append one ``camera.csv`` row, and its wall times to ``timing.csv``.
 
         Columns :data:`~vision_transport.eval.schema.CAMERA_COLUMNS` plus the optional
-        ``pnp_ms`` and ``noise_ms`` (timing.csv only).
+        ``pnp_ms``, ``noise_ms`` and ``rendered_px`` (timing.csv only).
         ``follower`` is the 1-based follower number (int), ``frame`` that follower's frame
         counter, ``detected`` a bool (written 1/0); ``tag_id`` and the ``est_*`` values
         are None when nothing was detected.
         """
-        extra = {c: values.pop(c, None) for c in ("pnp_ms", "noise_ms")}
+        extra = {c: values.pop(c, None) for c in ("pnp_ms", "noise_ms", "rendered_px")}
         self._stream(CAMERA_NAME).write(format_camera_row(values, self.record_timing))
         timing = {c: values.get(c) for c in TIMING_COLUMNS}
         timing.update(extra)

@@ -104,8 +104,12 @@ CAMERA_TIMING_COLUMNS: tuple[str, ...] = ("render_ms", "detect_ms")
 """The wall-clock columns of ``camera.csv``; empty when the writer does not record timing."""
 
 TIMING_COLUMNS: tuple[str, ...] = ("t_s", "follower", "frame", "render_ms", "detect_ms",
-                                   "pnp_ms", "noise_ms", "window_px", "fallback")
-"""Columns of ``timing.csv`` (extension): per-frame wall times, ms; never deterministic."""
+                                   "pnp_ms", "noise_ms", "window_px", "fallback",
+                                   "rendered_px")
+"""Columns of ``timing.csv`` (extension): per-frame wall times, ms, never deterministic;
+``window_px`` and ``fallback`` as in camera.csv, and ``rendered_px``, the pixels this
+exposure's renders drew (a full frame culled to where a tag can appear,
+``Frame.culled``, counts only what was drawn)."""
 
 # ---------------------------------------------------------------------------------------
 # collisions.csv
@@ -158,6 +162,7 @@ COLUMN_FORMATS: Mapping[str, str] = MappingProxyType({
     "robot": TEXT, "process": TEXT, "other": TEXT, "loss_cause": TEXT, "fault": TEXT,
     "target": TEXT, "event": TEXT, "count": INT,
     "follower": INT, "frame": INT, "tag_id": INT, "detected": INT, "window_px": INT,
+    "rendered_px": INT,
     "fallback": INT, "searching": INT, "trusted": INT, "render_ms": MS, "detect_ms": MS,
     "pnp_ms": MS, "noise_ms": MS,
 })

@@ -161,7 +161,7 @@ def camera_row(t: float, fs: FollowerStep, true_rel: Any, loss_cause: str | None
         render_ms=fs.render_ms, detect_ms=fs.detect_ms,
         window_px=fs.window_px[2] * fs.window_px[3] if fs.window_px else 0,
         fallback=fs.fallback, pnp_ms=meas.pnp_ms if meas else None, noise_ms=fs.noise_ms,
-        loss_cause=loss_cause)
+        loss_cause=loss_cause, rendered_px=fs.rendered_px)
 
 
 def ideal_camera_row(t: float, fs: FollowerStep, true_rel: Any, index: int
@@ -184,4 +184,4 @@ def ideal_camera_row(t: float, fs: FollowerStep, true_rel: Any, index: int
         true_x_m=true_rel[0], true_y_m=true_rel[1], true_theta_rad=true_rel[2],
         pan_rad=fs.pan_rad, delta_rad=fs.delta_rad, omega_cam_radps=fs.pan_rate_radps,
         render_ms=0.0, detect_ms=None, window_px=0, fallback=False, pnp_ms=None,
-        noise_ms=0.0)
+        noise_ms=0.0, rendered_px=0)

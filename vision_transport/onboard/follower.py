@@ -197,11 +197,13 @@ class FollowerAgent:
         """
         t0 = time.perf_counter()
         offset = frame.window_px[:2] if frame.window_px is not None else (0, 0)
-        detections = self.detector.detect(frame.rgb, offset_px=offset, pad_px=DETECT_PAD_PX)
+        # an empty culled frame: the simulator knew no tag could be in the image
+        detections = (self.detector.detect(frame.rgb, offset_px=offset, pad_px=DETECT_PAD_PX)
+                      if frame.rgb.size else [])
         detect_ms = (time.perf_counter() - t0) * 1e3
         if detections:
             self.lost_frames = 0
-        elif frame.window_px is None:
+        elif frame.window_px is None or frame.culled:
             self.lost_frames += 1
         if not detections:
             return None, detect_ms

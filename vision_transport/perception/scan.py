@@ -78,23 +78,30 @@ def isolated_returns(scan: LaserScan, gap_m: float, window: int = ISOLATED_WINDO
     n = r.shape[0]
     ok = np.isfinite(r) & (r >= scan.range_min)
     full = abs(n * scan.angle_increment - 2.0 * math.pi) < 1e-6
-    near = np.zeros(n, dtype=bool)
+    # Only returns can be isolated, and most beams of a scan see nothing: test the
+    # returns alone against their neighbours (the same arithmetic, element for element).
+    idx = np.flatnonzero(ok)
+    rk = r[idx]
+    near = np.zeros(idx.size, dtype=bool)
     for j in range(1, min(window, n - 1) + 1):
         dth = j * scan.angle_increment
         cos_j = math.cos(dth)
         for shift in (j, -j):
-            other = np.roll(r, shift)
-            other_ok = np.roll(ok, shift)
-            if not full:  # no wrap: the shifted-in beams do not exist
-                other_ok = other_ok.copy()
-                if shift > 0:
-                    other_ok[:shift] = False
-                else:
-                    other_ok[shift:] = False
+            src = idx - shift  # the beam np.roll(r, shift) puts at each return
+            if full:
+                src %= n
+                valid = ok[src]
+            else:  # no wrap: beams shifted in from past either end do not exist
+                inside = (src >= 0) & (src < n)
+                src = np.clip(src, 0, n - 1)
+                valid = inside & ok[src]
+            other = r[src]
             with np.errstate(invalid="ignore"):
-                d2 = r * r + other * other - 2.0 * r * other * cos_j
-                near |= other_ok & ((d2 <= (gap_m + 2.0 * r * dth) ** 2) | (other < r))
-    return ok & ~near
+                d2 = rk * rk + other * other - 2.0 * rk * other * cos_j
+                near |= valid & ((d2 <= (gap_m + 2.0 * rk * dth) ** 2) | (other < rk))
+    out = np.zeros(n, dtype=bool)
+    out[idx] = ~near
+    return out
 
 
 def obstacle_points(scan: LaserScan, robot_xy: np.ndarray | None = None,

@@ -167,7 +167,26 @@ def predict_window(K: np.ndarray, width: int, height: int, pan_rad: float, mount
                        max_incidence_deg, dist)
     if not pix:
         return None
-    uv = np.vstack(pix)
+    return window_around(np.vstack(pix), width, height, margin_scale, margin_px, min_px, clip)
+
+
+def window_around(uv: np.ndarray, width: int, height: int, margin_scale: float = 1.4,
+                  margin_px: float = 16.0, min_px: int = MIN_WINDOW_PX, clip: bool = False
+                  ) -> tuple[int, int, int, int] | None:
+    """The bounding box of the image points ``uv`` grown as :func:`predict_window` grows
+    it (about its centre by ``(margin_scale - 1) * max(bw, bh) + 2 * margin_px``, to at
+    least ``min_px`` per side, rounded outwards to whole pixels).
+
+    Args:
+        uv: image points, shape (N, 2), px; N >= 1.
+        width, height: full image size, px.
+        margin_scale, margin_px, min_px, clip: as in :func:`predict_window`.
+
+    Returns:
+        (x0, y0, w, h) inside the image, or None: a point is not finite, the box leaves
+        the image (``clip=False``) or nothing of it is left in the image (``clip=True``).
+    """
+    uv = np.asarray(uv, dtype=float)
     if not np.all(np.isfinite(uv)):
         return None
     lo, hi = uv.min(axis=0), uv.max(axis=0)

@@ -232,7 +232,8 @@ class PanCamera:
         return self._get_image(w, h, self.model.window_projection_matrix((x0, y0, w, h)))
 
     def render(self, t_s: float = 0.0, rng: np.random.Generator | None = None, *,
-               window=None, same_exposure: bool = False, motion=None) -> Frame:
+               window=None, same_exposure: bool = False, motion=None,
+               culled: bool = False) -> Frame:
         """Render one frame (the full frame, or a window of it).
 
         With the defaults this is the historical path, byte for byte.
@@ -251,6 +252,9 @@ class PanCamera:
                 body where it was ``tau_s`` (<= 0) before the exposure's end: the image
                 then averages ``config.blur_samples`` renders at tau from
                 ``-config.exposure_ms`` to 0 (motion blur; :meth:`_blurred`).
+            culled: this is a full-frame exposure of which only ``window`` is rendered,
+                the part that can show a tag (``Frame.culled``); an empty window
+                ``(0, 0, 0, 0)`` then renders nothing (``rgb`` of shape (0, 0, 3)).
 
         Returns:
             A :class:`Frame` (rgb uint8 (H, W, 3) or (h, w, 3) for a window, row 0 at the
@@ -262,7 +266,9 @@ class PanCamera:
         """
         if same_exposure and self._index == 0:
             raise VisionTransportError("same_exposure=True before the first exposure")
-        if motion is not None and self.config.exposure_ms > 0.0:
+        if culled and window is not None and tuple(window)[2:] == (0, 0):
+            rgb, render_ms = np.zeros((0, 0, 3), np.uint8), 0.0
+        elif motion is not None and self.config.exposure_ms > 0.0:
             rgb, render_ms = self._blurred(window, motion)
         elif window is None:
             rgb, render_ms = self.render_rgb()
@@ -271,14 +277,15 @@ class PanCamera:
         window_px = None if window is None else tuple(int(v) for v in window)
         std = self.config.pixel_noise_std
         noise_ms = 0.0
-        if rng is not None and std > 0.0:
+        if rng is not None and std > 0.0 and rgb.size:
             t0 = time.perf_counter()
             rgb = add_pixel_noise(rgb, std, rng)
             noise_ms = (time.perf_counter() - t0) * 1e3
         index = self._index - 1 if same_exposure else self._index
         frame = Frame(t_s=float(t_s), follower=self.number, index=index, rgb=rgb,
                       pan_rad=self.world.pan(self.name), render_ms=render_ms,
-                      window_px=window_px, noise_ms=noise_ms)
+                      window_px=window_px, noise_ms=noise_ms,
+                      culled=bool(culled and window_px is not None))
         if not same_exposure:
             self._index += 1
         return frame

@@ -18,6 +18,14 @@ range replaced by the exact ray-circle intersection, when that lies within
 
 Noise: Gaussian range noise with std ``LidarConfig.noise_std_m`` from the run's numpy
 Generator, added to every finite return.
+
+Culling: before a batch is cast, every ray is tested against the axis-aligned bounding
+box of every collision shape in the world (``p.getAABB``, grown by :data:`_AABB_SLACK_M`)
+and against every plane (the ground), and only rays that reach one of them are handed
+to ``rayTestBatch``; the others hit nothing, which is what Bullet returns for them. A
+ray's result does not depend on the other rays of its batch, so the scans are the same,
+array for array (a test holds the two to each other), at a fraction of the casts: most
+beams of a scan pass between the few bodies in range.
 """
 
 from __future__ import annotations
@@ -38,6 +46,79 @@ MAX_BATCH = int(getattr(p, "MAX_RAY_INTERSECTION_BATCH_SIZE", 16384))
 _RECAST_EPS_M = 1e-4
 #: a cylinder correction further than this from Bullet's hit is not applied, m.
 _CYLINDER_SNAP_M = 0.02
+#: growth of every bounding box a ray is culled against, m (Bullet's boxes are tight).
+_AABB_SLACK_M = 1e-3
+
+
+class _CollisionParts:
+    """The collision shapes of one physics client, for ray culling: which (body, link)
+    pairs have shapes (re-read when bodies are added), their boxes now, and the planes."""
+
+    def __init__(self, client: int) -> None:
+        self.client = client
+        self._bodies: tuple[int, ...] = ()
+        self._boxed: list[tuple[int, int]] = []
+        self._planes: list[tuple[int, int, np.ndarray, np.ndarray]] = []
+
+    def _refresh(self) -> None:
+        cid = self.client
+        bodies = tuple(p.getBodyUniqueId(i, physicsClientId=cid)
+                       for i in range(p.getNumBodies(physicsClientId=cid)))
+        if bodies == self._bodies:
+            return
+        self._bodies, self._boxed, self._planes = bodies, [], []
+        for body in bodies:
+            for link in range(-1, p.getNumJoints(body, physicsClientId=cid)):
+                shapes = p.getCollisionShapeData(body, link, physicsClientId=cid)
+                planes = [sh for sh in shapes if sh[2] == p.GEOM_PLANE]
+                if len(planes) < len(shapes):
+                    self._boxed.append((body, link))
+                for sh in planes:  # (normal, point) in the link frame
+                    self._planes.append((body, link, np.asarray(sh[3], dtype=float),
+                                         np.asarray(sh[5], dtype=float)))
+
+    def reached(self, starts: np.ndarray, ends: np.ndarray,
+                own: np.ndarray | None = None) -> np.ndarray:
+        """Which segments ``starts[k] -> ends[k]`` (N, 3) may reach a collision shape,
+        bool (N,): those whose ground-plane track passes within the bounding circle of a
+        shape's box (its half diagonal, plus slack) at heights the box spans, and those
+        that cross a plane. A necessary condition for a hit, so a segment left out hits
+        nothing. ``own`` (N,): per segment a body whose shapes do not count (the robot's
+        own, whose returns the lidar discards), or -1."""
+        self._refresh()
+        cid = self.client
+        hit = np.zeros(starts.shape[0], dtype=bool)
+        if self._boxed:
+            boxes = np.array([p.getAABB(b, link, physicsClientId=cid)
+                              for b, link in self._boxed], dtype=float)  # (B, 2, 3)
+            lo, hi = boxes[:, 0, :], boxes[:, 1, :]
+            centre = 0.5 * (lo[:, :2] + hi[:, :2])
+            rho = 0.5 * np.hypot(hi[:, 0] - lo[:, 0], hi[:, 1] - lo[:, 1]) + _AABB_SLACK_M
+            s2, d2 = starts[:, :2], ends[:, :2] - starts[:, :2]
+            dd = np.einsum("ij,ij->i", d2, d2)
+            rel = centre[None, :, :] - s2[:, None, :]  # (N, B, 2)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = np.einsum("nbj,nj->nb", rel, d2) / dd[:, None]
+            t = np.clip(np.nan_to_num(t, nan=0.0), 0.0, 1.0)
+            q = rel - t[:, :, None] * d2[:, None, :]
+            near = np.einsum("nbj,nbj->nb", q, q) <= rho[None, :] ** 2
+            z0 = np.minimum(starts[:, 2], ends[:, 2])[:, None]
+            z1 = np.maximum(starts[:, 2], ends[:, 2])[:, None]
+            near &= (z1 >= lo[None, :, 2] - _AABB_SLACK_M) & (z0 <= hi[None, :, 2] + _AABB_SLACK_M)
+            if own is not None:
+                bodies = np.array([b for b, _ in self._boxed])
+                near &= bodies[None, :] != np.asarray(own)[:, None]
+            hit |= near.any(axis=1)
+        for body, link, n_loc, p_loc in self._planes:
+            if link < 0:
+                pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=cid)
+            else:
+                pos, orn = p.getLinkState(body, link, physicsClientId=cid)[4:6]
+            R = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
+            n_w, p_w = R @ n_loc, np.asarray(pos) + R @ p_loc
+            a, b = (starts - p_w) @ n_w, (ends - p_w) @ n_w
+            hit |= a * b <= 1e-12
+        return hit
 
 
 class Lidar:
@@ -68,6 +149,7 @@ class Lidar:
         self._angles = self.angle_min + self.angle_increment * np.arange(n)
         self._dirs = np.column_stack((np.cos(self._angles), np.sin(self._angles)))
         self._shape_cache: dict[int, tuple | None] = {}
+        self._parts = _CollisionParts(self.client)
 
     def _cylinder_of(self, body: int) -> tuple[np.ndarray, float] | None:
         """(centre xy in G, radius) if ``body``'s only collision shape is a vertical cylinder."""
@@ -105,22 +187,31 @@ class Lidar:
             ok = (disc >= 0.0) & (np.abs(exact - ranges[k]) < _CYLINDER_SNAP_M)
             ranges[k[ok]] = exact[ok]
 
-    def _cast(self, starts: np.ndarray, ends: np.ndarray, num_threads: int = 1
+    def _cast(self, starts: np.ndarray, ends: np.ndarray, num_threads: int = 1,
+              cull: bool = True, own: np.ndarray | None = None
               ) -> tuple[np.ndarray, np.ndarray]:
         """rayTestBatch in chunks of MAX_BATCH; returns (hit body ids (N,), fractions (N,)).
 
         ``num_threads`` is rayTestBatch's ``numThreads`` (1, its default: single core; 0:
-        Bullet decides); each ray's result is the same either way.
+        Bullet decides); each ray's result is the same either way. With ``cull`` only the
+        rays that reach a collision shape's box or a plane are cast (module docstring);
+        the rest get Bullet's answer for a ray that hits nothing (-1, fraction 1).
+        ``own`` (N,): per ray the body whose returns the caller discards (-1: none); it
+        does not make a ray worth casting, since a ray that reaches nothing else ends
+        without a return either way (a return on the own body is cast again from past
+        it, along a part of the same ray).
         """
-        ids = np.empty(starts.shape[0], dtype=np.int64)
-        fr = np.empty(starts.shape[0], dtype=float)
+        ids = np.full(starts.shape[0], -1, dtype=np.int64)
+        fr = np.ones(starts.shape[0], dtype=float)
+        todo = (np.flatnonzero(self._parts.reached(starts, ends, own)) if cull
+                else np.arange(starts.shape[0]))
         extra = {} if num_threads == 1 else {"numThreads": int(num_threads)}
-        for k0 in range(0, starts.shape[0], MAX_BATCH):
-            k1 = min(k0 + MAX_BATCH, starts.shape[0])
-            res = p.rayTestBatch(starts[k0:k1], ends[k0:k1], physicsClientId=self.client,
+        for k0 in range(0, todo.size, MAX_BATCH):
+            rows = todo[k0:k0 + MAX_BATCH]
+            res = p.rayTestBatch(starts[rows], ends[rows], physicsClientId=self.client,
                                  **extra)
-            ids[k0:k1] = [r[0] for r in res]
-            fr[k0:k1] = [r[2] for r in res]
+            ids[rows] = [r[0] for r in res]
+            fr[rows] = [r[2] for r in res]
         return ids, fr
 
     def _rays(self, pose_xy_theta) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
@@ -170,14 +261,15 @@ class Lidar:
         cfg = self.config
         origin, d_world, z, starts, ends = self._rays(pose_xy_theta)
         r0 = self.start_radius_m
-        ids, fr = self._cast(starts, ends)
+        own_rows = None if exclude_body is None else np.full(starts.shape[0], exclude_body)
+        ids, fr = self._cast(starts, ends, own=own_rows)
         ranges = np.where(ids >= 0, r0 + fr * (cfg.range_m - r0), np.inf)
         if exclude_body is not None:
             own = np.flatnonzero(ids == exclude_body)
             if own.size:
                 r_own = ranges[own] + _RECAST_EPS_M
                 st = np.hstack((origin + r_own[:, None] * d_world[own], z[own]))
-                ids2, fr2 = self._cast(st, ends[own])
+                ids2, fr2 = self._cast(st, ends[own], own=own_rows[own])
                 ranges[own] = np.where(ids2 >= 0, r_own + fr2 * (cfg.range_m - r_own), np.inf)
                 # a second hit on the own body (a concave part) is dropped rather than
                 # cast again: a robot filters its own silhouette
@@ -228,8 +320,11 @@ def scan_all(lidars: Sequence[Lidar], poses, t_s: float = 0.0,
     rays = [lid._rays(pose) for lid, pose in zip(lidars, poses, strict=True)]
     sizes = [r[3].shape[0] for r in rays]
     bounds = np.concatenate(([0], np.cumsum(sizes)))
+    own_rows = np.concatenate([np.full(n, -1 if b is None else b)
+                               for n, b in zip(sizes, bodies, strict=True)])
     ids_all, fr_all = lidars[0]._cast(np.vstack([r[3] for r in rays]),
-                                      np.vstack([r[4] for r in rays]), num_threads)
+                                      np.vstack([r[4] for r in rays]), num_threads,
+                                      own=own_rows)
     ids = [ids_all[bounds[k]:bounds[k + 1]] for k in range(len(lidars))]
     ranges = []
     for k, lid in enumerate(lidars):
@@ -250,14 +345,16 @@ def _recast_own(lidars: list[Lidar], rays: list[tuple], bodies: list[int | None]
                    else np.empty(0, dtype=np.int64))
     if not any(o.size for o in own):
         return
-    r_own, st, en = [], [], []
+    r_own, st, en, who = [], [], [], []
     for k, o in enumerate(own):
         origin, d_world, z, _starts, ends = rays[k]
         r = ranges[k][o] + _RECAST_EPS_M
         r_own.append(r)
         st.append(np.hstack((origin + r[:, None] * d_world[o], z[o])))
         en.append(ends[o])
-    ids2_all, fr2_all = lidars[0]._cast(np.vstack(st), np.vstack(en), num_threads)
+        who.append(np.full(o.size, -1 if bodies[k] is None else bodies[k]))
+    ids2_all, fr2_all = lidars[0]._cast(np.vstack(st), np.vstack(en), num_threads,
+                                        own=np.concatenate(who))
     pos = 0
     for k, o in enumerate(own):
         if not o.size:

@@ -98,7 +98,12 @@ from vision_transport.sim.exposure import ExposureSample, exposure_path, sample_
 from vision_transport.sim.faults import FaultInjector, occluder_pose
 from vision_transport.sim.lidar import Lidar, scan_all
 from vision_transport.sim.network import GilbertElliott, Network
-from vision_transport.sim.tag_views import TagViewer, eye_in_g, leader_points_in_g
+from vision_transport.sim.tag_views import (
+    TagViewer,
+    eye_in_g,
+    leader_points_in_g,
+    tag_region,
+)
 from vision_transport.sim.truth import (
     GroundTruth,
     draw_initial_conditions,
@@ -248,6 +253,9 @@ class Simulation:
         self._applied = np.zeros((n_f + 1, 2))
         self._pan_rates = np.zeros(n_f)
         self._exposure_poses: tuple[ExposureSample, ...] | None = None
+        # Per follower, the part of this exposure that can show a tag (tag_region), for
+        # window mode's culled full frames; None entries render the whole frame.
+        self._regions: list[tuple[int, int, int, int] | None] = [None] * n_f
         self._goal_t: float | None = None
         self._in_contact: dict[tuple[str, str], float] = {}
         self._stopped: set[int] = set()
@@ -353,10 +361,28 @@ class Simulation:
                      if due else (None,) * self.n_followers)
         elif due:
             self._exposure_poses = self._exposure_path(poses)
+            if self._culling:
+                self._regions = [self._tag_region(k, poses) for k in range(self.n_followers)]
             frames = tuple(self._expose(k, t) for k in range(self.n_followers))
         if due:
             self._frames_taken += 1
         return SensorRecords(scans, frames, lidar_ms, ideal)
+
+    @property
+    def _culling(self) -> bool:
+        cam = self.scenario.camera
+        return cam.render_mode == "window" and cam.cull_full_frames
+
+    def _tag_region(self, k: int, poses: np.ndarray) -> tuple[int, int, int, int] | None:
+        """Where follower k's exposure can show a leader tag (truth readable): the
+        :func:`~vision_transport.sim.tag_views.tag_region` over the exposure's instants
+        (the motion-blur path, or now)."""
+        if self._exposure_poses is None:
+            instants = [(poses, self._followers[k].pan_rad)]
+        else:
+            instants = [(s.poses, s.pans[k]) for s in self._exposure_poses]
+        return tag_region(self.scenario.camera, self._viewer.K, self._viewer.dist,
+                          self.panels, instants, k + 1)
 
     def _ideal_pose(self, k: int, t: float, poses: np.ndarray) -> RelativePose:
         """Follower k's exact measurement at ``t`` (ideal sensing; truth readable)."""
@@ -415,9 +441,19 @@ class Simulation:
                 return self._cams[k].drop(t)
             if fault == "freeze":
                 return self._cams[k].repeat(self._faults.last_frame(k + 1), t)
-        return self._cams[k].render(t, self._camera_rng[k],
-                                    window=self._followers[k].window_request(t),
+        window = self._followers[k].window_request(t)
+        if window is None:
+            return self._full_exposure(k, t)
+        return self._cams[k].render(t, self._camera_rng[k], window=window,
                                     motion=self._motion())
+
+    def _full_exposure(self, k: int, t: float, same_exposure: bool = False) -> Frame:
+        """Follower k's exposure in full; with culling, only the part of it that can show
+        a tag (``Frame.culled``; the region was found while sensing)."""
+        region = self._regions[k] if self._culling else None
+        return self._cams[k].render(t, self._camera_rng[k], window=region,
+                                    same_exposure=same_exposure, motion=self._motion(),
+                                    culled=region is not None)
 
     def _display_frame(self, k: int, frame: Frame) -> Frame | None:
         """The full image of ``frame``'s exposure when one is to be shown
@@ -448,12 +484,11 @@ class Simulation:
         agent = self._followers[k]
         meas, detect_ms = agent.perceive(frame)
         # A frozen camera has only its old image to give.
-        if meas is not None or frame.window_px is None or frame.frozen:
+        if meas is not None or frame.window_px is None or frame.frozen or frame.culled:
             if self._faults is not None:
                 self._faults.delivered(frame)
             return frame, meas, detect_ms, False
-        full = self._cams[k].render(frame.t_s, self._camera_rng[k],
-                                    same_exposure=True, motion=self._motion())
+        full = self._full_exposure(k, frame.t_s, same_exposure=True)
         meas, more_ms = agent.perceive(full)
         if self._faults is not None:
             self._faults.delivered(full)
@@ -491,13 +526,17 @@ class Simulation:
             frame, meas, detect_ms, fallback = None, sensors.ideal_poses[k], math.nan, False
         out = agent.step(t, meas, sensors.scans[k + 1], self.dt_s)
         renders = [f for f in (first, frame if fallback else None) if f is not None]
+        # A culled full frame is a full frame to the follower: no window was asked for.
+        window = first.window_px if first is not None and not first.culled else None
         return FollowerStep(agent.number, frame, meas, detect_ms, out.command, agent.v,
                             agent.omega, agent.pan_rad, out.pan_rate_radps, out.delta_rad,
-                            out.step_us, first.window_px if first else None, fallback,
+                            out.step_us, window, fallback,
                             sum((f.render_ms for f in renders), 0.0),
                             sum((f.noise_ms for f in renders), 0.0),
                             self._display_frame(k, frame) if frame else None,
-                            out.searching, out.sigma_m, out.trusted)
+                            out.searching, out.sigma_m, out.trusted,
+                            sum(0 if f.frozen else f.rgb.shape[0] * f.rgb.shape[1]
+                                for f in renders))
 
     def _tag_views(self, truth: TruthRecord, followers: tuple[FollowerStep, ...]
                    ) -> tuple[tuple[TagView, ...], ...]:

@@ -2,13 +2,14 @@
 after sensing; never seen by the controller): the geometry of
 :func:`~vision_transport.perception.visibility.tag_view`, with occlusion from ray tests in
 the world and motion blur from the exposure path, for the loss causes of
-:mod:`vision_transport.eval.loss_causes`.
+:mod:`vision_transport.eval.loss_causes`; and :func:`tag_region`, the part of an image
+where a leader tag can appear, which window mode renders in place of a full frame.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -17,6 +18,7 @@ from vision_transport.control.geometry import relative, transform_points
 from vision_transport.perception.camera_model import pan_camera_in_world
 from vision_transport.perception.pose import TagMount, tag_object_points
 from vision_transport.perception.visibility import TagView, tag_corners_px, tag_view
+from vision_transport.perception.window import Panel, panel_pixels, window_around
 from vision_transport.sim.exposure import ExposureSample
 
 
@@ -29,6 +31,54 @@ def eye_in_g(camera: CameraConfig, poses: np.ndarray, number: int, pan_rad: floa
              ) -> np.ndarray:
     """Follower ``number``'s optical centre in G at pan ``pan_rad``, (3,), m."""
     return pan_camera_in_world(*poses[number], pan_rad, camera.mount_x_m, camera.mount_z_m)[1]
+
+
+#: :func:`tag_region`'s answer when no tag can be in the image: render nothing.
+NO_REGION = (0, 0, 0, 0)
+
+
+def tag_region(camera: CameraConfig, K: np.ndarray, dist: np.ndarray,
+               panels: Sequence[Panel], instants: Sequence[tuple[np.ndarray, float]],
+               number: int) -> tuple[int, int, int, int] | None:
+    """Where follower ``number``'s image can show a leader tag over one exposure (truth).
+
+    The true projection of every tag panel whose printed face is turned towards the
+    camera (:func:`~vision_transport.perception.window.panel_pixels`, the true lens) at
+    each instant of the exposure, bounded and grown by the camera's window margins
+    (:func:`~vision_transport.perception.window.window_around`) and clipped to the image.
+    Outside it no pixel belongs to a face that carries a tag, so a detector run on this
+    region (with the replicated border) finds what it finds in the full frame: the
+    full-frame renders of window mode render only this (``camera.cull_full_frames``).
+
+    Args:
+        camera: the followers' camera config (image size, mount, window margins).
+        K, dist: the true lens, (3, 3) and (5,).
+        panels: the leader's panels in its body frame.
+        instants: (true poses (n_robots, 3), follower's pan rad) at each instant the
+            exposure integrates (one without motion blur).
+        number: follower number, 1-based.
+
+    Returns:
+        (x0, y0, w, h) in full-frame pixels; :data:`NO_REGION` when no panel face turned
+        towards the camera is in the image at any instant; None (render the full frame)
+        when a panel straddles the camera plane (no bounded image).
+    """
+    points = []
+    for poses, pan in instants:
+        rel = relative(poses[number], poses[0])
+        pix = panel_pixels(K, float(pan), camera.mount_x_m, camera.mount_z_m, rel, panels,
+                           dist=dist)
+        if pix is None:
+            return None
+        points.extend(pix)
+    if not points:
+        return NO_REGION
+    uv = np.vstack(points)
+    if not np.all(np.isfinite(uv)):
+        return None
+    box = window_around(uv, camera.width_px, camera.height_px,
+                        camera.window_margin_scale, camera.window_margin_px, clip=True)
+    return NO_REGION if box is None else box
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,4 +157,4 @@ class TagViewer:
         return dataclasses.replace(view, occluded=blocked)
 
 
-__all__ = ["TagViewer", "eye_in_g", "leader_points_in_g"]
+__all__ = ["NO_REGION", "TagViewer", "eye_in_g", "leader_points_in_g", "tag_region"]
