@@ -16,6 +16,8 @@ def test_bench_loop_reports_both_modes(capsys):
     assert full["steps"] == win["steps"] == 11 and full["frames"] == win["frames"] == 12
     assert full["window_frames"] == 0 and win["window_frames"] == 12
     assert win["median_window_px"] < 0.25 * 320 * 240
+    assert full["culled_frames"] == win["culled_frames"] == 0  # every window found the tag
+    assert full["mean_rendered_px"] == 320 * 240 > win["mean_rendered_px"]
     for mode in (full, win):
         assert set(mode["ms_per_frame"]) == {"render", "noise", "detect", "pnp", "perception"}
         assert set(mode["ms_per_step"]) == {"lidar", "controller", "logging", "other"}

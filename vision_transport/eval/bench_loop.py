@@ -45,7 +45,9 @@ class _Tally:
         self.frame_ms = dict.fromkeys(FRAME_STAGES, 0.0)
         self.step_ms = dict.fromkeys(STEP_STAGES, 0.0)
         self.frames = self.steps = self.fallbacks = self.windows = self.detected = 0
+        self.culled = 0
         self.window_px: list[int] = []
+        self.rendered_px: list[int] = []
         self.wall_s = 0.0
         self.sim_s = 0.0
 
@@ -67,6 +69,8 @@ class _Tally:
             self.frames += 1
             self.detected += fs.measurement is not None
             self.fallbacks += fs.fallback
+            self.culled += fs.frame.culled
+            self.rendered_px.append(fs.rendered_px)
             if fs.window_px is not None:
                 self.windows += 1
                 self.window_px.append(fs.window_px[2] * fs.window_px[3])
@@ -88,6 +92,8 @@ class _Tally:
             "tag_loss_rate": 1.0 - self.detected / max(self.frames, 1),
             "window_frames": self.windows, "fallbacks": self.fallbacks,
             "median_window_px": float(np.median(self.window_px)) if self.window_px else 0.0,
+            "culled_frames": self.culled,
+            "mean_rendered_px": float(np.mean(self.rendered_px)) if self.rendered_px else 0.0,
         }
 
 
@@ -156,5 +162,8 @@ def format_bench_loop(result: dict[str, Any]) -> list[str]:
     lines.append(f"{'tag loss':24s}{100 * full['tag_loss_rate']:9.2f}%"
                  f"{100 * win['tag_loss_rate']:9.2f}%")
     lines.append(f"window mode: {win['window_frames']} windows (median "
-                 f"{win['median_window_px']:.0f} px), {win['fallbacks']} full-frame fallbacks")
+                 f"{win['median_window_px']:.0f} px), {win['fallbacks']} full-frame fallbacks, "
+                 f"{win['culled_frames']} full frames culled")
+    lines.append(f"pixels drawn per frame: full {full['mean_rendered_px']:.0f}, window "
+                 f"{win['mean_rendered_px']:.0f}")
     return lines
