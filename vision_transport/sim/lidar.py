@@ -19,13 +19,14 @@ range replaced by the exact ray-circle intersection, when that lies within
 Noise: Gaussian range noise with std ``LidarConfig.noise_std_m`` from the run's numpy
 Generator, added to every finite return.
 
-Culling: before a batch is cast, every ray is tested against the axis-aligned bounding
-box of every collision shape in the world (``p.getAABB``, grown by :data:`_AABB_SLACK_M`)
-and against every plane (the ground), and only rays that reach one of them are handed
-to ``rayTestBatch``; the others hit nothing, which is what Bullet returns for them. A
-ray's result does not depend on the other rays of its batch, so the scans are the same,
-array for array (a test holds the two to each other), at a fraction of the casts: most
-beams of a scan pass between the few bodies in range.
+Culling: before a batch is cast, every ray is tested against the bounding circle (in the
+ground plane) and the height range of every collision shape's axis-aligned box
+(``p.getAABB``, grown by :data:`_AABB_SLACK_M`) and against every plane (the ground), and
+only rays that reach one of them are handed to ``rayTestBatch``; the others hit
+nothing, which is what Bullet returns for them. A ray's result does not depend on the
+other rays of its batch, so the scans are the same, array for array (a test holds the
+two to each other), at a fraction of the casts: most beams of a scan pass between the
+few bodies in range.
 """
 
 from __future__ import annotations
@@ -46,7 +47,8 @@ MAX_BATCH = int(getattr(p, "MAX_RAY_INTERSECTION_BATCH_SIZE", 16384))
 _RECAST_EPS_M = 1e-4
 #: a cylinder correction further than this from Bullet's hit is not applied, m.
 _CYLINDER_SNAP_M = 0.02
-#: growth of every bounding box a ray is culled against, m (Bullet's boxes are tight).
+#: growth of every bounding circle and height range a ray is culled against, m
+#: (Bullet's boxes are tight).
 _AABB_SLACK_M = 1e-3
 
 

@@ -253,9 +253,9 @@ class Simulation:
         self._applied = np.zeros((n_f + 1, 2))
         self._pan_rates = np.zeros(n_f)
         self._exposure_poses: tuple[ExposureSample, ...] | None = None
-        # Per follower, the part of this exposure that can show a tag (tag_region), for
-        # window mode's culled full frames; None entries render the whole frame.
-        self._regions: list[tuple[int, int, int, int] | None] = [None] * n_f
+        # The true poses and the followers' pans of this exposure (window mode's culled
+        # full frames find their region from them only when one is asked for).
+        self._sensed: tuple[np.ndarray, np.ndarray] | None = None
         self._goal_t: float | None = None
         self._in_contact: dict[tuple[str, str], float] = {}
         self._stopped: set[int] = set()
@@ -362,7 +362,7 @@ class Simulation:
         elif due:
             self._exposure_poses = self._exposure_path(poses)
             if self._culling:
-                self._regions = [self._tag_region(k, poses) for k in range(self.n_followers)]
+                self._sensed = (poses, np.array([a.pan_rad for a in self._followers]))
             frames = tuple(self._expose(k, t) for k in range(self.n_followers))
         if due:
             self._frames_taken += 1
@@ -373,12 +373,13 @@ class Simulation:
         cam = self.scenario.camera
         return cam.render_mode == "window" and cam.cull_full_frames
 
-    def _tag_region(self, k: int, poses: np.ndarray) -> tuple[int, int, int, int] | None:
-        """Where follower k's exposure can show a leader tag (truth readable): the
+    def _tag_region(self, k: int) -> tuple[int, int, int, int] | None:
+        """Where follower k's current exposure can show a leader tag: the
         :func:`~vision_transport.sim.tag_views.tag_region` over the exposure's instants
-        (the motion-blur path, or now)."""
+        (the motion-blur path, or the poses and pans sensed)."""
         if self._exposure_poses is None:
-            instants = [(poses, self._followers[k].pan_rad)]
+            poses, pans = self._sensed
+            instants = [(poses, pans[k])]
         else:
             instants = [(s.poses, s.pans[k]) for s in self._exposure_poses]
         return tag_region(self.scenario.camera, self._viewer.K, self._viewer.dist,
@@ -449,8 +450,8 @@ class Simulation:
 
     def _full_exposure(self, k: int, t: float, same_exposure: bool = False) -> Frame:
         """Follower k's exposure in full; with culling, only the part of it that can show
-        a tag (``Frame.culled``; the region was found while sensing)."""
-        region = self._regions[k] if self._culling else None
+        a tag (``Frame.culled``; from the true poses of the exposure)."""
+        region = self._tag_region(k) if self._culling else None
         return self._cams[k].render(t, self._camera_rng[k], window=region,
                                     same_exposure=same_exposure, motion=self._motion(),
                                     culled=region is not None)
