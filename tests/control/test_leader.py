@@ -1,5 +1,6 @@
 """Algorithm 1 (leader guidance) and its parameter condition."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -22,7 +23,7 @@ from vision_transport.control.leader import (
     speed_scale,
     wait_command,
 )
-from vision_transport.eval.smoothness import sign_changes
+from vision_transport.eval.smoothness import alternating_run, sign_changes
 
 P = LeaderParams(v_tilde=0.5, omega_tilde=0.4, d_o=1.3, d_t=4.0, predict_s=0.5)
 P_SGN = LeaderParams(v_tilde=0.5, omega_tilde=0.4, d_o=1.3, d_t=4.0, predict_s=0.5,
@@ -264,3 +265,75 @@ def test_wait_scales_both_velocities_and_keeps_the_path():
 def test_wait_band_must_be_ordered():
     with pytest.raises(ValueError, match="wait_start"):
         LeaderParams(wait_start=0.9, wait_stop=0.5)
+
+
+def _two_circle_scan(pose, centres, radius, rng, noise=0.005):
+    """Lidar points (M, 2) of several cylinders: per beam the nearest return."""
+    ang = np.linspace(-math.pi, math.pi, 360, endpoint=False)
+    d = np.column_stack([np.cos(ang + pose[2]), np.sin(ang + pose[2])])
+    best = np.full(ang.shape, np.inf)
+    for c in centres:
+        oc = pose[:2] - np.asarray(c, dtype=float)
+        b = d @ oc
+        disc = b * b - (oc @ oc - radius * radius)
+        r = -b - np.sqrt(np.maximum(disc, 0.0))
+        best = np.where((disc >= 0) & (r > 0) & (r < best), r, best)
+    m = np.isfinite(best) & (best < 6.0)
+    r = best[m] + rng.normal(0.0, noise, int(m.sum()))
+    return np.column_stack([r * np.cos(ang[m]), r * np.sin(ang[m])])
+
+
+def _through_gap(params, steps=1500, dt=0.05, seed=0):
+    """The leader drives to a goal beyond a gate of two cylinders, one either side of its
+    path (gap between their surfaces 4 m); returns (omega per step, reached, min rho)."""
+    centres, radius = [(6.0, 3.0), (6.0, -3.0)], 1.0
+    rng = np.random.default_rng(seed)
+    pose, turn, ws, rho = np.array([0.0, 0.05, 0.0]), 0, [], math.inf
+    for _ in range(steps):
+        cmd = leader_step(_two_circle_scan(pose, centres, radius, rng), pose,
+                          np.array([14.0, 0.0]), params, turn)
+        if cmd.branch == BRANCH_AT_GOAL:
+            return np.array(ws), True, rho
+        turn = cmd.turn
+        ws.append(cmd.omega_radps)
+        rho = min(rho, cmd.rho_lo_m)
+        pose = np.array(unicycle_integrate(*pose, cmd.v_mps, cmd.omega_radps, dt))
+    return np.array(ws), False, rho
+
+
+def test_side_layer_passes_between_two_obstacles_without_switching():
+    """Between a gate's two obstacles at nearly equal distances the printed side rule
+    flips omega_avoid between +omega~ and -omega~ (period-2); the side layer passes
+    through the gap with omega continuous."""
+    layered = dataclasses.replace(P, side_layer_m=0.2)
+    ws, reached, rho = _through_gap(layered)
+    assert reached and rho > P.d_o
+    assert alternating_run(ws, 0.05) < 3
+    assert sign_changes(ws, 0.05) / (0.05 * len(ws)) < 0.2
+    assert np.abs(np.diff(ws)).max() < 0.1
+    ws_off, _, _ = _through_gap(P)  # side_layer_m = 0: the printed side rule
+    assert sign_changes(ws_off, 0.05) > 20
+    assert np.abs(np.diff(ws_off)).max() == pytest.approx(2 * P.omega_tilde)
+
+
+def test_side_layer_keeps_the_printed_turn_at_one_obstacle_ahead():
+    """One obstacle dead ahead shows points both sides of the x axis at the same range,
+    with no opening between them: the printed turn (full omega~ away), not the blend."""
+    layered = dataclasses.replace(P, side_layer_m=0.2)
+    pts = _two_circle_scan(np.zeros(3), [(3.0, 0.01)], 1.0, np.random.default_rng(1), 0.0)
+    cmd = leader_step(pts, ORIGIN, np.array([20.0, 0.0]), layered)
+    assert abs(cmd.omega_radps) == pytest.approx(P.omega_tilde)
+
+
+def test_opening_between_finds_a_gap_only_where_it_is():
+    from vision_transport.control.leader import opening_between
+
+    # Two clusters: left points at y 1.5..2.0, right at y -1.5..-2.0, 2 m ahead; the gap
+    # between them (3 m) lies in the sector across the front.
+    left = np.column_stack([np.full(6, 2.0), np.linspace(1.5, 2.0, 6)])
+    right = np.column_stack([np.full(6, 2.0), np.linspace(-1.5, -2.0, 6)])
+    pts = np.vstack([left, right])
+    assert opening_between(pts, 0, 6, 2.6)
+    assert not opening_between(pts, 0, 6, 3.1)
+    wall = np.column_stack([np.full(41, 2.0), np.linspace(-2.0, 2.0, 41)])  # 0.1 m apart
+    assert not opening_between(wall, 40, 0, 0.5)

@@ -96,6 +96,10 @@ class LeaderConfig:
     turn_hysteresis_rad: float = _f(0.0, "rad", "with 'layer': keep the avoidance turn "
                                     "direction while the nearest point is within this of "
                                     "dead ahead (0: off)", lo=0.0, hi=math.pi / 2)
+    side_layer_m: float = _f(0.2, "m", "with 'layer': between two obstacles (an opening "
+                             "of 2 d_o between them) the avoidance turn is omega~ "
+                             "sat((rho_L - rho_R) / this) instead of a switch on the "
+                             "nearer side (0: the printed side rule)", lo=0.0, hi=10.0)
     wait_start: float = _f(0.5, "", "formation wait: the leader slows once a robot pair "
                            "uses this share of (2a)'s upper band (ratio - 1)/(r+ - 1), from "
                            "the followers' shared positions", lo=0.0, hi=1.0)

@@ -33,6 +33,24 @@ Settled where the paper leaves it open (DESIGN.md):
   ahead; 0.3 rad sent paper-experiment's leader round the far side of its box (goal at
   86.9 s instead of 57.9 s), and without it the layered law changes the sign of omega_l
   0.05 times a second in paper-sim.
+* Side layer (``side_layer_m`` > 0, ``"layer"`` only): branches 3 and 4 turn away from the
+  side of the nearest point, so between two obstacles at nearly the same distance, one on
+  either side, the nearest point changes side with the lidar noise and the leader's own
+  motion and omega_avoid flips between +omega~ and -omega~ from one step to the next (the
+  period-2 of the layout benchmark: paper-experiment's leader between a gate's two
+  obstacles, rho_lo 1.8 m, omega_l +0.27 / -0.22 rad/s on alternate steps). The switching
+  surface is rho_L = rho_R (the nearest points left and right of the body x axis), and
+  the layered law blends across it:
+
+      omega_avoid = omega~ sat((rho_L - rho_R) / side_layer_m)
+
+  which is the printed turn wherever the two sides differ by the layer or more, and turns
+  less (0: straight on between them) where they are nearly equal. Only where the two
+  points are on different obstacles with an opening the leader fits through between
+  them, in the sector they span across the front (a gap of at least 2 d_o between
+  angularly consecutive scan points, :func:`opening_between`): the two sides of one
+  obstacle dead ahead are the same surface, and there the printed turn decides (a blend
+  would drive the leader at it).
 * Goal turn radius (``"layer"`` only): omega_goal is also bounded by v_l /
   ``goal_turn_radius_m``. At omega~ = 0.4 rad/s and v~ = 0.5 m/s the leader turns on a
   1.25 m radius, tighter than the formation is wide: a follower on the outside of such a
@@ -109,6 +127,9 @@ class LeaderParams:
             this, rad.
         goal_turn_radius_m: with ``"layer"``, the turn toward the goal keeps at least
             this radius, |omega_goal| <= v_l / radius (0: no limit), m.
+        side_layer_m: with ``"layer"``, the width of the side layer (module docstring):
+            omega_avoid = omega~ sat((rho_L - rho_R) / side_layer_m) between two obstacles
+            (0: the printed side rule), m.
         wait_start, wait_stop: the formation wait (module docstring) starts to slow the
             leader when a pair uses ``wait_start`` of (2a)'s upper band and stops it at
             ``wait_stop`` (fractions of r+ - 1, 0 <= start < stop; ``wait_stop = 0``:
@@ -132,6 +153,7 @@ class LeaderParams:
     goal_layer_rad: float = 0.15
     turn_hysteresis_rad: float = 0.0
     goal_turn_radius_m: float = 0.0
+    side_layer_m: float = 0.0
     wait_start: float = 0.0
     wait_stop: float = 0.0
     wait_sigma: float = 0.0
@@ -283,6 +305,48 @@ def _sat01(x: float) -> float:
     return min(1.0, max(0.0, x))
 
 
+def opening_between(points_body: np.ndarray, k_left: int, k_right: int, width: float
+                    ) -> bool:
+    """Whether the scan has an opening at least ``width`` wide between two of its points,
+    in the sector they span across the front of the robot.
+
+    The points with bearings from the right one's up to the left one's through 0 (the
+    two included) are taken in order of bearing; the opening is a pair of consecutive
+    ones at least ``width`` apart (beams with no return leave no point, so a free gap
+    shows as the distance between the points either side of it).
+
+    Args:
+        points_body: obstacle points in the body frame, (M, 2), m.
+        k_left, k_right: indices of a point left (y > 0) and one right (y < 0) of the
+            x axis. width: m.
+    """
+    ang = np.arctan2(points_body[:, 1], points_body[:, 0])
+    lo, hi = ang[k_right], ang[k_left]
+    sel = np.flatnonzero((ang >= lo) & (ang <= hi))
+    sector = points_body[sel[np.argsort(ang[sel], kind="stable")]]
+    if len(sector) < 2:
+        return False
+    gaps = np.diff(sector, axis=0)
+    return bool(np.max(gaps[:, 0] * gaps[:, 0] + gaps[:, 1] * gaps[:, 1]) >= width * width)
+
+
+def _side_blend(px: np.ndarray, py: np.ndarray, d2: np.ndarray, points: np.ndarray,
+                params: LeaderParams) -> float | None:
+    """omega_avoid / omega~ of the side layer (module docstring), or None where the
+    printed side rule applies."""
+    left, right = py > 0.0, py < 0.0
+    if not (left.any() and right.any()):
+        return None
+    kl = int(np.argmin(np.where(left, d2, np.inf)))
+    kr = int(np.argmin(np.where(right, d2, np.inf)))
+    diff = math.sqrt(float(d2[kl])) - math.sqrt(float(d2[kr]))
+    if abs(diff) >= params.side_layer_m:
+        return None  # the printed turn, the blend's value there too
+    if not opening_between(points, kl, kr, 2.0 * params.d_o):
+        return None
+    return diff / params.side_layer_m
+
+
 def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
                 prev_turn: int = 0) -> LeaderCommand:
     """One step of Algorithm 1: the speed scaling phi (:func:`speed_scale`), the flag F
@@ -340,6 +404,11 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
                 and abs(alpha_lo) < params.turn_hysteresis_rad):
             turn = prev_turn
     w_avoid = turn * params.omega_tilde
+    if (turn and params.side_layer_m > 0.0 and params.switching != "sgn"
+            and px is not None):
+        side = _side_blend(px, py, d2, pts, params)
+        if side is not None:
+            w_avoid = side * params.omega_tilde
     if params.switching == "sgn":
         w_goal = 0.0 if abs(alpha_g) <= params.goal_deadband_rad else \
             math.copysign(params.omega_tilde, alpha_g)

@@ -47,7 +47,8 @@ def leader_params(sc: Scenario) -> LeaderParams:
         goal_tolerance_m=sc.goal.tolerance_m, switching=ld.switching,
         flag_layer=ld.flag_layer, distance_layer_m=ld.distance_layer_m,
         goal_layer_rad=ld.goal_layer_rad, turn_hysteresis_rad=ld.turn_hysteresis_rad,
-        goal_turn_radius_m=ld.goal_turn_radius_m, wait_start=ld.wait_start,
+        goal_turn_radius_m=ld.goal_turn_radius_m, side_layer_m=ld.side_layer_m,
+        wait_start=ld.wait_start,
         wait_stop=ld.wait_stop, wait_sigma=ld.wait_sigma)
 
 
