@@ -337,3 +337,30 @@ def test_opening_between_finds_a_gap_only_where_it_is():
     assert not opening_between(pts, 0, 6, 3.1)
     wall = np.column_stack([np.full(41, 2.0), np.linspace(-2.0, 2.0, 41)])  # 0.1 m apart
     assert not opening_between(wall, 40, 0, 0.5)
+
+
+def test_flag_softmin_keeps_lidar_noise_out_of_omega():
+    """paper-experiment's leader receding slowly past a box side (nearest point 1.55 m at
+    -100 deg, goal behind-right, 5 mm lidar noise on a 1-degree scan): rho^ - rho is about
+    1 cm against a layer of Delta T v flag_layer = 1.4 cm, and with two hard minima the
+    noise spreads omega_l over scans; the soft minima (1 cm) cut the spread while the
+    mean stays where the noise-free scan puts it."""
+    pe = LeaderParams(v_tilde=0.2, omega_tilde=0.3, d_o=0.7, d_t=2.2, predict_s=0.5,
+                      goal_turn_radius_m=2.0)
+    beams = np.radians(np.arange(-160.0, -39.0))
+    r = 1.55 / np.cos(beams - math.radians(-100.0))
+    goal = np.array([-8.0, -14.0])
+    rng = np.random.default_rng(3)
+
+    def scan(ranges):
+        return np.column_stack([ranges * np.cos(beams), ranges * np.sin(beams)])
+
+    exact = leader_step(scan(r), ORIGIN, goal, pe).omega_radps
+    spread, mean = {}, {}
+    for tau in (0.0, 0.01):
+        params = dataclasses.replace(pe, flag_softmin_m=tau)
+        ws = [leader_step(scan(r + rng.normal(0.0, 0.005, r.shape)), ORIGIN, goal,
+                          params).omega_radps for _ in range(300)]
+        spread[tau], mean[tau] = float(np.std(ws)), float(np.mean(ws))
+    assert spread[0.0] > 0.04 and spread[0.01] < 0.3 * spread[0.0]
+    assert abs(mean[0.01] - exact) < 0.01

@@ -85,6 +85,10 @@ class LeaderConfig:
     flag_layer: float = _f(0.25, "", "layer width of the flag: avoidance fades out as "
                            "(rho^ - rho)/(Delta T v) goes from 0 to this", lo=0.0, hi=1.0,
                            lo_open=True)
+    flag_softmin_m: float = _f(0.01, "m", "the flag's layer takes rho^ - rho_lo as the "
+                               "difference of two soft minima (temperature this) of the "
+                               "scan's ranges instead of two minima, which lidar noise "
+                               "makes jitter at low speed; 0: the minima", lo=0.0, hi=1.0)
     distance_layer_m: float = _f(0.5, "m", "avoidance fades in from rho_lo = d_t to d_t - this",
                                  lo=0.0, hi=1e3, lo_open=True)
     goal_layer_rad: float = _f(0.15, "rad", "omega_l = omega~ sat(alpha_g / this) toward the "

@@ -28,8 +28,19 @@ Settled where the paper leaves it open (DESIGN.md):
   turn. (rho^ - rho_lo)/(Delta T v) is about -cos(alpha_lo), so approaching an obstacle
   (F <= 0) still gives the printed avoidance turn in full; the blend acts only while the
   leader recedes within ``flag_layer`` of tangent, and in the band d_t - layer < rho_lo <=
-  d_t. Optionally (``turn_hysteresis_rad`` > 0, default 0) the direction of the
-  avoidance turn keeps its last sign while the nearest point is within that angle of dead
+  d_t. The flag's layer takes rho^ - rho_lo from soft minima (``flag_softmin_m`` = tau >
+  0): softmin_tau(r) = min r - tau log sum exp(-(r - min r)/tau) over the scan's ranges
+  r (and the predicted ones for rho^). rho^ - rho_lo as two hard minima of the same
+  noisy scan is noisy (std 3.5 mm with the lidar's 5 mm along a box side: argmin picks
+  among the points within the noise of the perpendicular foot), and at
+  paper-experiment's slow speeds the layer Delta T v_l flag_layer is 1.4 cm, so lambda,
+  and omega_l with it, jumped by about 0.1 rad/s from scan to scan, in alternating runs
+  of 6 (a boundary layer is no thicker than the noise of its switching function allows).
+  The soft minimum averages the points within about tau of the minimum: at tau = 1 cm
+  the std halves (1.8 mm) and the mean is unchanged (the offsets of the two soft minima
+  cancel). Only lambda uses it; the flag F, rho_lo and alpha_lo are the hard ones.
+  Optionally (``turn_hysteresis_rad`` > 0, default 0) the direction of the avoidance
+  turn keeps its last sign while the nearest point is within that angle of dead
   ahead; 0.3 rad sent paper-experiment's leader round the far side of its box (goal at
   86.9 s instead of 57.9 s), and without it the layered law changes the sign of omega_l
   0.05 times a second in paper-sim.
@@ -121,6 +132,9 @@ class LeaderParams:
         switching: ``"layer"`` (boundary layers, see the module docstring) or ``"sgn"``
             (Algorithm 1 as printed, with the goal dead band).
         flag_layer: width of the flag's layer, as a fraction of Delta T v_l (-).
+        flag_softmin_m: with ``"layer"``, the flag's layer takes rho^ - rho_lo as the
+            difference of two soft minima of this temperature (module docstring; 0: of
+            the two minima), m.
         distance_layer_m: width of the layer inside d_t, m.
         goal_layer_rad: |alpha_g| from which omega_l = omega~ toward the goal, rad.
         turn_hysteresis_rad: the avoidance turn keeps its sign while |alpha_lo| is below
@@ -154,6 +168,7 @@ class LeaderParams:
     turn_hysteresis_rad: float = 0.0
     goal_turn_radius_m: float = 0.0
     side_layer_m: float = 0.0
+    flag_softmin_m: float = 0.0
     wait_start: float = 0.0
     wait_stop: float = 0.0
     wait_sigma: float = 0.0
@@ -347,6 +362,20 @@ def _side_blend(px: np.ndarray, py: np.ndarray, d2: np.ndarray, points: np.ndarr
     return diff / params.side_layer_m
 
 
+def _softmin(r: np.ndarray, tau: float) -> float:
+    m = float(np.min(r))
+    return m - tau * math.log(float(np.sum(np.exp((m - r) / tau))))
+
+
+def _soft_approach(px: np.ndarray, py: np.ndarray, d2: np.ndarray, a: float, tau: float
+                   ) -> float:
+    """rho^ - rho_lo of the flag's layer from soft minima of temperature ``tau`` (module
+    docstring), m; the predicted position is ``a`` ahead on the body x axis."""
+    r = np.sqrt(d2)
+    r_hat = np.sqrt(np.maximum(d2 - (2.0 * a) * px + a * a, 0.0))
+    return _softmin(r_hat, tau) - _softmin(r, tau)
+
+
 def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
                 prev_turn: int = 0) -> LeaderCommand:
     """One step of Algorithm 1: the speed scaling phi (:func:`speed_scale`), the flag F
@@ -431,7 +460,10 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
         # point and holds the goal, so the straight way to it is free.
         return LeaderCommand(v, w_goal, BRANCH_FREE, rho, alpha_lo, alpha_g, flag, dist_g)
     # With v = 0 (rho_lo < d_o) eq. (6) predicts no motion, F = 0: avoidance in full.
-    lam = _sat01((rho_hat - rho) / (a * params.flag_layer)) if a > 0.0 else 0.0
+    approach = rho_hat - rho
+    if params.flag_softmin_m > 0.0 and a > 0.0:
+        approach = _soft_approach(px, py, d2, a, params.flag_softmin_m)
+    lam = _sat01(approach / (a * params.flag_layer)) if a > 0.0 else 0.0
     mu = _sat01((params.d_t - rho) / params.distance_layer_m)
     weight = (1.0 - lam) * mu
     w = w_goal + weight * (w_avoid - w_goal)

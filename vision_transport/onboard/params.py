@@ -48,6 +48,7 @@ def leader_params(sc: Scenario) -> LeaderParams:
         flag_layer=ld.flag_layer, distance_layer_m=ld.distance_layer_m,
         goal_layer_rad=ld.goal_layer_rad, turn_hysteresis_rad=ld.turn_hysteresis_rad,
         goal_turn_radius_m=ld.goal_turn_radius_m, side_layer_m=ld.side_layer_m,
+        flag_softmin_m=ld.flag_softmin_m,
         wait_start=ld.wait_start,
         wait_stop=ld.wait_stop, wait_sigma=ld.wait_sigma)
 
