@@ -367,8 +367,7 @@ def _softmin(r: np.ndarray, tau: float) -> float:
     return m - tau * math.log(float(np.sum(np.exp((m - r) / tau))))
 
 
-def _soft_approach(px: np.ndarray, py: np.ndarray, d2: np.ndarray, a: float, tau: float
-                   ) -> float:
+def _soft_approach(px: np.ndarray, d2: np.ndarray, a: float, tau: float) -> float:
     """rho^ - rho_lo of the flag's layer from soft minima of temperature ``tau`` (module
     docstring), m; the predicted position is ``a`` ahead on the body x axis."""
     r = np.sqrt(d2)
@@ -462,7 +461,7 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
     # With v = 0 (rho_lo < d_o) eq. (6) predicts no motion, F = 0: avoidance in full.
     approach = rho_hat - rho
     if params.flag_softmin_m > 0.0 and a > 0.0:
-        approach = _soft_approach(px, py, d2, a, params.flag_softmin_m)
+        approach = _soft_approach(px, d2, a, params.flag_softmin_m)
     lam = _sat01(approach / (a * params.flag_layer)) if a > 0.0 else 0.0
     mu = _sat01((params.d_t - rho) / params.distance_layer_m)
     weight = (1.0 - lam) * mu
