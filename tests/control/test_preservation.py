@@ -326,3 +326,29 @@ def test_transition_faces_the_way_the_normal_law_drives():
     assert on.process == off.process == "transition" and on.v_n > 0
     assert on.facing == -1
     assert off.facing == 1 and off.v_o < 0  # the nearer target: backing up
+
+
+def test_transition_keeps_its_facing_while_the_normal_law_has_no_way():
+    """A v^n within the band of 0 has no direction: its sign flipped from step to step
+    (the leader slowing) and omega^o with it between -omega_bar and +1.1 rad/s, a
+    period-2 (paper-sim, a generated layout, ideal sensing); within the band the last
+    step's facing is kept, beyond it v^n decides."""
+    from dataclasses import replace
+
+    from vision_transport.control.geometry import inverse_transform_points
+
+    pose = np.array([-1.51, -0.46, -1.79])
+    nb = inverse_transform_points(pose, _NEIGHBOURS_G)
+    base = params(gamma_scale=0.25, transition_follows_normal=True)
+    banded = replace(base, facing_band_mps=0.05)
+
+    def facing(p, v_r, last):
+        cmd = follower_step(FollowerObservation(0.0, 0.0, 0.0, v_r, 0.0, nb, np.zeros((0, 2)),
+                                                facing=last), p)
+        assert cmd.process == "transition"
+        return cmd.facing
+
+    assert facing(base, 0.004, 1) == -1 and facing(base, -0.004, -1) == 1  # flips
+    assert facing(banded, 0.004, 1) == 1 and facing(banded, -0.004, -1) == -1  # kept
+    assert facing(banded, 0.3, 1) == -1 and facing(banded, -0.3, -1) == 1  # v^n decides
+    assert facing(banded, 0.004, 0) == -1  # nothing to keep: the sign rule

@@ -202,6 +202,10 @@ class PreservationConfig:
     transition_follows_normal: bool = _f(True, "", "in the transition process omega_o turns "
                                          "to the one of +-tau along which v_o drives the "
                                          "way v_n does (false: the nearer one)")
+    transition_facing_band_mps: float = _f(0.05, "m/s", "with transition_follows_normal: "
+                                           "while |v_n| is within this, the last step's "
+                                           "choice of +-tau is kept (0: the sign of v_n "
+                                           "on every step)", lo=0.0, hi=10.0)
     descent_guard: bool = _f(True, "", "cut v_o until one control period of it lowers Psi "
                              "(discrete-time guard, see README); false: as printed")
 

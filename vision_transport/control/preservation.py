@@ -84,6 +84,8 @@ class FollowerParams:
         transition_follows_normal: in the transition process (and ``"nearest"``), omega^o
             turns to the one of +-tau along which v^o drives the way v^n does (forward
             along -tau when v^n >= 0), so that the blend does not cancel itself.
+        facing_band_mps: with ``transition_follows_normal``, a v^n within this of 0 keeps
+            the last step's choice (0: the sign of v^n decides on every step), m/s.
     """
 
     v_bar: float
@@ -102,6 +104,7 @@ class FollowerParams:
     guard_halvings: int = 4
     heading_hysteresis_rad: float = 0.0
     transition_follows_normal: bool = False
+    facing_band_mps: float = 0.0
 
 
 def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: float,
@@ -115,7 +118,8 @@ def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: f
                          method: str = "fast", guard_dt: float = 0.0,
                          guard_halvings: int = 4,
                          heading_hysteresis_rad: float = 0.0,
-                         transition_follows_normal: bool = False) -> FollowerParams:
+                         transition_follows_normal: bool = False,
+                         facing_band_mps: float = 0.0) -> FollowerParams:
     """FollowerParams for follower ``index`` (1-based) from plain floats.
 
     ``followers_sq`` is (n_f, 2): every follower's (s_m, q_m). The neighbour order of
@@ -141,7 +145,8 @@ def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: f
         raise ValueError("guard_dt and guard_halvings must be >= 0")
     return FollowerParams(v_bar, omega_bar, c1, c2, c3, k_v, k_omega, beta_t, cs, margins,
                           heading_mode, method, guard_dt, guard_halvings,
-                          heading_hysteresis_rad, transition_follows_normal)
+                          heading_hysteresis_rad, transition_follows_normal,
+                          facing_band_mps)
 
 
 @dataclass(frozen=True)
@@ -434,8 +439,13 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
     facing, hysteresis = obs.facing, p.heading_hysteresis_rad
     if p.transition_follows_normal and p.heading_mode == "nearest" and 0.0 < beta <= p.beta_t:
         # In the blend, v^o backing along -tau while v^n drives forward cancel each other
-        # and the follower stalls as the leader pulls away: face the way v^n drives.
-        facing, hysteresis = (-1 if v_n >= 0.0 else 1), math.pi
+        # and the follower stalls as the leader pulls away: face the way v^n drives. A v^n
+        # near 0 has no way: its sign flipped from step to step (v^n = +-0.005 m/s, the
+        # leader slowing) and with it omega^o between -omega_bar and +1.1 rad/s, a
+        # period-2 (paper-sim, layout 13 seed 1, ideal sensing), so it keeps the last one.
+        if abs(v_n) > p.facing_band_mps or not obs.facing:
+            facing = -1 if v_n >= 0.0 else 1
+        hysteresis = math.pi
     v_o, w_o, facing = preservation_control(tau, p.k_v, p.k_omega, p.v_bar, p.omega_bar,
                                             p.heading_mode, facing, hysteresis)
     if p.guard_dt > 0.0 and beta > 0.0:  # wherever v^o enters the command

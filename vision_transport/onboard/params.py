@@ -78,7 +78,8 @@ def follower_params(sc: Scenario, number: int,
         python=tuple(python_constraints), margins=margins, heading_mode=pv.heading_mode,
         guard_dt=sc.scenario.dt_s if pv.descent_guard else 0.0,
         heading_hysteresis_rad=pv.heading_hysteresis_rad,
-        transition_follows_normal=pv.transition_follows_normal)
+        transition_follows_normal=pv.transition_follows_normal,
+        facing_band_mps=pv.transition_facing_band_mps)
 
 
 def follower_controller(sc: Scenario, params: FollowerParams
