@@ -114,15 +114,21 @@ def test_parameter_condition():
     assert len(check_leader_params(2.0, 0.4, 1.3, 4.0, 6.0, v_bar=1.8)) >= 2
 
 
-def _circle_scan(pose, centre, radius, rng, noise=0.005, range_m=6.0, beams=360):
-    """Lidar points (M, 2) in the body frame of a ray-cast circle, with range noise."""
+def _ray_circle(pose, centre, radius, beams=360):
+    """Beam angles in the body frame (beams,) and each beam's range to a circle and
+    whether it hits it (beams,), (beams,)."""
     ang = np.linspace(-math.pi, math.pi, beams, endpoint=False)
     d = np.column_stack([np.cos(ang + pose[2]), np.sin(ang + pose[2])])
-    oc = pose[:2] - centre
+    oc = pose[:2] - np.asarray(centre, dtype=float)
     b = d @ oc
     disc = b * b - (oc @ oc - radius * radius)
     r = -b - np.sqrt(np.maximum(disc, 0.0))
-    hit = (disc >= 0) & (r > 0)
+    return ang, r, (disc >= 0) & (r > 0)
+
+
+def _circle_scan(pose, centre, radius, rng, noise=0.005, range_m=6.0, beams=360):
+    """Lidar points (M, 2) in the body frame of a ray-cast circle, with range noise."""
+    ang, r, hit = _ray_circle(pose, centre, radius, beams)
     r = r + rng.normal(0.0, noise, r.shape)
     m = hit & (r < range_m)
     return np.column_stack([r[m] * np.cos(ang[m]), r[m] * np.sin(ang[m])])
@@ -269,15 +275,10 @@ def test_wait_band_must_be_ordered():
 
 def _two_circle_scan(pose, centres, radius, rng, noise=0.005):
     """Lidar points (M, 2) of several cylinders: per beam the nearest return."""
-    ang = np.linspace(-math.pi, math.pi, 360, endpoint=False)
-    d = np.column_stack([np.cos(ang + pose[2]), np.sin(ang + pose[2])])
-    best = np.full(ang.shape, np.inf)
+    best = np.full(360, np.inf)
     for c in centres:
-        oc = pose[:2] - np.asarray(c, dtype=float)
-        b = d @ oc
-        disc = b * b - (oc @ oc - radius * radius)
-        r = -b - np.sqrt(np.maximum(disc, 0.0))
-        best = np.where((disc >= 0) & (r > 0) & (r < best), r, best)
+        ang, r, hit = _ray_circle(pose, c, radius)
+        best = np.where(hit & (r < best), r, best)
     m = np.isfinite(best) & (best < 6.0)
     r = best[m] + rng.normal(0.0, noise, int(m.sum()))
     return np.column_stack([r * np.cos(ang[m]), r * np.sin(ang[m])])

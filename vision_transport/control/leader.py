@@ -345,8 +345,8 @@ def opening_between(points_body: np.ndarray, k_left: int, k_right: int, width: f
     return bool(np.max(gaps[:, 0] * gaps[:, 0] + gaps[:, 1] * gaps[:, 1]) >= width * width)
 
 
-def _side_blend(px: np.ndarray, py: np.ndarray, d2: np.ndarray, points: np.ndarray,
-                params: LeaderParams) -> float | None:
+def _side_blend(py: np.ndarray, d2: np.ndarray, points: np.ndarray, params: LeaderParams
+                ) -> float | None:
     """omega_avoid / omega~ of the side layer (module docstring), or None where the
     printed side rule applies."""
     left, right = py > 0.0, py < 0.0
@@ -367,12 +367,12 @@ def _softmin(r: np.ndarray, tau: float) -> float:
     return m - tau * math.log(float(np.sum(np.exp((m - r) / tau))))
 
 
-def _soft_approach(px: np.ndarray, d2: np.ndarray, a: float, tau: float) -> float:
+def _soft_approach(d2: np.ndarray, pred: np.ndarray, a: float, tau: float) -> float:
     """rho^ - rho_lo of the flag's layer from soft minima of temperature ``tau`` (module
-    docstring), m; the predicted position is ``a`` ahead on the body x axis."""
-    r = np.sqrt(d2)
-    r_hat = np.sqrt(np.maximum(d2 - (2.0 * a) * px + a * a, 0.0))
-    return _softmin(r_hat, tau) - _softmin(r, tau)
+    docstring), m. ``d2``: the points' squared ranges; ``pred``: ``d2 - 2 a x``, their
+    squared ranges from the position ``a`` ahead on the body x axis, less a^2."""
+    r_hat = np.sqrt(np.maximum(pred + a * a, 0.0))
+    return _softmin(r_hat, tau) - _softmin(np.sqrt(d2), tau)
 
 
 def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
@@ -414,9 +414,11 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
     if px is not None:
         # eq. (6): predicted position dT ahead along the body x axis (theta_l = 0 in the
         # body frame); ||p - p^||^2 = ||p||^2 - 2 a x + a^2 with a = dT v.
-        rho_hat = math.sqrt(max(float(np.min(d2 - (2.0 * a) * px)) + a * a, 0.0))
+        pred = d2 - (2.0 * a) * px  # ||p - p^||^2 - a^2 per point
+        rho_hat = math.sqrt(max(float(np.min(pred)) + a * a, 0.0))
         flag = _sgn(rho_hat - rho)
     else:
+        pred = None
         rho_hat = rho
         flag = 1
 
@@ -432,11 +434,6 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
                 and abs(alpha_lo) < params.turn_hysteresis_rad):
             turn = prev_turn
     w_avoid = turn * params.omega_tilde
-    if (turn and params.side_layer_m > 0.0 and params.switching != "sgn"
-            and px is not None):
-        side = _side_blend(px, py, d2, pts, params)
-        if side is not None:
-            w_avoid = side * params.omega_tilde
     if params.switching == "sgn":
         w_goal = 0.0 if abs(alpha_g) <= params.goal_deadband_rad else \
             math.copysign(params.omega_tilde, alpha_g)
@@ -458,11 +455,17 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
         # dist_g < rho_lo: the disc of radius rho_lo about the leader holds no obstacle
         # point and holds the goal, so the straight way to it is free.
         return LeaderCommand(v, w_goal, BRANCH_FREE, rho, alpha_lo, alpha_g, flag, dist_g)
+    # Past the early returns rho_lo <= d_t, so the scan has points and turn != 0.
+    if params.side_layer_m > 0.0:
+        side = _side_blend(py, d2, pts, params)
+        if side is not None:
+            w_avoid = side * params.omega_tilde
     # With v = 0 (rho_lo < d_o) eq. (6) predicts no motion, F = 0: avoidance in full.
-    approach = rho_hat - rho
-    if params.flag_softmin_m > 0.0 and a > 0.0:
-        approach = _soft_approach(px, d2, a, params.flag_softmin_m)
-    lam = _sat01(approach / (a * params.flag_layer)) if a > 0.0 else 0.0
+    lam = 0.0
+    if a > 0.0:
+        approach = (_soft_approach(d2, pred, a, params.flag_softmin_m)
+                    if params.flag_softmin_m > 0.0 else rho_hat - rho)
+        lam = _sat01(approach / (a * params.flag_layer))
     mu = _sat01((params.d_t - rho) / params.distance_layer_m)
     weight = (1.0 - lam) * mu
     w = w_goal + weight * (w_avoid - w_goal)
