@@ -365,3 +365,66 @@ def test_flag_softmin_keeps_lidar_noise_out_of_omega():
         spread[tau], mean[tau] = float(np.std(ws)), float(np.mean(ws))
     assert spread[0.0] > 0.04 and spread[0.01] < 0.3 * spread[0.0]
     assert abs(mean[0.01] - exact) < 0.01
+
+
+#: paper-experiment's leader (v~ 0.2 m/s, omega~ 0.3 rad/s, d_o 0.7 m, d_t 2.2 m).
+P_LAB = LeaderParams(v_tilde=0.2, omega_tilde=0.3, d_o=0.7, d_t=2.2, predict_s=0.5,
+                     goal_tolerance_m=0.15, goal_turn_radius_m=1.0, side_layer_m=0.2,
+                     flag_softmin_m=0.01)
+#: A gate across the leader's way: walls of cylinders (radius 0.4 m, 0.8 m apart) either
+#: side of a 2.1 m opening at x = 4 m, out to 4.65 m from the axis.
+GATE = [(4.0, s * (1.45 + 0.8 * k)) for s in (1.0, -1.0) for k in range(5)]
+
+
+def _drive(params, pose, centres, goal, steps=4000, dt=0.05, seed=0):
+    """Leader poses (N, 3) driving to ``goal`` among cylinders of radius 0.4 m, and
+    whether it reached it."""
+    rng = np.random.default_rng(seed)
+    pose, turn, poses = np.asarray(pose, dtype=float), 0, []
+    for _ in range(steps):
+        cmd = leader_step(_two_circle_scan(pose, centres, 0.4, rng), pose, goal, params, turn)
+        poses.append(pose)
+        if cmd.branch == BRANCH_AT_GOAL:
+            return np.array(poses), True
+        turn = cmd.turn
+        pose = np.array(unicycle_integrate(*pose, cmd.v_mps, cmd.omega_radps, dt))
+    return np.array(poses), False
+
+
+def _crossing(poses, x=4.0):
+    """y where the path first crosses x (nan if it never does)."""
+    k = np.flatnonzero(poses[:-1, 0] < x)
+    k = k[poses[k + 1, 0] >= x]
+    return float(poses[k[0], 1]) if len(k) else math.nan
+
+
+def test_find_gap_aims_at_the_opening_between_two_near_obstacles():
+    from vision_transport.control.leader import find_gap
+
+    pts = _two_circle_scan(np.zeros(3), [(2.0, 1.45), (2.0, -1.45)], 0.4,
+                           np.random.default_rng(0), 0.0)
+    d2 = np.einsum("ij,ij->i", pts, pts)
+    aim, weight = find_gap(pts, d2, 2.2, 1.7, 0.0)
+    assert aim == pytest.approx(0.0, abs=0.02) and weight == 1.0
+    _, weight = find_gap(pts, d2, 2.2, 2.0, 0.0)  # a chord of 2.12 m: faded in
+    assert 0.3 < weight < 0.8
+    assert find_gap(pts, d2, 2.2, 2.2, 0.0) is None  # narrower than asked
+    assert find_gap(pts, d2, 1.5, 1.7, 0.0) is None  # its sides beyond d_t
+    assert find_gap(pts, d2, 2.2, 1.7, 2.0) is None  # more than pi/2 off the goal
+    one = _two_circle_scan(np.zeros(3), [(2.0, 0.0)], 0.4, np.random.default_rng(0), 0.0)
+    assert find_gap(one, np.einsum("ij,ij->i", one, one), 2.2, 0.1, 0.0) is None
+
+
+def test_gap_steering_takes_the_leader_through_a_gate_it_approaches_off_centre():
+    """Approaching a 2.1 m gate 0.6 m off its axis and 0.3 rad off its heading, the
+    avoidance turn of Algorithm 1 (away from the nearest point, with the side layer)
+    sends paper-experiment's leader along the wall and round it; steering at the opening
+    takes it through, without switching."""
+    start, goal = np.array([0.0, 0.6, -0.3]), np.array([9.0, 0.0])
+    seek = dataclasses.replace(P_LAB, gap_width_m=1.73)
+    poses, reached = _drive(seek, start, GATE, goal)
+    assert reached and abs(_crossing(poses)) < 0.3
+    ws = np.diff(poses[:, 2]) / 0.05
+    assert alternating_run(ws, 0.05) < 3
+    off, _ = _drive(P_LAB, start, GATE, goal)
+    assert not abs(_crossing(off)) < 1.05  # not through the opening

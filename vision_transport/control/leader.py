@@ -62,6 +62,20 @@ Settled where the paper leaves it open (DESIGN.md):
   angularly consecutive scan points, :func:`opening_between`): the two sides of one
   obstacle dead ahead are the same surface, and there the printed turn decides (a blend
   would drive the leader at it).
+* Gap steering (``gap_width_m`` > 0, ``"layer"`` only): within d_t of a gate whose
+  opening is narrower than 2 d_t, Algorithm 1 turns away from whichever side is nearer,
+  and unless it arrives on the gate's axis and heading along it the leader ends up
+  following one side's boundary away from the opening and goes round the whole gate (on
+  the layout benchmark without it, the formation came inside a Q band in 8 % of the
+  paper-experiment runs, though half the layouts' passages were narrower). Where the scan
+  shows an opening wider than ``gap_width_m`` between two near points (within d_t,
+  ahead; :func:`find_gap`) toward the goal, the avoidance turn steers through it (at a
+  point d_t beyond its middle), omega_gap = omega~ sat(alpha_gap / goal_layer_rad) as the
+  goal turn steers at the goal, faded in over the first :data:`GAP_LAYER` of
+  ``gap_width_m`` by which the opening is wider; the flag's and the distance's blends
+  and the speed scaling eq. (5) are unchanged. The config sets the width to the
+  formation's (the passage plus margins the layout generator guarantees,
+  :func:`vision_transport.scenarios.layout.passage_widths`).
 * Goal turn radius (``"layer"`` only): omega_goal is also bounded by v_l /
   ``goal_turn_radius_m``. At omega~ = 0.4 rad/s and v~ = 0.5 m/s the leader turns on a
   1.25 m radius, tighter than the formation is wide: a follower on the outside of such a
@@ -99,6 +113,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from vision_transport.control.geometry import wrap_angle
+
+#: Gap steering's weight rises from 0 to 1 as an opening widens from ``gap_width_m`` to
+#: (1 + GAP_LAYER) ``gap_width_m`` (:func:`find_gap`).
+GAP_LAYER = 0.1
 
 #: The ``process`` of the leader's rows in the log (the followers' are
 #: :data:`.preservation.PROCESSES`).
@@ -144,6 +162,8 @@ class LeaderParams:
         side_layer_m: with ``"layer"``, the width of the side layer (module docstring):
             omega_avoid = omega~ sat((rho_L - rho_R) / side_layer_m) between two obstacles
             (0: the printed side rule), m.
+        gap_width_m: with ``"layer"``, the narrowest opening between two obstacles within
+            d_t that the avoidance turn steers into (:func:`find_gap`; 0: off), m.
         wait_start, wait_stop: the formation wait (module docstring) starts to slow the
             leader when a pair uses ``wait_start`` of (2a)'s upper band and stops it at
             ``wait_stop`` (fractions of r+ - 1, 0 <= start < stop; ``wait_stop = 0``:
@@ -168,6 +188,7 @@ class LeaderParams:
     turn_hysteresis_rad: float = 0.0
     goal_turn_radius_m: float = 0.0
     side_layer_m: float = 0.0
+    gap_width_m: float = 0.0
     flag_softmin_m: float = 0.0
     wait_start: float = 0.0
     wait_stop: float = 0.0
@@ -345,6 +366,57 @@ def opening_between(points_body: np.ndarray, k_left: int, k_right: int, width: f
     return bool(np.max(gaps[:, 0] * gaps[:, 0] + gaps[:, 1] * gaps[:, 1]) >= width * width)
 
 
+def find_gap(points_body: np.ndarray, d2: np.ndarray, d_t: float, width: float,
+             alpha_g: float) -> tuple[float, float] | None:
+    """The opening between two obstacles the leader steers into (module docstring, gap
+    steering): the bearing of its aim point, rad, and its weight in [0, 1]; or None.
+
+    The scan points within ``d_t`` (the near ones) in front (x > 0) are taken in order of
+    bearing; an opening is a pair of consecutive near points whose chord at the nearer
+    range, min(r_a, r_b) 2 sin(dtheta / 2), exceeds ``width`` (points beyond d_t and
+    beams with no return do not close an opening; a nearer point partly hiding a farther
+    one gives a short chord, not an opening). Its aim point lies d_t beyond the midpoint
+    of the two points, along the normal of their chord that points away from the leader:
+    through the opening, not at it. Of the openings whose aim point is ahead and within
+    pi/2 of the goal's bearing, the one nearest to the goal's bearing is taken. Its
+    weight, sat((chord - width) / (GAP_LAYER width)), fades the steering in as the
+    opening widens past ``width``.
+
+    Args:
+        points_body: obstacle points in the body frame, (M, 2), m. d2: their squared
+            ranges, (M,), m^2. d_t: Algorithm 1's threshold, m. width: m.
+        alpha_g: the goal's bearing in the body frame, rad.
+    """
+    near = np.flatnonzero((d2 <= d_t * d_t) & (points_body[:, 0] > 0.0))
+    if len(near) < 2:
+        return None
+    ang = np.arctan2(points_body[near, 1], points_body[near, 0])
+    order = np.argsort(ang, kind="stable")
+    ang, idx = ang[order], near[order]
+    r = np.sqrt(d2[idx])
+    chord = np.minimum(r[:-1], r[1:]) * 2.0 * np.sin(0.5 * np.diff(ang))
+    best, best_err = None, 0.5 * math.pi
+    for k in np.flatnonzero(chord > width):
+        a, b = points_body[idx[k]], points_body[idx[k + 1]]
+        mid, edge = 0.5 * (a + b), b - a
+        normal = np.array([edge[1], -edge[0]]) / math.hypot(float(edge[0]), float(edge[1]))
+        if float(normal @ mid) < 0.0:
+            normal = -normal
+        # The midpoint's own bearing swings through +-pi/2 as the leader comes level with
+        # the edges (omega alternated at +-0.25 rad/s in a generated gate); the point d_t
+        # beyond it does not.
+        aim_xy = mid + d_t * normal
+        aim = math.atan2(float(aim_xy[1]), float(aim_xy[0]))
+        err = abs(wrap_angle(aim - alpha_g))
+        if aim_xy[0] > 0.0 and err < best_err:
+            # A chord at the threshold comes and goes from one scan to the next (beam
+            # sampling, the leader's own turn): an on/off switch there alternated omega
+            # at +-0.3 rad/s.
+            best = (aim, _sat01(float(chord[k] - width) / (GAP_LAYER * width)))
+            best_err = err
+    return best
+
+
 def _side_blend(py: np.ndarray, d2: np.ndarray, points: np.ndarray, params: LeaderParams
                 ) -> float | None:
     """omega_avoid / omega~ of the side layer (module docstring), or None where the
@@ -456,10 +528,16 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
         # point and holds the goal, so the straight way to it is free.
         return LeaderCommand(v, w_goal, BRANCH_FREE, rho, alpha_lo, alpha_g, flag, dist_g)
     # Past the early returns rho_lo <= d_t, so the scan has points and turn != 0.
+    gap = (find_gap(pts, d2, params.d_t, params.gap_width_m, alpha_g)
+           if params.gap_width_m > 0.0 else None)
     if params.side_layer_m > 0.0:
         side = _side_blend(py, d2, pts, params)
         if side is not None:
             w_avoid = side * params.omega_tilde
+    if gap is not None:
+        aim, strength = gap
+        w_gap = params.omega_tilde * max(-1.0, min(1.0, aim / params.goal_layer_rad))
+        w_avoid += strength * (w_gap - w_avoid)
     # With v = 0 (rho_lo < d_o) eq. (6) predicts no motion, F = 0: avoidance in full.
     lam = 0.0
     if a > 0.0:

@@ -24,6 +24,7 @@ from vision_transport.control.preservation import (
     make_follower_params,
 )
 from vision_transport.control.tracking import check_tracking_bounds
+from vision_transport.scenarios.layout import passage_widths
 
 
 def formation_geometry(sc: Scenario) -> PayloadGeometry:
@@ -48,6 +49,7 @@ def leader_params(sc: Scenario) -> LeaderParams:
         flag_layer=ld.flag_layer, distance_layer_m=ld.distance_layer_m,
         goal_layer_rad=ld.goal_layer_rad, turn_hysteresis_rad=ld.turn_hysteresis_rad,
         goal_turn_radius_m=ld.goal_turn_radius_m, side_layer_m=ld.side_layer_m,
+        gap_width_m=passage_widths(sc).formation_m if ld.gap_seek else 0.0,
         flag_softmin_m=ld.flag_softmin_m,
         wait_start=ld.wait_start,
         wait_stop=ld.wait_stop, wait_sigma=ld.wait_sigma)
