@@ -42,7 +42,8 @@ def _check_layout(sc, lay) -> None:
         lay_cfg.goal_distance_max_m + 1e-3)
     assert lay_cfg.goal_bearing_min_rad - 1e-3 <= lay.bearing_rad <= (
         lay_cfg.goal_bearing_max_rad + 1e-3)
-    assert len(lay.obstacles) <= lay_cfg.obstacles_max
+    assert len(lay.obstacles) - lay.walls <= lay_cfg.obstacles_max
+    assert lay.walls == 0 or lay.gate
     starts = np.array([[0.0, 0.0]] + [[-f.s_m, f.q_m] for f in sc.followers])
     u = goal / np.linalg.norm(goal)
     for ob in lay.obstacles:
@@ -98,7 +99,12 @@ def test_default_ranges_give_the_promised_layouts(robots):
         _check_layout(sc, lay)
         w = passage_widths(sc)
         assert lay.stratum == ("band" if seed % 2 == 0 and w.band_reachable else "wide")
-        assert sc.layout.obstacles_min <= len(lay.obstacles) <= sc.layout.obstacles_max
+        assert sc.layout.obstacles_min <= len(lay.obstacles) - lay.walls <= (
+            sc.layout.obstacles_max)
+        # The gate closes the corridor: no way past it inside the corridor but its gap.
+        assert lay.gate_closed
+        assert passage_width(lay.goal_xy, lay.obstacles, sc.layout.corridor_m) < (
+            lay.gap_m + 2 * GRID_M)
 
 
 def test_same_seed_same_layout_other_seed_other_layout():

@@ -153,3 +153,47 @@ def test_a_leader_that_stood_at_its_first_sample_is_followed_at_its_speed_now():
     assert pt.v == pytest.approx(0.4)
     ref = follower_reference(traj, t, 2.0, 0.0, (2.0, 0.0, 0.0))
     assert (ref.v_r, ref.omega_r) == pytest.approx((0.4, 0.0))
+
+
+def _crawl(traj, dt=0.05):
+    """A leader that drives a quarter circle of radius 2 m at 0.5 m/s, then crawls on at
+    0.02-0.03 m/s with v changing on every step (as it does near obstacles), appending a
+    sample per step; returns the buffer, the time and every exact pose (N, 4): t x y th."""
+    pose, t, exact = np.zeros(3), 0.0, []
+    for k in range(400):
+        v, w = (0.5, 0.25) if k < 126 else (0.025 + 0.005 * math.sin(0.3 * k), 0.0)
+        traj = append_sample(traj, t, pose, v, w)
+        exact.append((t, *pose))
+        pose = np.array(unicycle_integrate(*pose, v, w, dt))
+        t += dt
+    return traj, t, np.array(exact)
+
+
+def test_a_full_buffer_keeps_the_arc_its_followers_need():
+    """50 samples are 2.5 s of a leader whose v changes every step, 6 cm while it crawls:
+    dropping the oldest, the point 1.4 m behind falls before the buffer and is taken on a
+    straight line back (here 0.28 m off the arc the leader drove); keeping 2.8 m of arc it
+    stays on the path."""
+    plain, t, exact = _crawl(empty_trajectory(50))
+    kept, _, _ = _crawl(empty_trajectory(50, keep_arc_m=2.8))
+    assert plain.size == kept.size == 50
+    assert kept.data[6, -1] - kept.data[6, 0] >= 2.8
+    arc = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(exact[:, 1:3], axis=0).T))))
+    final = np.array(unicycle_integrate(*exact[-1, 1:], float(kept.data[4, -1]), 0.0,
+                                        t - exact[-1, 0]))
+    arc_now = arc[-1] + math.hypot(*(final[:2] - exact[-1, 1:3]))
+
+    def off(traj):
+        pt = point_behind(traj, t, 1.4)
+        true_xy = [np.interp(arc_now - 1.4, arc, exact[:, i]) for i in (1, 2)]
+        return pt.extrapolated, math.hypot(*(pt.pose[:2] - true_xy))
+
+    extrapolated, err = off(plain)
+    assert extrapolated and err > 0.2
+    extrapolated, err = off(kept)
+    assert not extrapolated and err < 0.02
+    # Reference poses between the kept samples still integrate close to the true path.
+    for s in (0.3, 0.9, 2.0):
+        pt = point_behind(kept, t, s)
+        true_xy = [np.interp(arc_now - s, arc, exact[:, i]) for i in (1, 2)]
+        assert math.hypot(*(pt.pose[:2] - true_xy)) < 0.02

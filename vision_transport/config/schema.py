@@ -76,8 +76,10 @@ class LeaderConfig:
                           hi=1e3, lo_open=True)
     goal_deadband_rad: float = _f(0.02, "rad", "|alpha_g| below which omega_l = 0 "
                                   "(sgn chatter guard)", lo=0.0, hi=math.pi)
-    buffer_length: int = _f(400, "samples", "length k of the broadcast trajectory T_l(t)", lo=2,
-                       hi=100_000)
+    buffer_length: int = _f(400, "samples", "length k of the broadcast trajectory T_l(t); "
+                            "when full the oldest sample goes, unless the rest would cover "
+                            "less than twice the farthest follower's s of path (then an "
+                            "interior one)", lo=3, hi=100_000)
     body_radius_m: float = _f(0.2, "m", "leader body radius", lo=0.05, hi=1.0)
     switching: str = _f("layer", "", "'layer': Algorithm 1's switches with boundary layers "
                         "(continuous omega_l, see README); 'sgn': as printed",
@@ -475,8 +477,10 @@ class LayoutConfig:
                                      lo=-math.pi, hi=math.pi)
     goal_bearing_max_rad: float = _f(math.pi, "rad", "goal bearing in G, high end",
                                      lo=-math.pi, hi=math.pi)
-    obstacles_min: int = _f(3, "", "number of obstacles, low end", lo=0, hi=200)
-    obstacles_max: int = _f(8, "", "number of obstacles, high end", lo=0, hi=200)
+    obstacles_min: int = _f(3, "", "number of obstacles, low end (the gate's walls beyond "
+                            "its two obstacles come on top)", lo=0, hi=200)
+    obstacles_max: int = _f(8, "", "number of obstacles, high end (the gate's walls beyond "
+                            "its two obstacles come on top)", lo=0, hi=200)
     box_fraction: float = _f(0.4, "", "share of obstacles that are boxes", lo=0.0, hi=1.0)
     radius_min_m: float = _f(0.4, "m", "cylinder radius, low end", lo=0.05, hi=20.0)
     radius_max_m: float = _f(1.2, "m", "cylinder radius, high end", lo=0.05, hi=20.0)

@@ -39,10 +39,13 @@ class LeaderTrajectory:
         data: read-only array (7, n): rows t (s), x (m), y (m), theta (rad), v (m/s),
             omega (rad/s), cumulative arc length S (m) since the first sample ever.
         capacity: buffer length k (>= 2).
+        keep_arc_m: arc length the buffer keeps covering when it is full (0: none; see
+            :func:`append_sample`), m.
     """
 
     data: np.ndarray
     capacity: int
+    keep_arc_m: float = 0.0
 
     @property
     def size(self) -> int:
@@ -50,13 +53,14 @@ class LeaderTrajectory:
         return int(self.data.shape[1])
 
 
-def empty_trajectory(capacity: int) -> LeaderTrajectory:
-    """An empty buffer of length ``capacity``."""
-    if capacity < 2:
-        raise ValueError("buffer length must be >= 2")
+def empty_trajectory(capacity: int, keep_arc_m: float = 0.0) -> LeaderTrajectory:
+    """An empty buffer of length ``capacity`` (>= 3 with ``keep_arc_m`` > 0) that keeps
+    covering ``keep_arc_m`` of path, m (:func:`append_sample`)."""
+    if capacity < (3 if keep_arc_m > 0.0 else 2):
+        raise ValueError("buffer length must be >= 2 (>= 3 with an arc to keep)")
     data = np.zeros((7, 0))
     data.flags.writeable = False
-    return LeaderTrajectory(data, int(capacity))
+    return LeaderTrajectory(data, int(capacity), float(keep_arc_m))
 
 
 def append_sample(traj: LeaderTrajectory, t: float, pose, v: float,
@@ -65,8 +69,17 @@ def append_sample(traj: LeaderTrajectory, t: float, pose, v: float,
 
     Paper: Section III-B
 
-    The oldest sample is dropped when the buffer is full. Samples must come in increasing
-    time. The arc length grows by |v_prev| (t - t_prev) (exact for constant velocities).
+    The oldest sample is dropped when the buffer is full, unless the samples after it
+    would cover less than ``traj.keep_arc_m`` of arc (Section III-B leaves k open: "as
+    small as possible"). Then the interior sample whose neighbours are the least arc
+    apart goes instead: its segment is integrated from the sample before with that
+    sample's velocities, exact again from the next sample's pose. The leader sends a
+    sample whenever v or omega changes, which with the boundary layers is every step
+    while it slows near obstacles: 400 samples were 20 s, 0.6 m of a leader crawling at
+    0.03 m/s through a generated gate, and the followers' points s = 1.4 m behind fell
+    before the buffer and were extrapolated straight back (F1's reference 0.4 m off for
+    17 s, the run timed out). Samples must come in increasing time. The arc length grows
+    by |v_prev| (t - t_prev) (exact for constant velocities).
     """
     n = traj.size
     if n:
@@ -77,10 +90,16 @@ def append_sample(traj: LeaderTrajectory, t: float, pose, v: float,
     else:
         s = 0.0
     col = np.array([[t], [pose[0]], [pose[1]], [pose[2]], [v], [omega], [s]], dtype=float)
-    keep = traj.data[:, max(0, n + 1 - traj.capacity):]
-    data = np.concatenate((keep, col), axis=1)
+    data = np.concatenate((traj.data, col), axis=1)
+    if data.shape[1] > traj.capacity:
+        arc = data[_S]
+        if traj.keep_arc_m > 0.0 and arc[-1] - arc[1] < traj.keep_arc_m:
+            drop = 1 + int(np.argmin(arc[2:] - arc[:-2]))
+            data = np.delete(data, drop, axis=1)
+        else:
+            data = data[:, data.shape[1] - traj.capacity:]
     data.flags.writeable = False
-    return LeaderTrajectory(data, traj.capacity)
+    return LeaderTrajectory(data, traj.capacity, traj.keep_arc_m)
 
 
 def velocities_changed(traj: LeaderTrajectory, v: float, omega: float,

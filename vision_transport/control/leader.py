@@ -70,8 +70,8 @@ Settled where the paper leaves it open (DESIGN.md):
   paper-experiment runs, though half the layouts' passages were narrower). Where the scan
   shows an opening wider than ``gap_width_m`` between two near points (within d_t,
   ahead; :func:`find_gap`) toward the goal, the avoidance turn steers through it (at a
-  point d_t beyond its middle), omega_gap = omega~ sat(alpha_gap / goal_layer_rad) as the
-  goal turn steers at the goal, faded in over the first :data:`GAP_LAYER` of
+  point d_t beyond its middle), omega_gap = omega~ sat(alpha_gap / GAP_AIM_LAYER_RAD) as
+  the goal turn steers at the goal, faded in over the first :data:`GAP_LAYER` of
   ``gap_width_m`` by which the opening is wider; the flag's and the distance's blends
   and the speed scaling eq. (5) are unchanged. The config sets the width to the
   formation's (the passage plus margins the layout generator guarantees,
@@ -117,6 +117,11 @@ from vision_transport.control.geometry import wrap_angle
 #: Gap steering's weight rises from 0 to 1 as an opening widens from ``gap_width_m`` to
 #: (1 + GAP_LAYER) ``gap_width_m`` (:func:`find_gap`).
 GAP_LAYER = 0.1
+#: Gap steering turns at omega~ sat(alpha_gap / GAP_AIM_LAYER_RAD): wider than the goal's
+#: layer, since the aim point, d_t beyond an opening whose edges are scan points, moves by
+#: a few centimetres from scan to scan (with goal_layer_rad = 0.15 rad omega alternated
+#: +-0.15 rad/s in a generated gate).
+GAP_AIM_LAYER_RAD = 0.5
 
 #: The ``process`` of the leader's rows in the log (the followers' are
 #: :data:`.preservation.PROCESSES`).
@@ -378,9 +383,9 @@ def find_gap(points_body: np.ndarray, d2: np.ndarray, d_t: float, width: float,
     one gives a short chord, not an opening). Its aim point lies d_t beyond the midpoint
     of the two points, along the normal of their chord that points away from the leader:
     through the opening, not at it. Of the openings whose aim point is ahead and within
-    pi/2 of the goal's bearing, the one nearest to the goal's bearing is taken. Its
-    weight, sat((chord - width) / (GAP_LAYER width)), fades the steering in as the
-    opening widens past ``width``.
+    pi/2 of the goal's bearing, the one of the largest weight, sat((chord - width) /
+    (GAP_LAYER width)), is taken, and of those the one nearest to the goal's bearing; the
+    weight fades the steering in as an opening widens past ``width``.
 
     Args:
         points_body: obstacle points in the body frame, (M, 2), m. d2: their squared
@@ -395,7 +400,7 @@ def find_gap(points_body: np.ndarray, d2: np.ndarray, d_t: float, width: float,
     ang, idx = ang[order], near[order]
     r = np.sqrt(d2[idx])
     chord = np.minimum(r[:-1], r[1:]) * 2.0 * np.sin(0.5 * np.diff(ang))
-    best, best_err = None, 0.5 * math.pi
+    best, best_key = None, (-1.0, 0.0)
     for k in np.flatnonzero(chord > width):
         a, b = points_body[idx[k]], points_body[idx[k + 1]]
         mid, edge = 0.5 * (a + b), b - a
@@ -408,12 +413,13 @@ def find_gap(points_body: np.ndarray, d2: np.ndarray, d_t: float, width: float,
         aim_xy = mid + d_t * normal
         aim = math.atan2(float(aim_xy[1]), float(aim_xy[0]))
         err = abs(wrap_angle(aim - alpha_g))
-        if aim_xy[0] > 0.0 and err < best_err:
-            # A chord at the threshold comes and goes from one scan to the next (beam
-            # sampling, the leader's own turn): an on/off switch there alternated omega
-            # at +-0.3 rad/s.
-            best = (aim, _sat01(float(chord[k] - width) / (GAP_LAYER * width)))
-            best_err = err
+        # A chord at the threshold comes and goes from one scan to the next (beam
+        # sampling, the leader's own turn): an on/off switch there alternated omega at
+        # +-0.3 rad/s, and so did a choice by the goal's bearing alone between a wide
+        # opening and a flickering one beside it.
+        weight = _sat01(float(chord[k] - width) / (GAP_LAYER * width))
+        if aim_xy[0] > 0.0 and err < 0.5 * math.pi and (weight, -err) > best_key:
+            best, best_key = (aim, weight), (weight, -err)
     return best
 
 
@@ -536,7 +542,7 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
             w_avoid = side * params.omega_tilde
     if gap is not None:
         aim, strength = gap
-        w_gap = params.omega_tilde * max(-1.0, min(1.0, aim / params.goal_layer_rad))
+        w_gap = params.omega_tilde * max(-1.0, min(1.0, aim / GAP_AIM_LAYER_RAD))
         w_avoid += strength * (w_gap - w_avoid)
     # With v = 0 (rho_lo < d_o) eq. (6) predicts no motion, F = 0: avoidance in full.
     lam = 0.0

@@ -68,7 +68,8 @@ class LeaderAgent:
     Attributes:
         odom: the leader's own dead-reckoned pose in G, (3,); it starts at the origin of
             G, heading ``initial_heading_rad``.
-        trajectory: T_l(t), the last ``leader.buffer_length`` samples.
+        trajectory: T_l(t), the last ``leader.buffer_length`` samples, thinned where they
+            would cover less than twice the farthest follower's s of path.
         last_command: the command of the last :meth:`step`, or None before the first.
         step_us: wall time of the last Algorithm 1 step, microseconds.
     """
@@ -78,7 +79,10 @@ class LeaderAgent:
         self.goal = np.array([sc.goal.x_m, sc.goal.y_m])
         self.odom = np.array([0.0, 0.0, float(initial_heading_rad)])
         self._dt = sc.scenario.dt_s
-        self.trajectory: LeaderTrajectory = empty_trajectory(sc.leader.buffer_length)
+        # Twice the farthest follower's s of path stays in T_l however often v changes
+        # (control.follower.append_sample).
+        keep = 2.0 * max((f.s_m for f in sc.followers), default=0.0)
+        self.trajectory: LeaderTrajectory = empty_trajectory(sc.leader.buffer_length, keep)
         self._radii = np.array([f.body_radius_m for f in sc.followers])
         # Follower k's formation slot in the leader frame on a straight path, (n_f, 2),
         # and in G at the start.

@@ -40,10 +40,13 @@ streams spawned from ``layout.seed`` (the goal's draws do not depend on the robo
 2. A gate: at a station drawn in the middle half of the route, two obstacles whose nearest
    surfaces are G/2 to either side of the route, then walls of further obstacles on the
    same cross line, each overlapping the previous by 1 cm, out to ``corridor_m`` (centres
-   within the corridor); walls come first out of the obstacle budget (count drawn in
-   [obstacles_min, obstacles_max]). Within the corridor the formation can only pass the
-   gate through its gap; with too few obstacles for the walls the gate stays open and the
-   measured passage (:func:`passage_width`) is wider than G.
+   within the corridor). The two count in the obstacle budget (count drawn in
+   [obstacles_min, obstacles_max]), the walls come on top of it: with the walls out of
+   the budget (at 0467a27) 23 of paper-experiment's first 30 gates were left open and
+   its leader mostly went round them. A station is redrawn (up to :data:`TRIES` times) until
+   the walls close the corridor clear of the start and goal zones; only where none does
+   is the gate left open at its first fitting station. Within the corridor the formation
+   can only pass a closed gate through its gap.
 3. The rest of the obstacles anywhere in the corridor (centre within ``corridor_m`` of the
    route, its projection between start and goal), at least G/2 from the route, not
    overlapping another obstacle's bounding circle.
@@ -160,6 +163,8 @@ class Layout:
         stratum: ``"band"`` (G drawn below band_m) or ``"wide"``.
         gate: whether a gate was built; gate_closed: whether its walls reach the corridor's
             edge on both sides.
+        walls: how many of ``obstacles`` are the gate's walls (beyond its first two; not
+            counted in ``layout.obstacles_min``/``obstacles_max``).
         widths: the formation's :class:`PassageWidths`.
         duration_s: the scenario duration for this goal (module docstring), s.
     """
@@ -173,6 +178,7 @@ class Layout:
     stratum: str
     gate: bool
     gate_closed: bool
+    walls: int
     widths: PassageWidths
     duration_s: float
 
@@ -361,6 +367,7 @@ class _Placer:
         self.goal_r = lay.clear_goal_m
         self.corridor = lay.corridor_m
         self.placed: list[ObstacleConfig] = []
+        self.walls = 0
 
     def clear_of_zones(self, ob: ObstacleConfig) -> bool:
         return (float(point_distance(self.start_pts, ob).min()) >= self.start_r
@@ -397,59 +404,64 @@ def _half_range(lay: LayoutConfig, shape: str) -> tuple[float, float]:
     return lay.box_side_min_m / 2, lay.box_side_max_m / 2
 
 
-def _build_gate(rng: np.random.Generator, sc: Scenario, placer: _Placer, budget: int
-                ) -> tuple[bool, bool]:
-    """Gate and walls (module docstring, step 2) out of ``budget`` obstacles; returns
-    (gate built, both walls reach the corridor's edge)."""
-    lay, frame = sc.layout, placer.frame
-    if budget < 2:
-        return False, False
-    for _ in range(TRIES):
-        t = float(rng.uniform(0.25, 0.75)) * frame.length
-        shapes = [_draw_shape(rng, lay) for _ in range(2)]
-        sizes = [_r(float(rng.uniform(*_half_range(lay, s)))) for s in shapes]
-        alongs = [_r(float(rng.uniform(*_half_range(lay, "box")))) for _ in range(2)]
-        near = placer.half_gap + GATE_SLACK_M
-        first, reach = [], {}
-        for side, shape, h, al in zip((1.0, -1.0), shapes, sizes, alongs, strict=True):
-            h = _r(min(h, placer.corridor - near))  # centre within the corridor
-            if h < _half_range(lay, shape)[0] - 1e-12:
-                break
-            first.append(_obstacle(frame, shape, t, side * (near + h), al, h))
-            reach[side] = near + 2 * h
-        if len(first) == 2 and all(placer.clear_of_zones(ob) for ob in first):
-            break
-    else:
-        return False, False
-    placer.placed.extend(first)
-    budget -= 2
-    # Walls: alternate sides so both grow with a short budget.
-    done = {side: reach[side] >= placer.corridor for side in reach}
-    while budget > 0 and not all(done.values()):
-        for side in (1.0, -1.0):
-            if done[side] or budget <= 0:
-                continue
+def _gate_at(rng: np.random.Generator, lay: LayoutConfig, placer: _Placer
+             ) -> tuple[list[ObstacleConfig], bool] | None:
+    """One try of step 2 at a drawn station: the gate's two obstacles and the walls out to
+    the corridor's edge, all clear of the start and goal zones, and whether both walls
+    reach it; None where the first two do not fit."""
+    frame = placer.frame
+    t = float(rng.uniform(0.25, 0.75)) * frame.length
+    shapes = [_draw_shape(rng, lay) for _ in range(2)]
+    sizes = [_r(float(rng.uniform(*_half_range(lay, s)))) for s in shapes]
+    alongs = [_r(float(rng.uniform(*_half_range(lay, "box")))) for _ in range(2)]
+    near = placer.half_gap + GATE_SLACK_M
+    obs, reach = [], {}
+    for side, shape, h, al in zip((1.0, -1.0), shapes, sizes, alongs, strict=True):
+        h = _r(min(h, placer.corridor - near))  # centre within the corridor
+        if h < _half_range(lay, shape)[0] - 1e-12:
+            return None
+        obs.append(_obstacle(frame, shape, t, side * (near + h), al, h))
+        reach[side] = near + 2 * h
+    if not all(placer.clear_of_zones(ob) for ob in obs):
+        return None
+    for side in (1.0, -1.0):
+        while reach[side] < placer.corridor - 1e-9:
             near = reach[side] - WALL_OVERLAP_M
-            left = placer.corridor - near  # the wall still to cover, m
             shape = _draw_shape(rng, lay)
             hmin, hmax = _half_range(lay, shape)
-            sides_left = max(1, (budget + 1) // 2)
-            # Big enough to close the wall with the obstacles left, centre in the corridor.
-            h = max(float(rng.uniform(hmin, hmax)), min(hmax, left / (2 * sides_left)))
-            h = _r(min(h, left))
-            if h < hmin - 1e-12:
-                done[side] = True  # what is left is narrower than any obstacle
-                continue
-            ob = _obstacle(frame, shape, t, side * (near + h), _r(float(rng.uniform(
+            h = _r(float(rng.uniform(hmin, hmax)))
+            # The centre stays in the corridor: the last piece may overlap its neighbour
+            # by more than the 1 cm.
+            y = min(near + h, placer.corridor)
+            ob = _obstacle(frame, shape, t, side * y, _r(float(rng.uniform(
                 *_half_range(lay, "box")))), h)
             if not placer.clear_of_zones(ob):
-                done[side] = True
-                continue
-            placer.placed.append(ob)
-            budget -= 1
-            reach[side] = near + 2 * h
-            done[side] = reach[side] >= placer.corridor - 1e-9
-    closed = all(reach[s] >= placer.corridor - 1e-9 for s in reach)
+                return obs, False
+            obs.append(ob)
+            reach[side] = y + h
+    return obs, True
+
+
+def _build_gate(rng: np.random.Generator, sc: Scenario, placer: _Placer
+                ) -> tuple[bool, bool]:
+    """Gate and walls (module docstring, step 2): the first station of :data:`TRIES`
+    whose gate closes the corridor, else the first whose two obstacles fit (its walls
+    stop at the clear zones); returns (gate built, both walls reach the corridor's
+    edge)."""
+    fallback = None
+    for _ in range(TRIES):
+        got = _gate_at(rng, sc.layout, placer)
+        if got is not None and got[1]:
+            break
+        if got is not None and fallback is None:
+            fallback = got
+    else:
+        if fallback is None:
+            return False, False
+        got = fallback
+    obs, closed = got
+    placer.placed.extend(obs)
+    placer.walls += len(obs) - 2
     return True, closed
 
 
@@ -533,12 +545,13 @@ def generate_layout(sc: Scenario, source: str = "<layout>") -> Layout:
     gap, stratum = _draw_gap(gap_rng, lay.seed, widths, cap)
     frame = _Frame(goal)
     placer = _Placer(sc, frame, goal, gap)
-    gate, closed = _build_gate(obs_rng, sc, placer, count) if count else (False, False)
-    _scatter(obs_rng, sc, placer, count - len(placer.placed))
+    gate, closed = _build_gate(obs_rng, sc, placer) if count >= 2 else (False, False)
+    _scatter(obs_rng, sc, placer, count - len(placer.placed) + placer.walls)
     obstacles = tuple(placer.placed)
-    if len(obstacles) < lay.obstacles_min:
+    if len(obstacles) - placer.walls < lay.obstacles_min:
         raise ConfigError(source, "layout.obstacles_min", (
-            f"layout seed {lay.seed}: only {len(obstacles)} obstacles fit between start and "
+            f"layout seed {lay.seed}: only {len(obstacles) - placer.walls} obstacles fit "
+            "between start and "
             f"goal (goal {distance:.2f} m away, clear_start_m {lay.clear_start_m:g}, "
             f"clear_goal_m {lay.clear_goal_m:g}, corridor_m {lay.corridor_m:g}); lower it, "
             "or widen the corridor or the goal distance"))
@@ -550,6 +563,7 @@ def generate_layout(sc: Scenario, source: str = "<layout>") -> Layout:
     return Layout(seed=lay.seed, goal_xy=(float(goal[0]), float(goal[1])),
                   distance_m=distance, bearing_rad=bearing, obstacles=obstacles,
                   gap_m=2.0 * clearance, stratum=stratum, gate=gate, gate_closed=closed,
+                  walls=placer.walls,
                   widths=widths, duration_s=layout_duration(sc, distance, bearing))
 
 
