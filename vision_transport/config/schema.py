@@ -107,10 +107,10 @@ class LeaderConfig:
                              "sat((rho_L - rho_R) / this) instead of a switch on the "
                              "nearer side (0: the printed side rule)", lo=0.0, hi=10.0)
     gap_seek: bool = _f(True, "", "with 'layer': within d_t of two obstacles with an "
-                        "opening at least the formation's width between them (its passage "
-                        "plus margins, as the layout generator counts it) the avoidance "
-                        "turn steers at the opening's middle instead of away from the "
-                        "nearest point")
+                        "opening wider than the formation between them (its passage plus "
+                        "margins, as the layout generator counts it) toward the goal, the "
+                        "avoidance turn steers through it (at a point d_t beyond its middle) "
+                        "instead of away from the nearest point")
     wait_start: float = _f(0.5, "", "formation wait: the leader slows once a robot pair "
                            "uses this share of (2a)'s upper band (ratio - 1)/(r+ - 1), from "
                            "the followers' shared positions", lo=0.0, hi=1.0)
