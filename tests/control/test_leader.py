@@ -380,13 +380,14 @@ def _drive(params, pose, centres, goal, steps=4000, dt=0.05, seed=0):
     """Leader poses (N, 3) driving to ``goal`` among cylinders of radius 0.4 m, and
     whether it reached it."""
     rng = np.random.default_rng(seed)
-    pose, turn, poses = np.asarray(pose, dtype=float), 0, []
+    pose, turn, gap, poses = np.asarray(pose, dtype=float), 0, False, []
     for _ in range(steps):
-        cmd = leader_step(_two_circle_scan(pose, centres, 0.4, rng), pose, goal, params, turn)
+        cmd = leader_step(_two_circle_scan(pose, centres, 0.4, rng), pose, goal, params, turn,
+                          gap)
         poses.append(pose)
         if cmd.branch == BRANCH_AT_GOAL:
             return np.array(poses), True
-        turn = cmd.turn
+        turn, gap = cmd.turn, cmd.gap
         pose = np.array(unicycle_integrate(*pose, cmd.v_mps, cmd.omega_radps, dt))
     return np.array(poses), False
 
@@ -404,10 +405,7 @@ def test_find_gap_aims_at_the_opening_between_two_near_obstacles():
     pts = _two_circle_scan(np.zeros(3), [(2.0, 1.45), (2.0, -1.45)], 0.4,
                            np.random.default_rng(0), 0.0)
     d2 = np.einsum("ij,ij->i", pts, pts)
-    aim, weight = find_gap(pts, d2, 2.2, 1.7, 0.0)
-    assert aim == pytest.approx(0.0, abs=0.02) and weight == 1.0
-    _, weight = find_gap(pts, d2, 2.2, 2.0, 0.0)  # a chord of 2.12 m: faded in
-    assert 0.3 < weight < 0.8
+    assert find_gap(pts, d2, 2.2, 1.7, 0.0) == pytest.approx(0.0, abs=0.02)
     assert find_gap(pts, d2, 2.2, 2.2, 0.0) is None  # narrower than asked
     assert find_gap(pts, d2, 1.5, 1.7, 0.0) is None  # its sides beyond d_t
     assert find_gap(pts, d2, 2.2, 1.7, 2.0) is None  # more than pi/2 off the goal
@@ -428,3 +426,18 @@ def test_gap_steering_takes_the_leader_through_a_gate_it_approaches_off_centre()
     assert alternating_run(ws, 0.05) < 3
     off, _ = _drive(P_LAB, start, GATE, goal)
     assert not abs(_crossing(off)) < 1.05  # not through the opening
+
+
+def test_gap_steering_lets_go_of_an_opening_only_well_below_the_formations_width():
+    """Hysteresis: an opening whose chord is between GAP_RELEASE and 1 times the width
+    is not taken up, but is kept once the leader steers through it."""
+    from vision_transport.control.leader import GAP_RELEASE
+
+    pts = _two_circle_scan(np.zeros(3), [(2.0, 1.45), (2.0, -1.45)], 0.4,
+                           np.random.default_rng(0), 0.0)
+    params = dataclasses.replace(P_LAB, gap_width_m=2.2 / (0.5 + 0.5 * GAP_RELEASE))
+    goal = np.array([9.0, 0.3])
+    fresh = leader_step(pts, ORIGIN, goal, params)
+    kept = leader_step(pts, ORIGIN, goal, params, fresh.turn, prev_gap=True)
+    assert not fresh.gap and kept.gap
+    assert abs(kept.omega_radps) < 0.05  # through the middle, the goal nearly dead ahead

@@ -70,12 +70,12 @@ Settled where the paper leaves it open (DESIGN.md):
   paper-experiment runs, though half the layouts' passages were narrower). Where the scan
   shows an opening wider than ``gap_width_m`` between two near points (within d_t,
   ahead; :func:`find_gap`) toward the goal, the avoidance turn steers through it (at a
-  point d_t beyond its middle), omega_gap = omega~ sat(alpha_gap / GAP_AIM_LAYER_RAD) as
-  the goal turn steers at the goal, faded in over the first :data:`GAP_LAYER` of
-  ``gap_width_m`` by which the opening is wider; the flag's and the distance's blends
-  and the speed scaling eq. (5) are unchanged. The config sets the width to the
-  formation's (the passage plus margins the layout generator guarantees,
-  :func:`vision_transport.scenarios.layout.passage_widths`).
+  point d_t beyond its middle), omega_avoid = omega~ sat(alpha_gap / GAP_AIM_LAYER_RAD),
+  as the goal turn steers at the goal; once it does, it lets go only where no opening is
+  wider than :data:`GAP_RELEASE` ``gap_width_m`` (hysteresis; the command's ``gap``).
+  The flag's and the distance's blends and the speed scaling eq. (5) are unchanged. The
+  config sets the width to the formation's (the passage plus margins the layout
+  generator guarantees, :func:`vision_transport.scenarios.layout.passage_widths`).
 * Goal turn radius (``"layer"`` only): omega_goal is also bounded by v_l /
   ``goal_turn_radius_m``. At omega~ = 0.4 rad/s and v~ = 0.5 m/s the leader turns on a
   1.25 m radius, tighter than the formation is wide: a follower on the outside of such a
@@ -114,13 +114,12 @@ import numpy as np
 
 from vision_transport.control.geometry import wrap_angle
 
-#: Gap steering's weight rises from 0 to 1 as an opening widens from ``gap_width_m`` to
-#: (1 + GAP_LAYER) ``gap_width_m`` (:func:`find_gap`).
-GAP_LAYER = 0.1
+#: Gap steering engages at an opening wider than ``gap_width_m`` and lets go of it only
+#: below GAP_RELEASE ``gap_width_m`` (:func:`find_gap`).
+GAP_RELEASE = 0.9
 #: Gap steering turns at omega~ sat(alpha_gap / GAP_AIM_LAYER_RAD): wider than the goal's
 #: layer, since the aim point, d_t beyond an opening whose edges are scan points, moves by
-#: a few centimetres from scan to scan (with goal_layer_rad = 0.15 rad omega alternated
-#: +-0.15 rad/s in a generated gate).
+#: a few centimetres from scan to scan.
 GAP_AIM_LAYER_RAD = 0.5
 
 #: The ``process`` of the leader's rows in the log (the followers' are
@@ -226,6 +225,8 @@ class LeaderCommand:
             much of omega_l is the avoidance turn.
         wait: the formation wait's factor w the velocities were scaled by (1: none;
             :func:`wait_command`).
+        gap: the avoidance turn steered through an opening (gap steering), kept for the
+            next step's hysteresis.
     """
 
     v_mps: float
@@ -239,6 +240,7 @@ class LeaderCommand:
     turn: int = 0
     avoid_weight: float = 0.0
     wait: float = 1.0
+    gap: bool = False
 
 
 def speed_scale(rho_lo: float, d_o: float, d_t: float) -> float:
@@ -372,9 +374,9 @@ def opening_between(points_body: np.ndarray, k_left: int, k_right: int, width: f
 
 
 def find_gap(points_body: np.ndarray, d2: np.ndarray, d_t: float, width: float,
-             alpha_g: float) -> tuple[float, float] | None:
-    """The opening between two obstacles the leader steers into (module docstring, gap
-    steering): the bearing of its aim point, rad, and its weight in [0, 1]; or None.
+             alpha_g: float) -> float | None:
+    """The opening between two obstacles the leader steers through (module docstring, gap
+    steering): the bearing of its aim point, rad, or None where there is none.
 
     The scan points within ``d_t`` (the near ones) in front (x > 0) are taken in order of
     bearing; an opening is a pair of consecutive near points whose chord at the nearer
@@ -383,13 +385,13 @@ def find_gap(points_body: np.ndarray, d2: np.ndarray, d_t: float, width: float,
     one gives a short chord, not an opening). Its aim point lies d_t beyond the midpoint
     of the two points, along the normal of their chord that points away from the leader:
     through the opening, not at it. Of the openings whose aim point is ahead and within
-    pi/2 of the goal's bearing, the one of the largest weight, sat((chord - width) /
-    (GAP_LAYER width)), is taken, and of those the one nearest to the goal's bearing; the
-    weight fades the steering in as an opening widens past ``width``.
+    pi/2 of the goal's bearing, the one nearest to the goal's bearing is taken.
 
     Args:
         points_body: obstacle points in the body frame, (M, 2), m. d2: their squared
-            ranges, (M,), m^2. d_t: Algorithm 1's threshold, m. width: m.
+            ranges, (M,), m^2. d_t: Algorithm 1's threshold, m. width: the narrowest
+            opening, m (:func:`leader_step` passes ``gap_width_m``, or GAP_RELEASE times
+            it while it steers through one).
         alpha_g: the goal's bearing in the body frame, rad.
     """
     near = np.flatnonzero((d2 <= d_t * d_t) & (points_body[:, 0] > 0.0))
@@ -400,7 +402,7 @@ def find_gap(points_body: np.ndarray, d2: np.ndarray, d_t: float, width: float,
     ang, idx = ang[order], near[order]
     r = np.sqrt(d2[idx])
     chord = np.minimum(r[:-1], r[1:]) * 2.0 * np.sin(0.5 * np.diff(ang))
-    best, best_key = None, (-1.0, 0.0)
+    best, best_err = None, 0.5 * math.pi
     for k in np.flatnonzero(chord > width):
         a, b = points_body[idx[k]], points_body[idx[k + 1]]
         mid, edge = 0.5 * (a + b), b - a
@@ -413,13 +415,8 @@ def find_gap(points_body: np.ndarray, d2: np.ndarray, d_t: float, width: float,
         aim_xy = mid + d_t * normal
         aim = math.atan2(float(aim_xy[1]), float(aim_xy[0]))
         err = abs(wrap_angle(aim - alpha_g))
-        # A chord at the threshold comes and goes from one scan to the next (beam
-        # sampling, the leader's own turn): an on/off switch there alternated omega at
-        # +-0.3 rad/s, and so did a choice by the goal's bearing alone between a wide
-        # opening and a flickering one beside it.
-        weight = _sat01(float(chord[k] - width) / (GAP_LAYER * width))
-        if aim_xy[0] > 0.0 and err < 0.5 * math.pi and (weight, -err) > best_key:
-            best, best_key = (aim, weight), (weight, -err)
+        if aim_xy[0] > 0.0 and err < best_err:
+            best, best_err = aim, err
     return best
 
 
@@ -454,7 +451,7 @@ def _soft_approach(d2: np.ndarray, pred: np.ndarray, a: float, tau: float) -> fl
 
 
 def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
-                prev_turn: int = 0) -> LeaderCommand:
+                prev_turn: int = 0, prev_gap: bool = False) -> LeaderCommand:
     """One step of Algorithm 1: the speed scaling phi (:func:`speed_scale`), the flag F
     from the prediction of eq. (6), and the four branches (with ``params.switching =
     "layer"``, blended across their switching surfaces: module docstring).
@@ -467,6 +464,7 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
         goal_xy: goal p_g in G, (2,), m.
         params: :class:`LeaderParams`.
         prev_turn: the ``turn`` of the previous step's command (0 at start).
+        prev_gap: the ``gap`` of the previous step's command (False at start).
 
     Returns:
         :class:`LeaderCommand`.
@@ -534,16 +532,20 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
         # point and holds the goal, so the straight way to it is free.
         return LeaderCommand(v, w_goal, BRANCH_FREE, rho, alpha_lo, alpha_g, flag, dist_g)
     # Past the early returns rho_lo <= d_t, so the scan has points and turn != 0.
-    gap = (find_gap(pts, d2, params.d_t, params.gap_width_m, alpha_g)
-           if params.gap_width_m > 0.0 else None)
+    gap = None
+    if params.gap_width_m > 0.0:
+        # Hysteresis: the chord of an opening seen from its edge points moves by a beam
+        # spacing from scan to scan, and a switch (or a blend by width) at one threshold
+        # flickered with it (omega_l +0.29 / -0.30 rad/s at an on/off switch; 0.0 / +0.22
+        # rad/s with a weight faded in over 10 % of the width, paper-sim layout 0).
+        width = params.gap_width_m * (GAP_RELEASE if prev_gap else 1.0)
+        gap = find_gap(pts, d2, params.d_t, width, alpha_g)
     if params.side_layer_m > 0.0:
         side = _side_blend(py, d2, pts, params)
         if side is not None:
             w_avoid = side * params.omega_tilde
     if gap is not None:
-        aim, strength = gap
-        w_gap = params.omega_tilde * max(-1.0, min(1.0, aim / GAP_AIM_LAYER_RAD))
-        w_avoid += strength * (w_gap - w_avoid)
+        w_avoid = params.omega_tilde * max(-1.0, min(1.0, gap / GAP_AIM_LAYER_RAD))
     # With v = 0 (rho_lo < d_o) eq. (6) predicts no motion, F = 0: avoidance in full.
     lam = 0.0
     if a > 0.0:
@@ -558,4 +560,5 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
         branch = BRANCH_RECEDING
     else:
         branch = BRANCH_TURN_LEFT if turn > 0 else BRANCH_TURN_RIGHT
-    return LeaderCommand(v, w, branch, rho, alpha_lo, alpha_g, flag, dist_g, turn, weight)
+    return LeaderCommand(v, w, branch, rho, alpha_lo, alpha_g, flag, dist_g, turn, weight,
+                         gap=gap is not None)

@@ -133,8 +133,10 @@ class LeaderAgent:
         robots_body = inverse_transform_points(self.odom, robots[1:])
         points = obstacle_points(scan, robots_body, self._radii + late, ROBOT_POINT_MARGIN_M,
                                  self._isolated_gap)
-        prev_turn = self.last_command.turn if self.last_command is not None else 0
-        cmd = leader_step(points, self.odom, self.goal, self.params, prev_turn)
+        last = self.last_command
+        cmd = leader_step(points, self.odom, self.goal, self.params,
+                          last.turn if last is not None else 0,
+                          last.gap if last is not None else False)
         handshake = self.params.wait_stop > 0.0 and len(self._shared) < len(self._slots)
         if handshake:
             cmd = wait_command(cmd, 0.0)  # the start handshake (module docstring)
