@@ -424,6 +424,7 @@ def _gate_at(rng: np.random.Generator, lay: LayoutConfig, placer: _Placer
         reach[side] = near + 2 * h
     if not all(placer.clear_of_zones(ob) for ob in obs):
         return None
+    closed = True
     for side in (1.0, -1.0):
         while reach[side] < placer.corridor - 1e-9:
             near = reach[side] - WALL_OVERLAP_M
@@ -436,10 +437,11 @@ def _gate_at(rng: np.random.Generator, lay: LayoutConfig, placer: _Placer
             ob = _obstacle(frame, shape, t, side * y, _r(float(rng.uniform(
                 *_half_range(lay, "box")))), h)
             if not placer.clear_of_zones(ob):
-                return obs, False
+                closed = False  # this wall stops here; the other side goes on
+                break
             obs.append(ob)
             reach[side] = y + h
-    return obs, True
+    return obs, closed
 
 
 def _build_gate(rng: np.random.Generator, sc: Scenario, placer: _Placer
