@@ -540,12 +540,12 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
         # rad/s with a weight faded in over 10 % of the width, paper-sim layout 0).
         width = params.gap_width_m * (GAP_RELEASE if prev_gap else 1.0)
         gap = find_gap(pts, d2, params.d_t, width, alpha_g)
-    if params.side_layer_m > 0.0:
+    if gap is not None:
+        w_avoid = params.omega_tilde * max(-1.0, min(1.0, gap / GAP_AIM_LAYER_RAD))
+    elif params.side_layer_m > 0.0:
         side = _side_blend(py, d2, pts, params)
         if side is not None:
             w_avoid = side * params.omega_tilde
-    if gap is not None:
-        w_avoid = params.omega_tilde * max(-1.0, min(1.0, gap / GAP_AIM_LAYER_RAD))
     # With v = 0 (rho_lo < d_o) eq. (6) predicts no motion, F = 0: avoidance in full.
     lam = 0.0
     if a > 0.0:

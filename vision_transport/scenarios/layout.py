@@ -548,12 +548,12 @@ def generate_layout(sc: Scenario, source: str = "<layout>") -> Layout:
     frame = _Frame(goal)
     placer = _Placer(sc, frame, goal, gap)
     gate, closed = _build_gate(obs_rng, sc, placer) if count >= 2 else (False, False)
-    _scatter(obs_rng, sc, placer, count - len(placer.placed) + placer.walls)
+    _scatter(obs_rng, sc, placer, count - 2 if gate else count)  # the walls on top
     obstacles = tuple(placer.placed)
-    if len(obstacles) - placer.walls < lay.obstacles_min:
+    counted = len(obstacles) - placer.walls
+    if counted < lay.obstacles_min:
         raise ConfigError(source, "layout.obstacles_min", (
-            f"layout seed {lay.seed}: only {len(obstacles) - placer.walls} obstacles fit "
-            "between start and "
+            f"layout seed {lay.seed}: only {counted} obstacles fit between start and "
             f"goal (goal {distance:.2f} m away, clear_start_m {lay.clear_start_m:g}, "
             f"clear_goal_m {lay.clear_goal_m:g}, corridor_m {lay.corridor_m:g}); lower it, "
             "or widen the corridor or the goal distance"))
