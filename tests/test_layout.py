@@ -160,7 +160,7 @@ def test_widths_of_the_built_in_robots():
     (["layout.obstacles_min=5", "layout.obstacles_max=2"], "layout.obstacles_max"),
     (["layout.corridor_m=2.0"], "layout.corridor_m"),
     (["layout.box_fraction=1.5"], "layout.box_fraction"),
-    (["layout.obstacles_min=40", "layout.obstacles_max=40", "layout.goal_distance_max_m=16"],
+    (["layout.obstacles_min=120", "layout.obstacles_max=120", "layout.goal_distance_max_m=16"],
      "layout.obstacles_min"),
     (["layout.kind=rnd"], "layout.kind"),
 ])

@@ -413,6 +413,47 @@ def test_find_gap_aims_at_the_opening_between_two_near_obstacles():
     assert find_gap(one, np.einsum("ij,ij->i", one, one), 2.2, 0.1, 0.0) is None
 
 
+def test_find_gap_takes_a_gate_seen_obliquely_and_not_an_edge_hiding_a_farther_one():
+    """The opening is the chord between its edge points, wherever the leader sees it
+    from within GAP_FACING_RAD of face-on: 1.6 m off the axis of a 2.1 m gate, 2 m in
+    front of it, the chord at the nearer range (1.1 m) would have missed it. A near
+    cylinder's edge in front of a farther one, 2 m apart along the beams, is no opening."""
+    from vision_transport.control.leader import find_gap
+
+    rng = np.random.default_rng(0)
+    pose = np.array([-2.0, 1.6, 0.0])  # the gate's axis is y = 0, its line x = 0
+    pts = _two_circle_scan(pose, [(0.0, 1.45), (0.0, -1.45)], 0.4, rng, 0.0)
+    d2 = np.einsum("ij,ij->i", pts, pts)
+    aim = find_gap(pts, d2, 3.5, 1.9, -0.6)
+    assert aim is not None and -1.2 < aim < -0.1  # through it, right of dead ahead
+    r, ang = np.sqrt(d2), np.arctan2(pts[:, 1], pts[:, 0])
+    o = np.argsort(ang)
+    at_nearer = np.minimum(r[o][:-1], r[o][1:]) * 2.0 * np.sin(0.5 * np.diff(ang[o]))
+    assert at_nearer.max() < 1.2  # what the chord at the nearer range saw
+    hidden = _two_circle_scan(ORIGIN, [(1.5, 0.4), (3.5, 0.0)], 0.4, rng, 0.0)
+    h2 = np.einsum("ij,ij->i", hidden, hidden)
+    step = np.diff(hidden[np.argsort(np.arctan2(hidden[:, 1], hidden[:, 0]))], axis=0)
+    assert np.hypot(step[:, 0], step[:, 1]).max() > 1.5  # a long chord, along the beams
+    assert find_gap(hidden, h2, 4.5, 1.0, 0.0) is None
+    assert find_gap(pts, d2, 1.5, 1.9, -0.6) is None  # its edges beyond d_t
+    assert find_gap(pts, d2, 1.5, 1.9, -0.6, sight=3.5) is not None  # within the sight
+
+
+def test_find_gap_sees_through_a_gate_to_an_obstacle_behind_it():
+    """An obstacle 1.1 m behind a 2.1 m gate, seen through it, splits the opening into two
+    chords narrower than the width: with depth = inf (consecutive points only) there is
+    no opening; with depth = d_o it does not close the gate's."""
+    from vision_transport.control.leader import find_gap
+
+    rng = np.random.default_rng(0)
+    pts = _two_circle_scan(ORIGIN, [(2.0, 1.45), (2.0, -1.45), (3.5, 0.0)], 0.4, rng, 0.0)
+    d2 = np.einsum("ij,ij->i", pts, pts)
+    assert find_gap(pts, d2, 2.2, 1.7, 0.0, sight=3.6) is None
+    assert find_gap(pts, d2, 2.2, 1.7, 0.0, sight=3.6, depth=0.7) == pytest.approx(
+        0.0, abs=0.05)
+    assert find_gap(pts, d2, 2.2, 1.7, 0.0, sight=3.6, depth=1.5) is None  # not that deep
+
+
 def test_gap_steering_takes_the_leader_through_a_gate_it_approaches_off_centre():
     """Approaching a 2.1 m gate 0.6 m off its axis and 0.3 rad off its heading, the
     avoidance turn of Algorithm 1 (away from the nearest point, with the side layer)
@@ -441,3 +482,28 @@ def test_gap_steering_lets_go_of_an_opening_only_well_below_the_formations_width
     kept = leader_step(pts, ORIGIN, goal, params, fresh.turn, prev_gap=True)
     assert not fresh.gap and kept.gap
     assert abs(kept.omega_radps) < 0.05  # through the middle, the goal nearly dead ahead
+
+
+def test_gap_steering_hands_back_to_the_side_rule_near_d_o():
+    """omega_avoid = omega_side + h (omega_gap - omega_side), h = sat((rho_lo - d_o) /
+    (d_t - 2 v~/omega~ - d_o)): 0.05 m above d_o the command is within h of the side
+    rule's, at the guidance clearance it is gap steering's."""
+    seek = dataclasses.replace(P_LAB, gap_width_m=1.73)
+    side_only = dataclasses.replace(P_LAB, gap_width_m=0.0)
+    span = P_LAB.d_t - 2 * P_LAB.v_tilde / P_LAB.omega_tilde - P_LAB.d_o
+    goal = np.array([9.0, 0.0])
+    for rho, near_d_o in ((P_LAB.d_o + 0.05, True), (P_LAB.d_o + span + 0.1, False)):
+        # The upper cylinder of a 2.1 m gate at x = 1 m, rho_lo from the leader.
+        centre = np.array([1.0, 1.45])
+        pose = np.array([*(centre - (rho + 0.4) * np.array([0.6, 0.8])), 0.0])
+        pts = _two_circle_scan(pose, [(1.0, 1.45), (1.0, -1.45)], 0.4,
+                               np.random.default_rng(1), 0.0)
+        with_gap = leader_step(pts, pose, goal, seek, 0, True)
+        without = leader_step(pts, pose, goal, side_only, 0, False)
+        assert with_gap.gap and with_gap.rho_lo_m == pytest.approx(rho, abs=0.01)
+        h = min(1.0, max(0.0, (with_gap.rho_lo_m - P_LAB.d_o) / span))
+        diff = abs(with_gap.omega_radps - without.omega_radps)
+        if near_d_o:
+            assert h < 0.35 and diff <= h * 2 * P_LAB.omega_tilde + 1e-9
+        else:
+            assert h == 1.0 and diff > 0.05  # steering, not the side rule

@@ -68,11 +68,24 @@ Settled where the paper leaves it open (DESIGN.md):
   following one side's boundary away from the opening and goes round the whole gate (on
   the layout benchmark without it, the formation came inside a Q band in 8 % of the
   paper-experiment runs, though half the layouts' passages were narrower). Where the scan
-  shows an opening wider than ``gap_width_m`` between two near points (within d_t,
-  ahead; :func:`find_gap`) toward the goal, the avoidance turn steers through it (at a
-  point d_t beyond its middle), omega_avoid = omega~ sat(alpha_gap / GAP_AIM_LAYER_RAD),
-  as the goal turn steers at the goal; once it does, it lets go only where no opening is
-  wider than :data:`GAP_RELEASE` ``gap_width_m`` (hysteresis; the command's ``gap``).
+  shows an opening wider than ``gap_width_m`` toward the goal (:func:`find_gap`: two
+  edge points in front within the sight hypot(d_t, gap_width_m), whose chord faces the
+  leader, with whatever lies between them more than d_o beyond the chord), the avoidance
+  turn steers through it (at a point d_t beyond its middle), omega_avoid = omega~
+  sat(alpha_gap / GAP_AIM_LAYER_RAD), as the goal turn steers at the goal; once it
+  does, it lets go only where no opening is wider than :data:`GAP_RELEASE`
+  ``gap_width_m`` within the sight over GAP_RELEASE (hysteresis on both; the command's
+  ``gap``). The sight is more than d_t because the leader follows a wall at about d_t
+  (the distance layer starts there): passing a gate in such a wall, its edges are
+  sqrt(d_t^2 + (w/2)^2) away, and with a sight of d_t paper-sim's leader (d_t 4.5 m,
+  gates 4.5 m wide) went along 16 m walls at 4.5 m and round their ends. Only points in
+  front (x > 0): with the points all round, free space between an obstacle ahead and one
+  abeam made "openings" whose aim held the leader at an edge (paper-experiment layouts 0
+  and 1: rho_lo 0.7-0.8 m for 90-150 s, eq. (5)'s speed near 0).
+  Near d_o gap steering hands back to the side rule: omega_avoid = omega_side + h
+  (omega_gap - omega_side), h = sat((rho_lo - d_o) / (d_t - 2 v~/omega~ - d_o)), 1 at
+  the guidance clearance, 0 at d_o, so an aim past an edge nearer than d_o cannot bring
+  v_l to 0 with omega_l ~ 0.
   The flag's and the distance's blends and the speed scaling eq. (5) are unchanged. The
   config sets the width to the formation's (the passage plus margins the layout
   generator guarantees, :func:`vision_transport.scenarios.layout.passage_widths`).
@@ -121,6 +134,12 @@ GAP_RELEASE = 0.9
 #: layer, since the aim point, d_t beyond an opening whose edges are scan points, moves by
 #: a few centimetres from scan to scan.
 GAP_AIM_LAYER_RAD = 0.5
+#: An opening's chord counts only where its normal is within this angle of the line of
+#: sight to its middle, rad (:func:`find_gap`): a gate 60 degrees off face-on is still
+#: taken, a near obstacle's edge in front of a farther one (a chord along the beams) is
+#: not.
+GAP_FACING_RAD = math.pi / 3
+GAP_FACING_COS2 = math.cos(GAP_FACING_RAD) ** 2
 
 #: The ``process`` of the leader's rows in the log (the followers' are
 #: :data:`.preservation.PROCESSES`).
@@ -374,45 +393,77 @@ def opening_between(points_body: np.ndarray, k_left: int, k_right: int, width: f
 
 
 def find_gap(points_body: np.ndarray, d2: np.ndarray, d_t: float, width: float,
-             alpha_g: float) -> float | None:
+             alpha_g: float, sight: float | None = None, depth: float = math.inf
+             ) -> float | None:
     """The opening between two obstacles the leader steers through (module docstring, gap
     steering): the bearing of its aim point, rad, or None where there is none.
 
-    The scan points within ``d_t`` (the near ones) in front (x > 0) are taken in order of
-    bearing; an opening is a pair of consecutive near points whose chord at the nearer
-    range, min(r_a, r_b) 2 sin(dtheta / 2), exceeds ``width`` (points beyond d_t and
-    beams with no return do not close an opening; a nearer point partly hiding a farther
-    one gives a short chord, not an opening). Its aim point lies d_t beyond the midpoint
-    of the two points, along the normal of their chord that points away from the leader:
-    through the opening, not at it. Of the openings whose aim point is ahead and within
-    pi/2 of the goal's bearing, the one nearest to the goal's bearing is taken.
+    The scan points within ``sight`` (the near ones; d_t unless given) in front (x > 0)
+    are taken in order of bearing. An opening is a pair of them, a and b, that are more
+    than ``width`` apart, whose chord faces the leader (its normal within
+    :data:`GAP_FACING_RAD` of the line of sight to its midpoint), and with every near
+    point between them in bearing lying more than ``depth`` beyond the chord (away from
+    the leader): an obstacle seen through the opening, behind it, does not close it
+    (with the default depth = inf only consecutive points make an opening). Points
+    beyond the sight and beams with no return do not close an opening either. The chord
+    itself, not its projection: a gate seen obliquely (the leader off its axis, or
+    following one wall along it) is as wide as it is; the facing test is what rejects a
+    nearer point partly hiding a farther one (their chord runs along the line of sight).
+    Its aim point lies d_t beyond the midpoint, along the chord's normal that points away
+    from the leader: through the opening, not at it. Of the openings whose aim point is
+    ahead and within pi/2 of the goal's bearing, the one nearest to the goal's bearing is
+    taken.
 
     Args:
         points_body: obstacle points in the body frame, (M, 2), m. d2: their squared
-            ranges, (M,), m^2. d_t: Algorithm 1's threshold, m. width: the narrowest
-            opening, m (:func:`leader_step` passes ``gap_width_m``, or GAP_RELEASE times
-            it while it steers through one).
+            ranges, (M,), m^2. d_t: Algorithm 1's threshold, m (the aim's distance).
+        width: the narrowest opening, m (:func:`leader_step` passes ``gap_width_m``, or
+            GAP_RELEASE times it while it steers through one).
         alpha_g: the goal's bearing in the body frame, rad.
+        sight: range of the near points, m; None: d_t.
+        depth: how far beyond an opening's chord the points between its edges must lie,
+            m (:func:`leader_step` passes the leader's d_o).
     """
-    near = np.flatnonzero((d2 <= d_t * d_t) & (points_body[:, 0] > 0.0))
+    sight = d_t if sight is None else sight
+    near = np.flatnonzero((d2 <= sight * sight) & (points_body[:, 0] > 0.0))
     if len(near) < 2:
         return None
     ang = np.arctan2(points_body[near, 1], points_body[near, 0])
-    order = np.argsort(ang, kind="stable")
-    ang, idx = ang[order], near[order]
-    r = np.sqrt(d2[idx])
-    chord = np.minimum(r[:-1], r[1:]) * 2.0 * np.sin(0.5 * np.diff(ang))
+    pts = points_body[near[np.argsort(ang, kind="stable")]]
+    if math.isinf(depth):
+        first = np.arange(len(pts) - 1)
+        last = first + 1
+    else:
+        # Only an edge can bound an opening: a point whose neighbour in bearing is more
+        # than depth away. Pairs of edges, the right one (lower bearing) first.
+        step = np.diff(pts, axis=0)
+        jump = step[:, 0] * step[:, 0] + step[:, 1] * step[:, 1] > depth * depth
+        right = np.flatnonzero(jump)  # k: the step k -> k + 1 jumps
+        left = right + 1
+        first, last = np.meshgrid(right, left, indexing="ij")
+        keep = last > first
+        first, last = first[keep], last[keep]
+    edge = pts[last] - pts[first]
+    length2 = edge[:, 0] * edge[:, 0] + edge[:, 1] * edge[:, 1]
+    mid = 0.5 * (pts[first] + pts[last])
+    # |cos| of the angle between the chord's normal and the midpoint's line of sight:
+    # |edge x mid| / (|edge| |mid|).
+    cross = edge[:, 0] * mid[:, 1] - edge[:, 1] * mid[:, 0]
+    mid2 = mid[:, 0] * mid[:, 0] + mid[:, 1] * mid[:, 1]
+    ok = (length2 > width * width) & (cross * cross >= GAP_FACING_COS2 * length2 * mid2)
     best, best_err = None, 0.5 * math.pi
-    for k in np.flatnonzero(chord > width):
-        a, b = points_body[idx[k]], points_body[idx[k + 1]]
-        mid, edge = 0.5 * (a + b), b - a
-        normal = np.array([edge[1], -edge[0]]) / math.hypot(float(edge[0]), float(edge[1]))
-        if float(normal @ mid) < 0.0:
+    for k in np.flatnonzero(ok):
+        i, j = int(first[k]), int(last[k])
+        length = math.sqrt(float(length2[k]))
+        normal = np.array([edge[k, 1], -edge[k, 0]]) / length
+        if float(normal @ mid[k]) < 0.0:
             normal = -normal
+        if j > i + 1 and float(np.min((pts[i + 1:j] - pts[i]) @ normal)) <= depth:
+            continue  # something between the edges stands in the opening
         # The midpoint's own bearing swings through +-pi/2 as the leader comes level with
         # the edges (omega alternated at +-0.25 rad/s in a generated gate); the point d_t
         # beyond it does not.
-        aim_xy = mid + d_t * normal
+        aim_xy = mid[k] + d_t * normal
         aim = math.atan2(float(aim_xy[1]), float(aim_xy[0]))
         err = abs(wrap_angle(aim - alpha_g))
         if aim_xy[0] > 0.0 and err < best_err:
@@ -538,14 +589,28 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
         # spacing from scan to scan, and a switch (or a blend by width) at one threshold
         # flickered with it (omega_l +0.29 / -0.30 rad/s at an on/off switch; 0.0 / +0.22
         # rad/s with a weight faded in over 10 % of the width, paper-sim layout 0).
-        width = params.gap_width_m * (GAP_RELEASE if prev_gap else 1.0)
-        gap = find_gap(pts, d2, params.d_t, width, alpha_g)
+        hold = GAP_RELEASE if prev_gap else 1.0
+        # The sight widens with the width's hysteresis: at d_t exactly, an opening's edge
+        # point crossing d_t with the noise made a second opening nearer the goal's
+        # bearing come and go (omega_l +0.08 / -0.12 rad/s on alternate steps,
+        # paper-experiment layout 0).
+        gap = find_gap(pts, d2, params.d_t, params.gap_width_m * hold, alpha_g,
+                       math.hypot(params.d_t, params.gap_width_m) / hold, params.d_o)
+    # Gap steering hands back to the side rule as rho_lo falls from the guidance clearance
+    # d_t - 2 v~/omega~ (a gate's edge no nearer than Algorithm 1 keeps the leader) to d_o:
+    # an aim past an edge closer than d_o let eq. (5) bring v_l to 0 with omega_l ~ 0
+    # (paper-experiment layout 0, with openings taken all round: 150 s at rho_lo -> d_o).
+    hand = 1.0
     if gap is not None:
-        w_avoid = params.omega_tilde * max(-1.0, min(1.0, gap / GAP_AIM_LAYER_RAD))
-    elif params.side_layer_m > 0.0:
+        span = params.d_t - 2.0 * params.v_tilde / params.omega_tilde - params.d_o
+        hand = _sat01((rho - params.d_o) / span) if span > 0.0 else float(rho > params.d_o)
+    if (gap is None or hand < 1.0) and params.side_layer_m > 0.0:
         side = _side_blend(py, d2, pts, params)
         if side is not None:
             w_avoid = side * params.omega_tilde
+    if gap is not None:
+        w_gap = params.omega_tilde * max(-1.0, min(1.0, gap / GAP_AIM_LAYER_RAD))
+        w_avoid += hand * (w_gap - w_avoid)
     # With v = 0 (rho_lo < d_o) eq. (6) predicts no motion, F = 0: avoidance in full.
     lam = 0.0
     if a > 0.0:
