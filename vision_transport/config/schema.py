@@ -106,11 +106,12 @@ class LeaderConfig:
                              "of 2 d_o between them) the avoidance turn is omega~ "
                              "sat((rho_L - rho_R) / this) instead of a switch on the "
                              "nearer side (0: the printed side rule)", lo=0.0, hi=10.0)
-    gap_seek: bool = _f(True, "", "with 'layer': within d_t of two obstacles with an "
-                        "opening wider than the formation between them (its passage plus "
-                        "margins, as the layout generator counts it) toward the goal, the "
-                        "avoidance turn steers through it (at a point d_t beyond its middle) "
-                        "instead of away from the nearest point")
+    gap_seek: bool = _f(True, "", "with 'layer': within d_t of an obstacle, where two "
+                        "edges in front (within hypot(d_t, width)) face the leader across an "
+                        "opening wider than the formation (its passage plus margins, as the "
+                        "layout generator counts it) toward the goal, the avoidance turn "
+                        "steers through it (at a point d_t beyond its middle) instead of away "
+                        "from the nearest point")
     wait_start: float = _f(0.5, "", "formation wait: the leader slows once a robot pair "
                            "uses this share of (2a)'s upper band (ratio - 1)/(r+ - 1), from "
                            "the followers' shared positions", lo=0.0, hi=1.0)

@@ -88,7 +88,7 @@ Settled where the paper leaves it open (DESIGN.md):
   v_l to 0 with omega_l ~ 0.
   The flag's and the distance's blends and the speed scaling eq. (5) are unchanged. The
   config sets the width to the formation's (the passage plus margins the layout
-  generator guarantees, :func:`vision_transport.scenarios.layout.passage_widths`).
+  generator guarantees, :func:`vision_transport.scenarios.passage.passage_widths`).
 * Goal turn radius (``"layer"`` only): omega_goal is also bounded by v_l /
   ``goal_turn_radius_m``. At omega~ = 0.4 rad/s and v~ = 0.5 m/s the leader turns on a
   1.25 m radius, tighter than the formation is wide: a follower on the outside of such a

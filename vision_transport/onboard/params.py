@@ -24,7 +24,7 @@ from vision_transport.control.preservation import (
     make_follower_params,
 )
 from vision_transport.control.tracking import check_tracking_bounds
-from vision_transport.scenarios.layout import passage_widths
+from vision_transport.scenarios.passage import passage_widths
 
 
 def formation_geometry(sc: Scenario) -> PayloadGeometry:

@@ -1,8 +1,10 @@
 """Seeded random layouts (``[layout] kind = "random"``): a goal and an obstacle field with a
 free passage the formation fits through, guaranteed by construction and checked.
 
-Pure geometry (numpy); it lives on the ground floor so that :mod:`vision_transport.config`
-can resolve a random layout while a scenario is loaded (:func:`resolve_layout`).
+Pure geometry (numpy); the widths a formation needs and the distances are in
+:mod:`vision_transport.scenarios.passage` (re-exported here). It lives on the ground
+floor so that :mod:`vision_transport.config` can resolve a random layout while a scenario
+is loaded (:func:`resolve_layout`).
 
 Frames: the world frame G (start at the origin, the leader heading +x, follower k's start
 slot at (-s_k, q_k)). The goal is drawn at distance D in [goal_distance_min_m,
@@ -10,25 +12,8 @@ goal_distance_max_m] and bearing b in [goal_bearing_min_rad, goal_bearing_max_ra
 is straight behind the formation). The *route* is the segment from the start to the goal;
 station t along it and lateral y (left positive) are the layout's own coordinates.
 
-How wide a passage the formation needs (:func:`passage_widths`), per side of the leader's
-path (the formation translated sideways, heading along the passage):
-
-- the leader: ``leader.d_t_m - 2 v~/omega~`` (Algorithm 1's guidance keeps it that far
-  from obstacles, DESIGN.md) and at least its body radius;
-- each follower: its lateral offset ``q`` plus ``preservation.d_o_m`` ((2b): rho_io is
-  measured from the robot's centre, so the body radius counts only where it exceeds d_o);
-- the formation polygon's edges ((2d)): the robots' extreme offset plus
-  ``preservation.d_l_m``.
-
-The *hard* width ``formation_m`` is the sum of the two sides' largest needs; the *margins*
-of "the formation plus its margins" are therefore the constraint distances d_o, d_l and the
-leader's guidance clearance, not the Q bands (with the bands included the formation would
-never need to enter them, which is what the benchmark is for). The minimum passage is
-``W = formation_m + layout.min_gap_m``. ``band_m`` is the same sum with d_o + gamma_obstacle
-and d_l + gamma_link for the followers: through a passage narrower than ``band_m`` no
-sideways placement of the formation keeps (2b) and (2d) out of their Q bands.
-
-Construction (:func:`generate_layout`), every draw from ``numpy.random.default_rng``
+Construction (:func:`generate_layout`; W and band_m as in
+:mod:`vision_transport.scenarios.passage`), every draw from ``numpy.random.default_rng``
 streams spawned from ``layout.seed`` (the goal's draws do not depend on the robots):
 
 1. The narrowest passage G. Even layout seeds draw G uniform in [W, band_m - 1 cm] (when
@@ -46,7 +31,10 @@ streams spawned from ``layout.seed`` (the goal's draws do not depend on the robo
    its leader mostly went round them. A station is redrawn (up to :data:`TRIES` times) until
    the walls close the corridor clear of the start and goal zones; only where none does
    is the gate left open at its first fitting station. Within the corridor the formation
-   can only pass a closed gate through its gap.
+   can only pass a closed gate through its gap; outside it, round the walls' ends, so
+   the corridor should be wide against the leader's d_t (paper-sim's ``[layout]`` has
+   8 m for its d_t of 4.5 m: at 4 m its walls ended 1.75 m beyond the gap and its
+   leader went round half the narrow layouts' gates).
 3. The rest of the obstacles anywhere in the corridor (centre within ``corridor_m`` of the
    route, its projection between start and goal), at least G/2 from the route, not
    overlapping another obstacle's bounding circle.
@@ -82,6 +70,25 @@ import numpy as np
 
 from vision_transport.config import LayoutConfig, ObstacleConfig, Scenario
 from vision_transport.errors import ConfigError, VisionTransportError
+from vision_transport.scenarios.passage import (
+    BAND_MARGIN_M,
+    GRID_M,
+    GRID_MAX_CELLS,
+    PassageWidths,
+    RouteFrame,
+    bounding_radius,
+    passage_width,
+    passage_widths,
+    point_distance,
+    route_clearance,
+    segment_distance,
+)
+
+__all__ = [
+    "BAND_MARGIN_M", "GRID_M", "GRID_MAX_CELLS", "Layout", "PassageWidths", "RouteFrame",
+    "describe", "generate_layout", "layout_duration", "passage_width", "passage_widths",
+    "point_distance", "resolve_layout", "route_clearance", "segment_distance",
+]
 
 #: Consecutive wall obstacles overlap by this much on the gate's cross line, m, so no gap
 #: is left between them by rounding.
@@ -89,65 +96,10 @@ WALL_OVERLAP_M = 0.01
 #: The gate's first obstacles stand this much beyond G/2, m: the written coordinates are
 #: rounded to 1 mm (:data:`ROUND_M`) and must not eat into the passage.
 GATE_SLACK_M = 0.002
-#: The band stratum's passages stay this much below band_m, m: more than the gate's slack
-#: and the rounding add to the drawn width.
-BAND_MARGIN_M = 0.01
 #: Coordinates and sizes are rounded to this, m (rad for yaw: 1e-4).
 ROUND_M = 1e-3
 #: Placement attempts per scattered obstacle and per gate station.
 TRIES = 300
-#: Grid resolution of :func:`passage_width`, m (coarser when the corridor is large).
-GRID_M = 0.1
-#: At most this many grid points in :func:`passage_width`.
-GRID_MAX_CELLS = 120_000
-
-
-@dataclass(frozen=True)
-class PassageWidths:
-    """How wide a passage the formation needs, m (module docstring).
-
-    Attributes:
-        leader_clearance_m: d_t - 2 v~/omega~ of the leader's guidance.
-        left_m, right_m: the hard need left and right of the leader's path.
-        formation_m: left_m + right_m (the formation plus its margins).
-        min_gap_m: ``layout.min_gap_m``.
-        min_m: W = formation_m + min_gap_m, the narrowest passage a layout may have.
-        band_m: below this width (2b) or (2d) must enter its Q band.
-    """
-
-    leader_clearance_m: float
-    left_m: float
-    right_m: float
-    formation_m: float
-    min_gap_m: float
-    min_m: float
-    band_m: float
-
-    @property
-    def band_reachable(self) -> bool:
-        """Whether a passage can be at least W wide and still narrower than band_m (by
-        :data:`BAND_MARGIN_M`)."""
-        return self.min_m < self.band_m - BAND_MARGIN_M
-
-
-def passage_widths(sc: Scenario) -> PassageWidths:
-    """The passage widths of ``sc``'s robots and gains (module docstring), m."""
-    ld, pv = sc.leader, sc.preservation
-    lead = max(ld.d_t_m - 2.0 * ld.v_tilde_mps / ld.omega_tilde_radps, 0.0)
-    q = [0.0] + [f.q_m for f in sc.followers]
-
-    def need(side: float, d_o: float, d_l: float) -> float:
-        followers = [side * f.q_m + max(d_o, f.body_radius_m) for f in sc.followers]
-        return max([lead, ld.body_radius_m, max(side * v for v in q) + d_l, *followers])
-
-    left, right = need(1.0, pv.d_o_m, pv.d_l_m), need(-1.0, pv.d_o_m, pv.d_l_m)
-    band = (need(1.0, pv.d_o_m + pv.gamma_obstacle_m, pv.d_l_m + pv.gamma_link_m)
-            + need(-1.0, pv.d_o_m + pv.gamma_obstacle_m, pv.d_l_m + pv.gamma_link_m))
-    gap = sc.layout.min_gap_m
-    return PassageWidths(leader_clearance_m=lead, left_m=left, right_m=right,
-                         formation_m=left + right, min_gap_m=gap, min_m=left + right + gap,
-                         band_m=band)
-
 
 @dataclass(frozen=True)
 class Layout:
@@ -189,153 +141,7 @@ class Layout:
 
 
 # ---------------------------------------------------------------------------------------
-# Distances (surface distances, m; 0 inside)
-
-
-def _to_box(points: np.ndarray, ob: ObstacleConfig) -> np.ndarray:
-    c, s = math.cos(ob.yaw_rad), math.sin(ob.yaw_rad)
-    d = np.asarray(points, dtype=float) - np.array([ob.x_m, ob.y_m])
-    return np.stack((c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]), axis=-1)
-
-
-def _rect(p: np.ndarray, hx: float, hy: float) -> np.ndarray:
-    return np.hypot(np.maximum(np.abs(p[..., 0]) - hx, 0.0),
-                    np.maximum(np.abs(p[..., 1]) - hy, 0.0))
-
-
-def point_distance(points: np.ndarray, ob: ObstacleConfig) -> np.ndarray:
-    """Distance of points (N, 2) to the surface of ``ob``, m, (N,); 0 inside."""
-    points = np.asarray(points, dtype=float)
-    if ob.shape == "cylinder":
-        d = np.hypot(points[..., 0] - ob.x_m, points[..., 1] - ob.y_m) - ob.radius_m
-        return np.maximum(d, 0.0)
-    return _rect(_to_box(points, ob), ob.size_x_m / 2, ob.size_y_m / 2)
-
-
-def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    ab = b - a
-    denom = float(ab @ ab)
-    u = np.clip(((p - a) @ ab) / denom, 0.0, 1.0) if denom > 0 else np.zeros(len(p))
-    return np.linalg.norm(p - (a + u[:, None] * ab), axis=-1)
-
-
-def segment_distance(a: np.ndarray, b: np.ndarray, ob: ObstacleConfig) -> float:
-    """Exact distance of the segment [a, b] (each (2,)) to the surface of ``ob``, m; 0 if
-    they meet."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    if ob.shape == "cylinder":
-        return max(float(_point_segment(np.array([[ob.x_m, ob.y_m]]), a, b)[0])
-                   - ob.radius_m, 0.0)
-    hx, hy = ob.size_x_m / 2, ob.size_y_m / 2
-    ab = _to_box(np.stack((a, b)), ob)
-    # Liang-Barsky: does the segment enter the rectangle?
-    d, lo, hi = ab[1] - ab[0], 0.0, 1.0
-    for k, h in ((0, hx), (1, hy)):
-        if abs(d[k]) < 1e-15:
-            if abs(ab[0, k]) > h:
-                lo, hi = 1.0, 0.0
-        else:
-            t1, t2 = (-h - ab[0, k]) / d[k], (h - ab[0, k]) / d[k]
-            lo, hi = max(lo, min(t1, t2)), min(hi, max(t1, t2))
-    if lo <= hi:
-        return 0.0
-    # Disjoint convex sets are closest at a vertex of one of them.
-    corners = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
-    return float(min(_rect(ab, hx, hy).min(), _point_segment(corners, ab[0], ab[1]).min()))
-
-
-def route_clearance(goal_xy: tuple[float, float], obstacles: tuple[ObstacleConfig, ...]
-                    ) -> float:
-    """Smallest distance from the start-goal segment to any obstacle surface, m (inf if
-    there are none): a disc of twice this diameter slides from start to goal."""
-    a, b = np.zeros(2), np.asarray(goal_xy, dtype=float)
-    return min((segment_distance(a, b, ob) for ob in obstacles), default=math.inf)
-
-
-def _bounding_radius(ob: ObstacleConfig) -> float:
-    return ob.radius_m if ob.shape == "cylinder" else math.hypot(ob.size_x_m, ob.size_y_m) / 2
-
-
-def passage_width(goal_xy: tuple[float, float], obstacles: tuple[ObstacleConfig, ...],
-                  corridor_m: float, resolution_m: float = GRID_M) -> float:
-    """Width of the widest passage from the start to the goal inside the corridor, m.
-
-    Independent of how the layout was built: the clearance (distance to the nearest
-    obstacle surface) on a grid of points within ``corridor_m`` of the start-goal segment
-    (the corridor's edge is not an obstacle, only a limit on where the path runs), then
-    the 4-connected path from the start's point to the goal's whose smallest clearance is
-    largest (points added in order of falling clearance, union-find, until start and goal
-    join); the width is twice that clearance. The grid's axes run along and across the
-    route, with a row on the route itself, so the middle of a passage across it is
-    sampled. The true widest passage is at most ``sqrt(2) x resolution`` wider (the
-    clearance is 1-Lipschitz). inf without obstacles.
-
-    Args:
-        goal_xy: the goal in G, m. obstacles: the field. corridor_m: the corridor, m.
-        resolution_m: grid spacing, m (coarsened to at most :data:`GRID_MAX_CELLS` points).
-    """
-    if not obstacles:
-        return math.inf
-    goal = np.asarray(goal_xy, dtype=float)
-    frame = _Frame(goal)
-    r = max(corridor_m, resolution_m)
-    h = max(resolution_m, math.sqrt((frame.length + 2 * r) * 2 * r / GRID_MAX_CELLS))
-    ts = np.arange(-r, frame.length + r + h / 2, h)
-    k = int(math.floor(r / h))
-    ys = h * np.arange(-k, k + 1)
-    gt, gy = np.meshgrid(ts, ys)  # (ny, nt): rows across the route, row k on it
-    pts = gt.ravel()[:, None] * frame.u + gy.ravel()[:, None] * frame.n
-    inside = _point_segment(pts, np.zeros(2), goal) <= r + 1e-9
-    clear = np.full(pts.shape[0], math.inf)
-    for ob in obstacles:
-        clear = np.minimum(clear, point_distance(pts, ob))
-    clear[~inside] = -math.inf
-    nt = ts.size
-    start = int(np.argmin(np.hypot(*pts.T)))
-    end = int(np.argmin(np.hypot(*(pts - goal).T)))
-    parent = np.arange(pts.shape[0])
-    active = np.zeros(pts.shape[0], dtype=bool)
-
-    def find(i: int) -> int:
-        root = i
-        while parent[root] != root:
-            root = parent[root]
-        while parent[i] != root:
-            parent[i], i = root, parent[i]
-        return root
-
-    order = np.argsort(-clear, kind="stable")
-    for i in order[: int(inside.sum())]:
-        i = int(i)
-        active[i] = True
-        row, col = divmod(i, nt)
-        for j, ok in ((i - 1, col > 0), (i + 1, col < nt - 1), (i - nt, row > 0),
-                      (i + nt, i + nt < pts.shape[0])):
-            if ok and active[j]:
-                ri, rj = find(i), find(j)
-                if ri != rj:
-                    parent[ri] = rj
-        if active[start] and active[end] and find(start) == find(end):
-            return 2.0 * float(clear[i])
-    return 0.0
-
-
-# ---------------------------------------------------------------------------------------
 # Construction
-
-
-class _Frame:
-    """The route frame: station t along start -> goal, lateral y to its left."""
-
-    def __init__(self, goal: np.ndarray) -> None:
-        self.length = float(np.hypot(*goal))
-        self.u = goal / self.length
-        self.n = np.array([-self.u[1], self.u[0]])
-        self.yaw = math.atan2(self.u[1], self.u[0])
-
-    def world(self, t: float, y: float) -> tuple[float, float]:
-        p = t * self.u + y * self.n
-        return float(p[0]), float(p[1])
 
 
 def _r(x: float, step: float = ROUND_M) -> float:
@@ -360,7 +166,7 @@ def _start_points(sc: Scenario) -> tuple[np.ndarray, float]:
 class _Placer:
     """Checks of one layout's obstacles: the route tube, the clear zones, the corridor."""
 
-    def __init__(self, sc: Scenario, frame: _Frame, goal: np.ndarray, gap: float) -> None:
+    def __init__(self, sc: Scenario, frame: RouteFrame, goal: np.ndarray, gap: float) -> None:
         lay = sc.layout
         self.frame, self.goal, self.half_gap = frame, goal, gap / 2
         self.start_pts, self.start_r = _start_points(sc)
@@ -377,8 +183,8 @@ class _Placer:
         return segment_distance(np.zeros(2), self.goal, ob) >= self.half_gap
 
     def clear_of_others(self, ob: ObstacleConfig) -> bool:
-        r = _bounding_radius(ob)
-        return all(math.hypot(ob.x_m - o.x_m, ob.y_m - o.y_m) >= r + _bounding_radius(o)
+        r = bounding_radius(ob)
+        return all(math.hypot(ob.x_m - o.x_m, ob.y_m - o.y_m) >= r + bounding_radius(o)
                    for o in self.placed)
 
 
@@ -386,7 +192,7 @@ def _draw_shape(rng: np.random.Generator, lay: LayoutConfig) -> str:
     return "box" if rng.random() < lay.box_fraction else "cylinder"
 
 
-def _obstacle(frame: _Frame, shape: str, t: float, y: float, along: float, lateral: float,
+def _obstacle(frame: RouteFrame, shape: str, t: float, y: float, along: float, lateral: float,
               yaw: float | None = None) -> ObstacleConfig:
     """An obstacle centred at (t, y) of the route frame; ``along``/``lateral`` are the
     half-extents of a box along and across the route (a cylinder: lateral = radius)."""
@@ -545,7 +351,7 @@ def generate_layout(sc: Scenario, source: str = "<layout>") -> Layout:
     distance, bearing = float(np.hypot(*goal)), math.atan2(goal[1], goal[0])
     cap = 2.0 * (lay.corridor_m - GATE_SLACK_M - _smallest_half(lay))
     gap, stratum = _draw_gap(gap_rng, lay.seed, widths, cap)
-    frame = _Frame(goal)
+    frame = RouteFrame(goal)
     placer = _Placer(sc, frame, goal, gap)
     gate, closed = _build_gate(obs_rng, sc, placer) if count >= 2 else (False, False)
     _scatter(obs_rng, sc, placer, count - 2 if gate else count)  # the walls on top
