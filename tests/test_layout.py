@@ -129,8 +129,12 @@ def test_resolved_scenario_holds_the_layout_and_reruns_without_the_generator():
         "paper-experiment").obstacles
     assert (sc.goal.x_m, sc.goal.y_m) == lay.goal_xy
     assert sc.scenario.name == "paper-experiment-layout3"
+    # paper-experiment's leader: v~ 0.2 m/s, omega~ 0.3 rad/s, d_o 0.7 m, d_t 2.2 m.
+    phi = (lay.gap_m / 2 - 0.7) / (2.2 - 0.7)
+    assert 0.0 < phi < 1.0
     assert sc.scenario.duration_s == lay.duration_s == math.ceil(
-        4.0 * lay.distance_m / 0.2 + abs(lay.bearing_rad) / 0.3 + 30.0)
+        4.0 * lay.distance_m / 0.2 + abs(lay.bearing_rad) / 0.3 + 2 * 2.2 / (phi * 0.2)
+        + 30.0)
     import tomllib
 
     again = from_dict(tomllib.loads(dump_toml(sc)))

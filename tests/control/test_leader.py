@@ -507,3 +507,19 @@ def test_gap_steering_hands_back_to_the_side_rule_near_d_o():
             assert h < 0.35 and diff <= h * 2 * P_LAB.omega_tilde + 1e-9
         else:
             assert h == 1.0 and diff > 0.05  # steering, not the side rule
+
+
+def test_find_gap_keeps_to_the_opening_it_steers_at():
+    """Two openings either side of a cylinder dead ahead: without memory the one nearer
+    the goal's bearing is taken, with ``prefer`` (the previous aim) the one steered at,
+    though the other is nearer the goal; one more than pi/2 off the goal never is."""
+    from vision_transport.control.leader import find_gap
+
+    pts = _two_circle_scan(ORIGIN, [(2.0, 2.4), (2.0, 0.0), (2.0, -2.4)], 0.4,
+                           np.random.default_rng(0), 0.0)
+    d2 = np.einsum("ij,ij->i", pts, pts)
+    left = find_gap(pts, d2, 2.2, 1.7, 0.3, sight=3.5, depth=0.7)
+    right = find_gap(pts, d2, 2.2, 1.7, -0.3, sight=3.5, depth=0.7)
+    assert left is not None and right is not None and left > 0.1 > -0.1 > right
+    assert find_gap(pts, d2, 2.2, 1.7, 0.3, sight=3.5, depth=0.7, prefer=right) == right
+    assert find_gap(pts, d2, 2.2, 1.7, 1.5, sight=3.5, depth=0.7, prefer=right) == left

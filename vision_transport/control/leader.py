@@ -246,6 +246,8 @@ class LeaderCommand:
             :func:`wait_command`).
         gap: the avoidance turn steered through an opening (gap steering), kept for the
             next step's hysteresis.
+        gap_aim_rad: the bearing of that opening's aim point in the body frame, rad (None
+            without one), kept for the next step's choice among openings.
     """
 
     v_mps: float
@@ -260,6 +262,7 @@ class LeaderCommand:
     avoid_weight: float = 0.0
     wait: float = 1.0
     gap: bool = False
+    gap_aim_rad: float | None = None
 
 
 def speed_scale(rho_lo: float, d_o: float, d_t: float) -> float:
@@ -393,8 +396,8 @@ def opening_between(points_body: np.ndarray, k_left: int, k_right: int, width: f
 
 
 def find_gap(points_body: np.ndarray, d2: np.ndarray, d_t: float, width: float,
-             alpha_g: float, sight: float | None = None, depth: float = math.inf
-             ) -> float | None:
+             alpha_g: float, sight: float | None = None, depth: float = math.inf,
+             prefer: float | None = None) -> float | None:
     """The opening between two obstacles the leader steers through (module docstring, gap
     steering): the bearing of its aim point, rad, or None where there is none.
 
@@ -412,7 +415,9 @@ def find_gap(points_body: np.ndarray, d2: np.ndarray, d_t: float, width: float,
     Its aim point lies d_t beyond the midpoint, along the chord's normal that points away
     from the leader: through the opening, not at it. Of the openings whose aim point is
     ahead and within pi/2 of the goal's bearing, the one nearest to the goal's bearing is
-    taken.
+    taken, or with ``prefer`` the one nearest to that bearing (the aim steered at on the
+    previous step): of two openings one that comes and goes with the lidar noise would
+    otherwise switch the aim every time it is seen.
 
     Args:
         points_body: obstacle points in the body frame, (M, 2), m. d2: their squared
@@ -423,6 +428,7 @@ def find_gap(points_body: np.ndarray, d2: np.ndarray, d_t: float, width: float,
         sight: range of the near points, m; None: d_t.
         depth: how far beyond an opening's chord the points between its edges must lie,
             m (:func:`leader_step` passes the leader's d_o).
+        prefer: a bearing, rad, to choose by instead of the goal's (None: the goal's).
     """
     sight = d_t if sight is None else sight
     near = np.flatnonzero((d2 <= sight * sight) & (points_body[:, 0] > 0.0))
@@ -451,7 +457,7 @@ def find_gap(points_body: np.ndarray, d2: np.ndarray, d_t: float, width: float,
     cross = edge[:, 0] * mid[:, 1] - edge[:, 1] * mid[:, 0]
     mid2 = mid[:, 0] * mid[:, 0] + mid[:, 1] * mid[:, 1]
     ok = (length2 > width * width) & (cross * cross >= GAP_FACING_COS2 * length2 * mid2)
-    best, best_err = None, 0.5 * math.pi
+    best, best_err = None, math.inf
     for k in np.flatnonzero(ok):
         i, j = int(first[k]), int(last[k])
         length = math.sqrt(float(length2[k]))
@@ -465,8 +471,10 @@ def find_gap(points_body: np.ndarray, d2: np.ndarray, d_t: float, width: float,
         # beyond it does not.
         aim_xy = mid[k] + d_t * normal
         aim = math.atan2(float(aim_xy[1]), float(aim_xy[0]))
-        err = abs(wrap_angle(aim - alpha_g))
-        if aim_xy[0] > 0.0 and err < best_err:
+        if aim_xy[0] <= 0.0 or abs(wrap_angle(aim - alpha_g)) >= 0.5 * math.pi:
+            continue
+        err = abs(wrap_angle(aim - (alpha_g if prefer is None else prefer)))
+        if best is None or err < best_err:
             best, best_err = aim, err
     return best
 
@@ -502,7 +510,8 @@ def _soft_approach(d2: np.ndarray, pred: np.ndarray, a: float, tau: float) -> fl
 
 
 def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
-                prev_turn: int = 0, prev_gap: bool = False) -> LeaderCommand:
+                prev_turn: int = 0, prev_gap: bool = False,
+                prev_aim: float | None = None) -> LeaderCommand:
     """One step of Algorithm 1: the speed scaling phi (:func:`speed_scale`), the flag F
     from the prediction of eq. (6), and the four branches (with ``params.switching =
     "layer"``, blended across their switching surfaces: module docstring).
@@ -516,6 +525,7 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
         params: :class:`LeaderParams`.
         prev_turn: the ``turn`` of the previous step's command (0 at start).
         prev_gap: the ``gap`` of the previous step's command (False at start).
+        prev_aim: its ``gap_aim_rad`` (None at start or without one).
 
     Returns:
         :class:`LeaderCommand`.
@@ -594,8 +604,12 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
         # point crossing d_t with the noise made a second opening nearer the goal's
         # bearing come and go (omega_l +0.08 / -0.12 rad/s on alternate steps,
         # paper-experiment layout 0).
+        # With memory: of two openings, the one steered at (paper-experiment layout 15:
+        # a second one nearer the goal's bearing seen on every other scan switched the aim
+        # -0.24 / -0.01 rad, omega_l -0.06 / +0.05 rad/s on alternate steps).
         gap = find_gap(pts, d2, params.d_t, params.gap_width_m * hold, alpha_g,
-                       math.hypot(params.d_t, params.gap_width_m) / hold, params.d_o)
+                       math.hypot(params.d_t, params.gap_width_m) / hold, params.d_o,
+                       prev_aim if prev_gap else None)
     # Gap steering hands back to the side rule as rho_lo falls from the guidance clearance
     # d_t - 2 v~/omega~ (a gate's edge no nearer than Algorithm 1 keeps the leader) to d_o:
     # an aim past an edge closer than d_o let eq. (5) bring v_l to 0 with omega_l ~ 0
@@ -626,4 +640,4 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
     else:
         branch = BRANCH_TURN_LEFT if turn > 0 else BRANCH_TURN_RIGHT
     return LeaderCommand(v, w, branch, rho, alpha_lo, alpha_g, flag, dist_g, turn, weight,
-                         gap=gap is not None)
+                         gap=gap is not None, gap_aim_rad=gap)

@@ -136,7 +136,8 @@ class LeaderAgent:
         last = self.last_command
         cmd = leader_step(points, self.odom, self.goal, self.params,
                           last.turn if last is not None else 0,
-                          last.gap if last is not None else False)
+                          last.gap if last is not None else False,
+                          last.gap_aim_rad if last is not None else None)
         handshake = self.params.wait_stop > 0.0 and len(self._shared) < len(self._slots)
         if handshake:
             cmd = wait_command(cmd, 0.0)  # the start handshake (module docstring)

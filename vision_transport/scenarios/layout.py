@@ -49,14 +49,19 @@ it with the exact segment distance (:func:`route_clearance`) and raises if it fa
 not bad input); :func:`passage_width` measures the widest route independently, on a grid
 inside the corridor (bottleneck of the max-min clearance path).
 
-Duration: ``scenario.duration_s`` becomes ``ceil(4 D / v~ + |b| / omega~ + 30 s)``: the
-straight run at 25 % of the leader's speed bound, the turn to the goal's bearing at
-omega~, and 30 s. paper-sim's leader averaged 52-68 % of v~ on generated layouts (slowing
-within d_t of obstacles and detouring; paper-experiment's 75-87 %), and with 2.5 D / v~
-four of ten paper-sim layouts timed out 0.9-4.2 m from the goal with the leader still
-closing 2-4 m per 10 s. A run ends ``settle_s`` after the goal anyway, so the slack only
-costs time where the leader is slow, and a timeout means a leader below about 25 % of v~
-on average. Unless the scenario's duration
+Duration: ``scenario.duration_s`` becomes ``ceil(4 D / v~ + |b| / omega~ + 2 d_t /
+(phi(G / 2) v~) + 30 s)``: the straight run at 25 % of the leader's speed bound, the turn
+to the goal's bearing at omega~, the 2 d_t either side of the narrowest passage G at the
+speed eq. (5) gives in its middle (phi(rho) = (rho - d_o) / (d_t - d_o), floored at
+:data:`GATE_PHI_MIN`), and 30 s. paper-sim's leader averaged 52-68 % of v~ on generated
+layouts (slowing within d_t of obstacles and detouring; paper-experiment's 75-87 %), and
+with 2.5 D / v~ four of ten paper-sim layouts timed out 0.9-4.2 m from the goal with the
+leader still closing 2-4 m per 10 s. The gate term came with gap steering: driving
+through the gates instead of round them, paper-experiment's leader crosses 4.4 m at
+phi(0.97 m) v~ = 0.035 m/s in its narrow ones (rho_lo 0.97 m against d_o 0.7 m), and 3 of
+its first 30 benchmark runs timed out still closing in (one 0.7 m from the goal). A run
+ends ``settle_s`` after the goal anyway, so the slack only costs time where the leader is
+slow. Unless the scenario's duration
 is given explicitly (``--set``/``--duration``), see :func:`resolve_layout`.
 """
 
@@ -69,6 +74,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vision_transport.config import LayoutConfig, ObstacleConfig, Scenario
+from vision_transport.control.leader import speed_scale
 from vision_transport.errors import ConfigError, VisionTransportError
 from vision_transport.scenarios.passage import (
     BAND_MARGIN_M,
@@ -98,6 +104,9 @@ WALL_OVERLAP_M = 0.01
 GATE_SLACK_M = 0.002
 #: Coordinates and sizes are rounded to this, m (rad for yaw: 1e-4).
 ROUND_M = 1e-3
+#: Floor of eq. (5)'s speed scale in :func:`layout_duration`'s gate term (a passage
+#: whose middle is within d_o of its sides would stop the leader for good).
+GATE_PHI_MIN = 0.05
 #: Placement attempts per scattered obstacle and per gate station.
 TRIES = 300
 
@@ -323,11 +332,15 @@ def _draw_gap(rng: np.random.Generator, seed: int, widths: PassageWidths, cap: f
     return float(rng.uniform(lo, hi)), "wide"
 
 
-def layout_duration(sc: Scenario, distance_m: float, bearing_rad: float) -> float:
-    """``ceil(4 D / v~ + |b| / omega~ + 30)``, s (module docstring)."""
+def layout_duration(sc: Scenario, distance_m: float, bearing_rad: float,
+                    passage_m: float = math.inf) -> float:
+    """``ceil(4 D / v~ + |b| / omega~ + 2 d_t / (phi(G / 2) v~) + 30)``, s (module
+    docstring); G: ``passage_m``, the narrowest passage (inf: none, phi = 1)."""
     ld = sc.leader
+    phi = 1.0 if math.isinf(passage_m) else speed_scale(passage_m / 2, ld.d_o_m, ld.d_t_m)
+    gate = 2.0 * ld.d_t_m / (max(phi, GATE_PHI_MIN) * ld.v_tilde_mps)
     return float(math.ceil(4.0 * distance_m / ld.v_tilde_mps
-                           + abs(bearing_rad) / ld.omega_tilde_radps + 30.0))
+                           + abs(bearing_rad) / ld.omega_tilde_radps + gate + 30.0))
 
 
 def generate_layout(sc: Scenario, source: str = "<layout>") -> Layout:
@@ -372,7 +385,8 @@ def generate_layout(sc: Scenario, source: str = "<layout>") -> Layout:
                   distance_m=distance, bearing_rad=bearing, obstacles=obstacles,
                   gap_m=2.0 * clearance, stratum=stratum, gate=gate, gate_closed=closed,
                   walls=placer.walls,
-                  widths=widths, duration_s=layout_duration(sc, distance, bearing))
+                  widths=widths,
+                  duration_s=layout_duration(sc, distance, bearing, 2.0 * clearance))
 
 
 def describe(layout: Layout, robots: str) -> str:
