@@ -420,8 +420,3 @@ def resolve_layout(sc: Scenario, source: str = "<layout>", keep_duration: bool =
         sc, scenario=meta, goal=dataclasses.replace(sc.goal, x_m=lay.goal_xy[0],
                                                     y_m=lay.goal_xy[1]),
         obstacles=lay.obstacles, layout=dataclasses.replace(sc.layout, kind="file"))
-
-
-__all__ = ["Layout", "PassageWidths", "describe", "generate_layout", "layout_duration",
-           "passage_width", "passage_widths", "point_distance", "resolve_layout",
-           "route_clearance", "segment_distance"]
