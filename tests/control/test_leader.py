@@ -327,7 +327,7 @@ def test_side_layer_keeps_the_printed_turn_at_one_obstacle_ahead():
 
 
 def test_opening_between_finds_a_gap_only_where_it_is():
-    from vision_transport.control.leader import opening_between
+    from vision_transport.control.openings import opening_between
 
     # Two clusters: left points at y 1.5..2.0, right at y -1.5..-2.0, 2 m ahead; the gap
     # between them (3 m) lies in the sector across the front.
@@ -400,7 +400,7 @@ def _crossing(poses, x=4.0):
 
 
 def test_find_gap_aims_at_the_opening_between_two_near_obstacles():
-    from vision_transport.control.leader import find_gap
+    from vision_transport.control.openings import find_gap
 
     pts = _two_circle_scan(np.zeros(3), [(2.0, 1.45), (2.0, -1.45)], 0.4,
                            np.random.default_rng(0), 0.0)
@@ -418,7 +418,7 @@ def test_find_gap_takes_a_gate_seen_obliquely_and_not_an_edge_hiding_a_farther_o
     from within GAP_FACING_RAD of face-on: 1.6 m off the axis of a 2.1 m gate, 2 m in
     front of it, the chord at the nearer range (1.1 m) would have missed it. A near
     cylinder's edge in front of a farther one, 2 m apart along the beams, is no opening."""
-    from vision_transport.control.leader import find_gap
+    from vision_transport.control.openings import find_gap
 
     rng = np.random.default_rng(0)
     pose = np.array([-2.0, 1.6, 0.0])  # the gate's axis is y = 0, its line x = 0
@@ -443,7 +443,7 @@ def test_find_gap_sees_through_a_gate_to_an_obstacle_behind_it():
     """An obstacle 1.1 m behind a 2.1 m gate, seen through it, splits the opening into two
     chords narrower than the width: with depth = inf (consecutive points only) there is
     no opening; with depth = d_o it does not close the gate's."""
-    from vision_transport.control.leader import find_gap
+    from vision_transport.control.openings import find_gap
 
     rng = np.random.default_rng(0)
     pts = _two_circle_scan(ORIGIN, [(2.0, 1.45), (2.0, -1.45), (3.5, 0.0)], 0.4, rng, 0.0)
@@ -513,7 +513,7 @@ def test_find_gap_keeps_to_the_opening_it_steers_at():
     """Two openings either side of a cylinder dead ahead: without memory the one nearer
     the goal's bearing is taken, with ``prefer`` (the previous aim) the one steered at,
     though the other is nearer the goal; one more than pi/2 off the goal never is."""
-    from vision_transport.control.leader import find_gap
+    from vision_transport.control.openings import find_gap
 
     pts = _two_circle_scan(ORIGIN, [(2.0, 2.4), (2.0, 0.0), (2.0, -2.4)], 0.4,
                            np.random.default_rng(0), 0.0)

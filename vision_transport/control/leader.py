@@ -59,8 +59,8 @@ Settled where the paper leaves it open (DESIGN.md):
   less (0: straight on between them) where they are nearly equal. Only where the two
   points are on different obstacles with an opening the leader fits through between
   them, in the sector they span across the front (a gap of at least 2 d_o between
-  angularly consecutive scan points, :func:`opening_between`): the two sides of one
-  obstacle dead ahead are the same surface, and there the printed turn decides (a blend
+  angularly consecutive scan points, :func:`.openings.opening_between`): the two sides
+  of one obstacle dead ahead are the same surface, and there the printed turn decides (a blend
   would drive the leader at it).
 * Gap steering (``gap_width_m`` > 0, ``"layer"`` only): within d_t of a gate whose
   opening is narrower than 2 d_t, Algorithm 1 turns away from whichever side is nearer,
@@ -68,20 +68,21 @@ Settled where the paper leaves it open (DESIGN.md):
   following one side's boundary away from the opening and goes round the whole gate (on
   the layout benchmark without it, the formation came inside a Q band in 8 % of the
   paper-experiment runs, though half the layouts' passages were narrower). Where the scan
-  shows an opening wider than ``gap_width_m`` toward the goal (:func:`find_gap`: two
-  edge points in front within the sight hypot(d_t, gap_width_m), whose chord faces the
-  leader, with whatever lies between them more than d_o beyond the chord), the avoidance
-  turn steers through it (at a point d_t beyond its middle), omega_avoid = omega~
-  sat(alpha_gap / GAP_AIM_LAYER_RAD), as the goal turn steers at the goal; once it
-  does, it lets go only where no opening is wider than :data:`GAP_RELEASE`
-  ``gap_width_m`` within the sight over GAP_RELEASE (hysteresis on both; the command's
-  ``gap``). The sight is more than d_t because the leader follows a wall at about d_t
-  (the distance layer starts there): passing a gate in such a wall, its edges are
-  sqrt(d_t^2 + (w/2)^2) away, and with a sight of d_t paper-sim's leader (d_t 4.5 m,
-  gates 4.5 m wide) went along 16 m walls at 4.5 m and round their ends. Only points in
-  front (x > 0): with the points all round, free space between an obstacle ahead and one
-  abeam made "openings" whose aim held the leader at an edge (paper-experiment layouts 0
-  and 1: rho_lo 0.7-0.8 m for 90-150 s, eq. (5)'s speed near 0).
+  shows an opening wider than ``gap_width_m`` toward the goal
+  (:func:`.openings.find_gap`: two edge points in front within the sight hypot(d_t,
+  gap_width_m), whose chord faces the leader, with whatever lies between them more than
+  d_o beyond the chord), the avoidance turn steers through it (at a point d_t beyond its
+  middle), omega_avoid = omega~ sat(alpha_gap / GAP_AIM_LAYER_RAD), as the goal turn
+  steers at the goal; once it does, it lets go only where no opening is wider than
+  :data:`GAP_RELEASE` ``gap_width_m`` within the sight over GAP_RELEASE (hysteresis on
+  both; the command's ``gap``). The sight is more than d_t because the leader follows a
+  wall at about d_t (the distance layer starts there): passing a gate in such a wall, its
+  edges are sqrt(d_t^2 + (w/2)^2) away, and with a sight of d_t paper-sim's leader (d_t
+  4.5 m, gates 4.5 m wide) went along 16 m walls at 4.5 m and round their ends. Only
+  points in front (x > 0): with the points all round, free space between an obstacle
+  ahead and one abeam made "openings" whose aim held the leader at an edge
+  (paper-experiment layouts 0 and 1: rho_lo 0.7-0.8 m for 90-150 s, eq. (5)'s speed near
+  0).
   Near d_o gap steering hands back to the side rule: omega_avoid = omega_side + h
   (omega_gap - omega_side), h = sat((rho_lo - d_o) / (d_t - 2 v~/omega~ - d_o)), 1 at
   the guidance clearance, 0 at d_o, so an aim past an edge nearer than d_o cannot bring
@@ -126,21 +127,15 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from vision_transport.control.geometry import wrap_angle
+from vision_transport.control.openings import find_gap, opening_between
 
 #: Gap steering engages at an opening wider than ``gap_width_m`` and lets go of it only
-#: below GAP_RELEASE ``gap_width_m`` (:func:`find_gap`).
+#: below GAP_RELEASE ``gap_width_m`` (:func:`.openings.find_gap`).
 GAP_RELEASE = 0.9
 #: Gap steering turns at omega~ sat(alpha_gap / GAP_AIM_LAYER_RAD): wider than the goal's
 #: layer, since the aim point, d_t beyond an opening whose edges are scan points, moves by
 #: a few centimetres from scan to scan.
 GAP_AIM_LAYER_RAD = 0.5
-#: An opening's chord counts only where its normal is within this angle of the line of
-#: sight to its middle, rad (:func:`find_gap`): a gate 60 degrees off face-on is still
-#: taken, a near obstacle's edge in front of a farther one (a chord along the beams) is
-#: not.
-GAP_FACING_RAD = math.pi / 3
-GAP_FACING_COS2 = math.cos(GAP_FACING_RAD) ** 2
-
 #: The ``process`` of the leader's rows in the log (the followers' are
 #: :data:`.preservation.PROCESSES`).
 PROCESS_LEADER = "leader"
@@ -186,7 +181,7 @@ class LeaderParams:
             omega_avoid = omega~ sat((rho_L - rho_R) / side_layer_m) between two obstacles
             (0: the printed side rule), m.
         gap_width_m: with ``"layer"``, the narrowest opening between two obstacles within
-            d_t that the avoidance turn steers into (:func:`find_gap`; 0: off), m.
+            d_t that the avoidance turn steers into (:func:`.openings.find_gap`; 0: off), m.
         wait_start, wait_stop: the formation wait (module docstring) starts to slow the
             leader when a pair uses ``wait_start`` of (2a)'s upper band and stops it at
             ``wait_stop`` (fractions of r+ - 1, 0 <= start < stop; ``wait_stop = 0``:
@@ -368,115 +363,6 @@ def check_leader_params(v_tilde: float, omega_tilde: float, d_o: float, d_t: flo
 
 def _sat01(x: float) -> float:
     return min(1.0, max(0.0, x))
-
-
-def opening_between(points_body: np.ndarray, k_left: int, k_right: int, width: float
-                    ) -> bool:
-    """Whether the scan has an opening at least ``width`` wide between two of its points,
-    in the sector they span across the front of the robot.
-
-    The points with bearings from the right one's up to the left one's through 0 (the
-    two included) are taken in order of bearing; the opening is a pair of consecutive
-    ones at least ``width`` apart (beams with no return leave no point, so a free gap
-    shows as the distance between the points either side of it).
-
-    Args:
-        points_body: obstacle points in the body frame, (M, 2), m.
-        k_left, k_right: indices of a point left (y > 0) and one right (y < 0) of the
-            x axis. width: m.
-    """
-    ang = np.arctan2(points_body[:, 1], points_body[:, 0])
-    lo, hi = ang[k_right], ang[k_left]
-    sel = np.flatnonzero((ang >= lo) & (ang <= hi))
-    sector = points_body[sel[np.argsort(ang[sel], kind="stable")]]
-    if len(sector) < 2:
-        return False
-    gaps = np.diff(sector, axis=0)
-    return bool(np.max(gaps[:, 0] * gaps[:, 0] + gaps[:, 1] * gaps[:, 1]) >= width * width)
-
-
-def find_gap(points_body: np.ndarray, d2: np.ndarray, d_t: float, width: float,
-             alpha_g: float, sight: float | None = None, depth: float = math.inf,
-             prefer: float | None = None) -> float | None:
-    """The opening between two obstacles the leader steers through (module docstring, gap
-    steering): the bearing of its aim point, rad, or None where there is none.
-
-    The scan points within ``sight`` (the near ones; d_t unless given) in front (x > 0)
-    are taken in order of bearing. An opening is a pair of them, a and b, that are more
-    than ``width`` apart, whose chord faces the leader (its normal within
-    :data:`GAP_FACING_RAD` of the line of sight to its midpoint), and with every near
-    point between them in bearing lying more than ``depth`` beyond the chord (away from
-    the leader): an obstacle seen through the opening, behind it, does not close it
-    (with the default depth = inf only consecutive points make an opening). Points
-    beyond the sight and beams with no return do not close an opening either. The chord
-    itself, not its projection: a gate seen obliquely (the leader off its axis, or
-    following one wall along it) is as wide as it is; the facing test is what rejects a
-    nearer point partly hiding a farther one (their chord runs along the line of sight).
-    Its aim point lies d_t beyond the midpoint, along the chord's normal that points away
-    from the leader: through the opening, not at it. Of the openings whose aim point is
-    ahead and within pi/2 of the goal's bearing, the one nearest to the goal's bearing is
-    taken, or with ``prefer`` the one nearest to that bearing (the aim steered at on the
-    previous step): of two openings one that comes and goes with the lidar noise would
-    otherwise switch the aim every time it is seen.
-
-    Args:
-        points_body: obstacle points in the body frame, (M, 2), m. d2: their squared
-            ranges, (M,), m^2. d_t: Algorithm 1's threshold, m (the aim's distance).
-        width: the narrowest opening, m (:func:`leader_step` passes ``gap_width_m``, or
-            GAP_RELEASE times it while it steers through one).
-        alpha_g: the goal's bearing in the body frame, rad.
-        sight: range of the near points, m; None: d_t.
-        depth: how far beyond an opening's chord the points between its edges must lie,
-            m (:func:`leader_step` passes the leader's d_o).
-        prefer: a bearing, rad, to choose by instead of the goal's (None: the goal's).
-    """
-    sight = d_t if sight is None else sight
-    near = np.flatnonzero((d2 <= sight * sight) & (points_body[:, 0] > 0.0))
-    if len(near) < 2:
-        return None
-    ang = np.arctan2(points_body[near, 1], points_body[near, 0])
-    pts = points_body[near[np.argsort(ang, kind="stable")]]
-    if math.isinf(depth):
-        first = np.arange(len(pts) - 1)
-        last = first + 1
-    else:
-        # Only an edge can bound an opening: a point whose neighbour in bearing is more
-        # than depth away. Pairs of edges, the right one (lower bearing) first.
-        step = np.diff(pts, axis=0)
-        jump = step[:, 0] * step[:, 0] + step[:, 1] * step[:, 1] > depth * depth
-        right = np.flatnonzero(jump)  # k: the step k -> k + 1 jumps
-        left = right + 1
-        first, last = np.meshgrid(right, left, indexing="ij")
-        keep = last > first
-        first, last = first[keep], last[keep]
-    edge = pts[last] - pts[first]
-    length2 = edge[:, 0] * edge[:, 0] + edge[:, 1] * edge[:, 1]
-    mid = 0.5 * (pts[first] + pts[last])
-    # |cos| of the angle between the chord's normal and the midpoint's line of sight:
-    # |edge x mid| / (|edge| |mid|).
-    cross = edge[:, 0] * mid[:, 1] - edge[:, 1] * mid[:, 0]
-    mid2 = mid[:, 0] * mid[:, 0] + mid[:, 1] * mid[:, 1]
-    ok = (length2 > width * width) & (cross * cross >= GAP_FACING_COS2 * length2 * mid2)
-    best, best_err = None, math.inf
-    for k in np.flatnonzero(ok):
-        i, j = int(first[k]), int(last[k])
-        length = math.sqrt(float(length2[k]))
-        normal = np.array([edge[k, 1], -edge[k, 0]]) / length
-        if float(normal @ mid[k]) < 0.0:
-            normal = -normal
-        if j > i + 1 and float(np.min((pts[i + 1:j] - pts[i]) @ normal)) <= depth:
-            continue  # something between the edges stands in the opening
-        # The midpoint's own bearing swings through +-pi/2 as the leader comes level with
-        # the edges (omega alternated at +-0.25 rad/s in a generated gate); the point d_t
-        # beyond it does not.
-        aim_xy = mid[k] + d_t * normal
-        aim = math.atan2(float(aim_xy[1]), float(aim_xy[0]))
-        if aim_xy[0] <= 0.0 or abs(wrap_angle(aim - alpha_g)) >= 0.5 * math.pi:
-            continue
-        err = abs(wrap_angle(aim - (alpha_g if prefer is None else prefer)))
-        if best is None or err < best_err:
-            best, best_err = aim, err
-    return best
 
 
 def _side_blend(py: np.ndarray, d2: np.ndarray, points: np.ndarray, params: LeaderParams
