@@ -239,10 +239,9 @@ class LeaderCommand:
             much of omega_l is the avoidance turn.
         wait: the formation wait's factor w the velocities were scaled by (1: none;
             :func:`wait_command`).
-        gap: the avoidance turn steered through an opening (gap steering), kept for the
-            next step's hysteresis.
-        gap_aim_rad: the bearing of that opening's aim point in the body frame, rad (None
-            without one), kept for the next step's choice among openings.
+        gap_aim_rad: the bearing of the aim point of the opening the avoidance turn
+            steered through (gap steering) in the body frame, rad (None without one),
+            kept for the next step's hysteresis and choice among openings.
     """
 
     v_mps: float
@@ -256,8 +255,12 @@ class LeaderCommand:
     turn: int = 0
     avoid_weight: float = 0.0
     wait: float = 1.0
-    gap: bool = False
     gap_aim_rad: float | None = None
+
+    @property
+    def gap(self) -> bool:
+        """Whether the avoidance turn steered through an opening (gap steering)."""
+        return self.gap_aim_rad is not None
 
 
 def speed_scale(rho_lo: float, d_o: float, d_t: float) -> float:
@@ -526,4 +529,4 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
     else:
         branch = BRANCH_TURN_LEFT if turn > 0 else BRANCH_TURN_RIGHT
     return LeaderCommand(v, w, branch, rho, alpha_lo, alpha_g, flag, dist_g, turn, weight,
-                         gap=gap is not None, gap_aim_rad=gap)
+                         gap_aim_rad=gap)
