@@ -352,3 +352,64 @@ def test_transition_keeps_its_facing_while_the_normal_law_has_no_way():
     assert facing(banded, 0.004, 1) == 1 and facing(banded, -0.004, -1) == -1  # kept
     assert facing(banded, 0.3, 1) == -1 and facing(banded, -0.3, -1) == 1  # v^n decides
     assert facing(banded, 0.004, 0) == -1  # nothing to keep: the sign rule
+
+
+def test_turn_angle_is_continuous_on_the_circle():
+    """The nearest mode's turn beyond pi/2 (a kept target) is (pi/2) sin(err): equal to
+    the error at pi/2, the same on both sides of +-pi (a target straight behind whose
+    side the noise flips gives a small omega^o, not +-k_omega pi), 0 straight behind; the
+    paper's mode keeps the printed error."""
+    from vision_transport.control.preservation import turn_angle
+
+    assert turn_angle(0.5 * math.pi) == pytest.approx(0.5 * math.pi)
+    assert turn_angle(0.5 * math.pi + 1e-9) == pytest.approx(0.5 * math.pi)
+    for d in (1e-6, 0.05, 0.35):
+        a, b = turn_angle(math.pi - d), turn_angle(-math.pi + d)
+        assert abs(a - b) <= 2.0 * 0.5 * math.pi * math.sin(d) + 1e-12
+        assert abs(a) <= 0.5 * math.pi * math.sin(d) + 1e-12
+    assert turn_angle(math.pi) == pytest.approx(0.0, abs=1e-12)
+    assert turn_angle(0.3) == 0.3 and turn_angle(-1.2) == -1.2
+    assert turn_angle(3.0, "paper") == 3.0
+    grid = np.linspace(-math.pi, math.pi, 2001)
+    vals = np.array([turn_angle(x) for x in grid])
+    # Lipschitz pi/2 (the slope of (pi/2) sin at +-pi): no jump anywhere
+    assert np.max(np.abs(np.diff(vals))) <= 0.5 * math.pi * (grid[1] - grid[0]) + 1e-12
+
+
+def test_transition_target_behind_gives_no_period_2():
+    """A transition that faces -tau (v^n > 0) with tau within 20 deg of dead ahead, its
+    lateral sign flipping with the noise on alternate steps (paper-experiment layout 10
+    seed 0, F2 at 155.5 s): omega^o was -0.9 / +0.9 rad/s; continued on the circle it is
+    at most k_omega (pi/2) sin(20 deg) either way."""
+    k_omega = 0.3
+    for ang in (0.12, -0.26, 0.33, -0.02, 0.26, -0.03):  # tau's bearing, rad
+        tau = 0.5 * np.array([math.cos(ang), math.sin(ang)])
+        _, w, facing = preservation_control(tau, 0.1, k_omega, 1.2, 2.618, "nearest", -1,
+                                            math.pi)
+        assert facing == -1
+        assert abs(w) <= k_omega * 0.5 * math.pi * math.sin(abs(ang)) + 1e-12
+
+
+def test_preservation_keeps_the_transitions_facing_across_beta_t():
+    """beta thrown across beta_t by the camera noise on alternate steps (paper-experiment
+    layout 8 seed 1, F1): the transition faced -tau (v^n > 0), preservation took the nearer
+    +tau (-tau 93 deg away) and omega alternated -0.44 / +0.46 rad/s. Preservation keeps the
+    transition's choice while v^n drives that way: omega keeps its sign across beta_t."""
+    p = make_follower_params(
+        followers_sq=[[1.4, -0.5], [1.4, 0.5]], index=1, v_bar=1.2, omega_bar=2.618, c1=0.2,
+        c2=0.4, c3=0.4, k_v=0.1, k_omega=0.3, beta_t=0.5, r_minus=0.6577, r_plus=1.325,
+        rho_c=0.5, c_max=5.0, d_o=0.3, d_l=0.3, gamma_scale=0.1, gamma_robot=0.3,
+        gamma_obstacle=0.3, gamma_link=0.3, heading_hysteresis_rad=0.05,
+        transition_follows_normal=True, facing_band_mps=0.05, guard_dt=0.05)
+    leader = [1.338, 1.082]
+
+    def step(f2, facing):
+        obs = FollowerObservation(0.058, -0.041, -0.097, 0.048, 0.032,
+                                  np.array([leader, f2]), np.zeros((0, 2)), facing=facing)
+        return follower_step(obs, p)
+
+    tr = step([0.018, 0.674], 0)  # believed 0.674 m from F2: the blend
+    pr = step([0.037, 0.655], tr.facing)  # 0.655 m, past the (2a) bound: preservation
+    assert tr.process == "transition" and pr.process == "preservation"
+    assert tr.v_n > 0.05 and tr.facing == pr.facing == -1
+    assert tr.omega < 0.0 and pr.omega < 0.0

@@ -5,7 +5,8 @@ gradient tau_i and beta_i = max_k Q_k; then (Algorithm 3)
 
     phi^d = atan2(tau_y, tau_x)
     v^o^  = -k_v cos(theta_i - phi^d) |tau|,    w^o^ = -k_w wrap(theta_i - phi^d)
-    (or, by default, the heading error reduced to (-pi/2, pi/2]: :func:`heading_error`)
+    (or, by default, the heading error reduced to (-pi/2, pi/2]: :func:`heading_error`;
+    a target kept beyond pi/2 turns by (pi/2) sin(err): :func:`turn_angle`)
     v^o   = sat(v^o^, v_bar) v^o^,              w^o  = sat(w^o^, w_bar) w^o^
 
 with sat(x, y) = 1 if |x| <= y, else sgn(x) y / x, so that sat(x, y) x = y sgn(x) outside
@@ -83,7 +84,9 @@ class FollowerParams:
             step's target (:func:`heading_error`), rad; 0: no memory.
         transition_follows_normal: in the transition process (and ``"nearest"``), omega^o
             turns to the one of +-tau along which v^o drives the way v^n does (forward
-            along -tau when v^n >= 0), so that the blend does not cancel itself.
+            along -tau when v^n >= 0), so that the blend does not cancel itself; in the
+            preservation process that choice is kept while v^n still drives that way
+            (omega^o continuous in beta at beta_t).
         facing_band_mps: with ``transition_follows_normal``, a v^n within this of 0 keeps
             the last step's choice (0: the sign of v^n decides on every step), m/s.
     """
@@ -252,6 +255,28 @@ def heading_error(theta_minus_phi: float, mode: str = "nearest", facing: int = 0
     return e
 
 
+def turn_angle(heading_err: float, mode: str = "nearest") -> float:
+    """What omega^o = -k_omega x turns by for a heading error (:func:`heading_error`), rad.
+
+    ``"paper"``: the error itself, as Algorithm 3 prints it. ``"nearest"``: the error up
+    to pi/2, continued beyond by (pi/2) sin(err), which is continuous on the circle (0 at
+    +-pi). Beyond pi/2 the nearest mode only goes for a target it keeps (the hysteresis,
+    and the transition's choice that follows the normal law: up to pi), and a kept target
+    straight behind is exactly where the wrap to (-pi, pi] decides the way to turn by the
+    sign of tau's small lateral component: the camera noise flipped it from step to step
+    and omega^o went -0.90, +0.86, -0.84, +0.94 rad/s (paper-experiment layout 10 seed 0,
+    F2 at 155.5 s, tau within 20 deg of dead ahead, facing -tau; omega +-0.2 rad/s after
+    the blend: a period-2 that never turned the heading). The continuation turns less the
+    farther behind the target is, down to 0 straight behind, where turning either way is
+    as good (there: |omega^o| <= 0.16 rad/s, 0.04 rad/s blended). A memory of the last
+    step's turn instead held omega^o at -1 rad/s for 55 s against the normal law (the
+    blend's small weight never completes the turn, so the target stayed behind).
+    """
+    if mode == "nearest" and abs(heading_err) > 0.5 * math.pi:
+        return 0.5 * math.pi * math.sin(heading_err)
+    return heading_err
+
+
 def facing_of(theta_minus_phi: float, heading_err: float) -> int:
     """+1 if the heading error ``heading_err`` is taken to +tau, -1 if to -tau."""
     return 1 if abs(wrap_angle(theta_minus_phi - heading_err)) < 0.5 * math.pi else -1
@@ -265,9 +290,9 @@ def preservation_control(tau, k_v: float, k_omega: float, v_bar: float,
     Paper: Section IV-B
 
     ``mode``, ``facing`` and ``hysteresis_rad`` select how omega^o turns the heading
-    (:func:`heading_error`); the returned ``facing`` is the target this step chose (0
-    when tau = 0). The saturation sat(x, y) x applies where the margin of the velocity
-    box is negative (:func:`.constraint_set.velocity_2e`).
+    (:func:`heading_error`, :func:`turn_angle`); the returned ``facing`` is the target
+    this step chose (0 when tau = 0). The saturation sat(x, y) x applies where the margin
+    of the velocity box is negative (:func:`.constraint_set.velocity_2e`).
     """
     tx, ty = float(tau[0]), float(tau[1])
     norm = math.hypot(tx, ty)
@@ -276,7 +301,7 @@ def preservation_control(tau, k_v: float, k_omega: float, v_bar: float,
     e = wrap_angle(-math.atan2(ty, tx))  # theta_i - phi^d with theta_i = 0
     v_hat = -k_v * math.cos(e) * norm
     err = heading_error(e, mode, facing, hysteresis_rad)
-    w_hat = -k_omega * err
+    w_hat = -k_omega * turn_angle(err, mode)
     # sat(x, y) x = y sgn(x) exactly in reals; copysign keeps it exact in floats too
     # (y / |x| * x can round to one ulp above y). A margin y - |x| >= 0 iff |x| <= y.
     margin_v, margin_w = velocity_2e(v_hat, w_hat, v_bar, omega_bar)
@@ -445,6 +470,17 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
         # period-2 (paper-sim, layout 13 seed 1, ideal sensing), so it keeps the last one.
         if abs(v_n) > p.facing_band_mps or not obs.facing:
             facing = -1 if v_n >= 0.0 else 1
+        hysteresis = math.pi
+    elif (p.transition_follows_normal and p.heading_mode == "nearest" and beta > p.beta_t
+          and abs(v_n) > p.facing_band_mps and obs.facing == (-1 if v_n >= 0.0 else 1)):
+        # Preservation keeps the transition's choice while v^n still drives that way, so
+        # that omega^o is continuous in beta at beta_t. Without it a beta that the camera
+        # noise threw across beta_t on alternate steps (0.27, 1.0, 0.43, 0.59; the
+        # neighbour's distance believed 0.656-0.684 m, true 0.685-0.700 m, 1-3 cm from the
+        # (2a) bound with gamma 0.1 m) alternated the target: -tau in the transition (v^n
+        # > 0), the nearer +tau in preservation (-tau 93-98 deg from the heading, past
+        # pi/2 + 0.05), omega -0.25, +0.46, -0.44, +0.43 rad/s (paper-experiment layout 8
+        # seed 1, F1 at 125.7 s). Preservation never picks the far one of +-tau itself.
         hysteresis = math.pi
     v_o, w_o, facing = preservation_control(tau, p.k_v, p.k_omega, p.v_bar, p.omega_bar,
                                             p.heading_mode, facing, hysteresis)
