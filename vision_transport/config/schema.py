@@ -209,7 +209,9 @@ class PreservationConfig:
                                        hi=math.pi / 2)
     transition_follows_normal: bool = _f(True, "", "in the transition process omega_o turns "
                                          "to the one of +-tau along which v_o drives the "
-                                         "way v_n does (false: the nearer one)")
+                                         "way v_n does, and preservation keeps that choice "
+                                         "while v_n still drives that way (false: the "
+                                         "nearer one)")
     transition_facing_band_mps: float = _f(0.05, "m/s", "with transition_follows_normal: "
                                            "while |v_n| is within this, the last step's "
                                            "choice of +-tau is kept (0: the sign of v_n "
