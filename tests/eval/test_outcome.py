@@ -105,5 +105,8 @@ def test_smoothness_figures_take_the_worst_robot():
                               "period2": True}}}
     f = smoothness_figures(s)
     assert f == {"max_omega_sign_changes_per_s": 1.5, "max_v_sign_changes_per_s": 0.4,
-                 "period2": True}
+                 "period2": True, "period2_where": "F1 at ?"}
+    s["smoothness"]["1"]["period2_t_s"] = 125.85
+    s["smoothness"]["leader"].update(period2=True, period2_t_s=3.1)
+    assert smoothness_figures(s)["period2_where"] == "L at 3.10 s; F1 at 125.85 s"
     assert smoothness_figures({})["period2"] is False

@@ -79,7 +79,7 @@ def test_command_smoothness_of_a_chattering_and_a_smooth_command():
     assert list(out) == ["omega_sign_changes_per_s", "v_sign_changes_per_s",
                          "mean_abs_dv_mps", "mean_abs_domega_radps", "period2",
                          "period2_longest_steps", "omega_period2_longest_steps",
-                         "v_period2_longest_steps"]
+                         "v_period2_longest_steps", "period2_t_s"]
     assert out["omega_sign_changes_per_s"] == pytest.approx(10 / 2.0)
     assert out["v_sign_changes_per_s"] == 0.0
     assert out["mean_abs_dv_mps"] == pytest.approx(0.05)
@@ -87,12 +87,14 @@ def test_command_smoothness_of_a_chattering_and_a_smooth_command():
     assert out["mean_abs_domega_radps"] == pytest.approx((0.4 + 10 * 0.8) / 20)
     assert out["period2"] is True and out["period2_longest_steps"] == 11
     assert out["omega_period2_longest_steps"] == 11 and out["v_period2_longest_steps"] == 1
+    assert out["period2_t_s"] == pytest.approx(1.0)  # the run starts at step 10
 
     # four alternating samples: below PERIOD2_MIN_STEPS
     omega4 = np.zeros(21)
     omega4[3:3 + PERIOD2_MIN_STEPS - 1] = [0.3, -0.3, 0.3, -0.3]
     short = command_smoothness(t, v, omega4)
     assert short["period2"] is False and short["period2_longest_steps"] == 4
+    assert math.isnan(short["period2_t_s"])
     assert short["omega_sign_changes_per_s"] == pytest.approx(3 / 2.0)
 
 
@@ -126,3 +128,12 @@ def test_run_command_smoothness_keys_robots_like_the_summary():
     assert out["leader"]["v_sign_changes_per_s"] == 0.0
     assert out["1"]["v_sign_changes_per_s"] == pytest.approx(3 / 0.3)
     assert out["1"]["v_period2_longest_steps"] == 4
+
+
+def test_longest_alternation_gives_the_first_of_the_longest_runs():
+    from vision_transport.eval.smoothness import longest_alternation
+
+    x = [0.4, -0.4, 0.0, 0.4, -0.4, 0.4, 0.0, 0.4, -0.4, 0.4]
+    assert longest_alternation(x, 0.05) == (3, 3)  # runs of 3 at 3 and 7: the first
+    assert longest_alternation([0.0, 0.01], 0.05) == (0, -1)
+    assert longest_alternation([0.3, 0.3], 0.05) == (1, 0)

@@ -196,16 +196,24 @@ def tag_loss_figures(summary: dict[str, Any]) -> dict[str, Any]:
 
 def smoothness_figures(summary: dict[str, Any]) -> dict[str, Any]:
     """The worst robot's command smoothness (summary.json ``smoothness``): its sign changes
-    per second of omega and of v, and whether any robot oscillated with period 2 (NaN and
-    False for a summary without the block)."""
-    robots = list(summary.get("smoothness", {}).values())
+    per second of omega and of v, whether any robot oscillated with period 2 (NaN and
+    False for a summary without the block), and where: ``period2_where``, "F1 at 125.85
+    s; L at 3.1 s" (robot and ``period2_t_s``; empty without a period-2)."""
+    block = summary.get("smoothness", {})
+    robots = list(block.values())
+    where = "; ".join(
+        f"{'L' if k == 'leader' else 'F' + k} at "
+        + (f"{_f(r.get('period2_t_s')):.2f} s" if math.isfinite(_f(r.get('period2_t_s')))
+           else "?")
+        for k, r in block.items() if r.get("period2"))
     w = [_f(r.get("omega_sign_changes_per_s")) for r in robots]
     v = [_f(r.get("v_sign_changes_per_s")) for r in robots]
     return {"max_omega_sign_changes_per_s": max((x for x in w if math.isfinite(x)),
                                                 default=math.nan),
             "max_v_sign_changes_per_s": max((x for x in v if math.isfinite(x)),
                                             default=math.nan),
-            "period2": any(bool(r.get("period2")) for r in robots)}
+            "period2": any(bool(r.get("period2")) for r in robots),
+            "period2_where": where}
 
 
 def band_figures(summary: dict[str, Any], sc: Scenario) -> dict[str, Any]:

@@ -60,7 +60,9 @@ def format_summary_lines(summary: Mapping[str, Any]) -> list[str]:
         sm = s["smoothness"]
         per = ", ".join(f"{label.get(k, 'F' + k)} {_num(e.get('omega_sign_changes_per_s'), '.2f')}"
                         for k, e in sm.items())
-        osc = [label.get(k, "F" + k) for k, e in sm.items() if e.get("period2")]
+        osc = [label.get(k, "F" + k) + (f" at {_num(e.get('period2_t_s'), '.2f')} s"
+                                        if e.get("period2_t_s") is not None else "")
+               for k, e in sm.items() if e.get("period2")]
         lines.append(f"omega sign changes per s: {per}; period-2 oscillation: "
                      f"{', '.join(osc) if osc else 'none'}")
     viol = s.get("constraint_violations", {})

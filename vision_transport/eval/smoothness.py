@@ -70,11 +70,18 @@ def alternating_run(x: np.ndarray, band: float = 0.0) -> int:
     Returns:
         the length of the longest run, samples.
     """
+    return longest_alternation(x, band)[0]
+
+
+def longest_alternation(x: np.ndarray, band: float = 0.0) -> tuple[int, int]:
+    """(length, start): :func:`alternating_run`'s longest run and the index of its first
+    sample (the earliest of equally long runs; start -1 for length 0)."""
     if band < 0:
         raise ValueError("band must be >= 0")
     a = np.asarray(x, dtype=float).ravel()
     signed = np.abs(a) > band  # NaN compares False
     best = cur = 0
+    start = -1
     for k in range(a.size):
         if not signed[k]:
             cur = 0
@@ -82,8 +89,9 @@ def alternating_run(x: np.ndarray, band: float = 0.0) -> int:
             cur += 1
         else:
             cur = 1
-        best = max(best, cur)
-    return best
+        if cur > best:
+            best, start = cur, k - cur + 1
+    return best, start
 
 
 def _mean_abs_step(x: np.ndarray) -> float:
@@ -113,7 +121,9 @@ def command_smoothness(t_s: np.ndarray, v: np.ndarray, omega: np.ndarray,
         alternates in sign on ``min_steps`` or more consecutive samples
         (:func:`alternating_run`); ``period2_longest_steps``: the longer of the two
         longest alternating runs, samples; ``omega_period2_longest_steps``,
-        ``v_period2_longest_steps``: each one's.
+        ``v_period2_longest_steps``: each one's; ``period2_t_s``: the time of the first
+        sample of that longest run where it is a period-2 (omega's where both are as
+        long), s (NaN without a period-2): where to look in log.csv.
     """
     t = np.asarray(t_s, dtype=float).ravel()
     v = np.asarray(v, dtype=float).ravel()
@@ -123,9 +133,11 @@ def command_smoothness(t_s: np.ndarray, v: np.ndarray, omega: np.ndarray,
     logged = t[np.isfinite(v) | np.isfinite(omega)]
     span = float(logged.max() - logged.min()) if logged.size >= 2 else 0.0
     changes_w, changes_v = sign_changes(omega, omega_band), sign_changes(v, v_band)
-    run_w = alternating_run(omega, omega_band)
-    run_v = alternating_run(v, v_band)
+    run_w, start_w = longest_alternation(omega, omega_band)
+    run_v, start_v = longest_alternation(v, v_band)
     longest = max(run_w, run_v)
+    start = start_w if run_w >= run_v else start_v
+    at = float(t[start]) if longest >= min_steps else math.nan
     return {
         "omega_sign_changes_per_s": changes_w / span if span > 0 else math.nan,
         "v_sign_changes_per_s": changes_v / span if span > 0 else math.nan,
@@ -135,6 +147,7 @@ def command_smoothness(t_s: np.ndarray, v: np.ndarray, omega: np.ndarray,
         "period2_longest_steps": int(longest),
         "omega_period2_longest_steps": int(run_w),
         "v_period2_longest_steps": int(run_v),
+        "period2_t_s": at,
     }
 
 

@@ -66,7 +66,7 @@ CSV_COLUMNS = (
     "worst_follower_tag_loss_rate", "longest_tag_loss_s", "long_tag_loss",
     "min_follower_obstacle_distance_m", "min_link_distance_m", "entered_band",
     "estimate_error_max_m", "estimate_off_longest_s", "max_omega_sign_changes_per_s",
-    "max_v_sign_changes_per_s", "period2", "goal_distance_m", "goal_bearing_rad",
+    "max_v_sign_changes_per_s", "period2", "period2_where", "goal_distance_m", "goal_bearing_rad",
     "obstacles", "passage_m", "needs_band", "wall_time_s", "run_dir")
 
 
@@ -232,6 +232,7 @@ def _run_row(mode: str, lay: int, seed: int, res: RunResult, layout: dict[str, A
         "max_omega_sign_changes_per_s": o.get("max_omega_sign_changes_per_s", math.nan),
         "max_v_sign_changes_per_s": o.get("max_v_sign_changes_per_s", math.nan),
         "period2": bool(o.get("period2", False)),
+        "period2_where": o.get("period2_where", ""),
         "goal_distance_m": layout["goal_distance_m"],
         "goal_bearing_rad": layout["goal_bearing_rad"], "obstacles": layout["obstacles"],
         "passage_m": layout["passage_m"], "needs_band": layout["needs_band"],
