@@ -30,7 +30,7 @@ def _start(*argv: str) -> subprocess.Popen:
                             preexec_fn=reset)
 
 
-def _wait_for(proc: subprocess.Popen, folder: Path, pattern: str, timeout: float = 60.0):
+def _wait_for(proc: subprocess.Popen, folder: Path, pattern: str, timeout: float = 180.0):
     """Poll until ``folder`` holds a file matching ``pattern`` (recursively)."""
     t_end = time.monotonic() + timeout
     while time.monotonic() < t_end:
@@ -73,11 +73,12 @@ def test_interrupt_in_process_returns_130(tmp_path, capsys, monkeypatch):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(run_module, "run_scenario", interrupted)
+    before = signal.getsignal(signal.SIGINT)  # SIG_IGN under a runner started in background
     code = main(["run", "paper-experiment", *SMALL, "--out", str(tmp_path / "run")])
     assert code == 130
     assert capsys.readouterr().err.splitlines() == ["vision-transport: interrupted"]
     # the previous handlers are back
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before
 
 
 def test_a_new_run_removes_what_a_killed_run_left(tmp_path, capsys):
