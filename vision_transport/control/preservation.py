@@ -462,17 +462,18 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
     margin, psi, tau, beta, rho_o, rho_l = follower_terms(
         p.constraints, obs.neighbours_body, obs.obstacles_body, p.method)
     facing, hysteresis = obs.facing, p.heading_hysteresis_rad
-    if p.transition_follows_normal and p.heading_mode == "nearest" and 0.0 < beta <= p.beta_t:
+    follows = p.transition_follows_normal and p.heading_mode == "nearest" and beta > 0.0
+    way = -1 if v_n >= 0.0 else 1  # the one of +-tau along which v^o drives as v^n does
+    if follows and beta <= p.beta_t:
         # In the blend, v^o backing along -tau while v^n drives forward cancel each other
         # and the follower stalls as the leader pulls away: face the way v^n drives. A v^n
         # near 0 has no way: its sign flipped from step to step (v^n = +-0.005 m/s, the
         # leader slowing) and with it omega^o between -omega_bar and +1.1 rad/s, a
         # period-2 (paper-sim, layout 13 seed 1, ideal sensing), so it keeps the last one.
         if abs(v_n) > p.facing_band_mps or not obs.facing:
-            facing = -1 if v_n >= 0.0 else 1
+            facing = way
         hysteresis = math.pi
-    elif (p.transition_follows_normal and p.heading_mode == "nearest" and beta > p.beta_t
-          and abs(v_n) > p.facing_band_mps and obs.facing == (-1 if v_n >= 0.0 else 1)):
+    elif follows and abs(v_n) > p.facing_band_mps and obs.facing == way:
         # Preservation keeps the transition's choice while v^n still drives that way, so
         # that omega^o is continuous in beta at beta_t. Without it a beta that the camera
         # noise threw across beta_t on alternate steps (0.27, 1.0, 0.43, 0.59; the

@@ -54,6 +54,7 @@ from vision_transport.eval.geometry import (
 from vision_transport.eval.logs import RunLog, read_log
 from vision_transport.eval.metrics import CONSTRAINT_KEYS, VIOLATION_TOL
 from vision_transport.eval.schema import LOG_NAME
+from vision_transport.eval.smoothness import period2_where
 
 #: The failure classes, in the order of the module docstring's table columns.
 FAILURE_CLASSES = ("leader_stuck_or_timeout", "formation_broken", "collision",
@@ -201,11 +202,6 @@ def smoothness_figures(summary: dict[str, Any]) -> dict[str, Any]:
     s; L at 3.1 s" (robot and ``period2_t_s``; empty without a period-2)."""
     block = summary.get("smoothness", {})
     robots = list(block.values())
-    where = "; ".join(
-        f"{'L' if k == 'leader' else 'F' + k} at "
-        + (f"{_f(r.get('period2_t_s')):.2f} s" if math.isfinite(_f(r.get('period2_t_s')))
-           else "?")
-        for k, r in block.items() if r.get("period2"))
     w = [_f(r.get("omega_sign_changes_per_s")) for r in robots]
     v = [_f(r.get("v_sign_changes_per_s")) for r in robots]
     return {"max_omega_sign_changes_per_s": max((x for x in w if math.isfinite(x)),
@@ -213,7 +209,7 @@ def smoothness_figures(summary: dict[str, Any]) -> dict[str, Any]:
             "max_v_sign_changes_per_s": max((x for x in v if math.isfinite(x)),
                                             default=math.nan),
             "period2": any(bool(r.get("period2")) for r in robots),
-            "period2_where": where}
+            "period2_where": period2_where(block)}
 
 
 def band_figures(summary: dict[str, Any], sc: Scenario) -> dict[str, Any]:

@@ -10,6 +10,8 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from vision_transport.eval.smoothness import period2_where, robot_label
+
 
 def _num(x: Any, fmt: str = ".3f", unit: str = "") -> str:
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
@@ -56,15 +58,11 @@ def format_summary_lines(summary: Mapping[str, Any]) -> list[str]:
         lines.append(f"collisions: {c.get('count')}{first}; success: "
                      f"{'yes' if s.get('success') else 'no'}")
     if s.get("smoothness"):
-        label = {"leader": "L"}
         sm = s["smoothness"]
-        per = ", ".join(f"{label.get(k, 'F' + k)} {_num(e.get('omega_sign_changes_per_s'), '.2f')}"
+        per = ", ".join(f"{robot_label(k)} {_num(e.get('omega_sign_changes_per_s'), '.2f')}"
                         for k, e in sm.items())
-        osc = [label.get(k, "F" + k) + (f" at {_num(e.get('period2_t_s'), '.2f')} s"
-                                        if e.get("period2_t_s") is not None else "")
-               for k, e in sm.items() if e.get("period2")]
         lines.append(f"omega sign changes per s: {per}; period-2 oscillation: "
-                     f"{', '.join(osc) if osc else 'none'}")
+                     f"{period2_where(sm) or 'none'}")
     viol = s.get("constraint_violations", {})
     m = s.get("constraint_margins", {})
     lines.append("constraints (worst vs bound, margin > 0 = satisfied; violated steps):")

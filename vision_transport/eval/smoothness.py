@@ -151,6 +151,25 @@ def command_smoothness(t_s: np.ndarray, v: np.ndarray, omega: np.ndarray,
     }
 
 
+def robot_label(key: str) -> str:
+    """"L" for the ``smoothness`` block's leader key, "F<i>" for follower ``"i"``."""
+    return "L" if key == LEADER_ROBOT else "F" + key
+
+
+def period2_where(block: dict) -> str:
+    """Where the robots of a ``smoothness`` block (:func:`run_command_smoothness`, or
+    summary.json's) oscillate with period 2: "L at 3.10 s; F1 at 125.85 s" (robot and
+    ``period2_t_s``, "?" where that is missing), empty without a period-2."""
+    parts = []
+    for key, entry in block.items():
+        if not entry.get("period2"):
+            continue
+        t = entry.get("period2_t_s")
+        at = f"{t:.2f} s" if isinstance(t, (int, float)) and math.isfinite(t) else "?"
+        parts.append(f"{robot_label(key)} at {at}")
+    return "; ".join(parts)
+
+
 def run_command_smoothness(log: RunLog) -> dict[str, dict[str, float | int | bool]]:
     """:func:`command_smoothness` of every robot of a run's log, keyed ``"leader"``,
     ``"1"``, ``"2"``, ... (``summary.json``'s ``smoothness``)."""
