@@ -439,6 +439,31 @@ def test_find_gap_takes_a_gate_seen_obliquely_and_not_an_edge_hiding_a_farther_o
     assert find_gap(pts, d2, 1.5, 1.9, -0.6, sight=3.5) is not None  # within the sight
 
 
+def test_the_opening_steered_through_is_held_to_a_wider_facing_limit():
+    """Hysteresis on the facing test: a 2.1 m gate seen 54 degrees off its axis (its
+    edge points' chord a little beyond GAP_FACING_RAD of the line of sight) is not
+    taken as a new opening, but the one already steered through stays (paper-sim
+    layout 3 seed 0: at one limit the lidar noise moved the chord across it and gap
+    steering engaged on every other scan, omega_l -0.27 / +0.12 rad/s)."""
+    from vision_transport.control.openings import GAP_HOLD_FACING_COS2, find_gap
+
+    a = math.radians(54.0)
+    pose = np.array([-2.5 * math.cos(a), 2.5 * math.sin(a), 0.0])
+    pts = _two_circle_scan(pose, [(0.0, 1.45), (0.0, -1.45)], 0.4,
+                           np.random.default_rng(0), 0.0)
+    d2 = np.einsum("ij,ij->i", pts, pts)
+    assert find_gap(pts, d2, 3.5, 1.9, -1.0) is None
+    aim = find_gap(pts, d2, 3.5, 1.9, -1.0, facing_cos2=GAP_HOLD_FACING_COS2)
+    assert aim is not None and -0.5 < aim < 0.0
+    params = dataclasses.replace(P_LAB, d_t=3.5, gap_width_m=1.9)
+    goal = np.array([6.0, -1.0])
+    fresh = leader_step(pts, pose, goal, params, 1)
+    held = leader_step(pts, pose, goal, params, 1, True, aim)
+    assert not fresh.gap and held.gap
+    assert held.gap_aim_rad == pytest.approx(aim, abs=0.1)
+    assert held.omega_radps < fresh.omega_radps  # turning toward the opening, not away
+
+
 def test_find_gap_sees_through_a_gate_to_an_obstacle_behind_it():
     """An obstacle 1.1 m behind a 2.1 m gate, seen through it, splits the opening into two
     chords narrower than the width: with depth = inf (consecutive points only) there is

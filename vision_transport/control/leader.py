@@ -74,8 +74,9 @@ Settled where the paper leaves it open (DESIGN.md):
   d_o beyond the chord), the avoidance turn steers through it (at a point d_t beyond its
   middle), omega_avoid = omega~ sat(alpha_gap / GAP_AIM_LAYER_RAD), as the goal turn
   steers at the goal; once it does, it lets go only where no opening is wider than
-  :data:`GAP_RELEASE` ``gap_width_m`` within the sight over GAP_RELEASE (hysteresis on
-  both; the command's ``gap``). The sight is more than d_t because the leader follows a
+  :data:`GAP_RELEASE` ``gap_width_m`` within the sight over GAP_RELEASE and facing it
+  within :data:`.openings.GAP_HOLD_FACING_RAD` (70 degrees against 60; hysteresis on
+  all three; the command's ``gap``). The sight is more than d_t because the leader follows a
   wall at about d_t (the distance layer starts there): passing a gate in such a wall, its
   edges are sqrt(d_t^2 + (w/2)^2) away, and with a sight of d_t paper-sim's leader (d_t
   4.5 m, gates 4.5 m wide) went along 16 m walls at 4.5 m and round their ends. Only
@@ -127,7 +128,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from vision_transport.control.geometry import wrap_angle
-from vision_transport.control.openings import find_gap, opening_between
+from vision_transport.control.openings import (
+    GAP_FACING_COS2,
+    GAP_HOLD_FACING_COS2,
+    find_gap,
+    opening_between,
+)
 
 #: Gap steering engages at an opening wider than ``gap_width_m`` and lets go of it only
 #: below GAP_RELEASE ``gap_width_m`` (:func:`.openings.find_gap`).
@@ -498,7 +504,8 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
         # -0.24 / -0.01 rad, omega_l -0.06 / +0.05 rad/s on alternate steps).
         gap = find_gap(pts, d2, params.d_t, params.gap_width_m * hold, alpha_g,
                        math.hypot(params.d_t, params.gap_width_m) / hold, params.d_o,
-                       prev_aim if prev_gap else None)
+                       prev_aim if prev_gap else None,
+                       GAP_HOLD_FACING_COS2 if prev_gap else GAP_FACING_COS2)
     # Gap steering hands back to the side rule as rho_lo falls from the guidance clearance
     # d_t - 2 v~/omega~ (a gate's edge no nearer than Algorithm 1 keeps the leader) to d_o:
     # an aim past an edge closer than d_o let eq. (5) bring v_l to 0 with omega_l ~ 0

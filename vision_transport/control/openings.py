@@ -21,6 +21,14 @@ from vision_transport.control.geometry import wrap_angle
 #: not.
 GAP_FACING_RAD = math.pi / 3
 GAP_FACING_COS2 = math.cos(GAP_FACING_RAD) ** 2
+#: The facing limit for the opening already steered through (hysteresis, as on the
+#: width), rad: a gate passed obliquely turns its chord's normal away from the line of
+#: sight as the leader comes level with it, and at one limit the lidar noise moved it
+#: across from scan to scan, so gap steering engaged on every other scan (omega_l -0.27 /
+#: +0.12 rad/s on alternate steps, paper-sim layout 3 seed 0 in the camera benchmark).
+#: A chord along the beams (a near edge hiding a farther one) is still rejected.
+GAP_HOLD_FACING_RAD = 7.0 * math.pi / 18.0
+GAP_HOLD_FACING_COS2 = math.cos(GAP_HOLD_FACING_RAD) ** 2
 
 
 def opening_between(points_body: np.ndarray, k_left: int, k_right: int, width: float
@@ -50,7 +58,8 @@ def opening_between(points_body: np.ndarray, k_left: int, k_right: int, width: f
 
 def find_gap(points_body: np.ndarray, d2: np.ndarray, d_t: float, width: float,
              alpha_g: float, sight: float | None = None, depth: float = math.inf,
-             prefer: float | None = None) -> float | None:
+             prefer: float | None = None, facing_cos2: float = GAP_FACING_COS2
+             ) -> float | None:
     """The opening between two obstacles the leader steers through (gap steering in
     :mod:`.leader`'s docstring): the bearing of its aim point, rad, or None where there
     is none.
@@ -58,7 +67,8 @@ def find_gap(points_body: np.ndarray, d2: np.ndarray, d_t: float, width: float,
     The scan points within ``sight`` (the near ones; d_t unless given) in front (x > 0)
     are taken in order of bearing. An opening is a pair of them, a and b, that are more
     than ``width`` apart, whose chord faces the leader (its normal within
-    :data:`GAP_FACING_RAD` of the line of sight to its midpoint), and with every near
+    :data:`GAP_FACING_RAD` of the line of sight to its midpoint, or a wider limit given
+    as ``facing_cos2``), and with every near
     point between them in bearing lying more than ``depth`` beyond the chord (away from
     the leader): an obstacle seen through the opening, behind it, does not close it
     (with the default depth = inf only consecutive points make an opening). Points
@@ -83,6 +93,9 @@ def find_gap(points_body: np.ndarray, d2: np.ndarray, d_t: float, width: float,
         depth: how far beyond an opening's chord the points between its edges must lie,
             m (:func:`.leader.leader_step` passes the leader's d_o).
         prefer: a bearing, rad, to choose by instead of the goal's (None: the goal's).
+        facing_cos2: cos^2 of the facing limit (:data:`GAP_FACING_COS2`;
+            :func:`.leader.leader_step` passes :data:`GAP_HOLD_FACING_COS2` while it
+            steers through an opening).
     """
     sight = d_t if sight is None else sight
     near = np.flatnonzero((d2 <= sight * sight) & (points_body[:, 0] > 0.0))
@@ -110,7 +123,7 @@ def find_gap(points_body: np.ndarray, d2: np.ndarray, d_t: float, width: float,
     # |edge x mid| / (|edge| |mid|).
     cross = edge[:, 0] * mid[:, 1] - edge[:, 1] * mid[:, 0]
     mid2 = mid[:, 0] * mid[:, 0] + mid[:, 1] * mid[:, 1]
-    ok = (length2 > width * width) & (cross * cross >= GAP_FACING_COS2 * length2 * mid2)
+    ok = (length2 > width * width) & (cross * cross >= facing_cos2 * length2 * mid2)
     best, best_err = None, math.inf
     for k in np.flatnonzero(ok):
         i, j = int(first[k]), int(last[k])
