@@ -8,6 +8,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from vision_transport.control.formation_wait import (
+    formation_wait,
+    scale_band_use,
+    wait_command,
+)
 from vision_transport.control.geometry import unicycle_integrate
 from vision_transport.control.leader import (
     BRANCH_AT_GOAL,
@@ -17,11 +22,8 @@ from vision_transport.control.leader import (
     BRANCH_TURN_RIGHT,
     LeaderParams,
     check_leader_params,
-    formation_wait,
     leader_step,
-    scale_band_use,
     speed_scale,
-    wait_command,
 )
 from vision_transport.eval.smoothness import alternating_run, sign_changes
 

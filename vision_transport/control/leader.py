@@ -102,28 +102,15 @@ Settled where the paper leaves it open (DESIGN.md):
   radius rho_lo about the leader is free and holds the goal, so the leader heads for it
   (branch 1). Without it the boundary-following orbit of an obstacle within d_t of the
   goal passed the goal 0.5-1 m off, round and round (3 of 10 generated paper-sim layouts).
-* Formation wait (``wait_stop`` > 0; an addition, the paper's leader never waits): the
-  leader's own motion is what stretches the formation when a follower cannot keep up (it
-  stands at an obstacle in the preservation process, has not heard T_l through a burst
-  of lost messages, or its motor stalls), and (2a)'s upper bound r+ ||c_ij|| is then the
-  first constraint to break. From the followers' shared positions the leader computes
-  the share u of (2a)'s upper band each robot pair uses, u = (||p_i - p_j|| / ||c_ij|| -
-  1) / (r+ - 1), and scales both velocities of Algorithm 1 by
-  w = sat((wait_stop - max u) / (wait_stop - wait_start)) (:func:`formation_wait`).
-  Scaling v_l and omega_l together keeps the leader's path and slows its progress along
-  it, so the avoidance geometry of Section III-A is unchanged. A follower knows where it
-  is only through its belief of the leader, and a belief that ran on odometry through a
-  2.7 s occlusion put F3's share 0.15 m short of where it was (paper-sim, harsh, seed 8:
-  (2a) broken while the leader saw the pair inside the band), so each share can count
-  ``wait_sigma`` of its shared 1-sigma uncertainty further out (default 0: off; on, a
-  follower that lost the tag for good shared a sigma that only grew and the leader stood
-  for good, the README's "The leader waits for its followers").
+* Formation wait (``wait_stop`` > 0; an addition, the paper's leader never waits):
+  both velocities of Algorithm 1 scaled by w from the followers' shared positions
+  (:mod:`.formation_wait`).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -193,7 +180,7 @@ class LeaderParams:
             ``wait_stop`` (fractions of r+ - 1, 0 <= start < stop; ``wait_stop = 0``:
             the leader never waits).
         wait_sigma: each follower's shared position counts as this many of its shared
-            1-sigma uncertainties further out (:func:`scale_band_use`'s
+            1-sigma uncertainties further out (:func:`.formation_wait.scale_band_use`'s
             ``uncertainty``), -.
     """
 
@@ -244,7 +231,7 @@ class LeaderCommand:
         avoid_weight: (1 - lambda) mu of the layered law (1 or 0 with ``"sgn"``): how
             much of omega_l is the avoidance turn.
         wait: the formation wait's factor w the velocities were scaled by (1: none;
-            :func:`wait_command`).
+            :func:`.formation_wait.wait_command`).
         gap_aim_rad: the bearing of the aim point of the opening the avoidance turn
             steered through (gap steering) in the body frame, rad (None without one),
             kept for the next step's hysteresis and choice among openings.
@@ -279,61 +266,6 @@ def speed_scale(rho_lo: float, d_o: float, d_t: float) -> float:
     if rho_lo < d_o:
         return 0.0
     return (rho_lo - d_o) / (d_t - d_o)
-
-
-def scale_band_use(positions, desired_dist, r_plus: float, uncertainty=None) -> float:
-    """The largest share of (2a)'s upper band that a robot pair uses, (-).
-
-    Paper: eq. (2a) (its upper bound ||p_ij|| <= r+ ||c_ij^d||)
-
-    Args:
-        positions: every robot's position in one frame, (R, 2), m (rows may be NaN:
-            a robot whose position is unknown is left out).
-        desired_dist: desired pair distances ||c_i - c_j||, (R, R), m; pairs with 0 are
-            left out.
-        r_plus: the maximum scale ratio r+ (> 1).
-        uncertainty: how far each robot may be from ``positions``, (R,), m, or None (0):
-            a pair's distance is taken that much longer (u_i + u_j).
-
-    Returns:
-        max over pairs of ((||p_i - p_j|| + u_i + u_j) / ||c_ij|| - 1) / (r+ - 1): 0 at
-        the desired distance, 1 on the bound, negative when every pair is closer than
-        desired; -inf with no pair to compare.
-    """
-    pos = np.asarray(positions, dtype=float)
-    dd = np.asarray(desired_dist, dtype=float)
-    iu, ju = np.triu_indices(pos.shape[0], k=1)
-    keep = dd[iu, ju] > 1e-12
-    if not np.any(keep) or r_plus <= 1.0:
-        return -math.inf
-    d = np.linalg.norm(pos[iu[keep]] - pos[ju[keep]], axis=-1)
-    if uncertainty is not None:
-        unc = np.asarray(uncertainty, dtype=float)
-        d = d + unc[iu[keep]] + unc[ju[keep]]
-    use = (d / dd[iu[keep], ju[keep]] - 1.0) / (r_plus - 1.0)
-    use = use[np.isfinite(use)]
-    return float(np.max(use)) if use.size else -math.inf
-
-
-def formation_wait(band_use: float, wait_start: float, wait_stop: float) -> float:
-    """The formation wait's factor w on the leader's velocities, in [0, 1].
-
-    ``sat((wait_stop - band_use) / (wait_stop - wait_start))``: 1 (no wait) while every
-    pair uses at most ``wait_start`` of (2a)'s upper band (:func:`scale_band_use`),
-    0 (the leader stands) from ``wait_stop`` on, linear between; 1 with ``wait_stop = 0``
-    (the wait off). See the module docstring.
-    """
-    if wait_stop <= 0.0:
-        return 1.0
-    return _sat01((wait_stop - band_use) / (wait_stop - wait_start))
-
-
-def wait_command(cmd: LeaderCommand, w: float) -> LeaderCommand:
-    """``cmd`` with both velocities scaled by the formation wait ``w`` (same path, slower
-    along it); ``cmd`` itself when ``w == 1``."""
-    if w >= 1.0:
-        return cmd
-    return replace(cmd, v_mps=w * cmd.v_mps, omega_radps=w * cmd.omega_radps, wait=w)
 
 
 def _sgn(x: float) -> int:

@@ -2,7 +2,7 @@
 
 scan -> robot points removed at the followers' shared positions ->
 :func:`~vision_transport.control.leader.leader_step` -> the formation wait from the same
-positions (:func:`~vision_transport.control.leader.formation_wait`) -> (v_l, omega_l); a
+positions (:func:`~vision_transport.control.formation_wait.formation_wait`) -> (v_l, omega_l); a
 sample is appended to T_l(t) when the velocities change, and the buffer is broadcast.
 
 A follower not heard from yet stands at its start, its formation slot about the leader's
@@ -30,18 +30,17 @@ from vision_transport.control.follower import (
     velocities_changed,
 )
 from vision_transport.control.formation import desired_pair_distances, formation_slots
+from vision_transport.control.formation_wait import (
+    formation_wait,
+    scale_band_use,
+    wait_command,
+)
 from vision_transport.control.geometry import (
     inverse_transform_points,
     transform_points,
     unicycle_integrate,
 )
-from vision_transport.control.leader import (
-    LeaderCommand,
-    formation_wait,
-    leader_step,
-    scale_band_use,
-    wait_command,
-)
+from vision_transport.control.leader import LeaderCommand, leader_step
 from vision_transport.onboard.messages import (
     PoseShare,
     TrajectoryMessage,
