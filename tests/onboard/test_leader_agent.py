@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from vision_transport.config import load_scenario
-from vision_transport.control.leader import scale_band_use
+from vision_transport.control.formation_wait import scale_band_use
 from vision_transport.onboard.leader import LeaderAgent
 from vision_transport.onboard.messages import PoseShare, TrajectoryMessage
 from vision_transport.onboard.params import followers_sq

@@ -67,7 +67,7 @@ whether the camera was searching for a lost tag, and whether the belief was trus
 
 LEADER_WAIT_COLUMNS: tuple[str, ...] = ("leader_wait",)
 """Extension: the factor w in [0, 1] the leader scaled Algorithm 1's velocities by to
-wait for a lagging follower (1: no wait; :func:`vision_transport.control.leader.
+wait for a lagging follower (1: no wait; :func:`vision_transport.control.formation_wait.
 formation_wait`), times ``estimator.untrusted_scale`` while a follower's share says it is
 unsure of the leader (``leader.slow_with_followers``); empty on the followers' rows."""
 
