@@ -41,7 +41,10 @@ def test_paper_setting_only():
     for name in PAPER_TABLE_I:
         assert any(line.startswith(name) for line in lines)
     assert any("target >= 100x" in line for line in lines)
-    assert sum(1 for line in lines if line.startswith("paper ")) == 2
+    # the header line and two verdicts: the numpy step and the compiled one
+    assert sum(1 for line in lines if line.startswith("paper ")) == 3
+    assert st["methods"]["ours_jit"]["n"] == 6 and "ratio_jit" in st["methods"]["hqp"]
+    assert any(line.startswith("Ours, compiled ('jit')") for line in lines)
 
 
 def test_scaling_rows_and_the_cli_json(capsys):

@@ -13,6 +13,7 @@ from typing import Any
 
 from vision_transport.control.baselines import CONTROLLER_KINDS
 from vision_transport.control.camera_pan import CAMERA_LAWS
+from vision_transport.control.constraint_set import TERM_METHODS
 from vision_transport.control.leader import SWITCHING_MODES
 from vision_transport.control.preservation import HEADING_MODES
 
@@ -218,6 +219,11 @@ class PreservationConfig:
                                            "on every step)", lo=0.0, hi=10.0)
     descent_guard: bool = _f(True, "", "cut v_o until one control period of it lowers Psi "
                              "(discrete-time guard, see README); false: as printed")
+    method: str = _f("fast", "", "how the constraint terms are evaluated: 'fast' (numpy, "
+                     "every figure of the README), 'reference' (the per-constraint "
+                     "functions, the tested oracle) or 'jit' (compiled with numba, the "
+                     "extra 'fast'; the same numbers to rounding, not bit for bit)",
+                     choices=TERM_METHODS)
 
 
 #: ``camera.render_mode`` values: every frame whole, or a window around the predicted tag.

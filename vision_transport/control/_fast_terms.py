@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from vision_transport.control.expressions import BoundExpression
+from vision_transport.control.interval_program import IntervalProgram, compile_program
 from vision_transport.control.qfunc import (
     _FLOAT_ACTIVE,
     _FLOAT_TERMS,
@@ -96,6 +97,7 @@ class _ExprGroup:
     """Expression constraints sharing one compiled expression (vectorised over bounds)."""
 
     fn: BoundExpression = field(compare=False)
+    program: IntervalProgram = field(compare=False)  # the same, for compiled evaluation
     row_lower: tuple  # per row of this group: True for a lower bound (uses lo), else hi
     lower: np.ndarray  # (m_l,) finite lower bounds
     lower_gamma: np.ndarray
@@ -120,13 +122,33 @@ def expression_groups(expressions, v_bar: float, omega_bar: float):
             bound = BoundExpression(
                 lambda d, c_lo=c_lo, c_hi=c_hi: (np.full(d.shape, c_lo), np.full(d.shape, c_hi)),
                 False)
-        groups.append(_ExprGroup(bound, (True,) * len(lows) + (False,) * len(ups),
+        program = compile_program(ecs[0].expression.tree, v_bar, omega_bar)
+        groups.append(_ExprGroup(bound, program, (True,) * len(lows) + (False,) * len(ups),
                                  np.array([e.lower for e in lows]),
                                  np.array([e.gamma for e in lows]),
                                  np.array([e.upper for e in ups]),
                                  np.array([e.gamma for e in ups])))
         rows.extend([(e, True) for e in lows] + [(e, False) for e in ups])
     return tuple(groups), tuple(rows)
+
+
+def program_arrays(groups) -> tuple:
+    """The expression groups' programs for :mod:`._jit_kernels`: (ops (k,) int64, args
+    (k, 2), gstart (G + 1,) where each group's program starts, row_group (R,) and row_lo
+    (R,) int64: the group of each expression row and whether it takes lo (a lower bound)
+    or hi, depth: the largest stack)."""
+    ops, args, starts, row_group, row_lo = [], [], [0], [], []
+    for g, grp in enumerate(groups):
+        ops.append(grp.program.ops)
+        args.append(grp.program.args)
+        starts.append(starts[-1] + grp.program.ops.size)
+        row_group.extend([g] * len(grp.row_lower))
+        row_lo.extend(int(lo) for lo in grp.row_lower)
+    return (np.concatenate(ops) if ops else np.zeros(0, dtype=np.int64),
+            np.concatenate(args) if args else np.zeros((0, 2)),
+            np.array(starts, dtype=np.int64), np.array(row_group, dtype=np.int64),
+            np.array(row_lo, dtype=np.int64),
+            max((grp.program.depth for grp in groups), default=0))
 
 
 def scalable_gamma(groups, python, n_nb: int) -> np.ndarray:

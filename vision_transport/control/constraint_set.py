@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from vision_transport.control import _jit_terms
 from vision_transport.control._fast_terms import (
     distance_blocks,
     evaluate_fast,
@@ -40,6 +41,7 @@ from vision_transport.control._fast_terms import (
     link_distance_kernel,
     margins_only,
     nearest_obstacle,
+    program_arrays,
     scalable_gamma,
 )
 from vision_transport.control.expressions import (
@@ -55,7 +57,8 @@ from vision_transport.control.qfunc import check_method, psi_tau
 __all__ = [
     "CONSTRAINT_KINDS", "FD_STEP", "KINDS", "KIND_EQUATIONS", "TERM_KINDS", "ConstraintSet",
     "ConstraintState", "ExpressionConstraint", "ExpressionError", "Expression",
-    "ScalableConstraint", "build_constraint_set", "evaluate_constraints",
+    "ScalableConstraint", "TERM_METHODS", "build_constraint_set", "check_term_method",
+    "evaluate_constraints",
     "expression_constraint", "follower_terms", "formation_scale_2a", "kind_margins",
     "term_margins",
     "link_distance", "link_distance_2d", "neighbour_distances", "obstacle_distance_2b",
@@ -86,6 +89,9 @@ TERM_KINDS: tuple[str, ...] = tuple(k for k in KINDS if k != "velocity")
 _TERM_LAYOUT = ("formation_scale", "robot_distance", "sensor_range", "scalable",
                 "obstacle_distance", "link_distance")
 
+#: How the terms are evaluated (:func:`follower_terms`): the numpy block code (the
+#: default), the per-constraint functions (the tested oracle), or compiled with numba.
+TERM_METHODS = ("fast", "reference", "jit")
 #: Relative step of the central differences of expression constraints: h = FD_STEP *
 #: max(d, 1) for a neighbour at distance d.
 FD_STEP = 1e-6
@@ -333,6 +339,9 @@ class ConstraintSet:
     row_negsign2: np.ndarray = field(**_ARR)  # (R, 1) -sign of the expression rows
     blk_negsign: tuple = field(**_ARR)  # -blk_sign as floats
     gamma_list: tuple = field(**_ARR)  # gamma as floats
+    # method="jit": the (ints, floats) its kernels take (_jit_terms.pack_constants), the
+    # expression groups among them as interval programs.
+    jit_arrays: tuple = field(**_ARR)
 
 
 def build_constraint_set(*, desired_dist, link_idx, r_minus: float, r_plus: float,
@@ -391,7 +400,9 @@ def build_constraint_set(*, desired_dist, link_idx, r_minus: float, r_plus: floa
         groups=groups, n_dist=blk_sign.shape[0] * n_nb, blk_sign=blk_sign,
         blk_sbound=blk_sbound, nb_negsign3=np.array([-1.0, 1.0, -1.0, 1.0]).reshape(4, 1, 1),
         row_negsign2=row_negsign2, blk_negsign=tuple((-blk_sign).ravel().tolist()),
-        gamma_list=tuple(gamma.tolist()))
+        gamma_list=tuple(gamma.tolist()),
+        jit_arrays=_jit_terms.pack_constants(link, blk_sign, blk_sbound, gamma, float(d_o),
+                                             float(d_l), FD_STEP, program_arrays(groups)))
 
 
 def _kind_layout(sizes) -> tuple[tuple, np.ndarray]:
@@ -437,11 +448,12 @@ def evaluate_constraints(cs: ConstraintSet, neighbours: np.ndarray, obstacles: n
         obstacles: (M, 2) obstacle points in the body frame, m (M may be 0).
         method: ``"fast"`` (the follower step's block evaluation) or ``"reference"``
             (composed from the per-constraint functions); the same numbers up to rounding.
+            ``"jit"`` gives ``"fast"`` here (only :func:`follower_terms` is compiled).
 
     Raises:
         ValueError: unknown ``method``.
     """
-    if method == "fast":
+    if method in ("fast", "jit"):  # the whole gradient block has no compiled form
         return ConstraintState(*evaluate_fast(cs, neighbours, obstacles))
     check_method(method)
     return ConstraintState(*_evaluate_reference(cs, neighbours, obstacles))
@@ -478,13 +490,23 @@ def _evaluate_reference(cs: ConstraintSet, nb: np.ndarray, obstacles: np.ndarray
     return np.concatenate(margins), np.concatenate(grads), dist, rho_o, rho_l
 
 
+def check_term_method(method: str) -> None:
+    """Raise ValueError unless ``method`` is one of :data:`TERM_METHODS`."""
+    if method not in TERM_METHODS:
+        raise ValueError(f"unknown method {method!r}; valid: "
+                         f"{', '.join(repr(m) for m in TERM_METHODS)}")
+
+
 def follower_terms(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray,
                    method: str = "fast"):
     """(margin, psi, tau, beta, rho_o, rho_l) of one step: :func:`evaluate_constraints`
     followed by :func:`.qfunc.psi_tau`, both with ``method``. ``"fast"`` builds gradient
-    rows only for the active terms when there are few (the follower step's path)."""
+    rows only for the active terms when there are few (the follower step's path);
+    ``"jit"`` is the same compiled (:mod:`._jit_terms`, the extra ``fast``)."""
     if method == "fast":
         return follower_terms_fast(cs, neighbours, obstacles)
+    if method == "jit":
+        return _jit_terms.follower_terms_jit(cs, neighbours, obstacles)
     check_method(method)
     st = evaluate_constraints(cs, neighbours, obstacles, method)
     return (st.margin, *psi_tau(st.margin, cs.gamma, st.grad, method), st.rho_o, st.rho_l)

@@ -194,6 +194,11 @@ class Expression:
     _point_fn: Callable = field(repr=False, compare=False)
 
     @property
+    def tree(self) -> ast.AST:
+        """The expression part's validated syntax tree (without the comparison)."""
+        return self._tree
+
+    @property
     def key(self) -> str:
         """A canonical form of the expression part (equal for equal ASTs)."""
         return ast.dump(self._tree)

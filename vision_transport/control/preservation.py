@@ -33,11 +33,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vision_transport.control import _jit_terms
 from vision_transport.control.constraint_set import (
     ConstraintSet,
     ExpressionConstraint,
     ScalableConstraint,
     build_constraint_set,
+    check_term_method,
     follower_terms,
     kind_margins,
     term_margins,
@@ -49,7 +51,7 @@ from vision_transport.control.geometry import (
     unicycle_integrate,
     wrap_angle,
 )
-from vision_transport.control.qfunc import check_method, q_margin
+from vision_transport.control.qfunc import q_margin
 from vision_transport.control.tracking import normal_control, step_bound_ok
 
 PROCESS_NORMAL = "normal"
@@ -74,8 +76,9 @@ class FollowerParams:
         constraints: the precomputed :class:`ConstraintSet`.
         margins: whether :func:`follower_step` reports per-kind minimum margins.
         heading_mode: how omega^o turns the heading (:func:`heading_error`).
-        method: how the constraint terms are evaluated, ``"fast"`` or ``"reference"``
-            (:func:`.constraint_set.follower_terms`; the same numbers up to rounding).
+        method: how the constraint terms are evaluated, ``"fast"``, ``"reference"`` or
+            ``"jit"`` (:func:`.constraint_set.follower_terms`; the same numbers up to
+            rounding; ``"jit"`` needs the extra ``fast``).
         guard_dt: control period over which the preservation command is held, s; > 0
             turns on the discrete-time descent guard (:func:`descent_guard`), 0 gives
             Algorithm 3 as printed.
@@ -134,6 +137,7 @@ def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: f
 
     Raises:
         ValueError: unknown ``heading_mode`` or ``method``.
+        ConfigError: ``method="jit"`` without the extra ``fast`` (numba).
     """
     cs = build_constraint_set(
         desired_dist=desired_distances(followers_sq, index),
@@ -143,7 +147,9 @@ def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: f
         v_bar=v_bar, omega_bar=omega_bar, expressions=expressions, python=python)
     if heading_mode not in HEADING_MODES:
         raise ValueError(f"unknown heading mode {heading_mode!r}; valid: {HEADING_MODES}")
-    check_method(method)
+    check_term_method(method)
+    if method == "jit":  # a missing extra fails here, and the compiling too, not in a step
+        _jit_terms.warm_up(cs)
     if guard_dt < 0.0 or guard_halvings < 0:
         raise ValueError("guard_dt and guard_halvings must be >= 0")
     return FollowerParams(v_bar, omega_bar, c1, c2, c3, k_v, k_omega, beta_t, cs, margins,
@@ -375,6 +381,15 @@ def _guard_merit_fast(cs: ConstraintSet, margin: np.ndarray) -> float:
     return float((t * t / (xc + gamma * gamma) + np.maximum(-margin, 0.0) / gamma).sum())
 
 
+def _merit_now(cs: ConstraintSet, margin: np.ndarray, method: str) -> float:
+    """:func:`guard_merit` of this step's margins, by the evaluation ``method``."""
+    if method == "fast":
+        return _guard_merit_fast(cs, margin)
+    if method == "jit":
+        return _jit_terms.guard_merit_jit(cs, margin)
+    return guard_merit(cs, margin)
+
+
 def predicted_merit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray,
                     v: float, omega: float, dt: float, method: str = "fast") -> float:
     """:func:`guard_merit` after driving (v, omega) for dt with everything else where it is
@@ -385,6 +400,8 @@ def predicted_merit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.nda
     now, are re-expressed in the body frame then. Neighbours are held still: over one
     control period their motion is the tracking error the next step sees.
     """
+    if method == "jit":
+        return _jit_terms.predicted_merit_jit(cs, neighbours, obstacles, v, omega, dt)
     after = unicycle_integrate(0.0, 0.0, 0.0, v, omega, dt)
     if method == "fast":
         # inverse_transform_points inlined, the same float operations; margins only.
@@ -418,6 +435,9 @@ def descent_guard(merit: float, v: float, omega: float, neighbours: np.ndarray,
         v, m/s, with |v| <= the given |v| and the same sign (or 0).
     """
     p = params
+    if p.method == "jit":
+        return _jit_terms.guard_speed_jit(p.constraints, merit, v, omega, neighbours,
+                                          obstacles, p.guard_dt, p.guard_halvings)
     for _ in range(p.guard_halvings + 1):
         if v == 0.0 or predicted_merit(p.constraints, neighbours, obstacles, v, omega,
                                        p.guard_dt, p.method) < merit:
@@ -459,8 +479,13 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
     w_n = min(max(w_n, -p.omega_bar), p.omega_bar)
 
     # evaluate_constraints then psi_tau, with gradient rows for the active terms only
-    margin, psi, tau, beta, rho_o, rho_l = follower_terms(
-        p.constraints, obs.neighbours_body, obs.obstacles_body, p.method)
+    merit = None
+    if p.method == "jit":  # the guard's merit comes with the terms, in the same call
+        margin, psi, tau, beta, rho_o, rho_l, merit = _jit_terms.follower_terms_jit(
+            p.constraints, obs.neighbours_body, obs.obstacles_body, with_merit=True)
+    else:
+        margin, psi, tau, beta, rho_o, rho_l = follower_terms(
+            p.constraints, obs.neighbours_body, obs.obstacles_body, p.method)
     facing, hysteresis = obs.facing, p.heading_hysteresis_rad
     follows = p.transition_follows_normal and p.heading_mode == "nearest" and beta > 0.0
     way = -1 if v_n >= 0.0 else 1  # the one of +-tau along which v^o drives as v^n does
@@ -486,8 +511,8 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
     v_o, w_o, facing = preservation_control(tau, p.k_v, p.k_omega, p.v_bar, p.omega_bar,
                                             p.heading_mode, facing, hysteresis)
     if p.guard_dt > 0.0 and beta > 0.0:  # wherever v^o enters the command
-        merit = (_guard_merit_fast(p.constraints, margin) if p.method == "fast"
-                 else guard_merit(p.constraints, margin))
+        if merit is None:
+            merit = _merit_now(p.constraints, margin, p.method)
         v_o = descent_guard(merit, v_o, w_o, obs.neighbours_body, obs.obstacles_body, p)
     v, w, process = blend(beta, p.beta_t, v_n, w_n, v_o, w_o)
     # The blend of two points of the box is in the box; the clip only absorbs rounding.

@@ -35,6 +35,8 @@ from vision_transport.onboard.params import follower_params, leader_params
 
 SCALING_N = (10, 100, 1000)
 TARGET_FOLLOWER_US = 50.0
+#: Issue 13's target for the compiled step (``[preservation] method = "jit"``).
+TARGET_FOLLOWER_JIT_US = 25.0
 TARGET_RATIO = 12.0
 _POOL = 64
 
@@ -44,6 +46,35 @@ def _stats(ns: list[int]) -> dict:
     q1, med, q3 = np.percentile(us, [25, 50, 75])
     return {"median": float(med), "iqr": float(q3 - q1), "mean": float(us.mean()),
             "std": float(us.std()), "n": int(us.size)}
+
+
+def _time_interleaved(cases: dict, repeats: int) -> dict:
+    """``{name: (fn, args_pool)}`` timed call by call in turns (the order rotating from
+    call to call), so that a shared machine's load falls on every case alike:
+    ``{name: stats}``."""
+    names = list(cases)
+    for k in range(min(20, repeats)):
+        for name in names:
+            fn, pool = cases[name]
+            fn(*pool[k % len(pool)])
+    ns: dict[str, list[int]] = {name: [] for name in names}
+    clock = time.perf_counter_ns
+    for k in range(repeats):
+        for r in range(len(names)):
+            name = names[(k + r) % len(names)]
+            fn, pool = cases[name]
+            args = pool[k % len(pool)]
+            t0 = clock()
+            fn(*args)
+            ns[name].append(clock() - t0)
+    return {name: _stats(v) for name, v in ns.items()}
+
+
+def jit_available() -> bool:
+    """Whether ``method="jit"`` can run (the extra ``fast``: numba)."""
+    import importlib.util
+
+    return importlib.util.find_spec("numba") is not None
 
 
 def _time(fn, args_pool: list, repeats: int) -> dict:
@@ -130,7 +161,16 @@ def bench_controller(repeats: int, seed: int) -> dict:
 
     params = _paper_params(0, seed)
     obs_pool = _observations(rng)
-    follower = _time(follower_step, [(o, params) for o in obs_pool], repeats)
+    jit = jit_available()
+    if jit:  # the numpy step and the compiled one, interleaved
+        both = _time_interleaved(
+            {"fast": (follower_step, [(o, params) for o in obs_pool]),
+             "jit": (follower_step, [(o, replace(params, method="jit")) for o in obs_pool])},
+            repeats)
+        follower, follower_jit = both["fast"], both["jit"]
+    else:
+        follower = _time(follower_step, [(o, params) for o in obs_pool], repeats)
+        follower_jit = None
     processes = {"normal": 0, "transition": 0, "preservation": 0}
     for o in obs_pool:
         processes[follower_step(o, params).process] += 1
@@ -146,14 +186,20 @@ def bench_controller(repeats: int, seed: int) -> dict:
                  (1.0, 1.0, 0.1)) for _ in range(_POOL)]
     reference = _time(follower_reference, ref_pool, repeats)
 
-    scaling = {}
+    scaling, scaling_jit = {}, {}
     for n in SCALING_N:
         p_n = _paper_params(n, seed)
-        st = _time(follower_step, [(o, p_n) for o in obs_pool], repeats)
-        st["constraints_added"] = n
-        st["terms"] = int(p_n.constraints.n_terms)
-        scaling[str(n)] = st
+        cases = {"fast": (follower_step, [(o, p_n) for o in obs_pool])}
+        if jit:
+            p_j = replace(p_n, method="jit")
+            cases["jit"] = (follower_step, [(o, p_j) for o in obs_pool])
+        timed = _time_interleaved(cases, repeats)
+        for name, st in timed.items():
+            st["constraints_added"] = n
+            st["terms"] = int(p_n.constraints.n_terms)
+            (scaling if name == "fast" else scaling_jit)[str(n)] = st
     ratio = scaling["1000"]["median"] / scaling["100"]["median"]
+    ratio_jit = (scaling_jit["1000"]["median"] / scaling_jit["100"]["median"]) if jit else None
     return {
         "repeats": repeats,
         "seed": seed,
@@ -162,14 +208,20 @@ def bench_controller(repeats: int, seed: int) -> dict:
         "follower_terms": int(params.constraints.n_terms),
         "leader_step_us": leader,
         "follower_step_us": follower,
+        "follower_step_jit_us": follower_jit,
         "follower_reference_us": reference,
         "follower_processes_in_pool": processes,
         "scaling": scaling,
+        "scaling_jit": scaling_jit if jit else None,
         "ratio_1000_100": float(ratio),
+        "ratio_1000_100_jit": ratio_jit,
         "targets": {"follower_step_median_us": TARGET_FOLLOWER_US,
+                    "follower_step_jit_median_us": TARGET_FOLLOWER_JIT_US,
                     "ratio_1000_100": TARGET_RATIO},
         "meets_targets": {
             "follower_step_median_us": bool(follower["median"] <= TARGET_FOLLOWER_US),
+            "follower_step_jit_median_us": (bool(follower_jit["median"]
+                                                 <= TARGET_FOLLOWER_JIT_US) if jit else None),
             "ratio_1000_100": bool(ratio <= TARGET_RATIO),
         },
     }
@@ -194,9 +246,23 @@ def format_bench(result: dict) -> list[str]:
         "processes in the input pool: " + ", ".join(
             f"{k} {v}" for k, v in result["follower_processes_in_pool"].items()),
     ]
+    jit = result.get("follower_step_jit_us")
+    if jit:
+        lines.insert(3, f"follower step, compiled (method 'jit'): {fig(jit)}  target <= "
+                        f"{result['targets']['follower_step_jit_median_us']:g} us: "
+                        f"{'met' if ok['follower_step_jit_median_us'] else 'NOT met'}; "
+                        f"{result['follower_step_us']['median'] / jit['median']:.1f}x the "
+                        "numpy step, timed interleaved")
+    else:
+        lines.insert(3, "follower step, compiled (method 'jit'): not timed, the extra "
+                        "'fast' (numba) is not installed")
     for n, s in result["scaling"].items():
         lines.append(f"follower step, +{n:>4} constraints ({s['terms']:>4} terms): {fig(s)}")
-    lines.append(f"t(1000)/t(100) = {result['ratio_1000_100']:.2f}  target <= "
-                 f"{result['targets']['ratio_1000_100']:g}: "
+        if jit:
+            lines.append(f"                 compiled ('jit'):            "
+                         f"{fig(result['scaling_jit'][n])}")
+    lines.append(f"t(1000)/t(100) = {result['ratio_1000_100']:.2f}"
+                 + (f" (compiled {result['ratio_1000_100_jit']:.2f})" if jit else "")
+                 + f"  target <= {result['targets']['ratio_1000_100']:g}: "
                  f"{'met' if ok['ratio_1000_100'] else 'NOT met'}")
     return lines

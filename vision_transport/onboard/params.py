@@ -81,7 +81,7 @@ def follower_params(sc: Scenario, number: int,
         guard_dt=sc.scenario.dt_s if pv.descent_guard else 0.0,
         heading_hysteresis_rad=pv.heading_hysteresis_rad,
         transition_follows_normal=pv.transition_follows_normal,
-        facing_band_mps=pv.transition_facing_band_mps)
+        facing_band_mps=pv.transition_facing_band_mps, method=pv.method)
 
 
 def follower_controller(sc: Scenario, params: FollowerParams

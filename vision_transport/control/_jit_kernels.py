@@ -1,0 +1,452 @@
+"""The compiled kernels of ``method="jit"`` (numba, the optional extra ``fast``).
+
+Imported only through :mod:`._jit_terms`, which turns a missing numba into a one-line
+error. Each kernel is the same arithmetic as the fast path of :mod:`._fast_terms` (and
+:func:`.qfunc._psi_tau_floats`, :func:`.preservation.guard_merit`) written as loops over
+scalars, so that a follower step costs a few calls instead of about a hundred numpy calls
+on arrays of 3 to 360 elements. It is not bit-for-bit the fast path: numpy's matrix
+products run on BLAS, which fuses multiply-adds; these loops round every product. Both
+agree with the reference implementation to rounding (the tests hold them to 1e-9).
+
+Conventions: neighbours (n, 2) and obstacle points (M, 2) in the follower's body frame,
+m; ``sign`` (K,) is +1 for a lower and -1 for an upper bound of the K = 4 + R
+distance-type rows (scale lower/upper, robot distance, sensor range, expression rows),
+``sbound`` (K, n) sign * bound; ``E`` (R, 3n) the expression rows' values at
+[d, d - h, d + h] (main pass) or (R, n) at d (prediction).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, nogil=True)
+def _obstacle_terms(obs, nb, link_idx, x, y, th):
+    """(rho_o, g_o x, g_o y, rho_l, g_l x, g_l y): the nearest obstacle point and the
+    link distance (2d) over the M points, with the points and the neighbours moved to the
+    frame of (x, y, th) (0, 0, 0: as they are). Empty: inf and zero gradients."""
+    M = obs.shape[0]
+    L = link_idx.shape[0]
+    if M == 0:
+        return math.inf, 0.0, 0.0, math.inf, 0.0, 0.0
+    c, s = math.cos(th), math.sin(th)
+    pts = np.empty((M, 2))
+    best2 = math.inf
+    kb = 0
+    for m in range(M):
+        dx, dy = obs[m, 0] - x, obs[m, 1] - y
+        px, py = dx * c + dy * s, -dx * s + dy * c
+        pts[m, 0] = px
+        pts[m, 1] = py
+        d2 = px * px + py * py
+        if d2 < best2:
+            best2 = d2
+            kb = m
+    bx, by = pts[kb, 0], pts[kb, 1]
+    rho_o = math.hypot(bx, by)
+    gox = goy = 0.0
+    if rho_o > 0.0:
+        gox, goy = -bx / rho_o, -by / rho_o
+    rho_l = math.inf
+    glx = gly = 0.0
+    bl = -1
+    bm = 0
+    bsd = 0.0
+    for li in range(L):  # link-major, as numpy's argmin over the (L, M) block
+        dx, dy = nb[link_idx[li], 0] - x, nb[link_idx[li], 1] - y
+        ax, ay = dx * c + dy * s, -dx * s + dy * c
+        na2 = ax * ax + ay * ay
+        if not na2 > 0.0:
+            continue  # coincident robots: no link
+        inv2 = 1.0 / na2
+        inv = 1.0 / math.sqrt(na2)
+        for m in range(M):
+            px, py = pts[m, 0], pts[m, 1]
+            t = (ax * inv2) * px + (ay * inv2) * py
+            if t * (1.0 - t) > 0.0:  # the point is in D_ij
+                sd = (-ay * inv) * px + (ax * inv) * py
+                a = abs(sd)
+                if a < rho_l:
+                    rho_l = a
+                    bl = li
+                    bm = m
+                    bsd = sd
+    if bl >= 0:
+        dx, dy = nb[link_idx[bl], 0] - x, nb[link_idx[bl], 1] - y
+        ax, ay = dx * c + dy * s, -dx * s + dy * c
+        px, py = pts[bm, 0], pts[bm, 1]
+        na2 = ax * ax + ay * ay
+        na = math.sqrt(na2)
+        sg = 1.0 if bsd >= 0.0 else -1.0
+        glx = sg * ((ay - py) / na + bsd * ax / na2)
+        gly = sg * ((px - ax) / na + bsd * ay / na2)
+    return rho_o, gox, goy, rho_l, glx, gly
+
+
+@njit(cache=True, nogil=True)
+def _distance_margins(margin, dist, E, sign, sbound):
+    """Fill margin[:K n] with sign * value - sign * bound, value = d (rows 0-3) or the
+    expression row's value at d (rows 4..)."""
+    K, n = sbound.shape
+    for r in range(K):
+        for j in range(n):
+            val = dist[j] if r < 4 else E[r - 4, j]
+            margin[r * n + j] = sign[r] * val - sbound[r, j]
+
+
+@njit(cache=True, nogil=True)
+def merit(margin, gamma):
+    """The descent guard's merit (:func:`.preservation.guard_merit`): sum over the terms
+    of q(x) extended beyond the bound by -x / gamma (dimensionless)."""
+    total = 0.0
+    for k in range(margin.shape[0]):
+        x, g = margin[k], gamma[k]
+        if x >= g:
+            continue
+        xc = x if x > 0.0 else 0.0
+        t = xc - g
+        total += t * t / (xc + g * g)
+        if x < 0.0:
+            total += -x / g
+    return total
+
+
+
+
+# ---------------------------------------------------------------------------------------
+# Interval programs (:mod:`.interval_program`): the same operations as its run_program.
+
+_BINARY = (2, 3, 4, 5, 11, 12, 20, 21, 22, 23, 24, 32, 33)
+
+
+@njit(cache=True, nogil=True)
+def _mn(a, b):
+    return math.nan if a != a or b != b else (a if a < b else b)  # np.minimum
+
+
+@njit(cache=True, nogil=True)
+def _mx(a, b):
+    return math.nan if a != a or b != b else (a if a > b else b)  # np.maximum
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _even(lo, hi, p):
+    plo, phi = lo ** p, hi ** p
+    return (0.0 if lo <= 0.0 <= hi else _mn(plo, phi)), _mx(plo, phi)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _recip(bl, bh):
+    if bl > 0.0 or bh < 0.0:
+        return 1.0 / bh, 1.0 / bl
+    return -math.inf, math.inf
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _mul(al, ah, bl, bh):
+    p1, p2, p3, p4 = al * bl, al * bh, ah * bl, ah * bh
+    return _mn(_mn(p1, p2), _mn(p3, p4)), _mx(_mx(p1, p2), _mx(p3, p4))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_program(ops, args, start, stop, d, stlo, sthi):
+    """[lo, hi] of the program ops[start:stop] at one distance d (stacks of the program's
+    depth given, so that nothing is allocated per point)."""
+    top = 0
+    for i in range(start, stop):
+        op = ops[i]
+        if op == 0:  # PUSH
+            stlo[top], sthi[top] = args[i, 0], args[i, 1]
+            top += 1
+            continue
+        if op == 1:  # DIST
+            stlo[top], sthi[top] = d, d
+            top += 1
+            continue
+        if op in _BINARY:
+            top -= 1
+            bl, bh = stlo[top], sthi[top]
+            al, ah = stlo[top - 1], sthi[top - 1]
+            if op == 2:
+                lo = hi = al + bl
+            elif op == 3:
+                lo = hi = al - bl
+            elif op == 4:
+                lo = hi = al * bl
+            elif op == 5:
+                lo = hi = al / bl
+            elif op == 11:
+                lo = hi = _mn(al, bl)
+            elif op == 12:
+                lo = hi = _mx(al, bl)
+            elif op == 20:
+                lo, hi = al + bl, ah + bh
+            elif op == 21:
+                lo, hi = al - bh, ah - bl
+            elif op == 22:
+                lo, hi = al * bl, ah * bh
+            elif op == 23:
+                lo, hi = _mul(al, ah, bl, bh)
+            elif op == 24:
+                rl, rh = _recip(bl, bh)
+                lo, hi = _mul(al, ah, rl, rh)
+            elif op == 32:
+                lo, hi = _mn(al, bl), _mn(ah, bh)
+            else:
+                lo, hi = _mx(al, bl), _mx(ah, bh)
+            stlo[top - 1], sthi[top - 1] = lo, hi
+            continue
+        lo, hi = stlo[top - 1], sthi[top - 1]
+        p = args[i, 0]
+        if op == 6:  # P_SQ
+            lo = hi = lo * lo
+        elif op == 7:  # P_POW
+            lo = hi = lo ** p
+        elif op == 8:
+            lo = hi = abs(lo)
+        elif op == 9:
+            lo = hi = math.sqrt(_mx(lo, 0.0)) if lo == lo else math.nan
+        elif op == 10:
+            lo = hi = -lo
+        elif op == 25:  # I_POWEVEN
+            lo, hi = _even(lo, hi, p)
+        elif op == 26:  # I_POWODD
+            lo, hi = lo ** p, hi ** p
+        elif op == 27:  # I_POWNEGINT
+            rl, rh = _recip(lo, hi)
+            q = -p
+            if int(q) % 2 == 0:
+                lo, hi = _even(rl, rh, q)
+            else:
+                lo, hi = rl ** q, rh ** q
+        elif op == 28:  # I_POWGEN
+            plo, phi = _mx(lo, 0.0) ** p, _mx(hi, 0.0) ** p
+            lo, hi = (plo, phi) if p > 0 else (phi, plo)
+        elif op == 29:  # I_SQRT
+            lo, hi = math.sqrt(_mx(lo, 0.0)), math.sqrt(_mx(hi, 0.0))
+        elif op == 30:  # I_ABS
+            low = lo if lo >= 0.0 else (-hi if hi <= 0.0 else 0.0)
+            lo, hi = low, _mx(abs(lo), abs(hi))
+        else:  # I_NEG
+            lo, hi = -hi, -lo
+        stlo[top - 1], sthi[top - 1] = lo, hi
+    return stlo[top - 1], sthi[top - 1]
+
+
+@njit(cache=True, nogil=True)
+def _expression_rows(ops, args, gstart, row_group, row_lo, depth, pts, E):
+    """Fill E (R, len(pts)) with every expression row's value (lo for a lower bound, hi
+    for an upper one) at the distances pts; each group's program runs once per point.
+    A group's rows are contiguous (``row_group`` is sorted): one pass over the rows."""
+    stlo = np.empty(max(depth, 1))
+    sthi = np.empty(max(depth, 1))
+    R = row_group.shape[0]
+    r0 = 0
+    while r0 < R:
+        g = row_group[r0]
+        r1 = r0
+        while r1 < R and row_group[r1] == g:
+            r1 += 1
+        for j in range(pts.shape[0]):
+            lo, hi = run_program(ops, args, gstart[g], gstart[g + 1], pts[j], stlo, sthi)
+            for r in range(r0, r1):
+                E[r, j] = lo if row_lo[r] else hi
+        r0 = r1
+
+
+# ---------------------------------------------------------------------------------------
+# The follower step's two calls
+
+
+@njit(cache=True, nogil=True)
+def unpack(ints, floats):
+    """The constants of :func:`._jit_terms.pack_constants`: (link_idx, sign, sbound,
+    gamma, d_o, d_l, fd_step, ops, args, gstart, row_group, row_lo, depth), views."""
+    L, nops, G1, R, depth, K, n = ints[0], ints[1], ints[2], ints[3], ints[4], ints[5], ints[6]
+    o = 7
+    link_idx = ints[o:o + L]
+    o += L
+    ops = ints[o:o + nops]
+    o += nops
+    gstart = ints[o:o + G1]
+    o += G1
+    row_group = ints[o:o + R]
+    row_lo = ints[o + R:o + 2 * R]
+    sign = floats[:K]
+    sbound = floats[K:K + K * n].reshape((K, n))
+    f = K + K * n
+    nt = floats.shape[0] - f - 3 - 2 * nops  # gamma's length: every term
+    gamma = floats[f:f + nt]
+    f += nt
+    d_o, d_l, fd_step = floats[f], floats[f + 1], floats[f + 2]
+    args = floats[f + 3:f + 3 + 2 * nops].reshape((nops, 2))
+    return (link_idx, sign, sbound, gamma, d_o, d_l, fd_step, ops, args, gstart, row_group,
+            row_lo, depth)
+
+
+@njit(cache=True, nogil=True)
+def step_terms(nb, obs, py_margin, py_grad, ints, floats):
+    """One step's constraint terms, Psi and the guard's merit (``follower_terms``).
+
+    Returns (margin (n_terms,), psi, tau_x, tau_y, beta, rho_o, rho_l, merit): margins
+    in the term order of :class:`.constraint_set.ConstraintSet`; Psi = 1 - prod(1 - Q_k)
+    and its gradient tau over the active terms (margin < gamma), by the product rule of
+    :func:`.qfunc._psi_tau_floats`; beta = max Q_k; :func:`merit` of the margins.
+    """
+    (link_idx, sign, sbound, gamma, d_o, d_l, fd_step, ops, args, gstart, row_group, row_lo,
+     depth) = unpack(ints, floats)
+    K, n = sbound.shape
+    Kd = K * n
+    P = py_margin.shape[0]
+    nt = Kd + P + 2
+    # Distances, and the points [d, d - h, d + h] of the expressions' central differences.
+    dist = np.empty(n)
+    stacked = np.empty(3 * n)
+    inv2h = np.empty(n)
+    for j in range(n):
+        d = math.hypot(nb[j, 0], nb[j, 1])
+        h = fd_step * (d if not d < 1.0 else 1.0)
+        dist[j] = d
+        stacked[j], stacked[n + j], stacked[2 * n + j] = d, d - h, d + h
+        inv2h[j] = 0.5 / h
+    E = np.empty((row_group.shape[0], 3 * n))
+    _expression_rows(ops, args, gstart, row_group, row_lo, depth, stacked, E)
+    margin = np.empty(nt)
+    _distance_margins(margin, dist, E, sign, sbound)
+    for k in range(P):
+        margin[Kd + k] = py_margin[k]
+    rho_o, gox, goy, rho_l, glx, gly = _obstacle_terms(obs, nb, link_idx, 0.0, 0.0, 0.0)
+    margin[nt - 2] = rho_o - d_o
+    margin[nt - 1] = rho_l - d_l
+    mer = merit(margin, gamma)
+    m = 0
+    for k in range(nt):
+        if margin[k] < gamma[k]:
+            m += 1
+    if m == 0:
+        return margin, 0.0, 0.0, 0.0, 0.0, rho_o, rho_l, mer
+    Q = np.empty(m)
+    dQ = np.empty(m)
+    gx = np.empty(m)
+    gy = np.empty(m)
+    on_bound = 0
+    beta = 0.0
+    i = 0
+    for k in range(nt):
+        x, g = margin[k], gamma[k]
+        if not x < g:
+            continue
+        xc = x if x > 0.0 else 0.0
+        t = xc - g
+        den = xc + g * g
+        Q[i] = t * t / den
+        dQ[i] = t * (xc + g * (2.0 * g + 1.0)) / (den * den)
+        if Q[i] >= 1.0:
+            on_bound += 1
+        beta = max(beta, Q[i])
+        if k < Kd:
+            r, j = k // n, k % n
+            dj = dist[j] if not dist[j] < 1e-12 else 1e-12
+            ux, uy = nb[j, 0] / dj, nb[j, 1] / dj
+            if r < 4:
+                cf = -sign[r]
+            else:
+                cf = (E[r - 4, 2 * n + j] - E[r - 4, n + j]) * (-sign[r] * inv2h[j])
+            gx[i], gy[i] = cf * ux, cf * uy
+        elif k == nt - 2:
+            gx[i], gy[i] = gox, goy
+        elif k == nt - 1:
+            gx[i], gy[i] = glx, gly
+        else:
+            gx[i], gy[i] = py_grad[k - Kd, 0], py_grad[k - Kd, 1]
+        i += 1
+    prod = 1.0
+    for i in range(m):
+        prod *= 1.0 - Q[i]
+    tx = ty = 0.0
+    if on_bound >= 2:
+        # every product-rule term holds a zero factor but the on-bound ones' own
+        rest = 1.0
+        for i in range(m):
+            if Q[i] < 1.0:
+                rest *= 1.0 - Q[i]
+        for i in range(m):
+            if Q[i] >= 1.0:
+                tx += dQ[i] * rest * gx[i]
+                ty += dQ[i] * rest * gy[i]
+    else:
+        pre = np.empty(m + 1)
+        pre[0] = 1.0
+        for i in range(m):
+            pre[i + 1] = pre[i] * (1.0 - Q[i])
+        suf = 1.0
+        for i in range(m - 1, -1, -1):
+            w = dQ[i] * pre[i] * suf
+            tx += w * gx[i]
+            ty += w * gy[i]
+            suf *= 1.0 - Q[i]
+    return margin, 1.0 - prod, tx, ty, beta, rho_o, rho_l, mer
+
+
+@njit(cache=True, nogil=True)
+def _wrap(a):
+    """wrap_angle of :mod:`.geometry`: to (-pi, pi]."""
+    two_pi = 2.0 * math.pi
+    r = (math.pi - a) % two_pi
+    return -(r - math.pi)
+
+
+@njit(cache=True, nogil=True)
+def unicycle(v, omega, dt):
+    """:func:`.geometry.unicycle_integrate` from the origin: (x, y, theta) after dt."""
+    half = 0.5 * omega * dt
+    sinc = 1.0 - half * half / 6.0 if abs(half) < 1e-6 else math.sin(half) / half
+    chord = v * dt * sinc
+    return chord * math.cos(half), chord * math.sin(half), _wrap(omega * dt)
+
+
+@njit(cache=True, nogil=True)
+def predicted_merit(nb, obs, py_margin, ints, floats, x, y, th):
+    """:func:`merit` of the margins after the robot moved to (x, y, th) of its current
+    body frame, everything else where it is (``py_margin``: the Python terms' margins
+    there, computed by the caller)."""
+    (link_idx, sign, sbound, gamma, d_o, d_l, _, ops, args, gstart, row_group, row_lo,
+     depth) = unpack(ints, floats)
+    K, n = sbound.shape
+    Kd = K * n
+    P = py_margin.shape[0]
+    nt = Kd + P + 2
+    c, s = math.cos(th), math.sin(th)
+    dist = np.empty(n)
+    for j in range(n):
+        dx, dy = nb[j, 0] - x, nb[j, 1] - y
+        dist[j] = math.hypot(dx * c + dy * s, -dx * s + dy * c)
+    E = np.empty((row_group.shape[0], n))
+    _expression_rows(ops, args, gstart, row_group, row_lo, depth, dist, E)
+    margin = np.empty(nt)
+    _distance_margins(margin, dist, E, sign, sbound)
+    for k in range(P):
+        margin[Kd + k] = py_margin[k]
+    rho_o, _, _, rho_l, _, _ = _obstacle_terms(obs, nb, link_idx, x, y, th)
+    margin[nt - 2] = rho_o - d_o
+    margin[nt - 1] = rho_l - d_l
+    return merit(margin, gamma)
+
+
+@njit(cache=True, nogil=True)
+def guard_speed(nb, obs, ints, floats, mer, v, omega, dt, halvings):
+    """:func:`.preservation.descent_guard` for a set without Python terms: v, halved
+    until a control period of it lowers the merit below ``mer``, at most ``halvings``
+    times, then 0 (m/s)."""
+    empty = np.empty(0)
+    for _ in range(halvings + 1):
+        if v == 0.0:
+            return v
+        x, y, th = unicycle(v, omega, dt)
+        if predicted_merit(nb, obs, empty, ints, floats, x, y, th) < mer:
+            return v
+        v *= 0.5
+    return 0.0

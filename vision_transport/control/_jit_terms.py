@@ -1,0 +1,178 @@
+"""``method="jit"``: the follower step's constraint evaluation compiled with numba.
+
+Internal to :mod:`.constraint_set` and :mod:`.preservation`, which select it with
+``method="jit"`` (``[preservation] method`` in a scenario). The kernels are in
+:mod:`._jit_kernels`, and a follower step is two calls of them: the terms, Psi, tau and
+the guard's merit (:func:`follower_terms_jit`), then every halving of the descent guard
+(:func:`guard_speed_jit`). The expression constraints run there as interval programs
+(:mod:`.interval_program`); Python scalable constraints are evaluated here and passed in.
+The numbers are those of ``"fast"`` and ``"reference"`` to rounding (not bit for bit: see
+:mod:`._jit_kernels`), so a run with ``"jit"`` does not reproduce the logs of a run with
+``"fast"`` byte for byte.
+
+numba is the optional extra ``fast``; without it, choosing ``"jit"`` raises a one-line
+:class:`~vision_transport.errors.ConfigError` naming the extra.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from types import ModuleType
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from vision_transport.errors import ConfigError
+
+if TYPE_CHECKING:
+    from vision_transport.control.constraint_set import ConstraintSet
+
+EXTRA_HINT = "pip install vision-transport[fast]"
+_KERNELS = "vision_transport.control._jit_kernels"
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
+#: No Python terms: (margins (0,), gradients (0, 2)), read-only constants.
+_NO_TERMS = (_frozen(np.empty(0)), _frozen(np.empty((0, 2))))
+
+
+def kernels() -> ModuleType:
+    """The compiled kernels, or a one-line error naming the extra.
+
+    Raises:
+        ConfigError: numba is not installed.
+    """
+    loaded = sys.modules.get(_KERNELS)  # the per-step path: no import machinery
+    if loaded is not None:
+        return loaded
+    try:
+        from vision_transport.control import _jit_kernels
+    except ImportError:
+        raise ConfigError("<environment>", "preservation.method",
+                          "'jit' needs the optional extra 'fast' (module 'numba' is "
+                          f"missing): {EXTRA_HINT}") from None
+    return _jit_kernels
+
+
+#: The header of :func:`pack_constants`'s int array: L, n_ops, G + 1, R, depth, K, n.
+HEADER = 7
+
+
+def pack_constants(link_idx, sign, sbound, gamma, d_o: float, d_l: float, fd_step: float,
+                   program: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """A constraint set's constants as the kernels take them: one int64 and one float64
+    array (a numba call costs about 0.1 us per argument; two arrays instead of a dozen).
+
+    ints: [L, n_ops, G + 1, R, depth, K, n], then link_idx (L,), ops (n_ops,), gstart
+    (G + 1,), row_group (R,), row_lo (R,). floats: sign (K,), sbound (K n,), gamma
+    (n_terms,), [d_o, d_l, fd_step], args (2 n_ops,). ``program`` is
+    :func:`._fast_terms.program_arrays`'s tuple; :func:`._jit_kernels.unpack` reads both.
+    """
+    ops, args, gstart, row_group, row_lo, depth = program
+    link = np.asarray(link_idx, dtype=np.int64).ravel()
+    sbound = np.asarray(sbound, dtype=float)
+    K, n = sbound.shape
+    ints = np.concatenate([[link.size, ops.size, gstart.size, row_group.size, depth, K, n],
+                           link, ops, gstart, row_group, row_lo]).astype(np.int64)
+    floats = np.concatenate([np.asarray(sign, dtype=float).ravel(), sbound.ravel(),
+                             np.asarray(gamma, dtype=float), [d_o, d_l, fd_step],
+                             np.asarray(args, dtype=float).ravel()])
+    return _frozen(ints), _frozen(floats)
+
+
+def _python_terms(cs: ConstraintSet, nb: np.ndarray, grads: bool):
+    """(margins (P,), gradients (P, 2)) of the Python scalable constraints at ``nb``, in
+    term order (each constraint's lower, then its upper bound)."""
+    margins, rows = [], []
+    for sc in cs.python:
+        val, gv = sc.value_grad(nb)
+        g = np.asarray(gv, dtype=float).ravel()
+        if math.isfinite(sc.lower):
+            margins.append(val - sc.lower)
+            rows.append(g)
+        if math.isfinite(sc.upper):
+            margins.append(sc.upper - val)
+            rows.append(-g)
+    grad = np.array(rows).reshape(-1, 2) if grads else np.empty((0, 2))
+    return np.array(margins, dtype=float), grad
+
+
+def _points(a) -> np.ndarray:
+    """(k, 2) float64 points as the kernels take them (no copy when they are already)."""
+    if type(a) is np.ndarray and a.dtype == np.float64 and a.ndim == 2:
+        return a
+    return np.asarray(a, dtype=float).reshape(-1, 2)
+
+
+def _inputs(neighbours, obstacles):
+    return _points(neighbours), _points(obstacles)
+
+
+def follower_terms_jit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray,
+                       with_merit: bool = False):
+    """``follower_terms(..., method="jit")``: (margin (n_terms,), psi, tau (2,), beta,
+    rho_o, rho_l), as :func:`.constraint_set.follower_terms`; with ``with_merit`` also the
+    descent guard's merit of these margins (:func:`.preservation.guard_merit`)."""
+    k = kernels()
+    nb, obs = _inputs(neighbours, obstacles)
+    if cs.python:
+        py_margin, py_grad = _python_terms(cs, nb, True)
+    else:
+        py_margin, py_grad = _NO_TERMS
+    margin, psi, tx, ty, beta, rho_o, rho_l, merit = k.step_terms(nb, obs, py_margin,
+                                                                   py_grad, *cs.jit_arrays)
+    out = (margin, psi, np.array([tx, ty]), beta, rho_o, rho_l)
+    return (*out, merit) if with_merit else out
+
+
+def guard_merit_jit(cs: ConstraintSet, margin: np.ndarray) -> float:
+    """:func:`.preservation.guard_merit`, compiled."""
+    return kernels().merit(margin, cs.gamma)
+
+
+def predicted_merit_jit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray,
+                        v: float, omega: float, dt: float) -> float:
+    """:func:`.preservation.predicted_merit` (the exact unicycle step of eq. (1), then
+    the merit of the margins there), compiled."""
+    k = kernels()
+    nb, obs = _inputs(neighbours, obstacles)
+    x, y, th = k.unicycle(v, omega, dt)
+    if cs.python:
+        c, s = math.cos(th), math.sin(th)
+        after = (nb - np.array([x, y])) @ np.array([[c, -s], [s, c]])
+        py_margin = _python_terms(cs, after, False)[0]
+    else:
+        py_margin = _NO_TERMS[0]
+    return k.predicted_merit(nb, obs, py_margin, *cs.jit_arrays, x, y, th)
+
+
+def guard_speed_jit(cs: ConstraintSet, merit: float, v: float, omega: float,
+                    neighbours: np.ndarray, obstacles: np.ndarray, dt: float,
+                    halvings: int) -> float:
+    """:func:`.preservation.descent_guard`'s speed, compiled (every halving in one call;
+    a set with Python terms predicts them here, one halving at a time)."""
+    if cs.python:
+        for _ in range(halvings + 1):
+            if v == 0.0 or predicted_merit_jit(cs, neighbours, obstacles, v, omega,
+                                               dt) < merit:
+                return v
+            v *= 0.5
+        return 0.0
+    nb, obs = _inputs(neighbours, obstacles)
+    return kernels().guard_speed(nb, obs, *cs.jit_arrays, merit, v, omega, dt, halvings)
+
+
+def warm_up(cs: ConstraintSet) -> None:
+    """Compile (or load from numba's cache) both kernels for ``cs``'s argument types, so
+    that the first control step does not pay for it (0.1-10 s)."""
+    nb = np.ascontiguousarray(np.column_stack([cs.desired_dist, np.zeros(cs.n_nb)]))
+    obs = np.array([[3.0, 0.5]])
+    margin, *_, merit = follower_terms_jit(cs, nb, obs, with_merit=True)
+    guard_speed_jit(cs, merit, 0.1, 0.1, nb, obs, 0.05, 1)
+    guard_merit_jit(cs, margin)
+
