@@ -193,3 +193,25 @@ def test_jit_without_numba_is_a_one_line_error_naming_the_extra(monkeypatch):
     make_follower_params(**kw)  # the default method needs no numba
     with pytest.raises(ConfigError):
         make_follower_params(**kw, method="jit")
+
+
+def test_a_guarded_step_with_python_constraints_under_jit():
+    """Python scalable constraints: the guard predicts one halving at a time through the
+    compiled margins; the commands are the reference's."""
+    from tests.control.test_reference_vs_fast import PYTHON
+    from vision_transport.control.preservation import make_follower_params
+
+    kw = dict(followers_sq=np.array([[1.0, -1.0], [1.0, 1.0], [2.0, 0.0]]), index=1,
+              v_bar=1.8, omega_bar=1.8, c1=0.4, c2=0.7, c3=0.4, k_v=0.2, k_omega=0.2,
+              beta_t=0.5, r_minus=0.3, r_plus=1.4, rho_c=0.4, c_max=10.0, d_o=0.5, d_l=0.4,
+              gamma_scale=0.2, gamma_robot=0.5, gamma_obstacle=0.8, gamma_link=0.8,
+              python=PYTHON, guard_dt=0.05)
+    ref = make_follower_params(**kw, method="reference")
+    jit = make_follower_params(**kw, method="jit")
+    guarded = 0
+    for obs in _observations(np.random.default_rng(4)):
+        a, b = follower_step(obs, ref), follower_step(obs, jit)
+        guarded += a.process != "normal"
+        assert a.process == b.process
+        assert _same(a.v, b.v, 1e-9) and _same(a.omega, b.omega, 1e-9)
+    assert guarded > 10

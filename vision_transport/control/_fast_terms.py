@@ -248,18 +248,8 @@ def _margins(cs: ConstraintSet, nb: np.ndarray, obstacles: np.ndarray):
             inv2h = [0.5 / h for h in hl]
         else:
             np.subtract(cs.blk_sign * dist, cs.blk_sbound, out=margin[:Kd].reshape(-1, n))
-    py_grads = []
-    pos = Kd
-    for sc in cs.python:
-        val, gv = sc.value_grad(nb)
-        if math.isfinite(sc.lower):
-            margin[pos] = val - sc.lower
-            py_grads.append(gv)
-            pos += 1
-        if math.isfinite(sc.upper):
-            margin[pos] = sc.upper - val
-            py_grads.append(-gv)
-            pos += 1
+    py_margins, py_grads = python_rows(cs.python, nb)
+    margin[Kd:Kd + len(py_margins)] = py_margins
 
     g_o = g_l = (0.0, 0.0)
     rho_o = rho_l = math.inf
@@ -271,6 +261,22 @@ def _margins(cs: ConstraintSet, nb: np.ndarray, obstacles: np.ndarray):
     margin[-2] = rho_o - cs.d_o
     margin[-1] = rho_l - cs.d_l
     return margin, dist, V, inv2h, py_grads, g_o, g_l, rho_o, rho_l
+
+
+def python_rows(python, nb: np.ndarray) -> tuple[list, list]:
+    """(margins, gradient rows (2,)) of the Python scalable constraints at ``nb``, in term
+    order: each constraint's lower bound (g - lower, grad g), then its upper one
+    (upper - g, -grad g)."""
+    margins, rows = [], []
+    for sc in python:
+        val, gv = sc.value_grad(nb)
+        if math.isfinite(sc.lower):
+            margins.append(val - sc.lower)
+            rows.append(gv)
+        if math.isfinite(sc.upper):
+            margins.append(sc.upper - val)
+            rows.append(-gv)
+    return margins, rows
 
 
 def margins_only(cs: ConstraintSet, nb: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
@@ -292,15 +298,8 @@ def margins_only(cs: ConstraintSet, nb: np.ndarray, obstacles: np.ndarray) -> np
                         out=margin[:Kd].reshape(-1, n))
         else:
             np.subtract(cs.blk_sign * dist, cs.blk_sbound, out=margin[:Kd].reshape(-1, n))
-    pos = Kd
-    for sc in cs.python:
-        val = sc.value_grad(nb)[0]
-        if math.isfinite(sc.lower):
-            margin[pos] = val - sc.lower
-            pos += 1
-        if math.isfinite(sc.upper):
-            margin[pos] = sc.upper - val
-            pos += 1
+    py_margins = python_rows(cs.python, nb)[0]
+    margin[Kd:Kd + len(py_margins)] = py_margins
     rho_o = rho_l = math.inf
     if obstacles.shape[0]:
         rho_o = nearest_obstacle(obstacles)[0]

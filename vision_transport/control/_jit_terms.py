@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from vision_transport.control._fast_terms import python_rows
 from vision_transport.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -59,10 +60,6 @@ def kernels() -> ModuleType:
     return _jit_kernels
 
 
-#: The header of :func:`pack_constants`'s int array: L, n_ops, G + 1, R, depth, K, n.
-HEADER = 7
-
-
 def pack_constants(link_idx, sign, sbound, gamma, d_o: float, d_l: float, fd_step: float,
                    program: tuple) -> tuple[np.ndarray, np.ndarray]:
     """A constraint set's constants as the kernels take them: one int64 and one float64
@@ -85,21 +82,11 @@ def pack_constants(link_idx, sign, sbound, gamma, d_o: float, d_l: float, fd_ste
     return _frozen(ints), _frozen(floats)
 
 
-def _python_terms(cs: ConstraintSet, nb: np.ndarray, grads: bool):
-    """(margins (P,), gradients (P, 2)) of the Python scalable constraints at ``nb``, in
-    term order (each constraint's lower, then its upper bound)."""
-    margins, rows = [], []
-    for sc in cs.python:
-        val, gv = sc.value_grad(nb)
-        g = np.asarray(gv, dtype=float).ravel()
-        if math.isfinite(sc.lower):
-            margins.append(val - sc.lower)
-            rows.append(g)
-        if math.isfinite(sc.upper):
-            margins.append(sc.upper - val)
-            rows.append(-g)
-    grad = np.array(rows).reshape(-1, 2) if grads else np.empty((0, 2))
-    return np.array(margins, dtype=float), grad
+def _python_terms(cs: ConstraintSet, nb: np.ndarray):
+    """(margins (P,), gradients (P, 2)) of the Python scalable constraints at ``nb``."""
+    margins, rows = python_rows(cs.python, nb)
+    return (np.array(margins, dtype=float),
+            np.array([np.asarray(g, dtype=float).ravel() for g in rows]).reshape(-1, 2))
 
 
 def _points(a) -> np.ndarray:
@@ -121,7 +108,7 @@ def follower_terms_jit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.
     k = kernels()
     nb, obs = _inputs(neighbours, obstacles)
     if cs.python:
-        py_margin, py_grad = _python_terms(cs, nb, True)
+        py_margin, py_grad = _python_terms(cs, nb)
     else:
         py_margin, py_grad = _NO_TERMS
     margin, psi, tx, ty, beta, rho_o, rho_l, merit = k.step_terms(nb, obs, py_margin,
@@ -145,7 +132,7 @@ def predicted_merit_jit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np
     if cs.python:
         c, s = math.cos(th), math.sin(th)
         after = (nb - np.array([x, y])) @ np.array([[c, -s], [s, c]])
-        py_margin = _python_terms(cs, after, False)[0]
+        py_margin = _python_terms(cs, after)[0]
     else:
         py_margin = _NO_TERMS[0]
     return k.predicted_merit(nb, obs, py_margin, *cs.jit_arrays, x, y, th)
@@ -154,15 +141,9 @@ def predicted_merit_jit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np
 def guard_speed_jit(cs: ConstraintSet, merit: float, v: float, omega: float,
                     neighbours: np.ndarray, obstacles: np.ndarray, dt: float,
                     halvings: int) -> float:
-    """:func:`.preservation.descent_guard`'s speed, compiled (every halving in one call;
-    a set with Python terms predicts them here, one halving at a time)."""
-    if cs.python:
-        for _ in range(halvings + 1):
-            if v == 0.0 or predicted_merit_jit(cs, neighbours, obstacles, v, omega,
-                                               dt) < merit:
-                return v
-            v *= 0.5
-        return 0.0
+    """:func:`.preservation.descent_guard`'s speed with every halving in one compiled
+    call, for a set without Python terms (with them, the guard predicts one halving at a
+    time through :func:`predicted_merit_jit`)."""
     nb, obs = _inputs(neighbours, obstacles)
     return kernels().guard_speed(nb, obs, *cs.jit_arrays, merit, v, omega, dt, halvings)
 
@@ -173,6 +154,9 @@ def warm_up(cs: ConstraintSet) -> None:
     nb = np.ascontiguousarray(np.column_stack([cs.desired_dist, np.zeros(cs.n_nb)]))
     obs = np.array([[3.0, 0.5]])
     margin, *_, merit = follower_terms_jit(cs, nb, obs, with_merit=True)
-    guard_speed_jit(cs, merit, 0.1, 0.1, nb, obs, 0.05, 1)
+    if cs.python:
+        predicted_merit_jit(cs, nb, obs, 0.1, 0.1, 0.05)
+    else:
+        guard_speed_jit(cs, merit, 0.1, 0.1, nb, obs, 0.05, 1)
     guard_merit_jit(cs, margin)
 

@@ -435,7 +435,7 @@ def descent_guard(merit: float, v: float, omega: float, neighbours: np.ndarray,
         v, m/s, with |v| <= the given |v| and the same sign (or 0).
     """
     p = params
-    if p.method == "jit":
+    if p.method == "jit" and not p.constraints.python:  # every halving in one call
         return _jit_terms.guard_speed_jit(p.constraints, merit, v, omega, neighbours,
                                           obstacles, p.guard_dt, p.guard_halvings)
     for _ in range(p.guard_halvings + 1):
