@@ -84,3 +84,17 @@ def test_broken_paper_condition_is_a_warning_not_silence(tmp_path, capsys):
     assert "warning" in err and "d_o = 0.5" in err
     summary = json.loads((out / "summary.json").read_text())
     assert any("d_o = 0.5" in w for w in summary["warnings"])
+
+
+def test_jit_without_its_extra_is_exit_2_and_writes_nothing(capsys, monkeypatch, tmp_path):
+    monkeypatch.setitem(sys.modules, "numba", None)
+    monkeypatch.delitem(sys.modules, "vision_transport.control._jit_kernels", raising=False)
+    monkeypatch.delattr("vision_transport.control._jit_kernels", raising=False)
+    out = tmp_path / "run"
+    code, _, err = _run(capsys, ["run", "paper-experiment", "--duration", "0.2", "--set",
+                                 "preservation.method=jit", "--out", str(out), "--no-plots"])
+    assert code == 2 and not out.exists()
+    assert err.count("\n") == 1 and "preservation.method" in err and "'fast'" in err
+    code, _, err = _run(capsys, ["run", "paper-experiment", "--set",
+                                 "preservation.method=numba", "--out", str(out)])
+    assert code == 2 and "preservation.method" in err and "fast, reference, jit" in err
