@@ -98,6 +98,25 @@ def _distance_margins(margin, dist, E, sign, sbound):
 
 
 @njit(cache=True, nogil=True)
+def _fill_margins(dist, E, sign, sbound, py_margin, obs, nb, link_idx, d_o, d_l, x, y, th):
+    """Every term's margin (the distance-type rows from ``dist`` and ``E``, the Python
+    terms', then obstacle and link distance with the robot at (x, y, th) of its body
+    frame): (margin (n_terms,), rho_o, g_o x, g_o y, rho_l, g_l x, g_l y)."""
+    K, n = sbound.shape
+    Kd = K * n
+    P = py_margin.shape[0]
+    nt = Kd + P + 2
+    margin = np.empty(nt)
+    _distance_margins(margin, dist, E, sign, sbound)
+    for k in range(P):
+        margin[Kd + k] = py_margin[k]
+    rho_o, gox, goy, rho_l, glx, gly = _obstacle_terms(obs, nb, link_idx, x, y, th)
+    margin[nt - 2] = rho_o - d_o
+    margin[nt - 1] = rho_l - d_l
+    return margin, rho_o, gox, goy, rho_l, glx, gly
+
+
+@njit(cache=True, nogil=True)
 def merit(margin, gamma):
     """The descent guard's merit (:func:`.preservation.guard_merit`): sum over the terms
     of q(x) extended beyond the bound by -x / gamma (dimensionless)."""
@@ -300,8 +319,7 @@ def step_terms(nb, obs, py_margin, py_grad, ints, floats):
      depth) = unpack(ints, floats)
     K, n = sbound.shape
     Kd = K * n
-    P = py_margin.shape[0]
-    nt = Kd + P + 2
+    nt = Kd + py_margin.shape[0] + 2
     # Distances, and the points [d, d - h, d + h] of the expressions' central differences.
     dist = np.empty(n)
     stacked = np.empty(3 * n)
@@ -314,13 +332,8 @@ def step_terms(nb, obs, py_margin, py_grad, ints, floats):
         inv2h[j] = 0.5 / h
     E = np.empty((row_group.shape[0], 3 * n))
     _expression_rows(ops, args, gstart, row_group, row_lo, depth, stacked, E)
-    margin = np.empty(nt)
-    _distance_margins(margin, dist, E, sign, sbound)
-    for k in range(P):
-        margin[Kd + k] = py_margin[k]
-    rho_o, gox, goy, rho_l, glx, gly = _obstacle_terms(obs, nb, link_idx, 0.0, 0.0, 0.0)
-    margin[nt - 2] = rho_o - d_o
-    margin[nt - 1] = rho_l - d_l
+    margin, rho_o, gox, goy, rho_l, glx, gly = _fill_margins(
+        dist, E, sign, sbound, py_margin, obs, nb, link_idx, d_o, d_l, 0.0, 0.0, 0.0)
     mer = merit(margin, gamma)
     m = 0
     for k in range(nt):
@@ -415,10 +428,7 @@ def predicted_merit(nb, obs, py_margin, ints, floats, x, y, th):
     there, computed by the caller)."""
     (link_idx, sign, sbound, gamma, d_o, d_l, _, ops, args, gstart, row_group, row_lo,
      depth) = unpack(ints, floats)
-    K, n = sbound.shape
-    Kd = K * n
-    P = py_margin.shape[0]
-    nt = Kd + P + 2
+    n = nb.shape[0]
     c, s = math.cos(th), math.sin(th)
     dist = np.empty(n)
     for j in range(n):
@@ -426,13 +436,8 @@ def predicted_merit(nb, obs, py_margin, ints, floats, x, y, th):
         dist[j] = math.hypot(dx * c + dy * s, -dx * s + dy * c)
     E = np.empty((row_group.shape[0], n))
     _expression_rows(ops, args, gstart, row_group, row_lo, depth, dist, E)
-    margin = np.empty(nt)
-    _distance_margins(margin, dist, E, sign, sbound)
-    for k in range(P):
-        margin[Kd + k] = py_margin[k]
-    rho_o, _, _, rho_l, _, _ = _obstacle_terms(obs, nb, link_idx, x, y, th)
-    margin[nt - 2] = rho_o - d_o
-    margin[nt - 1] = rho_l - d_l
+    margin = _fill_margins(dist, E, sign, sbound, py_margin, obs, nb, link_idx, d_o, d_l,
+                           x, y, th)[0]
     return merit(margin, gamma)
 
 
