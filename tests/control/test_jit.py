@@ -128,7 +128,8 @@ def test_jit_follower_step_is_the_reference_on_the_benchmark_pools():
                 assert a.process == b.process and a.facing == b.facing
                 for f in ("v", "omega", "v_o", "omega_o", "beta", "psi", "rho_o", "rho_l"):
                     assert _same(getattr(a, f), getattr(b, f), 1e-9), f
-                assert a.margins.keys() == b.margins.keys()
+                assert list(a.margins) == list(b.margins)
+                assert all(_same(a.margins[k], b.margins[k]) for k in a.margins)
     assert seen == {"normal", "transition", "preservation"}
 
 

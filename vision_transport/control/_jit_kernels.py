@@ -283,9 +283,10 @@ def _expression_rows(ops, args, gstart, row_group, row_lo, depth, pts, E):
 @njit(cache=True, nogil=True)
 def unpack(ints, floats):
     """The constants of :func:`._jit_terms.pack_constants`: (link_idx, sign, sbound,
-    gamma, d_o, d_l, fd_step, ops, args, gstart, row_group, row_lo, depth), views."""
+    gamma, d_o, d_l, fd_step, ops, args, gstart, row_group, row_lo, depth, kind_starts),
+    views."""
     L, nops, G1, R, depth, K, n = ints[0], ints[1], ints[2], ints[3], ints[4], ints[5], ints[6]
-    o = 7
+    o = 8
     link_idx = ints[o:o + L]
     o += L
     ops = ints[o:o + nops]
@@ -294,6 +295,7 @@ def unpack(ints, floats):
     o += G1
     row_group = ints[o:o + R]
     row_lo = ints[o + R:o + 2 * R]
+    kind_starts = ints[o + 2 * R:o + 2 * R + ints[7]]
     sign = floats[:K]
     sbound = floats[K:K + K * n].reshape((K, n))
     f = K + K * n
@@ -303,20 +305,21 @@ def unpack(ints, floats):
     d_o, d_l, fd_step = floats[f], floats[f + 1], floats[f + 2]
     args = floats[f + 3:f + 3 + 2 * nops].reshape((nops, 2))
     return (link_idx, sign, sbound, gamma, d_o, d_l, fd_step, ops, args, gstart, row_group,
-            row_lo, depth)
+            row_lo, depth, kind_starts)
 
 
 @njit(cache=True, nogil=True)
 def step_terms(nb, obs, py_margin, py_grad, ints, floats):
     """One step's constraint terms, Psi and the guard's merit (``follower_terms``).
 
-    Returns (margin (n_terms,), psi, tau_x, tau_y, beta, rho_o, rho_l, merit): margins
-    in the term order of :class:`.constraint_set.ConstraintSet`; Psi = 1 - prod(1 - Q_k)
-    and its gradient tau over the active terms (margin < gamma), by the product rule of
-    :func:`.qfunc._psi_tau_floats`; beta = max Q_k; :func:`merit` of the margins.
+    Returns (margin (n_terms,), psi, tau_x, tau_y, beta, rho_o, rho_l, merit, kind
+    minima (n_kinds,)): margins in the term order of :class:`.constraint_set.
+    ConstraintSet`; Psi = 1 - prod(1 - Q_k) and its gradient tau over the active terms
+    (margin < gamma), by the product rule of :func:`.qfunc._psi_tau_floats`; beta = max
+    Q_k; :func:`merit` of the margins; each kind's minimum margin.
     """
     (link_idx, sign, sbound, gamma, d_o, d_l, fd_step, ops, args, gstart, row_group, row_lo,
-     depth) = unpack(ints, floats)
+     depth, kind_starts) = unpack(ints, floats)
     K, n = sbound.shape
     Kd = K * n
     nt = Kd + py_margin.shape[0] + 2
@@ -335,12 +338,20 @@ def step_terms(nb, obs, py_margin, py_grad, ints, floats):
     margin, rho_o, gox, goy, rho_l, glx, gly = _fill_margins(
         dist, E, sign, sbound, py_margin, obs, nb, link_idx, d_o, d_l, 0.0, 0.0, 0.0)
     mer = merit(margin, gamma)
+    nk = kind_starts.shape[0]
+    kmins = np.empty(nk)
+    for q in range(nk):  # np.minimum.reduceat: the minimum of each kind's terms
+        stop = kind_starts[q + 1] if q + 1 < nk else nt
+        best = margin[kind_starts[q]]
+        for k in range(kind_starts[q] + 1, stop):
+            best = _mn(best, margin[k])
+        kmins[q] = best
     m = 0
     for k in range(nt):
         if margin[k] < gamma[k]:
             m += 1
     if m == 0:
-        return margin, 0.0, 0.0, 0.0, 0.0, rho_o, rho_l, mer
+        return margin, 0.0, 0.0, 0.0, 0.0, rho_o, rho_l, mer, kmins
     Q = np.empty(m)
     dQ = np.empty(m)
     gx = np.empty(m)
@@ -401,7 +412,7 @@ def step_terms(nb, obs, py_margin, py_grad, ints, floats):
             tx += w * gx[i]
             ty += w * gy[i]
             suf *= 1.0 - Q[i]
-    return margin, 1.0 - prod, tx, ty, beta, rho_o, rho_l, mer
+    return margin, 1.0 - prod, tx, ty, beta, rho_o, rho_l, mer, kmins
 
 
 @njit(cache=True, nogil=True)
@@ -427,7 +438,7 @@ def predicted_merit(nb, obs, py_margin, ints, floats, x, y, th):
     body frame, everything else where it is (``py_margin``: the Python terms' margins
     there, computed by the caller)."""
     (link_idx, sign, sbound, gamma, d_o, d_l, _, ops, args, gstart, row_group, row_lo,
-     depth) = unpack(ints, floats)
+     depth, _) = unpack(ints, floats)
     n = nb.shape[0]
     c, s = math.cos(th), math.sin(th)
     dist = np.empty(n)

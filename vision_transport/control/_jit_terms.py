@@ -61,21 +61,24 @@ def kernels() -> ModuleType:
 
 
 def pack_constants(link_idx, sign, sbound, gamma, d_o: float, d_l: float, fd_step: float,
-                   program: tuple) -> tuple[np.ndarray, np.ndarray]:
+                   program: tuple, kind_starts) -> tuple[np.ndarray, np.ndarray]:
     """A constraint set's constants as the kernels take them: one int64 and one float64
     array (a numba call costs about 0.1 us per argument; two arrays instead of a dozen).
 
-    ints: [L, n_ops, G + 1, R, depth, K, n], then link_idx (L,), ops (n_ops,), gstart
-    (G + 1,), row_group (R,), row_lo (R,). floats: sign (K,), sbound (K n,), gamma
-    (n_terms,), [d_o, d_l, fd_step], args (2 n_ops,). ``program`` is
-    :func:`._fast_terms.program_arrays`'s tuple; :func:`._jit_kernels.unpack` reads both.
+    ints: [L, n_ops, G + 1, R, depth, K, n, n_kinds], then link_idx (L,), ops (n_ops,),
+    gstart (G + 1,), row_group (R,), row_lo (R,), kind_starts (n_kinds,). floats: sign
+    (K,), sbound (K n,), gamma (n_terms,), [d_o, d_l, fd_step], args (2 n_ops,).
+    ``program`` is :func:`._fast_terms.program_arrays`'s tuple;
+    :func:`._jit_kernels.unpack` reads both.
     """
     ops, args, gstart, row_group, row_lo, depth = program
     link = np.asarray(link_idx, dtype=np.int64).ravel()
+    kinds = np.asarray(kind_starts, dtype=np.int64).ravel()
     sbound = np.asarray(sbound, dtype=float)
     K, n = sbound.shape
-    ints = np.concatenate([[link.size, ops.size, gstart.size, row_group.size, depth, K, n],
-                           link, ops, gstart, row_group, row_lo]).astype(np.int64)
+    ints = np.concatenate([[link.size, ops.size, gstart.size, row_group.size, depth, K, n,
+                            kinds.size], link, ops, gstart, row_group, row_lo,
+                           kinds]).astype(np.int64)
     floats = np.concatenate([np.asarray(sign, dtype=float).ravel(), sbound.ravel(),
                              np.asarray(gamma, dtype=float), [d_o, d_l, fd_step],
                              np.asarray(args, dtype=float).ravel()])
@@ -100,21 +103,24 @@ def _inputs(neighbours, obstacles):
     return _points(neighbours), _points(obstacles)
 
 
-def follower_terms_jit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray,
-                       with_merit: bool = False):
+def follower_terms_jit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray):
     """``follower_terms(..., method="jit")``: (margin (n_terms,), psi, tau (2,), beta,
-    rho_o, rho_l), as :func:`.constraint_set.follower_terms`; with ``with_merit`` also the
-    descent guard's merit of these margins (:func:`.preservation.guard_merit`)."""
+    rho_o, rho_l), as :func:`.constraint_set.follower_terms`."""
+    return step_terms_jit(cs, neighbours, obstacles)[:6]
+
+
+def step_terms_jit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray):
+    """What the follower step needs of one call: :func:`follower_terms_jit`'s six, then
+    the descent guard's merit of the margins (:func:`.preservation.guard_merit`) and the
+    per-kind minimum margins (:func:`.constraint_set.kind_margins`)."""
     k = kernels()
     nb, obs = _inputs(neighbours, obstacles)
-    if cs.python:
-        py_margin, py_grad = _python_terms(cs, nb)
-    else:
-        py_margin, py_grad = _NO_TERMS
-    margin, psi, tx, ty, beta, rho_o, rho_l, merit = k.step_terms(nb, obs, py_margin,
-                                                                   py_grad, *cs.jit_arrays)
-    out = (margin, psi, np.array([tx, ty]), beta, rho_o, rho_l)
-    return (*out, merit) if with_merit else out
+    py_margin, py_grad = _python_terms(cs, nb) if cs.python else _NO_TERMS
+    margin, psi, tx, ty, beta, rho_o, rho_l, merit, kmins = k.step_terms(
+        nb, obs, py_margin, py_grad, *cs.jit_arrays)
+    mins = kmins.tolist()
+    return (margin, psi, np.array([tx, ty]), beta, rho_o, rho_l, merit,
+            {name: mins[i] for name, i in cs.kind_report})
 
 
 def guard_merit_jit(cs: ConstraintSet, margin: np.ndarray) -> float:
@@ -153,7 +159,7 @@ def warm_up(cs: ConstraintSet) -> None:
     that the first control step does not pay for it (0.1-10 s)."""
     nb = np.ascontiguousarray(np.column_stack([cs.desired_dist, np.zeros(cs.n_nb)]))
     obs = np.array([[3.0, 0.5]])
-    margin, *_, merit = follower_terms_jit(cs, nb, obs, with_merit=True)
+    margin, *_, merit, _ = step_terms_jit(cs, nb, obs)
     if cs.python:
         predicted_merit_jit(cs, nb, obs, 0.1, 0.1, 0.05)
     else:

@@ -402,7 +402,8 @@ def build_constraint_set(*, desired_dist, link_idx, r_minus: float, r_plus: floa
         row_negsign2=row_negsign2, blk_negsign=tuple((-blk_sign).ravel().tolist()),
         gamma_list=tuple(gamma.tolist()),
         jit_arrays=_jit_terms.pack_constants(link, blk_sign, blk_sbound, gamma, float(d_o),
-                                             float(d_l), FD_STEP, program_arrays(groups)))
+                                             float(d_l), FD_STEP, program_arrays(groups),
+                                             starts))
 
 
 def _kind_layout(sizes) -> tuple[tuple, np.ndarray]:

@@ -479,10 +479,10 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
     w_n = min(max(w_n, -p.omega_bar), p.omega_bar)
 
     # evaluate_constraints then psi_tau, with gradient rows for the active terms only
-    merit = None
-    if p.method == "jit":  # the guard's merit comes with the terms, in the same call
-        margin, psi, tau, beta, rho_o, rho_l, merit = _jit_terms.follower_terms_jit(
-            p.constraints, obs.neighbours_body, obs.obstacles_body, with_merit=True)
+    merit = margins = None
+    if p.method == "jit":  # the guard's merit and the kinds' minima come in the same call
+        margin, psi, tau, beta, rho_o, rho_l, merit, margins = _jit_terms.step_terms_jit(
+            p.constraints, obs.neighbours_body, obs.obstacles_body)
     else:
         margin, psi, tau, beta, rho_o, rho_l = follower_terms(
             p.constraints, obs.neighbours_body, obs.obstacles_body, p.method)
@@ -518,6 +518,9 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
     # The blend of two points of the box is in the box; the clip only absorbs rounding.
     v = min(max(v, -p.v_bar), p.v_bar)
     w = min(max(w, -p.omega_bar), p.omega_bar)
-    margins = kind_margins(p.constraints, margin) if p.margins else {}
+    if not p.margins:
+        margins = {}
+    elif margins is None:
+        margins = kind_margins(p.constraints, margin)
     return FollowerCommand(v, w, process, beta, v_n, w_n, v_o, w_o, obs.x_e, obs.y_e,
                            obs.theta_e, rho_o, rho_l, psi, tau, bound_ok, margins, facing)

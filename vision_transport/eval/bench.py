@@ -12,6 +12,8 @@ Settings: the ``paper-sim`` scenario (Section V-A: 3 followers at (1, -1), (1, 1
 :mod:`vision_transport.onboard.params` as in a run; the scaling figures add n = 10,
 100, 1000 further scalable constraints with distinct expressions (each applies to all 3
 neighbours, so it adds 3 Q terms) and report t(1000)/t(100), which is ~10 for linear complexity.
+With the extra ``fast`` (numba) installed, every follower figure is timed again with
+``[preservation] method = "jit"`` (the compiled step), on the same pool, right after.
 """
 
 from __future__ import annotations
@@ -46,28 +48,6 @@ def _stats(ns: list[int]) -> dict:
     q1, med, q3 = np.percentile(us, [25, 50, 75])
     return {"median": float(med), "iqr": float(q3 - q1), "mean": float(us.mean()),
             "std": float(us.std()), "n": int(us.size)}
-
-
-def _time_interleaved(cases: dict, repeats: int) -> dict:
-    """``{name: (fn, args_pool)}`` timed call by call in turns (the order rotating from
-    call to call), so that a shared machine's load falls on every case alike:
-    ``{name: stats}``."""
-    names = list(cases)
-    for k in range(min(20, repeats)):
-        for name in names:
-            fn, pool = cases[name]
-            fn(*pool[k % len(pool)])
-    ns: dict[str, list[int]] = {name: [] for name in names}
-    clock = time.perf_counter_ns
-    for k in range(repeats):
-        for r in range(len(names)):
-            name = names[(k + r) % len(names)]
-            fn, pool = cases[name]
-            args = pool[k % len(pool)]
-            t0 = clock()
-            fn(*args)
-            ns[name].append(clock() - t0)
-    return {name: _stats(v) for name, v in ns.items()}
 
 
 def jit_available() -> bool:
@@ -162,15 +142,9 @@ def bench_controller(repeats: int, seed: int) -> dict:
     params = _paper_params(0, seed)
     obs_pool = _observations(rng)
     jit = jit_available()
-    if jit:  # the numpy step and the compiled one, interleaved
-        both = _time_interleaved(
-            {"fast": (follower_step, [(o, params) for o in obs_pool]),
-             "jit": (follower_step, [(o, replace(params, method="jit")) for o in obs_pool])},
-            repeats)
-        follower, follower_jit = both["fast"], both["jit"]
-    else:
-        follower = _time(follower_step, [(o, params) for o in obs_pool], repeats)
-        follower_jit = None
+    follower = _time(follower_step, [(o, params) for o in obs_pool], repeats)
+    follower_jit = (_time(follower_step, [(o, replace(params, method="jit"))
+                                          for o in obs_pool], repeats) if jit else None)
     processes = {"normal": 0, "transition": 0, "preservation": 0}
     for o in obs_pool:
         processes[follower_step(o, params).process] += 1
@@ -189,15 +163,14 @@ def bench_controller(repeats: int, seed: int) -> dict:
     scaling, scaling_jit = {}, {}
     for n in SCALING_N:
         p_n = _paper_params(n, seed)
-        cases = {"fast": (follower_step, [(o, p_n) for o in obs_pool])}
-        if jit:
-            p_j = replace(p_n, method="jit")
-            cases["jit"] = (follower_step, [(o, p_j) for o in obs_pool])
-        timed = _time_interleaved(cases, repeats)
-        for name, st in timed.items():
+        for method, out in (("fast", scaling), ("jit", scaling_jit)):
+            if method == "jit" and not jit:
+                continue
+            p_m = replace(p_n, method=method)
+            st = _time(follower_step, [(o, p_m) for o in obs_pool], repeats)
             st["constraints_added"] = n
             st["terms"] = int(p_n.constraints.n_terms)
-            (scaling if name == "fast" else scaling_jit)[str(n)] = st
+            out[str(n)] = st
     ratio = scaling["1000"]["median"] / scaling["100"]["median"]
     ratio_jit = (scaling_jit["1000"]["median"] / scaling_jit["100"]["median"]) if jit else None
     return {
@@ -251,8 +224,8 @@ def format_bench(result: dict) -> list[str]:
         lines.insert(3, f"follower step, compiled (method 'jit'): {fig(jit)}  target <= "
                         f"{result['targets']['follower_step_jit_median_us']:g} us: "
                         f"{'met' if ok['follower_step_jit_median_us'] else 'NOT met'}; "
-                        f"{result['follower_step_us']['median'] / jit['median']:.1f}x the "
-                        "numpy step, timed interleaved")
+                        f"{result['follower_step_us']['median'] / jit['median']:.1f}x "
+                        "faster than the numpy step")
     else:
         lines.insert(3, "follower step, compiled (method 'jit'): not timed, the extra "
                         "'fast' (numba) is not installed")
