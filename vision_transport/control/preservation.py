@@ -470,6 +470,8 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
 
     With ``params.guard_dt > 0`` the preservation law's v^o passes the discrete-time
     :func:`descent_guard` before it enters the command (transition and preservation).
+    With ``params.method == "jit"`` the constraint terms and the guard's predictions run
+    compiled (:mod:`._jit_terms`); everything else here is the same code for every method.
     """
     p = params
     v_n, w_n = normal_control(obs.x_e, obs.y_e, obs.theta_e, obs.v_r, obs.omega_r,
