@@ -19,6 +19,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from vision_transport.config import RENDER_MODES, SENSING_MODES
+from vision_transport.control.constraint_set import TERM_METHODS
 from vision_transport.errors import ConfigError, Terminated, VisionTransportError
 
 
@@ -390,7 +391,8 @@ def _cmd_bench_table1(args: argparse.Namespace) -> int:
 
     return _print_result(bench_table1(repeats=args.repeats, seed=args.seed,
                                       min_rounds=args.min_rounds, budget_s=args.budget,
-                                      scaling=not args.no_scaling), format_table1, args.json)
+                                      scaling=not args.no_scaling, method=args.method),
+                         format_table1, args.json)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -583,6 +585,10 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--no-scaling", action="store_true",
                    help="the paper's setting only (no follower or constraint scaling rows)")
     b.add_argument("--seed", type=_nonneg_int, default=0)
+    b.add_argument("--method", choices=TERM_METHODS, default="fast",
+                   help="how every method evaluates the constraints: 'fast' (numpy, as a "
+                        "run does by default), 'jit' (compiled, the extra 'fast'), "
+                        "'reference' (default fast)")
     b.set_defaults(func=_cmd_bench_table1)
     return parser
 

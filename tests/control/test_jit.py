@@ -94,9 +94,15 @@ def test_jit_terms_are_the_reference_numbers(scene):
         np.testing.assert_allclose(jit[2], ref[2], rtol=1e-9, atol=1e-9 * scale)
     assert _same(jit[4], ref[4]) and _same(jit[5], ref[5])
     assert kind_margins(cs, jit[0]).keys() == kind_margins(cs, ref[0]).keys()
-    # evaluate_constraints has no compiled form: "jit" is the fast block there
-    fast = evaluate_constraints(cs, nb, obs, method="fast")
-    assert np.array_equal(evaluate_constraints(cs, nb, obs, method="jit").margin, fast.margin)
+    # every term's gradient (the baselines' linearisation)
+    full_ref = evaluate_constraints(cs, nb, obs, method="reference")
+    full = evaluate_constraints(cs, nb, obs, method="jit")
+    np.testing.assert_allclose(full.margin, full_ref.margin, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(full.dist, full_ref.dist, rtol=1e-15, atol=0)
+    off_link = np.ones(cs.n_terms, dtype=bool)
+    off_link[-1] = not ref[5] < 1e-12  # a point on a link: see above
+    np.testing.assert_allclose(full.grad[off_link], full_ref.grad[off_link], rtol=1e-9,
+                               atol=1e-9)
 
 
 @settings(max_examples=150, deadline=None, derandomize=True)
@@ -216,3 +222,27 @@ def test_a_guarded_step_with_python_constraints_under_jit():
         assert a.process == b.process
         assert _same(a.v, b.v, 1e-9) and _same(a.omega, b.omega, 1e-9)
     assert guarded > 10
+
+
+def test_the_baselines_linearise_with_the_compiled_evaluation_alike():
+    """The CBF-QP and HQP on method "jit" (their full gradient block compiled): the
+    reference's status and command on the benchmark pool."""
+    pytest.importorskip("quadprog", reason="the baselines need the extra 'baselines'")
+    from vision_transport.control.baselines.distributed import (
+        cbf_qp_step,
+        hqp_step,
+        make_baseline_params,
+    )
+
+    base = _paper_params(0)
+    ref = make_baseline_params(replace(base, method="reference"), 0.05)
+    jit = make_baseline_params(replace(base, method="jit"), 0.05)
+    statuses = set()
+    for obs in _observations(np.random.default_rng(5)):
+        for step in (cbf_qp_step, hqp_step):
+            a, b = step(obs, ref), step(obs, jit)
+            statuses.add(a.status)
+            assert a.status == b.status
+            assert _same(a.command.v, b.command.v, 1e-7)
+            assert _same(a.command.omega, b.command.omega, 1e-7)
+    assert len(statuses) >= 2

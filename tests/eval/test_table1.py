@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from vision_transport.cli import main
 from vision_transport.eval.table1 import (
     CONSTRAINT_COUNTS,
@@ -41,10 +43,7 @@ def test_paper_setting_only():
     for name in PAPER_TABLE_I:
         assert any(line.startswith(name) for line in lines)
     assert any("target >= 100x" in line for line in lines)
-    # the header line and two verdicts: the numpy step and the compiled one
-    assert sum(1 for line in lines if line.startswith("paper ")) == 3
-    assert st["methods"]["ours_jit"]["n"] == 6 and "ratio_jit" in st["methods"]["hqp"]
-    assert any(line.startswith("Ours, compiled ('jit')") for line in lines)
+    assert sum(1 for line in lines if line.startswith("paper ")) == 2
 
 
 def test_scaling_rows_and_the_cli_json(capsys):
@@ -59,3 +58,14 @@ def test_scaling_rows_and_the_cli_json(capsys):
     terms = [r["settings"][f"constraints +{n}"]["terms_per_follower"]
              for n in CONSTRAINT_COUNTS]
     assert terms == sorted(terms)
+
+
+def test_the_compiled_form_times_every_method_with_it(capsys):
+    r = bench_table1(repeats=2, min_rounds=2, budget_s=0.0, scaling=False, method="jit")
+    assert r["method"] == "jit"
+    assert r["settings"]["paper"]["methods"]["hqp"]["n"] == 6
+    assert "method 'jit'" in format_table1(r)[0]
+    with pytest.raises(SystemExit) as exit_:
+        main(["bench", "table1", "--no-scaling", "--method", "numba"])
+    assert exit_.value.code == 2 and "invalid choice" in capsys.readouterr().err
+

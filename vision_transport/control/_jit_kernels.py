@@ -309,20 +309,13 @@ def unpack(ints, floats):
 
 
 @njit(cache=True, nogil=True)
-def step_terms(nb, obs, py_margin, py_grad, ints, floats):
-    """One step's constraint terms, Psi and the guard's merit (``follower_terms``).
-
-    Returns (margin (n_terms,), psi, tau_x, tau_y, beta, rho_o, rho_l, merit, kind
-    minima (n_kinds,)): margins in the term order of :class:`.constraint_set.
-    ConstraintSet`; Psi = 1 - prod(1 - Q_k) and its gradient tau over the active terms
-    (margin < gamma), by the product rule of :func:`.qfunc._psi_tau_floats`; beta = max
-    Q_k; :func:`merit` of the margins; each kind's minimum margin.
-    """
+def _evaluate(nb, obs, py_margin, ints, floats):
+    """The margins of every term now, and what their gradients are made of: (margin,
+    dist (n,), E (R, 3n) at [d, d - h, d + h], inv2h (n,) = 0.5 / h, sign, gamma, rho_o,
+    g_o x, g_o y, rho_l, g_l x, g_l y, kind_starts)."""
     (link_idx, sign, sbound, gamma, d_o, d_l, fd_step, ops, args, gstart, row_group, row_lo,
      depth, kind_starts) = unpack(ints, floats)
-    K, n = sbound.shape
-    Kd = K * n
-    nt = Kd + py_margin.shape[0] + 2
+    n = sbound.shape[1]
     # Distances, and the points [d, d - h, d + h] of the expressions' central differences.
     dist = np.empty(n)
     stacked = np.empty(3 * n)
@@ -337,6 +330,58 @@ def step_terms(nb, obs, py_margin, py_grad, ints, floats):
     _expression_rows(ops, args, gstart, row_group, row_lo, depth, stacked, E)
     margin, rho_o, gox, goy, rho_l, glx, gly = _fill_margins(
         dist, E, sign, sbound, py_margin, obs, nb, link_idx, d_o, d_l, 0.0, 0.0, 0.0)
+    return (margin, dist, E, inv2h, sign, gamma, rho_o, gox, goy, rho_l, glx, gly,
+            kind_starts)
+
+
+@njit(cache=True, nogil=True)
+def _term_grad(k, nt, n, nb, dist, E, inv2h, sign, gox, goy, glx, gly, py_grad):
+    """grad_{p_i} of term k's margin (the fast path's rows: -sign unit_j for rows 0-3,
+    the central difference of the expression row times unit_j, the obstacle and link
+    gradients, the Python terms' own)."""
+    Kd = sign.shape[0] * n
+    if k < Kd:
+        r, j = k // n, k % n
+        dj = dist[j] if not dist[j] < 1e-12 else 1e-12
+        ux, uy = nb[j, 0] / dj, nb[j, 1] / dj
+        if r < 4:
+            return -sign[r] * ux, -sign[r] * uy
+        cf = (E[r - 4, 2 * n + j] - E[r - 4, n + j]) * (-sign[r] * inv2h[j])
+        return cf * ux, cf * uy
+    if k == nt - 2:
+        return gox, goy
+    if k == nt - 1:
+        return glx, gly
+    return py_grad[k - Kd, 0], py_grad[k - Kd, 1]
+
+
+@njit(cache=True, nogil=True)
+def all_terms(nb, obs, py_margin, py_grad, ints, floats):
+    """``evaluate_constraints``: (margin (n_terms,), grad (n_terms, 2), dist (n,), rho_o,
+    rho_l), every term's gradient."""
+    (margin, dist, E, inv2h, sign, _, rho_o, gox, goy, rho_l, glx, gly,
+     _) = _evaluate(nb, obs, py_margin, ints, floats)
+    nt, n = margin.shape[0], dist.shape[0]
+    grad = np.empty((nt, 2))
+    for k in range(nt):
+        grad[k, 0], grad[k, 1] = _term_grad(k, nt, n, nb, dist, E, inv2h, sign, gox, goy,
+                                            glx, gly, py_grad)
+    return margin, grad, dist, rho_o, rho_l
+
+
+@njit(cache=True, nogil=True)
+def step_terms(nb, obs, py_margin, py_grad, ints, floats):
+    """One step's constraint terms, Psi and the guard's merit (``follower_terms``).
+
+    Returns (margin (n_terms,), psi, tau_x, tau_y, beta, rho_o, rho_l, merit, kind
+    minima (n_kinds,)): margins in the term order of :class:`.constraint_set.
+    ConstraintSet`; Psi = 1 - prod(1 - Q_k) and its gradient tau over the active terms
+    (margin < gamma), by the product rule of :func:`.qfunc._psi_tau_floats`; beta = max
+    Q_k; :func:`merit` of the margins; each kind's minimum margin.
+    """
+    (margin, dist, E, inv2h, sign, gamma, rho_o, gox, goy, rho_l, glx, gly,
+     kind_starts) = _evaluate(nb, obs, py_margin, ints, floats)
+    nt, n = margin.shape[0], dist.shape[0]
     mer = merit(margin, gamma)
     nk = kind_starts.shape[0]
     kmins = np.empty(nk)
@@ -371,21 +416,8 @@ def step_terms(nb, obs, py_margin, py_grad, ints, floats):
         if Q[i] >= 1.0:
             on_bound += 1
         beta = max(beta, Q[i])
-        if k < Kd:
-            r, j = k // n, k % n
-            dj = dist[j] if not dist[j] < 1e-12 else 1e-12
-            ux, uy = nb[j, 0] / dj, nb[j, 1] / dj
-            if r < 4:
-                cf = -sign[r]
-            else:
-                cf = (E[r - 4, 2 * n + j] - E[r - 4, n + j]) * (-sign[r] * inv2h[j])
-            gx[i], gy[i] = cf * ux, cf * uy
-        elif k == nt - 2:
-            gx[i], gy[i] = gox, goy
-        elif k == nt - 1:
-            gx[i], gy[i] = glx, gly
-        else:
-            gx[i], gy[i] = py_grad[k - Kd, 0], py_grad[k - Kd, 1]
+        gx[i], gy[i] = _term_grad(k, nt, n, nb, dist, E, inv2h, sign, gox, goy, glx, gly,
+                                  py_grad)
         i += 1
     prod = 1.0
     for i in range(m):

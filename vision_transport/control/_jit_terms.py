@@ -123,6 +123,14 @@ def step_terms_jit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndar
             {name: mins[i] for name, i in cs.kind_report})
 
 
+def evaluate_jit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray):
+    """``evaluate_constraints(..., method="jit")``: (margin (n_terms,), grad (n_terms, 2),
+    dist (n_nb,), rho_o, rho_l), every term's gradient (the baselines' linearisation)."""
+    nb, obs = _inputs(neighbours, obstacles)
+    py_margin, py_grad = _python_terms(cs, nb) if cs.python else _NO_TERMS
+    return kernels().all_terms(nb, obs, py_margin, py_grad, *cs.jit_arrays)
+
+
 def guard_merit_jit(cs: ConstraintSet, margin: np.ndarray) -> float:
     """:func:`.preservation.guard_merit`, compiled."""
     return kernels().merit(margin, cs.gamma)

@@ -449,13 +449,15 @@ def evaluate_constraints(cs: ConstraintSet, neighbours: np.ndarray, obstacles: n
         obstacles: (M, 2) obstacle points in the body frame, m (M may be 0).
         method: ``"fast"`` (the follower step's block evaluation) or ``"reference"``
             (composed from the per-constraint functions); the same numbers up to rounding.
-            ``"jit"`` gives ``"fast"`` here (only :func:`follower_terms` is compiled).
+            ``"jit"``: compiled (the extra ``fast``).
 
     Raises:
         ValueError: unknown ``method``.
     """
-    if method in ("fast", "jit"):  # the whole gradient block has no compiled form
+    if method == "fast":
         return ConstraintState(*evaluate_fast(cs, neighbours, obstacles))
+    if method == "jit":
+        return ConstraintState(*_jit_terms.evaluate_jit(cs, neighbours, obstacles))
     check_method(method)
     return ConstraintState(*_evaluate_reference(cs, neighbours, obstacles))
 

@@ -11,16 +11,19 @@ microseconds:
 * ``leader``: Algorithm 1 (:func:`~vision_transport.control.leader.leader_step`) on a
   360-point scan, as ``bench controller`` times it;
 * ``ours``: Algorithm 3 (:func:`~vision_transport.control.preservation.follower_step`),
-  per follower step, as a run takes it (``[preservation] method = "fast"``);
-* ``ours_jit``: the same compiled (``method = "jit"``, the extra ``fast``; not timed
-  without it), ``ratio_jit`` every method's median over it;
+  per follower step;
 * ``cbf_qp``, ``hqp``: the distributed baselines
   (:mod:`vision_transport.control.baselines.distributed`), per follower step;
 * ``cbf_qp_central``, ``hqp_central``: the centralised ones
   (:mod:`vision_transport.control.baselines.central`), per team step (all followers).
 
+Every method evaluates the constraints the same way: ``method`` (``--method``) is
+``[preservation] method`` for ours and the baselines alike, the numpy block code by
+default, compiled with ``"jit"`` (the extra ``fast``), so that a ratio compares the
+controllers, not two implementations of their shared part.
+
 Every method sees the same inputs and is timed interleaved: in each round every follower
-of one drawn team state is stepped by ours (both forms), the CBF-QP and the HQP (in an order that
+of one drawn team state is stepped by ours, the CBF-QP and the HQP (in an order that
 rotates from round to round), then the team by both centralised forms, so that the load
 of a shared machine falls on all of them alike. ``ratio`` is a method's median over ours.
 
@@ -49,6 +52,7 @@ from dataclasses import replace
 import numpy as np
 
 from vision_transport.config import FollowerConfig, Scenario, load_scenario
+from vision_transport.control._jit_terms import kernels
 from vision_transport.control.baselines import STATUSES
 from vision_transport.control.baselines.central import TeamMember, central_cbf_qp, central_hqp
 from vision_transport.control.baselines.distributed import (
@@ -56,17 +60,12 @@ from vision_transport.control.baselines.distributed import (
     hqp_step,
     make_baseline_params,
 )
+from vision_transport.control.constraint_set import check_term_method
 from vision_transport.control.formation import formation_slots, neighbour_robots
 from vision_transport.control.geometry import inverse_transform_points
 from vision_transport.control.leader import leader_step
 from vision_transport.control.preservation import FollowerObservation, follower_step
-from vision_transport.eval.bench import (
-    _scan,
-    _stats,
-    extra_constraints,
-    jit_available,
-    leader_pool,
-)
+from vision_transport.eval.bench import _scan, _stats, extra_constraints, leader_pool
 from vision_transport.onboard.params import follower_params, followers_sq
 
 #: The paper's Table I, ms: (mean, std) of trajectory generation and of tracking.
@@ -81,12 +80,10 @@ PAPER_TABLE_I: dict[str, dict[str, tuple[float, float] | None]] = {
 PAPER_CPP_MS = (0.0087, 0.0011)
 FOLLOWER_COUNTS = (3, 10, 30)
 CONSTRAINT_COUNTS = (10, 100, 1000)
-METHODS = ("ours", "ours_jit", "cbf_qp", "hqp", "cbf_qp_central", "hqp_central")
-#: The baselines among :data:`METHODS` (they report a solver status).
-BASELINES = ("cbf_qp", "hqp", "cbf_qp_central", "hqp_central")
-METHOD_NAMES = {"ours": "Ours (Algorithm 3)", "ours_jit": "Ours, compiled ('jit')",
-                "cbf_qp": "CBF-QP, distributed", "hqp": "HQP, distributed",
-                "cbf_qp_central": "CBF-QP, centralised", "hqp_central": "HQP, centralised"}
+METHODS = ("ours", "cbf_qp", "hqp", "cbf_qp_central", "hqp_central")
+METHOD_NAMES = {"ours": "Ours (Algorithm 3)", "cbf_qp": "CBF-QP, distributed",
+                "hqp": "HQP, distributed", "cbf_qp_central": "CBF-QP, centralised",
+                "hqp_central": "HQP, centralised"}
 #: The target of the issue: ours at least this many times faster than the baselines.
 TARGET_RATIO = 100.0
 _POOL = 16
@@ -125,34 +122,31 @@ def _team_pool(sc: Scenario, rng: np.random.Generator, size: int) -> list[list]:
     return pool
 
 
-def _setting(sc: Scenario, rng: np.random.Generator):
-    """(follower params per follower, baseline params per follower, team pool)."""
-    fps = [follower_params(sc, i) for i in range(1, len(sc.followers) + 1)]
+def _setting(sc: Scenario, rng: np.random.Generator, method: str):
+    """(follower params per follower, baseline params per follower, team pool), every
+    constraint evaluation by ``method``."""
+    fps = [replace(follower_params(sc, i), method=method)
+           for i in range(1, len(sc.followers) + 1)]
     bps = [make_baseline_params(fp, sc.scenario.dt_s) for fp in fps]
     return fps, bps, _team_pool(sc, rng, _POOL)
 
 
-def _present(m: dict) -> bool:
-    return m.get("n", 0) > 0
-
-
 def _measure(sc: Scenario, rng: np.random.Generator, repeats: int, min_rounds: int,
-             budget_s: float) -> dict:
+             budget_s: float, method: str) -> dict:
     """Interleaved timings of every method on one setting (see the module docstring)."""
-    fps, bps, pool = _setting(sc, rng)
-    jit = [replace(fp, method="jit") for fp in fps] if jit_available() else None
+    fps, bps, pool = _setting(sc, rng, method)
     n_f = len(fps)
     clock = time.perf_counter_ns
     ns: dict[str, list[int]] = {m: [] for m in METHODS}
-    statuses: dict[str, dict[str, int]] = {m: dict.fromkeys(STATUSES, 0) for m in BASELINES}
+    statuses: dict[str, dict[str, int]] = {m: dict.fromkeys(STATUSES, 0)
+                                           for m in METHODS[1:]}
     sizes: dict[str, dict] = {}
 
     def distributed(kind: str, i: int, obs):
-        if kind in ("ours", "ours_jit"):
-            params = fps[i] if kind == "ours" else jit[i]
+        if kind == "ours":
             t0 = clock()
-            follower_step(obs, params)
-            ns[kind].append(clock() - t0)
+            follower_step(obs, fps[i])
+            ns["ours"].append(clock() - t0)
             return
         fn = cbf_qp_step if kind == "cbf_qp" else hqp_step
         t0 = clock()
@@ -173,7 +167,7 @@ def _measure(sc: Scenario, rng: np.random.Generator, repeats: int, min_rounds: i
         sizes[kind]["variables"] = max(sizes[kind]["variables"], r.variables)
         sizes[kind]["constraints"] = max(sizes[kind]["constraints"], r.constraints)
 
-    order = ("ours", "ours_jit", "cbf_qp", "hqp") if jit else ("ours", "cbf_qp", "hqp")
+    order = ("ours", "cbf_qp", "hqp")
     rounds, started, k = 0, time.perf_counter(), 0
     warm = True
     while True:
@@ -181,8 +175,8 @@ def _measure(sc: Scenario, rng: np.random.Generator, repeats: int, min_rounds: i
         members = [TeamMember(bps[i], obs, pose, nbr) for i, (obs, pose, nbr)
                    in enumerate(team)]
         for i, (obs, _, _) in enumerate(team):
-            for j in range(len(order)):
-                distributed(order[(j + k) % len(order)], i, obs)
+            for j in range(3):
+                distributed(order[(j + k) % 3], i, obs)
         for kind in (("cbf_qp_central", "hqp_central") if k % 2 == 0
                      else ("hqp_central", "cbf_qp_central")):
             central(kind, members)
@@ -190,22 +184,17 @@ def _measure(sc: Scenario, rng: np.random.Generator, repeats: int, min_rounds: i
         if warm:  # the first round warms caches up and is not kept
             warm = False
             ns = {m: [] for m in METHODS}
-            statuses = {m: dict.fromkeys(STATUSES, 0) for m in BASELINES}
+            statuses = {m: dict.fromkeys(STATUSES, 0) for m in METHODS[1:]}
             started = time.perf_counter()
             continue
         rounds += 1
         spent = time.perf_counter() - started
         if rounds >= repeats or (rounds >= min_rounds and spent >= budget_s):
             break
-    out = {m: _stats(ns[m]) if ns[m] else {"n": 0} for m in METHODS}
+    out = {m: _stats(ns[m]) for m in METHODS}
     ours = out["ours"]["median"]
-    ours_jit = out["ours_jit"].get("median")
     for m in METHODS:
-        if not _present(out[m]):
-            continue
         out[m]["ratio"] = out[m]["median"] / ours if ours > 0 else math.inf
-        if ours_jit:
-            out[m]["ratio_jit"] = out[m]["median"] / ours_jit
         if m in statuses:
             out[m]["status"] = statuses[m]
             out[m].update(sizes[m])
@@ -214,7 +203,7 @@ def _measure(sc: Scenario, rng: np.random.Generator, repeats: int, min_rounds: i
 
 
 def bench_table1(repeats: int = 200, seed: int = 0, min_rounds: int = 5,
-                 budget_s: float = 3.0, scaling: bool = True) -> dict:
+                 budget_s: float = 3.0, scaling: bool = True, method: str = "fast") -> dict:
     """Time ours and every baseline in the paper's setting and the scaling settings.
 
     Args:
@@ -224,6 +213,9 @@ def bench_table1(repeats: int = 200, seed: int = 0, min_rounds: int = 5,
         min_rounds: the fewest rounds per setting, whatever the budget.
         budget_s: a setting stops after this many seconds once it has min_rounds.
         scaling: include the follower and constraint scaling rows.
+        method: how ours and the baselines evaluate the constraints (``[preservation]
+            method``): ``"fast"`` (numpy, a run's default), ``"jit"`` (compiled: the
+            extra ``fast``) or ``"reference"``.
 
     Returns:
         A JSON-serialisable dict: ``leader_us`` (median/iqr/mean/std/n of Algorithm 1),
@@ -244,18 +236,22 @@ def bench_table1(repeats: int = 200, seed: int = 0, min_rounds: int = 5,
         t0 = time.perf_counter_ns()
         leader_step(*args)
         lns.append(time.perf_counter_ns() - t0)
-    settings = {"paper": _measure(base, rng, repeats, min_rounds, budget_s)}
+    check_term_method(method)
+    if method == "jit":
+        kernels()  # a missing extra: one line before any timing
+    settings = {"paper": _measure(base, rng, repeats, min_rounds, budget_s, method)}
     if scaling:
         for n in FOLLOWER_COUNTS:
             sc = replace(base, followers=grid_followers(n), constraints=())
-            settings[f"followers {n}"] = _measure(sc, rng, repeats, min_rounds, budget_s)
+            settings[f"followers {n}"] = _measure(sc, rng, repeats, min_rounds, budget_s,
+                                                  method)
         for n in CONSTRAINT_COUNTS:
             sc = replace(base, constraints=base.constraints + extra_constraints(n, seed))
-            st = _measure(sc, rng, repeats, min_rounds, budget_s)
+            st = _measure(sc, rng, repeats, min_rounds, budget_s, method)
             st["constraints_added"] = n
             settings[f"constraints +{n}"] = st
     return {"repeats": repeats, "seed": seed, "min_rounds": min_rounds, "budget_s": budget_s,
-            "scan_points": 360, "leader_us": _stats(lns), "settings": settings,
+            "method": method, "scan_points": 360, "leader_us": _stats(lns), "settings": settings,
             "paper": {k: dict(v) for k, v in PAPER_TABLE_I.items()},
             "paper_cpp_ms": PAPER_CPP_MS, "ratio_target": TARGET_RATIO}
 
@@ -280,7 +276,8 @@ def format_table1(result: dict) -> list[str]:
     lines = [
         f"Table I, side by side: paper-sim, {paper['followers']} followers, "
         f"{paper['terms_per_follower']} terms per follower, {paper['rounds']} rounds "
-        f"(seed {result['seed']}, {result['scan_points']}-point scans)",
+        f"(seed {result['seed']}, {result['scan_points']}-point scans; constraints "
+        f"evaluated by method {result['method']!r})",
         "paper: MATLAB, i7-12700H, mean and std in ms; here: Python on this machine, "
         "median and IQR in ms",
         f"{'method':26s} | {'trajectory generation':^38s} | {'trajectory tracking':^38s} | "
@@ -304,12 +301,6 @@ def format_table1(result: dict) -> list[str]:
     ours = PAPER_TABLE_I["Ours"]
     lines.append(f"{'Ours':26s} | {_paper(ours['generation'])} {_ms(result['leader_us'])} | "
                  f"{_paper(ours['tracking'])} {_ms(m['ours'])} | 1.0x")
-    if _present(m["ours_jit"]):
-        lines.append(f"{METHOD_NAMES['ours_jit']:26s} | {gap} {gap} | {gap} "
-                     f"{_ms(m['ours_jit'])} | {m['ours_jit']['ratio']:.2f}x")
-    else:
-        lines.append(f"{METHOD_NAMES['ours_jit']:26s} | not timed: the extra 'fast' (numba) "
-                     "is not installed")
     cpp = result["paper_cpp_ms"]
     lines.append(f"(paper, Section V-B: ours on the robots' C++ {cpp[0]:g} +- {cpp[1]:g} ms "
                  "per update; HQP there 'at least 4 ms')")
@@ -327,16 +318,13 @@ def format_table1(result: dict) -> list[str]:
         rows = mm["hqp_central"].get("constraints", 0)
         line = f"{name:18s} {st['terms_per_follower']:6d} {rows:6d}"
         for key in METHODS:
-            if not _present(mm[key]):
-                line += f" {'-':>9s} {'':5s}"
-                continue
             line += f" {mm[key]['median']:9.1f}"
             line += f" {_ratio(mm[key]['ratio']):>5s}" if key != "ours" else f" {'':5s}"
         lines.append(line)
     lines.append("status counts (optimal / relaxed / infeasible) over the timed steps:")
     for name, st in result["settings"].items():
         parts = []
-        for key in BASELINES:
+        for key in METHODS[1:]:
             s = st["methods"][key]["status"]
             parts.append(f"{key} {s['optimal']}/{s['relaxed']}/{s['infeasible']}")
         lines.append(f"  {name:18s} " + ", ".join(parts))
@@ -345,10 +333,4 @@ def format_table1(result: dict) -> list[str]:
     lines.append(f"paper setting: HQP (centralised) / ours = {ratio:.1f}x, CBF-QP (distributed)"
                  f" / ours = {m['cbf_qp']['ratio']:.1f}x; target >= {target:g}x: "
                  f"{'met' if ratio >= target else 'NOT met'}")
-    if _present(m["ours_jit"]):
-        rj = m["hqp_central"]["ratio_jit"]
-        lines.append(f"paper setting, ours compiled: HQP (centralised) / ours = {rj:.1f}x, "
-                     f"CBF-QP (distributed) / ours = {m['cbf_qp']['ratio_jit']:.1f}x "
-                     f"(the baselines' constraint linearisation is numpy); target >= "
-                     f"{target:g}x: {'met' if rj >= target else 'NOT met'}")
     return lines
