@@ -113,9 +113,7 @@ def test_jit_prediction_is_the_reference_merit(scene, v, omega):
     jit = predicted_merit(cs, nb, obs, v, omega, 0.05, method="jit")
     assert _same(jit, ref, 1e-9)
     margin = follower_terms(cs, nb, obs, method="reference")[0]
-    from vision_transport.control._jit_terms import guard_merit_jit
-
-    assert _same(guard_merit_jit(cs, margin), guard_merit(cs, margin), 1e-12)
+    assert _same(_jit_kernels.merit(margin, cs.gamma), guard_merit(cs, margin), 1e-12)
 
 
 def test_jit_follower_step_is_the_reference_on_the_benchmark_pools():

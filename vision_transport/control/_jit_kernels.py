@@ -22,6 +22,35 @@ import math
 import numpy as np
 from numba import njit
 
+from vision_transport.control.interval_program import (
+    BINARY,
+    DIST,
+    I_ABS,
+    I_ADD,
+    I_DIV,
+    I_MIN,
+    I_MUL,
+    I_MULMONO,
+    I_POWEVEN,
+    I_POWGEN,
+    I_POWNEGINT,
+    I_POWODD,
+    I_SQRT,
+    I_SUB,
+    P_ABS,
+    P_ADD,
+    P_DIV,
+    P_MAX,
+    P_MIN,
+    P_MUL,
+    P_NEG,
+    P_POW,
+    P_SQ,
+    P_SQRT,
+    P_SUB,
+    PUSH,
+)
+
 
 @njit(cache=True, nogil=True)
 def _obstacle_terms(obs, nb, link_idx, x, y, th):
@@ -52,9 +81,7 @@ def _obstacle_terms(obs, nb, link_idx, x, y, th):
         gox, goy = -bx / rho_o, -by / rho_o
     rho_l = math.inf
     glx = gly = 0.0
-    bl = -1
-    bm = 0
-    bsd = 0.0
+    bax = bay = bpx = bpy = bsd = 0.0  # the nearest point's link end, the point, its side
     for li in range(L):  # link-major, as numpy's argmin over the (L, M) block
         dx, dy = nb[link_idx[li], 0] - x, nb[link_idx[li], 1] - y
         ax, ay = dx * c + dy * s, -dx * s + dy * c
@@ -71,18 +98,13 @@ def _obstacle_terms(obs, nb, link_idx, x, y, th):
                 a = abs(sd)
                 if a < rho_l:
                     rho_l = a
-                    bl = li
-                    bm = m
-                    bsd = sd
-    if bl >= 0:
-        dx, dy = nb[link_idx[bl], 0] - x, nb[link_idx[bl], 1] - y
-        ax, ay = dx * c + dy * s, -dx * s + dy * c
-        px, py = pts[bm, 0], pts[bm, 1]
-        na2 = ax * ax + ay * ay
+                    bax, bay, bpx, bpy, bsd = ax, ay, px, py, sd
+    if rho_l < math.inf:
+        na2 = bax * bax + bay * bay
         na = math.sqrt(na2)
         sg = 1.0 if bsd >= 0.0 else -1.0
-        glx = sg * ((ay - py) / na + bsd * ax / na2)
-        gly = sg * ((px - ax) / na + bsd * ay / na2)
+        glx = sg * ((bay - bpy) / na + bsd * bax / na2)
+        gly = sg * ((bpx - bax) / na + bsd * bay / na2)
     return rho_o, gox, goy, rho_l, glx, gly
 
 
@@ -133,13 +155,8 @@ def merit(margin, gamma):
     return total
 
 
-
-
 # ---------------------------------------------------------------------------------------
 # Interval programs (:mod:`.interval_program`): the same operations as its run_program.
-
-_BINARY = (2, 3, 4, 5, 11, 12, 20, 21, 22, 23, 24, 32, 33)
-
 
 @njit(cache=True, nogil=True)
 def _mn(a, b):
@@ -177,76 +194,76 @@ def run_program(ops, args, start, stop, d, stlo, sthi):
     top = 0
     for i in range(start, stop):
         op = ops[i]
-        if op == 0:  # PUSH
+        if op == PUSH:
             stlo[top], sthi[top] = args[i, 0], args[i, 1]
             top += 1
             continue
-        if op == 1:  # DIST
+        if op == DIST:
             stlo[top], sthi[top] = d, d
             top += 1
             continue
-        if op in _BINARY:
+        if op in BINARY:
             top -= 1
             bl, bh = stlo[top], sthi[top]
             al, ah = stlo[top - 1], sthi[top - 1]
-            if op == 2:
+            if op == P_ADD:
                 lo = hi = al + bl
-            elif op == 3:
+            elif op == P_SUB:
                 lo = hi = al - bl
-            elif op == 4:
+            elif op == P_MUL:
                 lo = hi = al * bl
-            elif op == 5:
+            elif op == P_DIV:
                 lo = hi = al / bl
-            elif op == 11:
+            elif op == P_MIN:
                 lo = hi = _mn(al, bl)
-            elif op == 12:
+            elif op == P_MAX:
                 lo = hi = _mx(al, bl)
-            elif op == 20:
+            elif op == I_ADD:
                 lo, hi = al + bl, ah + bh
-            elif op == 21:
+            elif op == I_SUB:
                 lo, hi = al - bh, ah - bl
-            elif op == 22:
+            elif op == I_MULMONO:
                 lo, hi = al * bl, ah * bh
-            elif op == 23:
+            elif op == I_MUL:
                 lo, hi = _mul(al, ah, bl, bh)
-            elif op == 24:
+            elif op == I_DIV:
                 rl, rh = _recip(bl, bh)
                 lo, hi = _mul(al, ah, rl, rh)
-            elif op == 32:
+            elif op == I_MIN:
                 lo, hi = _mn(al, bl), _mn(ah, bh)
-            else:
+            else:  # I_MAX
                 lo, hi = _mx(al, bl), _mx(ah, bh)
             stlo[top - 1], sthi[top - 1] = lo, hi
             continue
         lo, hi = stlo[top - 1], sthi[top - 1]
         p = args[i, 0]
-        if op == 6:  # P_SQ
+        if op == P_SQ:
             lo = hi = lo * lo
-        elif op == 7:  # P_POW
+        elif op == P_POW:
             lo = hi = lo ** p
-        elif op == 8:
+        elif op == P_ABS:
             lo = hi = abs(lo)
-        elif op == 9:
+        elif op == P_SQRT:
             lo = hi = math.sqrt(_mx(lo, 0.0)) if lo == lo else math.nan
-        elif op == 10:
+        elif op == P_NEG:
             lo = hi = -lo
-        elif op == 25:  # I_POWEVEN
+        elif op == I_POWEVEN:
             lo, hi = _even(lo, hi, p)
-        elif op == 26:  # I_POWODD
+        elif op == I_POWODD:
             lo, hi = lo ** p, hi ** p
-        elif op == 27:  # I_POWNEGINT
+        elif op == I_POWNEGINT:
             rl, rh = _recip(lo, hi)
             q = -p
             if int(q) % 2 == 0:
                 lo, hi = _even(rl, rh, q)
             else:
                 lo, hi = rl ** q, rh ** q
-        elif op == 28:  # I_POWGEN
+        elif op == I_POWGEN:
             plo, phi = _mx(lo, 0.0) ** p, _mx(hi, 0.0) ** p
             lo, hi = (plo, phi) if p > 0 else (phi, plo)
-        elif op == 29:  # I_SQRT
+        elif op == I_SQRT:
             lo, hi = math.sqrt(_mx(lo, 0.0)), math.sqrt(_mx(hi, 0.0))
-        elif op == 30:  # I_ABS
+        elif op == I_ABS:
             low = lo if lo >= 0.0 else (-hi if hi <= 0.0 else 0.0)
             lo, hi = low, _mx(abs(lo), abs(hi))
         else:  # I_NEG

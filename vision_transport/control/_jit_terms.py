@@ -16,7 +16,6 @@ numba is the optional extra ``fast``; without it, choosing ``"jit"`` raises a on
 
 from __future__ import annotations
 
-import math
 import sys
 from types import ModuleType
 from typing import TYPE_CHECKING
@@ -24,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from vision_transport.control._fast_terms import python_rows
+from vision_transport.control.geometry import inverse_transform_points
 from vision_transport.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -131,11 +131,6 @@ def evaluate_jit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarra
     return kernels().all_terms(nb, obs, py_margin, py_grad, *cs.jit_arrays)
 
 
-def guard_merit_jit(cs: ConstraintSet, margin: np.ndarray) -> float:
-    """:func:`.preservation.guard_merit`, compiled."""
-    return kernels().merit(margin, cs.gamma)
-
-
 def predicted_merit_jit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray,
                         v: float, omega: float, dt: float) -> float:
     """:func:`.preservation.predicted_merit` (the exact unicycle step of eq. (1), then
@@ -144,9 +139,7 @@ def predicted_merit_jit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np
     nb, obs = _inputs(neighbours, obstacles)
     x, y, th = k.unicycle(v, omega, dt)
     if cs.python:
-        c, s = math.cos(th), math.sin(th)
-        after = (nb - np.array([x, y])) @ np.array([[c, -s], [s, c]])
-        py_margin = _python_terms(cs, after)[0]
+        py_margin = _python_terms(cs, inverse_transform_points((x, y, th), nb))[0]
     else:
         py_margin = _NO_TERMS[0]
     return k.predicted_merit(nb, obs, py_margin, *cs.jit_arrays, x, y, th)
@@ -167,10 +160,9 @@ def warm_up(cs: ConstraintSet) -> None:
     that the first control step does not pay for it (0.1-10 s)."""
     nb = np.ascontiguousarray(np.column_stack([cs.desired_dist, np.zeros(cs.n_nb)]))
     obs = np.array([[3.0, 0.5]])
-    margin, *_, merit, _ = step_terms_jit(cs, nb, obs)
+    merit = step_terms_jit(cs, nb, obs)[6]
     if cs.python:
         predicted_merit_jit(cs, nb, obs, 0.1, 0.1, 0.05)
     else:
         guard_speed_jit(cs, merit, 0.1, 0.1, nb, obs, 0.05, 1)
-    guard_merit_jit(cs, margin)
 

@@ -29,6 +29,9 @@ PUSH, DIST = 0, 1
 P_ADD, P_SUB, P_MUL, P_DIV, P_SQ, P_POW, P_ABS, P_SQRT, P_NEG, P_MIN, P_MAX = range(2, 13)
 (I_ADD, I_SUB, I_MULMONO, I_MUL, I_DIV, I_POWEVEN, I_POWODD, I_POWNEGINT, I_POWGEN, I_SQRT,
  I_ABS, I_NEG, I_MIN, I_MAX) = range(20, 34)
+#: The opcodes that pop two entries.
+BINARY = (P_ADD, P_SUB, P_MUL, P_DIV, P_MIN, P_MAX, I_ADD, I_SUB, I_MULMONO, I_MUL, I_DIV,
+          I_MIN, I_MAX)
 #: How many stack entries each opcode pops (it pushes one).
 POPS = {PUSH: 0, DIST: 0, P_SQ: 1, P_POW: 1, P_ABS: 1, P_SQRT: 1, P_NEG: 1,
         I_POWEVEN: 1, I_POWODD: 1, I_POWNEGINT: 1, I_POWGEN: 1, I_SQRT: 1, I_ABS: 1,
@@ -155,7 +158,7 @@ def run_program(prog: IntervalProgram, d: float) -> tuple[float, float]:
         if op == DIST:
             st.append((d, d))
             continue
-        if POPS[op] == 2:
+        if op in BINARY:
             (bl, bh) = st.pop()
             (al, ah) = st.pop()
             st.append(_binary(op, al, ah, bl, bh))

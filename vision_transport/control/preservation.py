@@ -381,15 +381,6 @@ def _guard_merit_fast(cs: ConstraintSet, margin: np.ndarray) -> float:
     return float((t * t / (xc + gamma * gamma) + np.maximum(-margin, 0.0) / gamma).sum())
 
 
-def _merit_now(cs: ConstraintSet, margin: np.ndarray, method: str) -> float:
-    """:func:`guard_merit` of this step's margins, by the evaluation ``method``."""
-    if method == "fast":
-        return _guard_merit_fast(cs, margin)
-    if method == "jit":
-        return _jit_terms.guard_merit_jit(cs, margin)
-    return guard_merit(cs, margin)
-
-
 def predicted_merit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray,
                     v: float, omega: float, dt: float, method: str = "fast") -> float:
     """:func:`guard_merit` after driving (v, omega) for dt with everything else where it is
@@ -513,8 +504,9 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
     v_o, w_o, facing = preservation_control(tau, p.k_v, p.k_omega, p.v_bar, p.omega_bar,
                                             p.heading_mode, facing, hysteresis)
     if p.guard_dt > 0.0 and beta > 0.0:  # wherever v^o enters the command
-        if merit is None:
-            merit = _merit_now(p.constraints, margin, p.method)
+        if merit is None:  # "jit" had it from the terms' call
+            merit = (_guard_merit_fast(p.constraints, margin) if p.method == "fast"
+                     else guard_merit(p.constraints, margin))
         v_o = descent_guard(merit, v_o, w_o, obs.neighbours_body, obs.obstacles_body, p)
     v, w, process = blend(beta, p.beta_t, v_n, w_n, v_o, w_o)
     # The blend of two points of the box is in the box; the clip only absorbs rounding.
