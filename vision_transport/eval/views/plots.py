@@ -4,7 +4,8 @@
 
 - ``trajectories.png``: robot paths in G with the obstacles (cylinders as circles, boxes
   as rotated rectangles), start, goal (with its tolerance circle) and formation-polygon
-  snapshots (paper Fig. 3, left);
+  snapshots (paper Fig. 3, left); with a drive plant, each robot's odometry path dashed
+  beside its true one;
 - ``tracking_errors.png``: the followers' logged x_e, y_e, theta_e (Figs. 4 right, 5),
   with the ground-truth errors (``true_*`` extension columns) dashed where logged;
 - ``obstacle_link_distance.png``: true rho_io with d_o and true rho_il with d_l, the
@@ -26,6 +27,9 @@
 - ``error_vs_outage.png``: each follower's true tracking error and belief error against
   the time since the last detection, with bin means (from ``belief.csv``;
   :mod:`vision_transport.eval.views.outage_plots`).
+- ``odometry_error.png``, with a drive plant only (log.csv's odometry columns): each
+  robot's odometry position and heading error against t, and the wheel-speed cut where
+  there is one (:mod:`vision_transport.eval.views.odometry_plots`).
 
 Every figure's suptitle names the run's sensing mode ("sensing: camera" or "sensing:
 ideal", ``scenario.sensing.mode``). Labels follow the paper: L for the leader, Fi for
@@ -68,6 +72,8 @@ from vision_transport.eval.views.figure import (
     save_figure,
 )
 from vision_transport.eval.views.loss_plots import plot_loss_causes
+from vision_transport.eval.views.odometry import has_odometry, odometry_poses
+from vision_transport.eval.views.odometry_plots import ODOMETRY_ERROR_PNG, plot_odometry_error
 from vision_transport.eval.views.outage_plots import plot_error_vs_outage
 
 _PROCESS_SHADE = {PROCESS_TRANSITION: ("#f2c14e", 0.25),
@@ -127,6 +133,11 @@ def _plot_trajectories(path: Path, log: Any, scenario: Scenario, edges: list,
                 zorder=2)
         if T:
             ax.plot(xy[0, k, 0], xy[0, k, 1], "o", color=robot_colour(k), ms=5, zorder=3)
+    if has_odometry(log):
+        odom = odometry_poses(log)
+        for k in range(R):
+            ax.plot(odom[:, k, 0], odom[:, k, 1], color=robot_colour(k), lw=1.0, ls="--",
+                    alpha=0.75, zorder=2, label="odometry (dashed)" if k == 0 else None)
     g = scenario.goal
     ax.add_patch(Circle((g.x_m, g.y_m), g.tolerance_m, fill=False, edgecolor="green", ls="--"))
     ax.plot(g.x_m, g.y_m, marker="*", color="green", ms=13, ls="none", label="goal")
@@ -389,7 +400,7 @@ def make_plots(run_dir: Path, scenario: Scenario) -> list[Path]:
 
     Needs ``run_dir/log.csv``; ``camera.csv`` is optional (camera figures then say "no
     camera frames"). The same eleven files are written every time, in the order listed in
-    the module docstring.
+    the module docstring, and with a drive plant ``odometry_error.png`` after them.
     """
     run_dir = Path(run_dir)
     plots = run_dir / "plots"
@@ -399,7 +410,7 @@ def make_plots(run_dir: Path, scenario: Scenario) -> list[Path]:
     camera = read_camera(camera_path) if camera_path.exists() else None
     geo = truth_geometry(log, scenario)
     sensing = scenario.sensing.mode
-    return [
+    paths = [
         _plot_trajectories(plots / "trajectories.png", log, scenario, geo.edges, sensing),
         _plot_tracking(plots / "tracking_errors.png", log, sensing),
         _plot_obstacle_link(plots / "obstacle_link_distance.png", log, geo, scenario, sensing),
@@ -415,6 +426,9 @@ def make_plots(run_dir: Path, scenario: Scenario) -> list[Path]:
                              belief_series(run_dir, log, len(scenario.followers)), scenario,
                              sensing),
     ]
+    if has_odometry(log):
+        paths.append(plot_odometry_error(plots / ODOMETRY_ERROR_PNG, log, sensing))
+    return paths
 
 
 __all__ = ["draw_obstacles", "make_plots"]
