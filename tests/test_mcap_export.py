@@ -349,3 +349,63 @@ def test_missing_packages_name_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "mcap_protobuf.schema", None)
     with pytest.raises(ConfigError, match=r"'viz'.*pip install vision-transport\[viz\]"):
         require_mcap()
+
+
+# ---------------------------------------------------------------------------------------
+# A drive-plant run: the odometry topics
+
+PLANT_OVERRIDES = ["scenario.duration_s=1.0", "camera.width_px=160", "camera.height_px=120",
+                   "plant.model=diff_drive"]
+
+
+@pytest.fixture(scope="module")
+def plant_export(tmp_path_factory):
+    """(run directory, counts, channel -> schema name, topic -> [(log time, decoded)])."""
+    sc = load_scenario("paper-experiment", PLANT_OVERRIDES)
+    run = tmp_path_factory.mktemp("mcap_plant") / "run"
+    run_scenario(sc, out_dir=run, plots=False, record=True, record_timing=False)
+    path, counts = export_mcap(run, run.parent / "plant.mcap")
+    messages: dict[str, list] = {}
+    factory = DecoderFactory()
+    with open(path, "rb") as fh:
+        reader = make_reader(fh)
+        summary = reader.get_summary()
+        schemas = {c.topic: summary.schemas[c.schema_id].name
+                   for c in summary.channels.values()}
+        for schema, channel, msg in reader.iter_messages(log_time_order=False):
+            if channel.topic.endswith("/odom"):
+                decode = factory.decoder_for(channel.message_encoding, schema)
+                messages.setdefault(channel.topic, []).append((msg.log_time, decode(msg.data)))
+    return run, counts, schemas, messages
+
+
+def test_drive_plant_export_has_each_robots_odometry_topic(plant_export):
+    run, counts, schemas, messages = plant_export
+    log = read_log(run / "log.csv")
+    odom = [f"/{r}/odom" for r in log.robots]
+    assert [schemas[t] for t in odom] == ["foxglove.PoseInFrame"] * 3
+    # after the scans, before /tf, in the printed order
+    names = list(counts)
+    assert names[names.index("/f2/scan") + 1: names.index("/tf")] == odom
+    assert {t: counts[t] for t in odom} == {t: len(log.t_s) for t in odom}
+    assert {t: len(messages[t]) for t in odom} == {t: len(log.t_s) for t in odom}
+
+
+def test_odometry_poses_are_log_csvs(plant_export):
+    run, _, _, messages = plant_export
+    log = read_log(run / "log.csv")
+    for r, robot in enumerate(log.robots):
+        msgs = messages[f"/{robot}/odom"]
+        assert [t for t, _ in msgs] == [round(t * 1e9) for t in log.t_s]
+        for (t, msg), s in zip(msgs, range(len(log.t_s)), strict=True):
+            assert msg.frame_id == "world" and _stamp_ns(msg.timestamp) == t
+            p, q = msg.pose.position, msg.pose.orientation
+            assert (p.x, p.y, p.z) == pytest.approx(
+                (log["odom_x_m"][s, r], log["odom_y_m"][s, r], 0.0), abs=1e-12)
+            R = _matrix(q)
+            th = log["odom_theta_rad"][s, r]
+            np.testing.assert_allclose(R[:2, 0], [math.cos(th), math.sin(th)], atol=1e-12)
+        # the odometry is not the truth: a drive plant's pose estimate drifts from it
+        last = msgs[-1][1].pose.position
+        assert (last.x, last.y) != pytest.approx((log["x_m"][-1, r], log["y_m"][-1, r]),
+                                                 abs=1e-6)

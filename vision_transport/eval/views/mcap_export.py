@@ -14,6 +14,8 @@ live simulation. Messages are Foxglove's well-known protobuf schemas
   ``record/frames.csv``: the detected tag's outline (green LINE_LOOP) and id, or
   ``lost: <loss_cause>`` (red) on a frame without a detection;
 - ``/<robot>/scan``, ``foxglove.LaserScan``: every robot's scan of every control step;
+- ``/<robot>/odom``, ``foxglove.PoseInFrame``: with a drive plant only, every robot's
+  odometry pose of every step (:mod:`.mcap_odometry`);
 - ``/tf``, ``foxglove.FrameTransforms``: one per control step (frames below);
 - ``/scene``, ``foxglove.SceneUpdate``: once at t = 0, the obstacles (entities
   ``obstacle:<k>``, k as in collisions.csv) and the goal (``goal``), lifetime 0 (forever);
@@ -85,6 +87,12 @@ from vision_transport.eval.views.mcap_encoding import (
     t_ns,
     yaw_quaternion,
 )
+from vision_transport.eval.views.mcap_odometry import (
+    ODOM_SCHEMA,
+    odometry_events,
+    odometry_robots,
+    odometry_topic,
+)
 
 EXTRA_HINT = "pip install vision-transport[viz]"
 #: Foxglove image coordinates minus OpenCV's, px (u, v): Foxglove's origin is the top-left
@@ -108,7 +116,7 @@ CHUNK_SIZE = 1024 * 1024
 _PROTO_TYPES = ("CompressedImage", "CameraCalibration", "ImageAnnotations", "PointsAnnotation",
                 "TextAnnotation", "Point2", "Color", "LaserScan", "Pose", "Vector3",
                 "Quaternion", "FrameTransform", "FrameTransforms", "SceneUpdate", "SceneEntity",
-                "CylinderPrimitive", "CubePrimitive", "SpherePrimitive")
+                "CylinderPrimitive", "CubePrimitive", "SpherePrimitive", "PoseInFrame")
 
 
 def require_mcap() -> SimpleNamespace:
@@ -375,6 +383,8 @@ def _topics(run: RecordedRun, robots: list[str], fx: SimpleNamespace,
                        proto=fx.ImageAnnotations)]
     out += [_Topic(f"/{r}/scan", "foxglove.LaserScan", proto=fx.LaserScan)
             for r in robots]
+    out += [_Topic(odometry_topic(r), ODOM_SCHEMA, proto=fx.PoseInFrame)
+            for r in odometry_robots(run.log)]
     out += [_Topic("/tf", "foxglove.FrameTransforms", proto=fx.FrameTransforms),
             _Topic("/scene", "foxglove.SceneUpdate", proto=fx.SceneUpdate),
             _Topic("/scene/payload", "foxglove.SceneUpdate", proto=fx.SceneUpdate),
@@ -400,8 +410,9 @@ def export_mcap(run_dir: Path | str, out: Path | str) -> tuple[Path, dict[str, i
 
     Returns:
         (the file's path, topic -> message count), topics in the order: each follower's
-        image, calibration, annotations; each robot's scan; ``/tf``; ``/scene``;
-        ``/scene/payload``; ``/log``; ``/camera_rows``.
+        image, calibration, annotations; each robot's scan; each robot's odometry
+        (drive plant only); ``/tf``; ``/scene``; ``/scene/payload``; ``/log``;
+        ``/camera_rows``.
 
     Raises:
         ConfigError: the extra ``viz`` is missing; ``run_dir`` has no ``record/``, or it
@@ -419,7 +430,8 @@ def export_mcap(run_dir: Path | str, out: Path | str) -> tuple[Path, dict[str, i
     streams: list[Iterator[_Event]] = []
     for k in range(1, run.n_followers + 1):
         streams += list(b.camera_streams(k))
-    streams += [b.scans(), b.transforms(), b.static_scene(), b.payload(),
+    streams += [b.scans(), odometry_events(run.log, fx, b.stamp, WORLD_FRAME),
+                b.transforms(), b.static_scene(), b.payload(),
                 b.table("/log", log_cols, log_kinds),
                 b.table("/camera_rows", run.camera, camera_kinds)]
     # Merge in log-time order; ties keep the streams' order (stable: key includes rank).
