@@ -155,3 +155,41 @@ def test_missing_viz_extra_names_it(monkeypatch):
     monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)
     with pytest.raises(ConfigError, match=r"extra 'viz'.*pip install vision-transport\[viz\]"):
         video.require_viz()
+
+
+def test_video_draws_odometry_only_where_log_csv_has_it(recorded, tmp_path, monkeypatch):
+    """A drive plant's odometry (here the true pose + a known offset) changes only the
+    map: rings at the odometry poses, dashed trails and the legend entry "odometry". An
+    ideal-plant run never reaches the odometry drawing."""
+    import shutil
+
+    from vision_transport.eval.views import video
+
+    from .plant_log import ODOM_OFFSET, add_plant_columns
+
+    plant = tmp_path / "plant"
+    shutil.copytree(recorded, plant)
+    add_plant_columns(plant / "log.csv")
+    ideal_view, plant_view = video._RunView(recorded), video._RunView(plant)
+    assert ideal_view.odom is None and plant_view.odom is not None
+    t = float(ideal_view.times[-1])
+    size = ideal_view.cam.height
+    ideal, drawn = (video.compose_frame(v, t, size) for v in (ideal_view, plant_view))
+    width = 2 * ideal_view.cam.width  # the camera panels come first
+    np.testing.assert_array_equal(ideal[:, :width], drawn[:, :width])
+    changed = np.any(ideal[:, width:] != drawn[:, width:], axis=-1)
+    assert changed[size - 24:, :90].any()  # the legend entry, bottom left
+    tf = plant_view.map_transform(size, t)
+    s = plant_view.step_at(t)
+    for r in range(len(ideal_view.log.robots)):
+        x, y = plant_view.log["x_m"][s, r], plant_view.log["y_m"][s, r]
+        u, v = tf.ipx([x + ODOM_OFFSET[0], y + ODOM_OFFSET[1]])
+        ring = int(ideal_view.sc.leader.body_radius_m * tf.scale) + 2
+        assert changed[v - ring - 2: v + ring + 3, u - ring - 2: u + ring + 3].any(), r
+
+    def never(*args, **kwargs):
+        raise AssertionError("odometry drawn without odometry columns")
+
+    for name in ("_draw_odometry_trails", "_draw_odometry_poses", "_draw_odometry_key"):
+        monkeypatch.setattr(video, name, never)
+    np.testing.assert_array_equal(video.compose_frame(ideal_view, t, size), ideal)

@@ -10,7 +10,9 @@ One video frame per camera frame (frame rate = ``camera.rate_hz``), side by side
   every change of its velocities, as T_l(t) is sampled), the robots with headings, each
   follower's camera field-of-view wedge (green while it sees the tag, red while lost),
   the formation polygon, the payload over the robots' centroid, the time and each
-  follower's process.
+  follower's process; with a drive plant (log.csv's odometry columns), each robot's
+  odometry pose as a hollow outline with its heading and its odometry trail dashed in a
+  lighter shade, and a legend entry "odometry".
 
 Everything drawn comes from the run directory (scenario.toml, camera.yaml, log.csv,
 camera.csv, record/), never from a live simulation. H.264 through imageio-ffmpeg (the
@@ -30,6 +32,7 @@ import numpy as np
 from vision_transport.errors import ConfigError
 from vision_transport.eval.rundir.recording import RecordedRun, record_dir
 from vision_transport.eval.rundir.writer import VIDEO_NAME
+from vision_transport.eval.views.odometry import has_odometry, odometry_poses
 
 EXTRA_HINT = "pip install vision-transport[viz]"
 
@@ -42,6 +45,8 @@ ROBOT_COLOURS = ((40, 40, 200), (200, 120, 30), (40, 160, 40), (160, 60, 160), (
 WEDGE_M = 3.0
 #: Smallest width of the map's view, m.
 MAP_SPAN_M = 10.0
+#: Length of a dash (and of the gap after it) of an odometry trail, map pixels.
+DASH_PX = 5.0
 
 
 def require_viz() -> Any:
@@ -106,6 +111,8 @@ class _RunView(RecordedRun):
             raise ConfigError(str(run_dir), "", "record/frames.csv holds no camera frame "
                               "(sensing.mode = 'ideal' renders none): nothing to show")
         self._broadcast = self._broadcast_samples()
+        #: Every robot's odometry pose, (T, n + 1, 3), or None with the ideal plant.
+        self.odom = odometry_poses(self.log) if has_odometry(self.log) else None
 
     def _broadcast_samples(self) -> np.ndarray:
         """(t, x, y) of the leader at every change of its commanded velocities."""
@@ -207,8 +214,12 @@ def _map_panel(view: _RunView, tf: _Map, t: float, size: int,
     _draw_paths_and_payload(img, view, tf, t, s)
     poses = [(view.log["x_m"][s, r], view.log["y_m"][s, r], view.log["theta_rad"][s, r])
              for r in range(view.n_followers + 1)]
+    if view.odom is not None:
+        _draw_odometry_trails(img, view, tf, s)
     img = _draw_camera_wedges(img, view, tf, s, poses, seen)
     _draw_robots(img, view, tf, poses)
+    if view.odom is not None:
+        _draw_odometry_poses(img, view, tf, s)
     _draw_legend(img, view, tf, s, size)
     return img
 
@@ -307,8 +318,72 @@ def _draw_robots(img: np.ndarray, view: _RunView, tf: _Map, poses: list) -> None
                     cv2.FONT_HERSHEY_SIMPLEX, 0.4, DARK, 1, cv2.LINE_AA)
 
 
+def _dashed_polyline(img: np.ndarray, pts_px: np.ndarray, colour: tuple[int, int, int],
+                     dash_px: float = DASH_PX) -> None:
+    """``pts_px`` (N, 2), float map pixels, as a dashed line: ``dash_px`` drawn, then
+    ``dash_px`` left out, along the line's length (OpenCV draws no dashes itself)."""
+    import cv2
+
+    pts = np.asarray(pts_px, dtype=float)
+    step = np.hypot(*np.diff(pts, axis=0).T)
+    pts = pts[np.concatenate(([True], step > 1e-9))]  # np.interp wants rising lengths
+    if len(pts) < 2:
+        return
+    along = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))))
+    s = np.arange(0.0, along[-1] + dash_px, dash_px)
+    q = np.column_stack((np.interp(s, along, pts[:, 0]), np.interp(s, along, pts[:, 1])))
+    q = np.round(q).astype(np.int32)
+    dashes = [q[i:i + 2] for i in range(0, len(q) - 1, 2)]
+    if dashes:
+        cv2.polylines(img, dashes, False, colour, 1, cv2.LINE_AA)
+
+
+def _draw_odometry_trails(img: np.ndarray, view: _RunView, tf: _Map, s: int) -> None:
+    """Every robot's odometry path up to step ``s``, dashed, a lighter shade of its
+    colour."""
+    assert view.odom is not None
+    for r in range(view.n_followers + 1):
+        trail = view.odom[: s + 1, r, :2]
+        trail = trail[np.all(np.isfinite(trail), axis=1)]
+        if len(trail) > 1:
+            _dashed_polyline(img, tf.px(trail), _light(ROBOT_COLOURS[r % len(ROBOT_COLOURS)]))
+
+
+def _draw_odometry_poses(img: np.ndarray, view: _RunView, tf: _Map, s: int) -> None:
+    """Every robot's odometry pose at step ``s``: a ring in its colour, 2 px wider than
+    its body (so that it shows around the disc where odometry agrees with the truth),
+    with a heading tick."""
+    import cv2
+
+    assert view.odom is not None
+    sc = view.sc
+    for r in range(view.n_followers + 1):
+        x, y, th = view.odom[s, r]
+        if not (np.isfinite(x) and np.isfinite(y) and np.isfinite(th)):
+            continue
+        radius = sc.leader.body_radius_m if r == 0 else sc.followers[r - 1].body_radius_m
+        colour = ROBOT_COLOURS[r % len(ROBOT_COLOURS)]
+        centre = tf.ipx([x, y])
+        cv2.circle(img, tuple(centre), max(2, int(radius * tf.scale)) + 2, colour, 1,
+                   cv2.LINE_AA)
+        tip = tf.ipx([x + 2.0 * radius * math.cos(th), y + 2.0 * radius * math.sin(th)])
+        cv2.line(img, tuple(centre), tuple(tip), colour, 1, cv2.LINE_AA)
+
+
+def _draw_odometry_key(img: np.ndarray, size: int, fs: float) -> None:
+    """The legend entry of the odometry drawing, bottom left: a hollow disc, a dash,
+    "odometry"."""
+    import cv2
+
+    y = size - 12
+    cv2.circle(img, (14, y - 4), 6, DARK, 1, cv2.LINE_AA)
+    _dashed_polyline(img, np.array([[22.0, y - 4.0], [46.0, y - 4.0]]), DARK, 4.0)
+    _text(img, "odometry", (52, y), WHITE, fs)
+
+
 def _draw_legend(img: np.ndarray, view: _RunView, tf: _Map, s: int, size: int) -> None:
-    """The time and each follower's process (top left) and a scale bar (bottom right)."""
+    """The time and each follower's process (top left), a scale bar (bottom right) and,
+    with a drive plant, the odometry's legend entry (bottom left)."""
     import cv2
 
     log = view.log
@@ -324,6 +399,8 @@ def _draw_legend(img: np.ndarray, view: _RunView, tf: _Map, s: int, size: int) -
     cv2.line(img, (size - 10 - int(bar_m * tf.scale), y), (size - 10, y), DARK, 2)
     cv2.putText(img, f"{bar_m:.0f} m", (size - 10 - int(bar_m * tf.scale), y - 5),
                 cv2.FONT_HERSHEY_SIMPLEX, 0.4, DARK, 1, cv2.LINE_AA)
+    if view.odom is not None:
+        _draw_odometry_key(img, size, fs)
 
 
 def _light(colour: tuple[int, int, int]) -> tuple[int, int, int]:
