@@ -105,23 +105,31 @@ def test_lidar_dropouts_spurious_returns_and_outages():
     assert after[1] is not first_f1
 
 
-def test_odometry_reads_of_a_stalled_and_a_drifting_follower():
-    sc = _scenario("faults.odometry_robot=f2", "faults.odometry_scale_error=0.1",
-                   "faults.odometry_heading_bias_radps=0.05",
-                   _intervals({"kind": "motor_stop", "robot": "f1", "start_s": 1.0,
-                               "end_s": 2.0}))
+def test_a_stalled_and_a_drifting_robot():
+    sc = _scenario(_intervals({"kind": "motor_stop", "robot": "f1", "start_s": 1.0,
+                               "end_s": 2.0},
+                              {"kind": "odometry_drift", "robot": "f2", "start_s": 0.0,
+                               "end_s": 1.0, "right_radius_error": 0.1},
+                              {"kind": "odometry_drift", "robot": "f2", "start_s": 0.5,
+                               "end_s": 3.0, "track_error": -0.2}))
     inj = FaultInjector(sc, np.random.SeedSequence(0), ("leader", "f1", "f2"))
-    assert inj.odometry("f1", 0.5, 1.0, 0.2) is None
-    assert inj.odometry("f1", 1.5, 1.0, 0.2) == (0.0, 0.0)
-    assert inj.odometry("f2", 0.5, 1.0, 0.2) == pytest.approx((1.1, 0.25))
+    assert not inj.stalled("f1", 0.5) and inj.stalled("f1", 1.5) and not inj.stalled("f1", 2.0)
+    assert inj.geometry_scale("f1", 1.5) is None
+    assert inj.geometry_scale("f2", 0.2) == (1.0, 1.1, 1.0)
+    assert inj.geometry_scale("f2", 0.7) == pytest.approx((1.0, 1.1, 0.8))   # overlapping
+    assert inj.geometry_scale("f2", 2.0) == pytest.approx((1.0, 1.0, 0.8))
 
 
 def test_bad_fault_input_is_a_config_error():
-    for extra in ("faults.odometry_robot=f7", "faults.comms_loss_rate=0.9",
-                  _intervals({"kind": "motor_stop", "robot": "leader", "start_s": 0.0,
+    for extra in (_intervals({"kind": "odometry_drift", "robot": "f7", "start_s": 0.0,
+                              "end_s": 1.0}),
+                  "faults.odometry_robot=f1", "faults.comms_loss_rate=0.9",
+                  _intervals({"kind": "occlusion", "robot": "leader", "start_s": 0.0,
                               "end_s": 1.0}),
                   _intervals({"kind": "occlusion", "robot": "f1", "start_s": 2.0,
                               "end_s": 1.0}),
+                  _intervals({"kind": "motor_stop", "robot": "f1", "start_s": 0.0,
+                              "end_s": 1.0, "track_error": 0.1}),
                   "faults.occlusion_period_s=1.0", "faults.camera_drop_rate=1.5"):
         with pytest.raises(ConfigError):
             _scenario(extra)
@@ -213,12 +221,13 @@ def test_same_seed_same_fault_events_and_faults_do_not_shift_each_other():
 
 
 def test_odometry_drift_shows_in_the_followers_estimate():
-    """While f1's tag is hidden its belief of the leader runs on odometry: a drifting
-    odometry makes it worse than the clean one."""
-    occl = _intervals({"kind": "occlusion", "robot": "f1", "start_s": 0.5, "end_s": 3.0})
+    """While f1's tag is hidden its belief of the leader runs on odometry: a drive whose
+    true wheels differ from what its odometry assumes makes it worse than a clean one."""
+    occl_item = {"kind": "occlusion", "robot": "f1", "start_s": 0.5, "end_s": 3.0}
 
-    def worst_error(*extra):
-        sc = _scenario(occl, *extra, "camera.width_px=160", "camera.height_px=120")
+    def worst_error(*items: dict):
+        sc = _scenario(_intervals(occl_item, *items), "camera.width_px=160",
+                       "camera.height_px=120")
         worst = 0.0
         with Simulation(sc) as sim:
             while not sim.done:
@@ -230,8 +239,8 @@ def test_odometry_drift_shows_in_the_followers_estimate():
         return worst
 
     clean = worst_error()
-    drift = worst_error("faults.odometry_robot=f1", "faults.odometry_heading_bias_radps=0.4",
-                        "faults.odometry_scale_error=0.3")
+    drift = worst_error({"kind": "odometry_drift", "robot": "f1", "start_s": 0.0,
+                         "end_s": 3.0, "left_radius_error": -0.3, "right_radius_error": 0.3})
     assert drift > clean + 0.05
 
 

@@ -7,7 +7,22 @@ from dataclasses import dataclass, field
 from vision_transport.config.fields import spec as _f
 
 #: ``faults.intervals[].kind`` values: the faults that can be given as explicit intervals.
-FAULT_INTERVAL_KINDS = ("lidar_outage", "camera_freeze", "occlusion", "motor_stop")
+FAULT_INTERVAL_KINDS = ("lidar_outage", "camera_freeze", "occlusion", "motor_stop",
+                        "odometry_drift")
+
+#: The ``[[faults.intervals]]`` keys that only ``kind = "odometry_drift"`` reads.
+DRIFT_KEYS = ("left_radius_error", "right_radius_error", "track_error")
+
+_DRIFT_INSTEAD = ('use [[faults.intervals]] kind = "odometry_drift" with left_radius_error '
+                  '/ right_radius_error / track_error')
+#: Keys that ``[faults]`` no longer has: dotted key -> (the value that did nothing, what
+#: to use instead). The loader drops a removed key at that value (a stored scenario.toml
+#: of an older run writes it so) and rejects any other value naming the replacement.
+REMOVED_FAULT_KEYS: dict[str, tuple[object, str]] = {
+    "faults.odometry_robot": ("none", _DRIFT_INSTEAD),
+    "faults.odometry_scale_error": (0.0, _DRIFT_INSTEAD),
+    "faults.odometry_heading_bias_radps": (0.0, _DRIFT_INSTEAD),
+}
 
 
 @dataclass(frozen=True)
@@ -17,14 +32,28 @@ class FaultInterval:
     ``lidar_outage``: the robot's lidar driver repeats its last scan; ``camera_freeze``:
     the follower's camera repeats its last frame (new stamp, old pixels);
     ``occlusion``: a board stands in the follower's line of sight to the leader's tag;
-    ``motor_stop``: the follower's drive stalls (v = omega = 0 applied, its wheel
-    odometry reads zero)."""
+    ``motor_stop``: the robot's drive stalls (the ideal plant applies v = omega = 0, the
+    drive plant zeroes the wheels' torque; its wheel odometry reads what the wheels do);
+    ``odometry_drift``: the robot's true wheel radii and track become its calibration
+    times (1 + ``left_radius_error``), (1 + ``right_radius_error``), (1 +
+    ``track_error``) (a wheel worn or picking up debris) while its odometry keeps the
+    nominal geometry, so its dead reckoning drifts from the truth (the ideal plant's
+    calibration is the nominal geometry). Overlapping drift intervals of one robot
+    multiply their factors."""
 
     kind: str = _f("occlusion", "", "which fault", choices=FAULT_INTERVAL_KINDS)
-    robot: str = _f("f1", "", "the robot it acts on: 'leader' (lidar outage only) or "
-                    "'f1', 'f2', ...")
+    robot: str = _f("f1", "", "the robot it acts on: 'f1', 'f2', ..., or 'leader' "
+                    "(lidar_outage, motor_stop, odometry_drift); odometry_drift also "
+                    "takes 'all' (every follower)")
     start_s: float = _f(0.0, "s", "start time", lo=0.0, hi=1e6)
     end_s: float = _f(1.0, "s", "end time (exclusive)", lo=0.0, hi=1e6)
+    left_radius_error: float = _f(0.0, "", "odometry_drift only: the true left wheel "
+                                  "radius is (1 + e) x its calibration (0.02: 2 % larger)",
+                                  lo=-0.5, hi=0.5)
+    right_radius_error: float = _f(0.0, "", "odometry_drift only: the true right wheel "
+                                   "radius is (1 + e) x its calibration", lo=-0.5, hi=0.5)
+    track_error: float = _f(0.0, "", "odometry_drift only: the true track is (1 + e) x "
+                            "its calibration", lo=-0.5, hi=0.5)
 
 
 @dataclass(frozen=True)
@@ -38,7 +67,8 @@ class FaultsConfig:
     its mean. Message loss in bursts is a Gilbert-Elliott channel per link (sender,
     receiver): the bad state drops every message, the good state none; ``comms_loss_rate``
     is its stationary loss and ``comms_burst_mean`` the mean number of messages lost in a
-    row. It acts beside ``comms.drop_rate``."""
+    row. It acts beside ``comms.drop_rate``. Motor stops and odometry drift are given as
+    intervals only (:class:`FaultInterval`)."""
 
     lidar_dropout_rate: float = _f(0.0, "", "probability a beam returns nothing (inf)",
                                    lo=0.0, hi=1.0)
@@ -67,12 +97,6 @@ class FaultsConfig:
                                  "row)", lo=1.0, hi=1000.0)
     comms_jitter_s: float = _f(0.0, "s", "extra latency per message, uniform in [0, jitter] "
                                "(messages may arrive out of order)", lo=0.0, hi=10.0)
-    odometry_robot: str = _f("none", "", "the follower whose odometry drifts: 'none', "
-                             "'all' or 'f1', 'f2', ...")
-    odometry_scale_error: float = _f(0.0, "", "its odometry reads v (1 + e)", lo=-0.5,
-                                     hi=0.5)
-    odometry_heading_bias_radps: float = _f(0.0, "rad/s", "its odometry reads omega + b",
-                                            lo=-1.0, hi=1.0)
     intervals: tuple[FaultInterval, ...] = field(default_factory=tuple)
 
     @property
@@ -81,6 +105,4 @@ class FaultsConfig:
         return bool(self.lidar_dropout_rate or self.lidar_spurious_rate
                     or self.lidar_outage_rate_hz or self.camera_drop_rate
                     or self.camera_freeze_rate_hz or self.occlusion_period_s
-                    or self.comms_loss_rate or self.comms_jitter_s or self.intervals
-                    or (self.odometry_robot != "none" and (
-                        self.odometry_scale_error or self.odometry_heading_bias_radps)))
+                    or self.comms_loss_rate or self.comms_jitter_s or self.intervals)

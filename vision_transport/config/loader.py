@@ -1,7 +1,10 @@
 """The one TOML loader of scenario files.
 
 The loader checks types and ranges against the fields of :mod:`.schema` and rejects unknown
-keys with the nearest valid key as a suggestion (``difflib.get_close_matches``).
+keys with the nearest valid key as a suggestion (``difflib.get_close_matches``). A key
+that was removed (:data:`~.faults.REMOVED_FAULT_KEYS`) is dropped at the value that did
+nothing, as an older run's scenario.toml writes it, and otherwise rejected with what
+replaces it.
 ``--set KEY=VALUE`` overrides go through the same checks, and ``scenario.presets`` lays
 built-in presets under a file's keys. :func:`dump_toml` writes the fully resolved scenario
 (every default written out), and loading that file again gives an equal
@@ -19,6 +22,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from vision_transport.config.faults import DRIFT_KEYS, REMOVED_FAULT_KEYS
 from vision_transport.config.layout import resolve_layout
 from vision_transport.config.plant import validate_plant
 from vision_transport.config.presets import read_preset
@@ -40,6 +44,23 @@ def _suggest(key: str, valid: list[str]) -> str:
     if close:
         return f"unknown key (did you mean '{close[0]}'?)"
     return f"unknown key (valid: {', '.join(sorted(valid))})"
+
+
+def _removed(dotted: str, value: Any, source: str) -> bool:
+    """Whether ``dotted`` is a removed key (:data:`REMOVED_FAULT_KEYS`) to drop: True at
+    the value that did nothing there, so that the scenario.toml of a run or study written
+    before the removal (every key written out) still loads and means what it meant.
+
+    Raises:
+        ConfigError: any other value of a removed key, naming what replaces it (it would
+            have changed the run, and silently ignoring it would not).
+    """
+    if dotted not in REMOVED_FAULT_KEYS:
+        return False
+    no_op, instead = REMOVED_FAULT_KEYS[dotted]
+    if value == no_op and not isinstance(value, bool):
+        return True
+    raise ConfigError(source, dotted, f"removed; {instead}")
 
 
 def _coerce(value: Any, tp: Any, meta: dict, source: str, key: str) -> Any:
@@ -100,6 +121,8 @@ def _build(cls: type, data: Any, source: str, prefix: str) -> Any:
     for key, value in data.items():
         dotted = f"{prefix}.{key}" if prefix else key
         if key not in fields:
+            if _removed(dotted, value, source):
+                continue
             raise ConfigError(source, dotted, _suggest(key, list(fields)))
         tp = hints[key]
         item = _tuple_item_type(tp)
@@ -176,21 +199,24 @@ def _check_expression(c: ConstraintConfig, source: str, key: str) -> None:
 
 def _validate_faults(sc: Scenario, source: str) -> None:
     """``[faults]``'s cross-field checks: robots that exist, intervals that end after
-    they start, a bursty channel that can reach its loss rate."""
+    they start, drift errors only on drift intervals, a bursty channel that can reach
+    its loss rate."""
     fa, n_f = sc.faults, len(sc.followers)
     followers = [f"f{k}" for k in range(1, n_f + 1)]
-    if fa.odometry_robot not in ("none", "all", *followers):
-        raise ConfigError(source, "faults.odometry_robot",
-                          f"{fa.odometry_robot!r} is not one of none, all, "
-                          + ", ".join(followers))
     for n, iv in enumerate(fa.intervals):
         key = f"faults.intervals[{n}]"
-        allowed = (["leader"] if iv.kind == "lidar_outage" else []) + followers
+        leader = iv.kind in ("lidar_outage", "motor_stop", "odometry_drift")
+        allowed = (["leader"] if leader else []) + followers + (
+            ["all"] if iv.kind == "odometry_drift" else [])
         if iv.robot not in allowed:
             raise ConfigError(source, key + ".robot",
                               f"{iv.robot!r} is not one of {', '.join(allowed)}")
         if not iv.end_s > iv.start_s:
             raise ConfigError(source, key + ".end_s", "must be greater than start_s")
+        for name in DRIFT_KEYS:
+            if iv.kind != "odometry_drift" and getattr(iv, name) != 0.0:
+                raise ConfigError(source, f"{key}.{name}",
+                                  f"only kind = 'odometry_drift' reads it, not {iv.kind!r}")
     if fa.comms_loss_rate > 0.0:
         # Gilbert-Elliott: p(good -> bad) = L / (b (1 - L)) must be a probability.
         p = fa.comms_loss_rate / (fa.comms_burst_mean * (1.0 - fa.comms_loss_rate))

@@ -56,6 +56,12 @@ class Calibration:
         """UMBmark's track error E_b = b_true / b_nominal."""
         return self.track_m / nominal_track_m
 
+    def scaled(self, left: float, right: float, track: float) -> Calibration:
+        """This geometry with the radii and track multiplied by the factors (an
+        ``odometry_drift`` fault: 1 + each error); the gyro bias kept."""
+        return Calibration(self.radius_left_m * left, self.radius_right_m * right,
+                           self.track_m * track, self.gyro_bias_radps)
+
     def as_dict(self) -> dict[str, float]:
         """For ``summary.json``'s ``plant`` block."""
         return {"radius_left_m": self.radius_left_m, "radius_right_m": self.radius_right_m,
@@ -107,6 +113,11 @@ def draw_calibration(plant: PlantConfig, rng: np.random.Generator) -> Calibratio
                        r * (1.0 + plant.radius_spread * float(z[1])),
                        b * (1.0 + plant.track_spread * float(z[2])),
                        plant.gyro_bias_std_radps * float(z[3]))
+
+
+def nominal_calibration(plant: PlantConfig) -> Calibration:
+    """The nominal geometry as a calibration (what the ideal plant's robots have)."""
+    return Calibration(plant.wheel_radius_m, plant.wheel_radius_m, plant.track_m)
 
 
 def wheel_targets(v_mps: float, omega_radps: float, radius_m: float, track_m: float,
@@ -172,6 +183,19 @@ def true_increment(d_angle: np.ndarray, cal: Calibration) -> tuple[float, float]
     the true radii and track."""
     left, right = cal.radius_left_m * d_angle[0], cal.radius_right_m * d_angle[1]
     return 0.5 * (left + right), (right - left) / cal.track_m
+
+
+def ideal_true_motion(v_mps: float, omega_radps: float, plant: PlantConfig,
+                      cal: Calibration, dt_s: float) -> tuple[float, float]:
+    """(distance, m; turn, rad) over dt of a command (v, omega) turned into wheel speeds
+    with the nominal radius r and track b, the wheels turning exactly at them (no lag,
+    limit or slip: the ideal plant under an ``odometry_drift`` fault) and the true radii
+    and track ``cal`` making the motion: v_true = (r_R w_R + r_L w_L) / 2, omega_true =
+    (r_R w_R - r_L w_L) / b_true. With the nominal geometry it is (v dt, omega dt) up to
+    rounding."""
+    speeds = np.array([v_mps - 0.5 * omega_radps * plant.track_m,
+                       v_mps + 0.5 * omega_radps * plant.track_m]) / plant.wheel_radius_m
+    return true_increment(speeds * dt_s, cal)
 
 
 def slip(distance_m: float, turn_rad: float, plant: PlantConfig, rng: np.random.Generator

@@ -17,9 +17,14 @@ frame that never comes, a stale message): nothing tells them a fault is on.
   board spans the sight line above the lidar plane).
 - Messages: a bursty channel per link (:class:`~vision_transport.sim.network.GilbertElliott`)
   and latency jitter, in :class:`~vision_transport.sim.network.Network`.
-- Robots (followers): a stalled drive (``motor_stop``: v = omega = 0 applied, the wheel
-  odometry reads 0) and an odometry that drifts (reads v (1 + e), omega + b), both given
-  to the follower's software as its odometry (:meth:`FollowerAgent.odometry`).
+- Robots (leader or followers): a stalled drive (``motor_stop``, :meth:`FaultInjector.
+  stalled`: the ideal plant applies v = omega = 0 and the odometry reads 0, the drive
+  plant zeroes the wheels' torque) and a drive whose true wheel radii and track change
+  (``odometry_drift``, :meth:`FaultInjector.geometry_scale`: the plant moves the robot
+  with the scaled geometry while its odometry keeps the nominal one, so it drifts as a
+  real robot's does when a wheel wears or picks up debris). Both act in the plant
+  (:mod:`vision_transport.sim.plant`); the robot's software meets them only through what
+  its odometry reads.
 
 Random intervals are drawn once at reset for the whole run (:func:`draw_intervals`).
 Every fault has its own streams (one per robot), children of the run's faults stream in
@@ -41,7 +46,8 @@ STREAMS = ("lidar_dropout", "lidar_spurious", "lidar_outage", "camera_drop",
            "camera_freeze", "occlusion", "comms_burst", "comms_jitter")
 
 #: Faults that act over intervals (start and end events).
-INTERVAL_FAULTS = ("lidar_outage", "camera_freeze", "occlusion", "motor_stop")
+INTERVAL_FAULTS = ("lidar_outage", "camera_freeze", "occlusion", "motor_stop",
+                   "odometry_drift")
 
 
 def draw_intervals(rng: np.random.Generator, mean_gap_s: float, mean_length_s: float,
@@ -94,8 +100,17 @@ class FaultInjector:
         duration = sc.scenario.duration_s
         self.intervals: dict[str, dict[str, list[tuple[float, float]]]] = {
             f: {n: [] for n in self.names} for f in INTERVAL_FAULTS}
+        # Drift intervals with their factors (left radius, right radius, track).
+        self._drifts: dict[str, list[tuple[float, float, tuple[float, float, float]]]] = {
+            n: [] for n in self.names}
         for iv in fa.intervals:
-            self.intervals[iv.kind][iv.robot].append((iv.start_s, iv.end_s))
+            robots = self.names[1:] if iv.robot == "all" else (iv.robot,)
+            for robot in robots:
+                self.intervals[iv.kind][robot].append((iv.start_s, iv.end_s))
+                if iv.kind == "odometry_drift":
+                    self._drifts[robot].append((iv.start_s, iv.end_s, (
+                        1.0 + iv.left_radius_error, 1.0 + iv.right_radius_error,
+                        1.0 + iv.track_error)))
         for r, name in enumerate(self.names):
             self.intervals["lidar_outage"][name] += draw_intervals(
                 self._rngs["lidar_outage"][r],
@@ -114,10 +129,6 @@ class FaultInjector:
         for f in INTERVAL_FAULTS:
             for name in self.names:
                 self.intervals[f][name].sort()
-        drift = fa.odometry_scale_error != 0.0 or fa.odometry_heading_bias_radps != 0.0
-        self.drifting = frozenset(
-            n for n in self.names[1:]
-            if drift and fa.odometry_robot in ("all", n))
         self._was: dict[tuple[str, str], bool] = {}
         self._last_scans: list[LaserScan | None] = [None] * n_r
         self._last_frames: dict[int, Frame] = {}
@@ -206,30 +217,18 @@ class FaultInjector:
     # -- robots --------------------------------------------------------------------------
 
     def stalled(self, name: str, t_s: float) -> bool:
-        """Follower ``name``'s drive is stalled at ``t_s`` (motor fault)."""
+        """Robot ``name``'s drive is stalled at ``t_s`` (``motor_stop``)."""
         return self.active("motor_stop", name, t_s)
 
-    def odometry(self, name: str, t_s: float, v_mps: float, omega_radps: float
-                 ) -> tuple[float, float] | None:
-        """What follower ``name``'s wheel odometry reads over the step from ``t_s`` when
-        it commands (v, omega), or None when that is the command itself (no fault on it)."""
-        stalled = self.stalled(name, t_s)
-        if not stalled and name not in self.drifting:
+    def geometry_scale(self, name: str, t_s: float) -> tuple[float, float, float] | None:
+        """The factors on robot ``name``'s true (left radius, right radius, track) over the
+        step from ``t_s`` (``odometry_drift``: 1 + each error, the product over the
+        intervals that act), or None when no drift acts on it then."""
+        acting = [f for a, b, f in self._drifts[name] if _active(((a, b),), t_s)]
+        if not acting:
             return None
-        v, w = (0.0, 0.0) if stalled else (v_mps, omega_radps)
-        if name in self.drifting:
-            fa = self.config
-            v, w = v * (1.0 + fa.odometry_scale_error), w + fa.odometry_heading_bias_radps
-        return v, w
-
-    def drifted(self, name: str, v_mps: float, omega_radps: float) -> tuple[float, float]:
-        """Follower ``name``'s odometry reading (v, omega) with its drift fault, if any,
-        applied: v (1 + e), omega + b (the drive plant's measured odometry; the drift's
-        unification into the plant's true radii and track is still to come)."""
-        if name not in self.drifting:
-            return v_mps, omega_radps
-        fa = self.config
-        return v_mps * (1.0 + fa.odometry_scale_error), omega_radps + fa.odometry_heading_bias_radps
+        return (math.prod(f[0] for f in acting), math.prod(f[1] for f in acting),
+                math.prod(f[2] for f in acting))
 
 
 def occluder_pose(camera_xyz: np.ndarray, tag_xyz: np.ndarray, fraction: float

@@ -4,17 +4,21 @@
 step of its commanded (v, omega) (Section II, eq. (1) kinematics), the pan motors by
 their commanded rates. A robot stopped by a collision (``[world] collision = "stop"``)
 or stalled by a ``motor_stop`` fault keeps its pose (v = omega = 0 applied; its pan
-motor still turns). The robots' software is not told: it integrates its own odometry and
-pan angle, with the odometry faults' readings where a drift fault acts.
+motor still turns; a stalled robot's odometry reads 0). Under an ``odometry_drift``
+fault the command becomes nominal wheel speeds and the robot moves by what its true
+(scaled) radii and track make of them
+(:func:`~vision_transport.sim.drive.ideal_true_motion`), while its odometry is still its
+command. The robots' software is not told: it integrates its own odometry and pan angle.
 
 ``"diff_drive"`` (:class:`DiffDrivePlant`): every robot's command goes through its drive
 (:func:`~vision_transport.sim.drive.drive_step`: wheel targets, lag and limits, true radii
 and track, slip, encoders, gyro); the robots' software is given the measured odometry
 every step (the leader integrates it, fusing absolute fixes where ``plant.leader_fix``
 says; the followers' estimators predict with it). A ``motor_stop`` fault zeroes the
-wheels' torque (they stop within the lag); a drift fault acts on the measured odometry
-as with the ideal plant. A robot stopped by a collision keeps its pose, its wheels
-blocked.
+wheels' torque (they stop within the lag); an ``odometry_drift`` fault scales the true
+radii and track of the robot's drawn calibration on the steps it acts (the encoders still
+integrate the nominal ones). A robot stopped by a collision keeps its pose, its wheels
+blocked. Both faults act on the leader as on a follower.
 
 Random numbers (:func:`plant_streams`): a child of the run's SeedSequence for the plant,
 one grandchild per robot, each split into calibration, slip, gyro and fix streams.
@@ -26,7 +30,7 @@ from collections.abc import Collection, Sequence
 
 import numpy as np
 
-from vision_transport.config import Scenario
+from vision_transport.config import PlantConfig, Scenario
 from vision_transport.control.geometry import unicycle_integrate
 from vision_transport.onboard.follower import FollowerAgent
 from vision_transport.onboard.leader import LeaderAgent
@@ -38,6 +42,8 @@ from vision_transport.sim.drive import (
     draw_calibration,
     drive_limits,
     drive_step,
+    ideal_true_motion,
+    nominal_calibration,
 )
 from vision_transport.sim.faults import FaultInjector
 
@@ -61,7 +67,8 @@ class Plant:
     Args:
         names: ("leader", "f1", ...). dt_s: control period, s. leader, followers: the
             robots' software, told its odometry and pan motion. faults: the run's faults
-            (None: none).
+            (None: none). plant: ``[plant]``, whose nominal radius and track an
+            ``odometry_drift`` fault scales (default: the default geometry).
 
     Attributes:
         applied: (n_robots, 2) the (v, omega) applied over the last step, m/s and rad/s
@@ -70,9 +77,12 @@ class Plant:
     """
 
     def __init__(self, names: Sequence[str], dt_s: float, leader: LeaderAgent,
-                 followers: Sequence[FollowerAgent], faults: FaultInjector | None) -> None:
+                 followers: Sequence[FollowerAgent], faults: FaultInjector | None,
+                 plant: PlantConfig | None = None) -> None:
         self._names, self._dt = tuple(names), dt_s
         self._leader, self._followers, self._faults = leader, list(followers), faults
+        self._cfg = PlantConfig() if plant is None else plant
+        self._nominal = nominal_calibration(self._cfg)
         self.applied = np.zeros((len(self._names), 2))
         self.pan_rates = np.zeros(len(self._followers))
 
@@ -82,24 +92,34 @@ class Plant:
         robots whose index is in ``stopped`` keep their pose."""
         dt, faults = self._dt, self._faults
         new = np.array(poses)
-        cmd = leader.command
+        cmds = [(leader.command.v_mps, leader.command.omega_radps)] + [
+            (fs.v_mps, fs.omega_radps) for fs in followers]
         self.applied[:] = 0.0
-        if 0 not in stopped:
-            new[0] = unicycle_integrate(*new[0], cmd.v_mps, cmd.omega_radps, dt)
-            self.applied[0] = cmd.v_mps, cmd.omega_radps
-        for k, (agent, fs) in enumerate(zip(self._followers, followers, strict=True)):
-            name = self._names[k + 1]
-            stalled = faults is not None and faults.stalled(name, t)
-            if k + 1 not in stopped and not stalled:
-                new[k + 1] = unicycle_integrate(*new[k + 1], fs.v_mps, fs.omega_radps, dt)
-                self.applied[k + 1] = fs.v_mps, fs.omega_radps
-            if faults is not None:
-                odom = faults.odometry(name, t, fs.v_mps, fs.omega_radps)
-                if odom is not None:
-                    agent.odometry(*odom)
+        stalls = [faults is not None and faults.stalled(n, t) for n in self._names]
+        for r, (v, w) in enumerate(cmds):
+            if r not in stopped and not stalls[r]:
+                new[r] = self._move(r, new[r], v, w, t)
+            if stalls[r] and r > 0:  # the stalled wheels' odometry reads no motion
+                self._followers[r - 1].odometry(0.0, 0.0)
         turn_pan_motors(self._followers, followers, dt, self.pan_rates)
-        self._leader.integrate(dt)
+        if stalls[0]:
+            self._leader.integrate_odometry(0.0, 0.0, dt)
+        else:
+            self._leader.integrate(dt)
         return new
+
+    def _move(self, r: int, pose: np.ndarray, v: float, w: float, t: float) -> np.ndarray:
+        """Robot r's true pose after the step of (v, omega) from ``pose``: the exact
+        unicycle step, of the drifted motion while an ``odometry_drift`` acts on it."""
+        scale = None if self._faults is None else self._faults.geometry_scale(
+            self._names[r], t)
+        if scale is None:
+            self.applied[r] = v, w
+            return np.array(unicycle_integrate(*pose, v, w, self._dt))
+        distance, turn = ideal_true_motion(v, w, self._cfg, self._nominal.scaled(*scale),
+                                           self._dt)
+        self.applied[r] = distance / self._dt, turn / self._dt
+        return arc(pose, distance, turn)
 
     def drive_records(self, acted: bool = True) -> tuple[DriveRecord, ...]:
         """The ideal plant logs no drive: empty."""
@@ -183,8 +203,6 @@ class DiffDrivePlant:
             odom.append(reading)
         for k, agent in enumerate(self._followers):
             v, w = odom[k + 1]
-            if self._faults is not None:
-                v, w = self._faults.drifted(self._names[k + 1], v, w)
             agent.odometry(v, w)
             self.odom_poses[k + 1] = unicycle_integrate(*self.odom_poses[k + 1], v, w, self._dt)
         turn_pan_motors(self._followers, followers, self._dt, self.pan_rates)
@@ -204,11 +222,13 @@ class DiffDrivePlant:
             self.applied[r] = 0.0
             self._cuts[r] = 0.0
             return np.array(pose, dtype=float), (0.0, 0.0)
-        stalled = (r > 0 and self._faults is not None
-                   and self._faults.stalled(self._names[r], t))
-        out = drive_step(state, v, w, self._cfg, self._limits, self.calibrations[r],
-                         self._dt, rngs["slip"], rngs["gyro"] if self._cfg.gyro else None,
-                         stalled=stalled)
+        cal, stalled = self.calibrations[r], False
+        if self._faults is not None:
+            stalled = self._faults.stalled(self._names[r], t)
+            scale = self._faults.geometry_scale(self._names[r], t)
+            cal = cal if scale is None else cal.scaled(*scale)
+        out = drive_step(state, v, w, self._cfg, self._limits, cal, self._dt, rngs["slip"],
+                         rngs["gyro"] if self._cfg.gyro else None, stalled=stalled)
         self.applied[r] = out.distance_m / self._dt, out.turn_rad / self._dt
         self._cuts[r] = out.cut_v_mps, out.cut_omega_radps
         return arc(pose, out.distance_m, out.turn_rad), (out.odom_v_mps, out.odom_omega_radps)
@@ -234,5 +254,5 @@ def make_plant(sc: Scenario, names: Sequence[str], dt_s: float, leader: LeaderAg
                poses: np.ndarray, seed: np.random.SeedSequence) -> Plant | DiffDrivePlant:
     """The run's plant as ``[plant] model`` says."""
     if sc.plant.ideal:
-        return Plant(names, dt_s, leader, followers, faults)
+        return Plant(names, dt_s, leader, followers, faults, sc.plant)
     return DiffDrivePlant(sc, names, dt_s, leader, followers, faults, poses, seed)

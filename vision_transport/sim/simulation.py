@@ -265,15 +265,10 @@ class Simulation:
         return record
 
     def _fault_transitions(self, t: float) -> list[FaultEvent]:
-        """The faults' interval starts and ends at ``t`` (and, at the first step, the
-        drifting odometries)."""
+        """The faults' interval starts and ends at ``t``."""
         if self._faults is None:
             return []
-        events = [FaultEvent(t, f, robot, ev) for f, robot, ev in self._faults.transitions(t)]
-        if self._index == 0:
-            events += [FaultEvent(t, "odometry_drift", n, "start")
-                       for n in sorted(self._faults.drifting)]
-        return events
+        return [FaultEvent(t, f, robot, ev) for f, robot, ev in self._faults.transitions(t)]
 
     def _message_losses(self) -> list[FaultEvent]:
         """The messages the network lost since the last call, as events."""

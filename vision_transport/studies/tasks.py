@@ -1,6 +1,7 @@
 """What a study runs and how a finished run is recognised: a task (scenario, overrides,
 run directory), its result, and the resume rule (a run directory whose summary.json
-exists and whose scenario.toml equals the resolved scenario is read back, not run)."""
+exists and whose scenario.toml, as today's loader reads it, equals the resolved scenario
+is read back, not run)."""
 
 from __future__ import annotations
 
@@ -11,9 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from vision_transport.config import dump_toml, load_scenario
-from vision_transport.config.loader import to_dict
-from vision_transport.config.plant import PlantConfig
+from vision_transport.config import dump_toml, from_dict, load_scenario
 from vision_transport.errors import ConfigError
 
 
@@ -55,27 +54,33 @@ PRE_PLANT_NOTE = ("resumed as plant.model = 'ideal': its scenario.toml predates 
                   "[plant] table")
 
 
-def _same_but_for_an_ideal_plant(stored_text: str, scenario_text: str) -> bool:
-    """Whether ``stored_text`` has no ``[plant]`` table and equals ``scenario_text`` once
-    its plant, which must be the default (ideal) one, is left out: a run made before the
-    plant existed ran exactly as the ideal plant runs now."""
-    stored, current = tomllib.loads(stored_text), tomllib.loads(scenario_text)
-    if "plant" in stored or current.pop("plant", None) != to_dict(PlantConfig()):
-        return False
-    return stored == current
+def _read_today(stored_text: str) -> str | None:
+    """``stored_text`` (a run directory's scenario.toml) as the loader reads it now,
+    written out again; None when it no longer loads. Keys added since take their
+    defaults, which reproduce what the run did (the table ``[plant]`` among them: a run
+    made before it ran exactly as the ideal plant runs now, :data:`PRE_PLANT_NOTE`), and
+    keys removed since are dropped at the value that did nothing
+    (:data:`~vision_transport.config.faults.REMOVED_FAULT_KEYS`); a removed key at any
+    other value is a run that cannot be made now, so it does not resume."""
+    try:
+        return dump_toml(from_dict(tomllib.loads(stored_text), "scenario.toml",
+                                   keep_duration=True))
+    except (ConfigError, ValueError):
+        return None
 
 
 def finished_summary(run_dir: Path | str, scenario_text: str) -> dict[str, Any] | None:
-    """The summary of a finished run of exactly this scenario, else None. A run made
-    before ``[plant]`` existed counts as one with the ideal plant, and its summary's
-    ``warnings`` say so (:data:`PRE_PLANT_NOTE`)."""
+    """The summary of a finished run of exactly this scenario, else None: its stored
+    scenario.toml equals ``scenario_text``, or does once read by today's loader
+    (:func:`_read_today`). A run made before ``[plant]`` existed counts as one with the
+    ideal plant, and its summary's ``warnings`` say so (:data:`PRE_PLANT_NOTE`)."""
     run_dir = Path(run_dir)
     try:
         stored = (run_dir / "scenario.toml").read_text(encoding="utf-8")
-        pre_plant = stored != scenario_text
-        if pre_plant and not _same_but_for_an_ideal_plant(stored, scenario_text):
+        if stored != scenario_text and _read_today(stored) != scenario_text:
             return None
         summary = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
+        pre_plant = "plant" not in tomllib.loads(stored)
     except (OSError, ValueError):
         return None
     if pre_plant:
