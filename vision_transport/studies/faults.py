@@ -20,7 +20,9 @@ the faults that were on when a failed run began to fail
 (the last two atomically, when every run has finished). Success is the layout
 benchmark's: goal reached, no step breaking a constraint, no collision. As in every study
 ``[variation]`` is on by default, so seeds differ in their initial conditions as well as
-in their noise and fault draws.
+in their noise and fault draws. The ``odometry_drift`` case changes every follower's true
+wheel radii for the whole run (an ``odometry_drift`` interval, ``robot = "all"``), as a
+worn or dirty wheel does, while its odometry keeps the nominal geometry.
 """
 
 from __future__ import annotations
@@ -57,7 +59,11 @@ from vision_transport.studies.sweep import seed_list, study_overrides, write_stu
 
 #: Each fault alone: name -> (what it is, the partial scenario that turns it on). The
 #: severities are the harsh preset's where it has the fault; the others are of the same
-#: order (a few per cent of samples, a second or so of outage).
+#: order (a few per cent of samples, a second or so of outage). ``odometry_drift`` makes
+#: every follower's true motion 5 % longer than its odometry says and turn it by
+#: (0.06 - 0.04) v / b (0.035 rad/s at 0.5 m/s with b = 0.287 m) on a straight: the size
+#: of the reading bias it replaced (odometry v x 1.05, omega + 0.02 rad/s), now in the
+#: drive's true geometry.
 FAULT_CASES: dict[str, tuple[str, dict[str, Any]]] = {
     "none": ("no fault (reference)", {}),
     "lidar_noise": ("lidar noise 2 cm", {"lidar": {"noise_std_m": 0.02}}),
@@ -79,9 +85,12 @@ FAULT_CASES: dict[str, tuple[str, dict[str, Any]]] = {
     "motor_stop": ("f1's drive stalls for 3 s from t = 10 s",
                    {"faults": {"intervals": [{"kind": "motor_stop", "robot": "f1",
                                               "start_s": 10.0, "end_s": 13.0}]}}),
-    "odometry_drift": ("every follower's odometry reads v x 1.05 and omega + 0.02 rad/s",
-                       {"faults": {"odometry_robot": "all", "odometry_scale_error": 0.05,
-                                   "odometry_heading_bias_radps": 0.02}}),
+    "odometry_drift": ("every follower's true wheel radii 4 % (left) and 6 % (right) "
+                       "larger than its odometry assumes, the whole run",
+                       {"faults": {"intervals": [{"kind": "odometry_drift", "robot": "all",
+                                                  "start_s": 0.0, "end_s": 1e6,
+                                                  "left_radius_error": 0.04,
+                                                  "right_radius_error": 0.06}]}}),
 }
 
 CSV_COLUMNS = (
