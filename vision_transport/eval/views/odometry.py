@@ -18,9 +18,10 @@ import numpy as np
 from vision_transport.eval.rundir.schema import PLANT_LOG_COLUMNS
 
 #: The odometry pose's columns of ``log.csv`` (x, y in m, theta in rad).
-ODOM_COLUMNS: tuple[str, ...] = PLANT_LOG_COLUMNS[:3]
+ODOM_COLUMNS: tuple[str, ...] = ("odom_x_m", "odom_y_m", "odom_theta_rad")
 #: The wheel-speed cut's columns (v in m/s, omega in rad/s).
-CUT_COLUMNS: tuple[str, ...] = PLANT_LOG_COLUMNS[3:]
+CUT_COLUMNS: tuple[str, ...] = ("cut_v_mps", "cut_omega_radps")
+assert set(ODOM_COLUMNS + CUT_COLUMNS) <= set(PLANT_LOG_COLUMNS)
 
 
 def has_odometry(log: Any) -> bool:
