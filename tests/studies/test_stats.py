@@ -42,6 +42,8 @@ def test_aggregate_clips_rates_and_uses_wilson_for_goals():
     rows = [{"tag_loss_rate": 0.0, "worst_follower_tag_loss_rate": v, "longest_tag_loss_s": 0.1,
              "goal_reached": g, "time_to_goal_s": 10.0, "violations": 0.0,
              "final_tracking_error_m": 0.1, "pan_effort_rad": 1.0, "pan_reversals": 2.0,
+             "worst_follower_tracking_error_rms_m": 0.05,
+             "worst_follower_belief_error_rms_m": 0.02,
              "wall_time_s": 1.0} for v, g in ((0.0, 1.0), (0.4, 1.0))]
     agg = aggregate(rows)
     assert agg["worst_follower_tag_loss_rate_mean"] == pytest.approx(0.2)

@@ -8,7 +8,7 @@ import pytest
 
 from vision_transport.config import load_scenario
 from vision_transport.studies.batch import Backend
-from vision_transport.studies.tune import run_tune
+from vision_transport.studies.tune import format_tune, run_tune
 
 # The goal 0.6 m ahead and 0.5 s of settling: the runs reach it, so trials can be feasible.
 FAST = ["camera.width_px=320", "camera.height_px=240", "scenario.duration_s=3",
@@ -55,3 +55,31 @@ def test_bad_tune_values_exit_2_with_one_line(tmp_path, capsys, argv, fragment):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and fragment in err[0]
     assert not (tmp_path / "t").exists()
+
+
+@pytest.mark.slow
+def test_a_tune_resumed_with_another_objective_retells_its_trials(tmp_path):
+    pytest.importorskip("optuna")
+    first = run_tune("paper-sim", tmp_path, trials=2, seeds=1, overrides=FAST,
+                     objective="tag-loss")
+    assert first.objective.name == "tag-loss" and first.warnings == ()
+    assert [t["value"] for t in first.trials] == [
+        t["worst_follower_tag_loss_rate_mean"] for t in first.trials]
+    second = run_tune("paper-sim", tmp_path, trials=2, seeds=1, overrides=FAST)
+    # The same gains, told again under tracking from their stored runs: nothing re-run.
+    assert second.objective.name == "tracking" and second.resumed == 2
+    assert [(t["delta_c_rad"], t["k_c"]) for t in second.trials] == [
+        (t["delta_c_rad"], t["k_c"]) for t in first.trials]
+    assert [t["value"] for t in second.trials] == [
+        t["worst_follower_tracking_error_rms_m_mean"] for t in second.trials]
+    assert second.warnings == ("objective 'tag-loss' -> 'tracking': the gains completed "
+                               "before are told again from their stored runs, recomputed",)
+    data = json.loads((tmp_path / "tune.json").read_text())
+    assert data["objective"]["name"] == "tracking" and data["plant"] == "ideal"
+    assert 'objective = "tracking"' in (tmp_path / "study.toml").read_text()
+    lines = format_tune(second)
+    assert lines[0].startswith("objective: tracking, worst-follower true tracking-error RMS "
+                               "(m)")
+    assert second.best is not None   # the runs reach the goal 0.6 m ahead
+    assert "best by tracking" in lines[2] and " m [" in lines[2]
+    assert "--objective tracking" in (tmp_path / "best.toml").read_text().splitlines()[0]

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 from vision_transport.errors import ConfigError
@@ -169,8 +170,11 @@ def backend(args: argparse.Namespace):
     return Backend(jobs=args.jobs, scheduler=args.scheduler, dask_workers=args.dask_workers)
 
 
-def print_study(out: str, lines: list[str]) -> int:
-    """A finished study: its folder, then its table."""
+def print_study(out: str, lines: list[str], warnings: Sequence[str] = ()) -> int:
+    """A finished study: what its resume had to say (stderr, one line each), its folder,
+    then its table."""
+    for text in warnings:
+        print(f"vision-transport: warning: {out}: {text}", file=sys.stderr)
     print(f"study folder: {out}")
     for line in lines:
         print(line)
@@ -182,8 +186,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     result = run_sweep(args.scenario, Path(args.out), args.delta_c, args.k_c, args.seeds,
                        scenario_overrides(args), backend(args),
-                       variation=not args.no_variation, progress=not args.no_progress)
-    return print_study(args.out, format_sweep(result))
+                       variation=not args.no_variation, progress=not args.no_progress,
+                       objective=args.objective)
+    return print_study(args.out, format_sweep(result), result.warnings)
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
@@ -193,8 +198,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
                       overrides=scenario_overrides(args), backend=backend(args),
                       storage=args.storage, k_c_range=tuple(args.k_c_range),
                       sampler_seed=args.sampler_seed, variation=not args.no_variation,
-                      progress=not args.no_progress)
-    return print_study(args.out, format_tune(result))
+                      progress=not args.no_progress, objective=args.objective)
+    return print_study(args.out, format_tune(result), result.warnings)
 
 
 def cmd_layouts(args: argparse.Namespace) -> int:

@@ -18,6 +18,7 @@ from vision_transport.cli.arguments import (
 )
 from vision_transport.config import RENDER_MODES, SENSING_MODES
 from vision_transport.control.constraint_set import TERM_METHODS
+from vision_transport.studies.objectives import DEFAULT_OBJECTIVE, OBJECTIVES
 
 #: The first line of ``--help``.
 DESCRIPTION = "Command-line interface: argparse subcommands, a thin layer over library functions."
@@ -27,6 +28,15 @@ def add_preset_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--preset", action="append", metavar="NAME",
                    help="lay a built-in preset over the scenario (see `vision-transport "
                         "scenarios`; --set wins over it; repeatable)")
+
+
+def add_objective_option(p: argparse.ArgumentParser) -> None:
+    """``--objective`` of sweep and tune (vision_transport.studies.objectives)."""
+    p.add_argument("--objective", choices=tuple(OBJECTIVES), default=DEFAULT_OBJECTIVE,
+                   help="what the best gains minimise, mean over seeds: 'tracking' the "
+                        "worst follower's true tracking-error RMS (m), 'belief' its "
+                        "belief-error RMS (m), 'tag-loss' its tag-loss rate; tag loss is "
+                        f"reported beside any of them (default {DEFAULT_OBJECTIVE})")
 
 
 def add_study_options(p: argparse.ArgumentParser, out: str) -> None:
@@ -103,11 +113,13 @@ def _add_study_commands(sub: argparse._SubParsersAction) -> None:
                    help="gains k_c, 1/s: comma-separated or A:B:N")
     p.add_argument("--seeds", type=seeds, default=1, metavar="N|LIST",
                    help="N: seeds scenario.seed + 0..N-1; LIST: comma-separated (default 1)")
+    add_objective_option(p)
     add_study_options(p, "runs/sweep")
     p.set_defaults(func=cmd.cmd_sweep)
 
-    p = sub.add_parser("tune", help="Optuna TPE over delta_c, k_c: mean worst-follower tag "
-                                    "loss over seeds, infeasible trials excluded, resumable")
+    p = sub.add_parser("tune", help="Optuna TPE over delta_c, k_c: the mean over seeds of "
+                                    "--objective (default the worst follower's true "
+                                    "tracking error), infeasible trials excluded, resumable")
     p.add_argument("scenario", nargs="?", default="paper-sim",
                    help="built-in name or path to a .toml file (default paper-sim)")
     p.add_argument("--trials", type=positive_int, required=True, help="trials in total")
@@ -120,6 +132,7 @@ def _add_study_commands(sub: argparse._SubParsersAction) -> None:
                    metavar=("LO", "HI"), help="k_c search range, 1/s (log scale; default "
                                               "0.05 5)")
     p.add_argument("--sampler-seed", type=nonneg_int, default=0, help="TPE seed")
+    add_objective_option(p)
     add_study_options(p, "runs/tune")
     p.set_defaults(func=cmd.cmd_tune)
 

@@ -14,15 +14,17 @@ seed is the ``scenario.seed`` override). :class:`Batch` executes tasks on a
 
 Resume: a task whose run directory holds a ``summary.json`` and a ``scenario.toml``
 equal to the resolved scenario's :func:`~vision_transport.config.dump_toml` is not run
-again; its summary is read back. Interrupting a batch therefore loses only the runs that
-were in flight: on KeyboardInterrupt or :class:`~vision_transport.errors.Terminated`
-(SIGTERM in the CLI) the batch stops its local workers' runs (each worker raises the same
-in its run, whose run directory cleans up), cancels the rest, removes any ``.partial``
-left in the unfinished tasks' run directories (a Dask worker's run is killed with its
-cluster), and re-raises; no unfinished run has a ``summary.json``, so none is mistaken
-for a finished one. Every task is resolved (scenario loaded, overrides checked) before any
-run starts, so bad input fails fast. Sweeps, tunes, the layout benchmark and the fault
-table all run through :func:`run_batch` or :class:`Batch`.
+again; its summary is read back (unless the batch's ``accept`` refuses that summary, e.g.
+one written before a figure the study needs existed: then it is run again). Interrupting
+a batch therefore loses only the runs that were in flight: on KeyboardInterrupt or
+:class:`~vision_transport.errors.Terminated` (SIGTERM in the CLI) the batch stops its
+local workers' runs (each worker raises the same in its run, whose run directory cleans
+up), cancels the rest, removes any ``.partial`` left in the unfinished tasks' run
+directories (a Dask worker's run is killed with its cluster), and re-raises; no
+unfinished run has a ``summary.json``, so none is mistaken for a finished one. Every
+task is resolved (scenario loaded, overrides checked) before any run starts, so bad input
+fails fast. Sweeps, tunes, the layout benchmark and the fault table all run through
+:func:`run_batch` or :class:`Batch`.
 
 Dask is the optional extra ``studies`` (``pip install vision-transport[studies]``); a
 missing extra is a :class:`~vision_transport.errors.ConfigError` naming it.
@@ -316,12 +318,16 @@ class Batch:
         measure: extra figures per run (see :data:`Measure`).
         plots: write each run's ``plots/``. record_timing: fill camera.csv's wall-clock
             columns (False keeps run directories byte-identical for a seed).
+        accept: a finished run's stored summary -> whether to read it back (default:
+            always); a refused one is run again.
     """
 
     def __init__(self, backend: Backend, measure: Measure | None = None, plots: bool = False,
-                 record_timing: bool = False) -> None:
+                 record_timing: bool = False,
+                 accept: Callable[[dict[str, Any]], bool] | None = None) -> None:
         self.backend = backend
         self._measure = measure
+        self._accept = accept
         self._opts = (plots, record_timing)
         self._exec = _executor(backend)
         self._pending: dict[Any, tuple[int, RunTask]] = {}
@@ -365,7 +371,7 @@ class Batch:
         text = resolved_text(task) if scenario_text is None else scenario_text
         ticket, self._next = self._next, self._next + 1
         summary = finished_summary(task.run_dir, text)
-        if summary is not None:
+        if summary is not None and (self._accept is None or self._accept(summary)):
             extra = self._measure(summary, Path(task.run_dir)) if self._measure else {}
             self._ready.append((ticket, RunResult(task, summary, extra, resumed=True)))
         else:
@@ -399,7 +405,8 @@ class Batch:
 def run_batch(tasks: Iterable[RunTask], backend: Backend | None = None,
               measure: Measure | None = None,
               objective: Callable[[RunResult], float] | None = None,
-              progress: bool = True, desc: str = "runs") -> list[RunResult]:
+              progress: bool = True, desc: str = "runs",
+              accept: Callable[[dict[str, Any]], bool] | None = None) -> list[RunResult]:
     """Execute ``tasks`` on ``backend``; results in input order.
 
     Args:
@@ -408,6 +415,7 @@ def run_batch(tasks: Iterable[RunTask], backend: Backend | None = None,
         objective: lower is better; the progress bar shows the best so far.
         progress: a tqdm bar over runs on stderr.
         desc: the bar's label.
+        accept: which stored summaries to read back (see :class:`Batch`).
 
     Raises:
         ConfigError: a task's scenario or overrides are bad (before anything runs).
@@ -419,7 +427,7 @@ def run_batch(tasks: Iterable[RunTask], backend: Backend | None = None,
     texts = [resolved_text(t) for t in tasks]  # fail fast on bad input
     results: list[RunResult | None] = [None] * len(tasks)
     best, resumed = math.inf, 0
-    with Batch(backend or Backend(), measure) as batch, \
+    with Batch(backend or Backend(), measure, accept=accept) as batch, \
             tqdm(total=len(tasks), desc=desc, unit="run", file=sys.stderr,
                  disable=not progress, dynamic_ncols=True) as bar:
         for task, text in zip(tasks, texts, strict=True):

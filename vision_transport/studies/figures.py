@@ -5,6 +5,9 @@ Per run (``RUN_METRICS``):
 
 - ``tag_loss_rate``: all followers' frames without a detection / all frames;
 - ``worst_follower_tag_loss_rate``: the largest follower tag-loss rate;
+- ``worst_follower_tracking_error_rms_m``: the largest follower true tracking-error RMS, m;
+- ``worst_follower_belief_error_rms_m``: the largest follower belief-error RMS, m (the
+  last three are the ``--objective`` choices, :mod:`vision_transport.studies.objectives`);
 - ``longest_tag_loss_s``: the longest loss of any follower, s;
 - ``goal_reached``: 1 or 0; ``time_to_goal_s`` (NaN if missed);
 - ``violations``: control steps violating any constraint, summed over constraints;
@@ -28,9 +31,16 @@ from typing import Any
 
 from vision_transport.eval.metrics.smoothness import PAN_REVERSAL_BAND_RADPS, run_pan_motion
 from vision_transport.studies.batch import RunResult
+from vision_transport.studies.objectives import (
+    worst_belief_error,
+    worst_tag_loss,
+    worst_true_tracking_error,
+)
 from vision_transport.studies.stats import t_interval, wilson_interval
 
-RUN_METRICS = ("tag_loss_rate", "worst_follower_tag_loss_rate", "longest_tag_loss_s",
+RUN_METRICS = ("tag_loss_rate", "worst_follower_tag_loss_rate",
+               "worst_follower_tracking_error_rms_m", "worst_follower_belief_error_rms_m",
+               "longest_tag_loss_s",
                "goal_reached", "time_to_goal_s", "violations", "final_tracking_error_m",
                "pan_effort_rad", "pan_reversals", "wall_time_s")
 
@@ -55,7 +65,9 @@ def run_metrics(result: RunResult) -> dict[str, float]:
     followers = list(s["followers"].values())
     return {
         "tag_loss_rate": _f(s["tag_loss_rate"]),
-        "worst_follower_tag_loss_rate": max(_f(f["tag_loss_rate"]) for f in followers),
+        "worst_follower_tag_loss_rate": worst_tag_loss(s),
+        "worst_follower_tracking_error_rms_m": worst_true_tracking_error(s),
+        "worst_follower_belief_error_rms_m": worst_belief_error(s),
         "longest_tag_loss_s": max(_f(f["longest_tag_loss_s"]) for f in followers),
         "goal_reached": 1.0 if s["goal_reached"] else 0.0,
         "time_to_goal_s": _f(s["time_to_goal_s"]),

@@ -3,16 +3,25 @@
 ``run_sweep`` runs the scenario once per (delta_c, k_c) point and seed through the
 studies service (:mod:`vision_transport.studies.batch`: any backend, resume) and writes::
 
-    OUT/study.toml               what was asked (first)
+    OUT/study.toml               what was asked (first), with the objective, the runs'
+                                 [variation] and [plant] (studies.manifest)
     OUT/runs/<point>/seed<k>/    ordinary run directories (<point> = dc<delta_c>_kc<k_c>)
     OUT/sweep.csv, sweep.json    one row per point and seed (kind "run"), then per point
                                  its mean, 95 % lower and upper bounds (kinds "mean",
                                  "lo", "hi") of every figure in studies.figures
-    OUT/heatmaps/*.png           worst_follower_tag_loss.png, pan_effort.png
+    OUT/heatmaps/*.png           worst_follower_tracking_error.png,
+                                 worst_follower_belief_error.png,
+                                 worst_follower_tag_loss.png (the objective's titled so),
+                                 pan_effort.png
 
 (the last three atomically, once every run has finished). ``[variation]`` is turned on
 by default (with the scenario's ranges, the documented defaults unless it sets its own),
 so seeds differ in their initial conditions, not only in sensor noise.
+
+The best point is the feasible one with the lowest mean of the objective
+(:mod:`vision_transport.studies.objectives`, default the worst follower's true tracking
+error); the objective is computed from each run's summary, so resuming with another one
+recomputes every figure from the stored runs and runs nothing again.
 """
 
 from __future__ import annotations
@@ -24,7 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from vision_transport.config import Scenario, load_scenario, to_dict
+from vision_transport.config import load_scenario
 from vision_transport.errors import ConfigError
 from vision_transport.eval.rundir.writer import atomic_write_bytes, atomic_write_text, json_safe
 from vision_transport.studies.batch import Backend, RunTask, check_tasks, run_batch
@@ -34,6 +43,19 @@ from vision_transport.studies.figures import (
     feasible,
     pan_measure,
     run_metrics,
+)
+from vision_transport.studies.manifest import (  # noqa: F401  (write_study_toml: re-exported)
+    objective_note,
+    plant_notes,
+    pre_plant_runs_note,
+    read_study_toml,
+    write_study_toml,
+)
+from vision_transport.studies.objectives import (
+    DEFAULT_OBJECTIVE,
+    OBJECTIVES,
+    Objective,
+    get_objective,
 )
 
 CSV_COLUMNS = ("kind", "point", "delta_c_rad", "k_c", "seed", "n_seeds", *RUN_METRICS,
@@ -67,18 +89,12 @@ def gain_overrides(delta_c: float, k_c: float, seed: int) -> list[str]:
     return [f"scenario.seed={seed}", f"camera.delta_c_rad={delta_c!r}", f"camera.k_c={k_c!r}"]
 
 
-def write_study_toml(path: Path, body: dict[str, Any], sc: Scenario) -> None:
-    """``study.toml``: ``[study]`` = ``body``, ``[variation]`` = the runs' variation."""
-    import tomli_w
-
-    data = {"study": json_safe(body), "variation": to_dict(sc.variation)}
-    atomic_write_text(path, tomli_w.dumps(data))
-
-
 @dataclass(frozen=True)
 class SweepResult:
     """A finished sweep: per-run rows and per-point aggregates, in grid order
-    (delta_c outer, k_c inner; seeds in the order given)."""
+    (delta_c outer, k_c inner; seeds in the order given), the objective the best point
+    is chosen by, the runs' ``plant.model``, and what the resume had to say
+    (``warnings``: one line each)."""
 
     runs: list[dict[str, Any]]
     points: list[dict[str, Any]]
@@ -87,12 +103,15 @@ class SweepResult:
     seeds: list[int]
     paper: tuple[float, float]
     resumed: int
+    objective: Objective
+    plant: str = "ideal"
+    warnings: tuple[str, ...] = ()
 
 
 def run_sweep(spec: str, out_dir: Path, delta_c: Sequence[float], k_c: Sequence[float],
               seeds: int | Sequence[int] = 1, overrides: Sequence[str] = (),
               backend: Backend | None = None, variation: bool = True,
-              progress: bool = False) -> SweepResult:
+              progress: bool = False, objective: str = DEFAULT_OBJECTIVE) -> SweepResult:
     """Run ``spec`` for every (delta_c, k_c) point and seed; write the study folder.
 
     Args:
@@ -104,10 +123,14 @@ def run_sweep(spec: str, out_dir: Path, delta_c: Sequence[float], k_c: Sequence[
         backend: where runs execute (default: local, one process).
         variation: turn ``[variation]`` on (the study default).
         progress: a progress bar on stderr.
+        objective: what the best point minimises (a name of
+            :data:`~vision_transport.studies.objectives.OBJECTIVES`).
 
     Raises:
-        ConfigError: bad scenario, override, gain or seed (before anything runs).
+        ConfigError: bad scenario, override, gain, seed or objective (before anything
+            runs).
     """
+    goal = get_objective(objective)
     delta_c, k_c = sorted({float(v) for v in delta_c}), sorted({float(v) for v in k_c})
     backend = (backend or Backend()).check()
     base = study_overrides(overrides, variation)
@@ -126,13 +149,18 @@ def run_sweep(spec: str, out_dir: Path, delta_c: Sequence[float], k_c: Sequence[
                                      str(run_dir), f"{name}/seed{seed}"))
                 keys.append((name, dc, kc, seed))
     check_tasks(tasks)  # every run's input is checked before the folder is made
+    previous = read_study_toml(out_dir)
+    notes = [*plant_notes(previous, sc), *objective_note(previous, goal.name)]
     out_dir.mkdir(parents=True, exist_ok=True)
     write_study_toml(out_dir / "study.toml", {
         "kind": "sweep", "scenario": spec, "overrides": list(overrides),
         "variation": variation, "seeds": seeds, "delta_c_rad": delta_c, "k_c": k_c,
-        "scenario_gains": [sc.camera.delta_c_rad, sc.camera.k_c]}, sc)
+        "scenario_gains": [sc.camera.delta_c_rad, sc.camera.k_c],
+        "objective": goal.name, "plant": sc.plant.model}, sc)
+    # A stored run without the objective's key (written before it existed) is run again.
     results = run_batch(tasks, backend, pan_measure, progress=progress, desc="sweep",
-                        objective=lambda r: run_metrics(r)["worst_follower_tag_loss_rate"])
+                        objective=lambda r: run_metrics(r)[goal.metric],
+                        accept=goal.stored_in)
     runs = []
     for (name, dc, kc, seed), res in zip(keys, results, strict=True):
         runs.append({"kind": "run", "point": name, "delta_c_rad": dc, "k_c": kc,
@@ -150,20 +178,21 @@ def run_sweep(spec: str, out_dir: Path, delta_c: Sequence[float], k_c: Sequence[
                            "feasible": feasible(agg)})
     result = SweepResult(runs, points, delta_c, k_c, seeds,
                          (sc.camera.delta_c_rad, sc.camera.k_c),
-                         sum(r.resumed for r in results))
+                         sum(r.resumed for r in results), goal, sc.plant.model,
+                         (*notes, *pre_plant_runs_note(results)))
     write_sweep_files(out_dir, spec, list(overrides), result)
     return result
 
 
-def best_point(points: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
-    """The feasible point with the lowest mean worst-follower tag loss (ties: lower pan
-    effort), or None if none is feasible."""
-    ok = [p for p in points if p["feasible"]
-          and math.isfinite(p["worst_follower_tag_loss_rate_mean"])]
+def best_point(points: Sequence[dict[str, Any]], objective: Objective
+               ) -> dict[str, Any] | None:
+    """The feasible point with the lowest mean of ``objective`` over seeds (ties: lower
+    pan effort), or None if none is feasible (or none has the objective)."""
+    key = f"{objective.metric}_mean"
+    ok = [p for p in points if p["feasible"] and math.isfinite(p[key])]
     if not ok:
         return None
-    return min(ok, key=lambda p: (p["worst_follower_tag_loss_rate_mean"],
-                                  p["pan_effort_rad_mean"]))
+    return min(ok, key=lambda p: (p[key], p["pan_effort_rad_mean"]))
 
 
 def _cell(v: Any) -> str:
@@ -188,6 +217,21 @@ def sweep_csv(result: SweepResult) -> str:
     return "\n".join(lines) + "\n"
 
 
+def heatmap_name(objective: Objective) -> str:
+    """The stem of the objective's heatmap: ``worst_follower_tag_loss``,
+    ``worst_follower_tracking_error``, ``worst_follower_belief_error``."""
+    return objective.metric.removesuffix("_rate").removesuffix("_rms_m")
+
+
+def _heatmaps(objective: Objective) -> list[tuple[str, str, str, float, str]]:
+    """(file stem, metric, colour bar label, scale, cell format) of every heatmap: the
+    chosen objective's first, then the other objectives' (so tag loss is always beside
+    it, and no heatmap of an earlier objective is left stale), then pan effort."""
+    order = [objective, *(o for o in OBJECTIVES.values() if o.name != objective.name)]
+    return [*((heatmap_name(o), o.metric, o.axis, o.scale, o.fmt) for o in order),
+            ("pan_effort", "pan_effort_rad", "pan effort per follower (rad)", 1.0, "{:.3g}")]
+
+
 def write_sweep_files(out_dir: Path, spec: str, overrides: list[str],
                       result: SweepResult) -> None:
     """sweep.csv, sweep.json and heatmaps/*.png, each written atomically."""
@@ -195,12 +239,15 @@ def write_sweep_files(out_dir: Path, spec: str, overrides: list[str],
 
     from vision_transport.eval.views.study_plots import heatmap_png
 
-    best = best_point(result.points)
+    goal = result.objective
+    best = best_point(result.points, goal)
     atomic_write_text(out_dir / "sweep.csv", sweep_csv(result))
     atomic_write_text(out_dir / "sweep.json", json.dumps(json_safe({
         "scenario": spec, "overrides": overrides, "seeds": result.seeds,
         "delta_c_rad": result.delta_c, "k_c": result.k_c, "scenario_gains": result.paper,
-        "best": best, "runs": result.runs, "points": result.points}), indent=2) + "\n")
+        "objective": objective_record(goal), "plant": result.plant,
+        "warnings": list(result.warnings), "best": best, "runs": result.runs,
+        "points": result.points}), indent=2) + "\n")
     shape = (len(result.delta_c), len(result.k_c))
 
     def grid(key: str) -> np.ndarray:
@@ -212,25 +259,45 @@ def write_sweep_files(out_dir: Path, spec: str, overrides: list[str],
         cell = (result.delta_c.index(best["delta_c_rad"]), result.k_c.index(best["k_c"]))
     n = len(result.seeds)
     (out_dir / "heatmaps").mkdir(exist_ok=True)
-    for name, metric, label, scale, fmt in (
-            ("worst_follower_tag_loss", "worst_follower_tag_loss_rate",
-             "worst-follower tag loss (%)", 100.0, "{:.1f}"),
-            ("pan_effort", "pan_effort_rad", "pan effort per follower (rad)", 1.0, "{:.3g}")):
+    for name, metric, label, scale, fmt in _heatmaps(goal):
+        head = (f"{spec}, the objective:\n{label}" if metric == goal.metric
+                else f"{spec}: {label}")
         png = heatmap_png(grid(f"{metric}_mean"), grid(f"{metric}_lo"), grid(f"{metric}_hi"),
                           result.delta_c, result.k_c,
-                          title=f"{spec}: {label}\n" + (
+                          title=f"{head}\n" + (
                               f"mean [95 % interval] over {n} seeds" if n > 1
                               else "1 seed (no interval)"),
                           label=label, scale=scale, fmt=fmt, hatched=hatched,
-                          paper=result.paper, best=cell)
+                          paper=result.paper, best=cell,
+                          best_label=f"best feasible pair by {goal.axis}")
         atomic_write_bytes(out_dir / "heatmaps" / f"{name}.png", png)
+
+
+def objective_record(objective: Objective) -> dict[str, Any]:
+    """How sweep.json and tune.json name the objective: name, metric, label, unit."""
+    return {"name": objective.name, "metric": objective.metric, "label": objective.label,
+            "unit": objective.unit}
+
+
+def _interval(objective: Objective, p: dict[str, Any]) -> str:
+    """``mean [lo, hi]`` of the objective at point ``p``, scaled, without the unit."""
+    def num(kind: str) -> str:
+        v = p[f"{objective.metric}_{kind}"]
+        return "-" if not math.isfinite(v) else objective.fmt.format(objective.scale * v)
+
+    return f"{num('mean'):>6} [{num('lo')}, {num('hi')}]"
 
 
 def format_sweep(result: SweepResult) -> list[str]:
     """A table of the sweep, one line per point (means over seeds, [95 % interval] of the
-    worst-follower tag loss)."""
-    out = [f"{'delta_c':>8} {'k_c':>6} {'worst f loss [95% CI]':>24} {'overall':>8} "
-           f"{'longest':>8} {'goal':>5} {'viol':>6} {'pan eff':>8} {'revs':>6}"]
+    objective and of the worst-follower tag loss, which is always shown)."""
+    goal = result.objective
+    extra = goal.metric != "worst_follower_tag_loss_rate"
+    out = [f"objective: {goal.name}, {goal.axis}, mean over seeds; plant {result.plant}",
+           (f"{'delta_c':>8} {'k_c':>6} " + (f"{goal.short + ' [95% CI]':>26} " if extra
+                                             else "")
+            + f"{'worst f loss [95% CI]':>24} {'overall':>8} "
+            f"{'longest':>8} {'goal':>5} {'viol':>6} {'pan eff':>8} {'revs':>6}")]
 
     def pct(v: float) -> str:
         return "   -" if math.isnan(v) else f"{100 * v:4.1f}"
@@ -240,13 +307,16 @@ def format_sweep(result: SweepResult) -> list[str]:
              f"{pct(p['worst_follower_tag_loss_rate_hi'])}"
         out.append(
             f"{p['delta_c_rad']:8.3g} {p['k_c']:6.3g} "
-            f"{pct(p['worst_follower_tag_loss_rate_mean']):>6}% [{ci:>13}] "
+            + (f"{_interval(goal, p):>26} " if extra else "")
+            + f"{pct(p['worst_follower_tag_loss_rate_mean']):>6}% [{ci:>13}] "
             f"{pct(p['tag_loss_rate_mean']):>7}% {p['longest_tag_loss_s_mean']:7.1f}s "
             f"{100 * p['goal_reached_mean']:4.0f}% {p['violations_mean']:6.1f} "
             f"{p['pan_effort_rad_mean']:8.2f} {p['pan_reversals_mean']:6.1f}")
-    best = best_point(result.points)
-    out.append("best feasible: " + (f"delta_c {best['delta_c_rad']:g}, k_c {best['k_c']:g}"
-                                    if best else "none"))
+    best = best_point(result.points, goal)
+    out.append(f"best feasible by {goal.name}: " + (
+        f"delta_c {best['delta_c_rad']:g}, k_c {best['k_c']:g} ({goal.label} "
+        f"{goal.shown(best[f'{goal.metric}_mean'])}, worst-follower tag loss "
+        f"{pct(best['worst_follower_tag_loss_rate_mean']).strip()}%)" if best else "none"))
     if result.resumed:
         out.append(f"{result.resumed} of {len(result.runs)} runs read back (resumed)")
     return out

@@ -1,5 +1,6 @@
-"""Pictures of gain studies: delta_c x k_c heatmaps and the tag loss / pan effort Pareto
-plot of a tune. Arrays in, PNG bytes out (the caller writes them atomically)."""
+"""Pictures of gain studies: delta_c x k_c heatmaps and the objective / pan effort Pareto
+plot of a tune (the objective labelled with its unit; tag loss by default here). Arrays
+in, PNG bytes out (the caller writes them atomically)."""
 
 from __future__ import annotations
 
@@ -41,7 +42,8 @@ def heatmap_png(mean: np.ndarray, lo: np.ndarray, hi: np.ndarray, delta_c: Seque
                 k_c: Sequence[float], *, title: str, label: str, fmt: str = "{:.3g}",
                 scale: float = 1.0, hatched: np.ndarray | None = None,
                 paper: tuple[float, float] | None = None,
-                best: tuple[int, int] | None = None) -> bytes:
+                best: tuple[int, int] | None = None,
+                best_label: str = "best feasible pair") -> bytes:
     """One delta_c x k_c heatmap as PNG bytes.
 
     Args:
@@ -54,7 +56,8 @@ def heatmap_png(mean: np.ndarray, lo: np.ndarray, hi: np.ndarray, delta_c: Seque
             constraint on some seed.
         paper: the scenario's (paper's) (delta_c, k_c), marked with a star in its cell
             when it is on the grid (else named in the legend as not on it).
-        best: (row, column) of the best cell, outlined.
+        best: (row, column) of the best cell, outlined; best_label: its legend entry
+            (e.g. naming the objective it is best by).
     """
     plt = _pyplot()
     from matplotlib.patches import Patch, Rectangle
@@ -86,7 +89,7 @@ def heatmap_png(mean: np.ndarray, lo: np.ndarray, hi: np.ndarray, delta_c: Seque
         ax.add_patch(Rectangle((best[1] - 0.5, best[0] - 0.5), 1, 1, fill=False,
                                edgecolor="orange", linewidth=3))
         handles.append(Patch(fill=False, edgecolor="orange", linewidth=3,
-                             label="best feasible pair"))
+                             label=best_label))
     if paper is not None:
         y, x = _grid_index(delta_c, paper[0]), _grid_index(k_c, paper[1])
         on_grid = x is not None and y is not None
@@ -121,22 +124,40 @@ def pareto_front(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.array(front, dtype=int)
 
 
-def pareto_png(loss: np.ndarray, effort: np.ndarray, *, title: str,
-               infeasible: tuple[np.ndarray, np.ndarray] | None = None) -> bytes:
-    """Mean worst-follower tag loss against mean pan effort of the feasible trials (the
-    front joined), with the infeasible ones greyed, as PNG bytes."""
+def pareto_png(value: np.ndarray, effort: np.ndarray, *, title: str,
+               infeasible: tuple[np.ndarray, np.ndarray] | None = None,
+               label: str = "worst-follower tag loss (%)", scale: float = 100.0,
+               colour: np.ndarray | None = None,
+               colour_label: str = "worst-follower tag loss (%)") -> bytes:
+    """The objective (mean over seeds) against mean pan effort of the feasible trials
+    (the front joined), with the infeasible ones greyed, as PNG bytes.
+
+    Args:
+        value: (n,) the feasible trials' objective; effort: (n,) their pan effort, rad.
+        title: the figure title. infeasible: (value, effort) of the infeasible trials.
+        label: the objective's axis label with its unit; scale: multiplies ``value``
+            for the axis (100: a rate in %).
+        colour: (n,) a second figure to colour the feasible trials by (already scaled,
+            e.g. tag loss in %), with its colour bar ``colour_label``; None: one colour.
+    """
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.0, 4.2))
-    loss, effort = np.asarray(loss, float), np.asarray(effort, float)
+    value, effort = np.asarray(value, float), np.asarray(effort, float)
     if infeasible is not None and len(infeasible[0]):
-        ax.scatter(infeasible[1], 100 * np.asarray(infeasible[0]), marker="x", color="0.6",
-                   label="infeasible")
-    ax.scatter(effort, 100 * loss, color="tab:blue", label="feasible trials")
-    if loss.size:
-        front = pareto_front(effort, loss)
-        ax.plot(effort[front], 100 * loss[front], "-o", color="tab:red", label="Pareto front")
+        ax.scatter(infeasible[1], scale * np.asarray(infeasible[0], float), marker="x",
+                   color="0.6", label="infeasible")
+    if colour is None:
+        ax.scatter(effort, scale * value, color="tab:blue", label="feasible trials")
+    else:
+        dots = ax.scatter(effort, scale * value, c=np.asarray(colour, float),
+                          cmap="viridis", label="feasible trials", zorder=3)
+        fig.colorbar(dots, ax=ax, label=colour_label)
+    if value.size:
+        front = pareto_front(effort, value)
+        ax.plot(effort[front], scale * value[front], "-o", color="tab:red",
+                label="Pareto front", zorder=2)
     ax.set_xlabel("pan effort, mean over followers (rad)")
-    ax.set_ylabel("worst-follower tag loss (%)")
+    ax.set_ylabel(label)
     ax.set_title(title, fontsize=10)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
