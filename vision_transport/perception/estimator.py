@@ -64,6 +64,55 @@ def unicycle_increment(v_mps: float, omega_radps: float, dt_s: float) -> np.ndar
 
 
 @dataclass(frozen=True)
+class MotionNoise:
+    """The configured odometry error model of a differential drive (``[plant]``: slip and
+    the calibration spreads), as a robot's software knows it, never the drawn errors.
+
+    Per odometry increment of distance d (m) and turn a (rad), with D and A the distance
+    and turn since the last correction (a fused measurement or fix), the variances of the
+    increment's true distance and turn against the measured ones are
+
+    - distance: ``alpha3 d + alpha4 a`` (slip, a random walk per metre and radian) plus
+      the mean-radius bias ``(radius_spread^2 / 2) ((D + d)^2 - D^2)``;
+    - turn: ``alpha1 a + alpha2 d`` plus the track bias ``track_spread^2 ((A + a)^2 -
+      A^2)`` and the radius-difference bias ``(2 radius_spread^2 / b^2) ((D + d)^2 -
+      D^2)``.
+
+    The calibration errors are biases, fixed for the run: their error grows with the
+    distance since the last correction (linearly in sigma), not with its square root,
+    so they enter through the accumulated D and A (Borenstein & Feng's E_d and E_b: the
+    wheels' radii each off by ``radius_spread``, so their mean by ``radius_spread /
+    sqrt 2`` and their difference by ``radius_spread sqrt 2``).
+
+    Attributes:
+        alpha1: rad^2/rad. alpha2: rad^2/m. alpha3: m^2/m. alpha4: m^2/rad.
+        radius_spread, track_spread: relative 1-sigma of each wheel radius and the track.
+        track_m: nominal track b, m.
+    """
+
+    alpha1: float = 0.0
+    alpha2: float = 0.0
+    alpha3: float = 0.0
+    alpha4: float = 0.0
+    radius_spread: float = 0.0
+    track_spread: float = 0.0
+    track_m: float = 1.0
+
+    def increment_variance(self, d_m: float, a_rad: float, since_m: float = 0.0,
+                           since_rad: float = 0.0) -> tuple[float, float]:
+        """(distance variance m^2, turn variance rad^2) of one increment of ``d_m`` (>= 0)
+        and ``a_rad`` (>= 0) after ``since_m`` and ``since_rad`` since the last
+        correction."""
+        grow_d = (since_m + d_m) ** 2 - since_m ** 2
+        grow_a = (since_rad + a_rad) ** 2 - since_rad ** 2
+        rs2 = self.radius_spread ** 2
+        var_d = self.alpha3 * d_m + self.alpha4 * a_rad + 0.5 * rs2 * grow_d
+        var_a = (self.alpha1 * a_rad + self.alpha2 * d_m + self.track_spread ** 2 * grow_a
+                 + 2.0 * rs2 * grow_d / self.track_m ** 2)
+        return var_d, var_a
+
+
+@dataclass(frozen=True)
 class EstimatorNoise:
     """The noise model of :class:`LeaderEstimator`'s covariance.
 
@@ -73,6 +122,9 @@ class EstimatorNoise:
         walk_xy: position random walk, m/sqrt(s).
         walk_theta: heading random walk, rad/sqrt(s).
         prior_sigma_m, prior_sigma_rad: the prior's 1-sigma (the formation slot at start).
+        motion: the odometry error model of both robots' drives (a drive plant), which
+            the prediction adds for the leader's broadcast and the follower's own
+            motion; None: none (the ideal plant, whose odometry is exact).
     """
 
     meas_rel: float = 0.02
@@ -81,6 +133,7 @@ class EstimatorNoise:
     walk_theta: float = 0.03
     prior_sigma_m: float = 0.1
     prior_sigma_rad: float = 0.1
+    motion: MotionNoise | None = None
 
 
 def _compose_jacobians(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -132,6 +185,9 @@ class LeaderEstimator:
         # for late measurements (:meth:`carried`).
         self._history: list[tuple[float, tuple[float, float, float, float]]] = []
         self.noise = noise if noise is not None else EstimatorNoise()
+        # Distance and turn of the leader and of this follower since the last fused
+        # measurement (m, rad, m, rad): the calibration biases grow with them.
+        self._driven = [0.0, 0.0, 0.0, 0.0]
         sp = self.noise.prior_sigma_m
         self._P = np.diag([sp * sp, sp * sp, self.noise.prior_sigma_rad ** 2])
 
@@ -264,7 +320,32 @@ class LeaderEstimator:
             self._P = j @ self._P @ j.T + np.diag(
                 [n.walk_xy ** 2 * dt, n.walk_xy ** 2 * dt, n.walk_theta ** 2 * dt])
             self._m = compose(a, inner)
+            if n.motion is not None:
+                self._P += self._motion_covariance(n.motion, v_l, w_l, v_f, w_f, dt)
         self._t = float(t_s)
+
+    def _motion_covariance(self, motion: MotionNoise, v_l: float, w_l: float, v_f: float,
+                           w_f: float, dt: float) -> np.ndarray:
+        """What the two robots' odometry errors over ``dt`` add to the covariance of the
+        new relative pose ``m' = D_f^-1 m D_l`` (3, 3).
+
+        Each increment's error is taken along its own direction of travel (distance)
+        and in its turn, both in the robot's own frame (right perturbation): the
+        leader's ``D_l (+) delta`` moves ``m'`` by ``R(theta') delta``; the follower's
+        ``D_f (+) delta`` gives ``m' = delta^-1 m'``, moved by ``[[-1, 0, y'], [0, -1,
+        -x'], [0, 0, -1]] delta`` to first order.
+        """
+        x, y, th = (float(q) for q in self._m)
+        c, s = math.cos(th), math.sin(th)
+        d_l, a_l, d_f, a_f = abs(v_l) * dt, abs(w_l) * dt, abs(v_f) * dt, abs(w_f) * dt
+        var_dl, var_al = motion.increment_variance(d_l, a_l, *self._driven[:2])
+        var_df, var_af = motion.increment_variance(d_f, a_f, *self._driven[2:])
+        self._driven = [self._driven[0] + d_l, self._driven[1] + a_l,
+                        self._driven[2] + d_f, self._driven[3] + a_f]
+        j_l = np.array([[c, 0.0], [s, 0.0], [0.0, 1.0]])
+        j_f = np.array([[-1.0, y], [0.0, -x], [0.0, -1.0]])
+        return (j_l @ np.diag([var_dl, var_al]) @ j_l.T
+                + j_f @ np.diag([var_df, var_af]) @ j_f.T)
 
     def update(self, measurement: RelativePose | None, t_s: float, leader_v: float,
                leader_omega: float, own_v: float, own_omega: float, late: bool = False
@@ -358,3 +439,4 @@ class LeaderEstimator:
             self._P = keep @ self._P @ keep.T + np.diag(gains) @ r @ np.diag(gains)
         self._t_meas = t_s - age_s
         self._n_meas += 1
+        self._driven = [0.0, 0.0, 0.0, 0.0]
