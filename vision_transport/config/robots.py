@@ -66,6 +66,11 @@ class LeaderConfig:
                         "layout generator counts it) toward the goal, the avoidance turn "
                         "steers through it (at a point d_t beyond its middle) instead of away "
                         "from the nearest point")
+    goal_margin_sigmas: float = _f(2.0, "", "with a drive plant: the leader stops this many "
+                                   "of its own position 1-sigmas inside goal.tolerance_m "
+                                   "(at most half of it), so that it arrives on truth, not "
+                                   "only in its belief (0: at the tolerance)", lo=0.0,
+                                   hi=100.0)
     wait_start: float = _f(0.5, "", "formation wait: the leader slows once a robot pair "
                            "uses this share of (2a)'s upper band (ratio - 1)/(r+ - 1), from "
                            "the followers' shared positions", lo=0.0, hi=1.0)
@@ -218,6 +223,19 @@ class EstimatorConfig:
                                       "unheard; 0: never)", lo=0.0, hi=10.0)
     walk_theta: float = _f(0.03, "rad/sqrt(s)", "heading random walk of the prediction",
                            lo=0.0, hi=100.0)
+    drive_meas_rel: float = _f(0.004, "", "with a drive plant (plant.model != 'ideal'): "
+                               "PnP position 1-sigma per metre of range (the ideal plant "
+                               "keeps 0.02). Measured: the belief's error just after a "
+                               "detection on the dev runs (docs/guide/plant.md)", lo=0.0,
+                               hi=1.0, lo_open=True)
+    drive_walk_xy: float = _f(0.01, "m/sqrt(s)", "with a drive plant: the position random "
+                              "walk of the prediction, for what the odometry error model "
+                              "does not say (the broadcast's latency, the wheels' lag "
+                              "behind the leader's broadcast command); replaces walk_xy",
+                              lo=0.0, hi=100.0)
+    drive_walk_theta: float = _f(0.01, "rad/sqrt(s)", "with a drive plant: the heading "
+                                 "random walk of the prediction; replaces walk_theta",
+                                 lo=0.0, hi=100.0)
 
 
 @dataclass(frozen=True)

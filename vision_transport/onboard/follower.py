@@ -54,12 +54,27 @@ from vision_transport.onboard.params import (
     follower_params,
     followers_sq,
 )
-from vision_transport.perception.estimator import EstimatorNoise, LeaderEstimator
+from vision_transport.perception.estimator import EstimatorNoise, LeaderEstimator, MotionNoise
 from vision_transport.perception.pose import TagMount, estimate_leader_pose
 from vision_transport.perception.scan import obstacle_points
 from vision_transport.perception.tags import DETECT_PAD_PX, TagDetector
 from vision_transport.perception.window import Panel, predict_window
 from vision_transport.records import Frame, LaserScan, RelativePose
+
+
+def estimator_noise(sc: Scenario) -> EstimatorNoise:
+    """The belief's noise model for ``sc``: with the ideal plant the fixed terms (2 % of
+    range, ``estimator.walk_xy`` and ``walk_theta``); with a drive plant the measured PnP
+    term (``estimator.drive_meas_rel``), the ``drive_walk_*`` walks and ``[plant]``'s
+    odometry error model for the leader's and the follower's own motion."""
+    est = sc.estimator
+    if sc.plant.ideal:
+        return EstimatorNoise(walk_xy=est.walk_xy, walk_theta=est.walk_theta)
+    p = sc.plant
+    return EstimatorNoise(meas_rel=est.drive_meas_rel, walk_xy=est.drive_walk_xy,
+                          walk_theta=est.drive_walk_theta,
+                          motion=MotionNoise(p.alpha1, p.alpha2, p.alpha3, p.alpha4,
+                                             p.radius_spread, p.track_spread, p.track_m))
 
 
 def _quad_area_px(corners: np.ndarray) -> float:
@@ -126,9 +141,7 @@ class FollowerAgent:
         self.mount = self.mounts[sc.tag.id]
         self.detector = TagDetector(sc.tag.family, allowed_ids=list(self.mounts))
         self.estimator = LeaderEstimator(
-            initial_pose=desired_relative_leader(fc.s_m, fc.q_m),
-            noise=EstimatorNoise(walk_xy=sc.estimator.walk_xy,
-                                 walk_theta=sc.estimator.walk_theta))
+            initial_pose=desired_relative_leader(fc.s_m, fc.q_m), noise=estimator_noise(sc))
         self._trust = sc.estimator
         # The search zig-zag's next turning point (reset to the first, 0, whenever the
         # camera is not searching) and its step: most of the field of view, so
@@ -143,6 +156,10 @@ class FollowerAgent:
         # When the leader was last heard from (a T_l message's send time), and from how
         # long after that the belief counts its motion as unknown.
         self._heard_s = -math.inf
+        # The leader's own position 1-sigma, from its newest broadcast, m (logged: it
+        # does not enter the relative belief, where an error of the leader's frame
+        # cancels, see docs/guide/plant.md).
+        self.leader_sigma_m = 0.0
         self._stale_after_s = sc.comms.keepalive_s + sc.comms.latency_s + 2.0 * sc.scenario.dt_s
         self._stale_sigma = sc.estimator.stale_speed_sigma_mps
         self._stale_s = 0.0
@@ -223,6 +240,8 @@ class FollowerAgent:
         message older than the one held (latency jitter reorders them) is ignored."""
         for msg in messages:
             if isinstance(msg, TrajectoryMessage):
+                if msg.sent_t_s >= self._heard_s:
+                    self.leader_sigma_m = msg.sigma_m
                 self._heard_s = max(self._heard_s, msg.sent_t_s)
                 held = self.trajectory
                 if held is None or not held.size or (
