@@ -221,6 +221,8 @@ class FollowerStep:
             belief.
         lost_for_s: time since the estimator's last fused measurement, s (inf before the
             first one).
+        leader_sigma_m: the leader's own position 1-sigma as its newest broadcast heard
+            says, m (0 with the ideal plant).
     """
 
     number: int
@@ -246,6 +248,7 @@ class FollowerStep:
     belief_xy_m: tuple[float, float] | None = None
     belief_cov_m2: tuple[float, float, float] | None = None
     lost_for_s: float = math.inf
+    leader_sigma_m: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -168,7 +168,8 @@ def belief_row(t: float, fs: FollowerStep, true_rel: Any) -> dict[str, Any]:
     xy, cov = fs.belief_xy_m, fs.belief_cov_m2
     row: dict[str, Any] = dict(
         t_s=t, follower=fs.number, true_x_m=true_rel[0], true_y_m=true_rel[1],
-        lost_for_s=fs.lost_for_s, trusted=fs.trusted, searching=fs.searching)
+        lost_for_s=fs.lost_for_s, trusted=fs.trusted, searching=fs.searching,
+        leader_sigma_m=fs.leader_sigma_m)
     if xy is not None:
         row.update(belief_x_m=xy[0], belief_y_m=xy[1])
     if cov is not None:

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -40,7 +41,7 @@ from vision_transport.control.geometry import (
     transform_points,
     unicycle_integrate,
 )
-from vision_transport.control.leader import LeaderCommand, leader_step
+from vision_transport.control.leader import LeaderCommand, LeaderParams, leader_step
 from vision_transport.onboard.localisation import PoseFusion
 from vision_transport.onboard.messages import (
     PoseShare,
@@ -80,6 +81,7 @@ class LeaderAgent:
     def __init__(self, sc: Scenario, initial_heading_rad: float = 0.0) -> None:
         self.params = leader_params(sc)
         self.goal = np.array([sc.goal.x_m, sc.goal.y_m])
+        self._goal_sigmas = sc.leader.goal_margin_sigmas
         self.odom = np.array([0.0, 0.0, float(initial_heading_rad)])
         self._dt = sc.scenario.dt_s
         # Twice the farthest follower's s of path stays in T_l however often v changes
@@ -138,7 +140,7 @@ class LeaderAgent:
         points = obstacle_points(scan, robots_body, self._radii + late, ROBOT_POINT_MARGIN_M,
                                  self._isolated_gap)
         last = self.last_command
-        cmd = leader_step(points, self.odom, self.goal, self.params,
+        cmd = leader_step(points, self.odom, self.goal, self._goal_params(),
                           last.turn if last is not None else 0,
                           last.gap if last is not None else False,
                           last.gap_aim_rad if last is not None else None)
@@ -171,10 +173,24 @@ class LeaderAgent:
         repeat = t_s - self._last_change_s < self._repeat_s - 1e-9
         if (changed or handshake or repeat or self._unacknowledged()
                 or t_s - self._last_sent_s >= self._keepalive_s - 1e-9):
-            message = TrajectoryMessage(self.trajectory, float(t_s))
+            message = TrajectoryMessage(self.trajectory, float(t_s), self.fusion.sigma_m,
+                                        self.fusion.sigma_rad)
             self._last_sent_s = t_s
         self.last_command = cmd
         return cmd, message
+
+    def _goal_params(self) -> LeaderParams:
+        """Algorithm 1's parameters with the goal's stop radius drawn in by
+        ``leader.goal_margin_sigmas`` of the leader's own position 1-sigma (at most to
+        half the tolerance): a leader that stops where its belief says "within the
+        tolerance" stops outside it on truth as often as not. With the ideal plant the
+        1-sigma is 0 and the parameters are the configured ones."""
+        sigma = self.fusion.sigma_m
+        if sigma <= 0.0 or self._goal_sigmas <= 0.0:
+            return self.params
+        tol = self.params.goal_tolerance_m
+        return replace(self.params, goal_tolerance_m=max(0.5 * tol, tol - self._goal_sigmas
+                                                         * sigma))
 
     def _unacknowledged(self) -> bool:
         """With ``comms.acknowledge``: some follower's latest share does not hold T_l's

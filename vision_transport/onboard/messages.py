@@ -36,10 +36,16 @@ class TrajectoryMessage:
             (:class:`~vision_transport.control.follower.LeaderTrajectory`).
         sent_t_s: when the leader sent it, s (a keep-alive repeats old samples: this
             says the leader was heard from; -inf: not stamped).
+        sigma_m, sigma_rad: the leader's 1-sigma uncertainty of its own pose in its
+            odometry frame when it sent it (position m, heading rad; its
+            :class:`~vision_transport.onboard.localisation.PoseFusion`; 0 with the ideal
+            plant, whose dead reckoning is exact).
     """
 
     samples: LeaderTrajectory
     sent_t_s: float = -math.inf
+    sigma_m: float = 0.0
+    sigma_rad: float = 0.0
 
 
 @dataclass(frozen=True)

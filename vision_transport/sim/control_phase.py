@@ -106,12 +106,13 @@ class ControlPhase:
 
 def _belief(agent: FollowerAgent) -> dict:
     """The belief of the leader after the follower's step, as FollowerStep's fields
-    ``belief_xy_m``, ``belief_cov_m2`` and ``lost_for_s`` (the estimator's own, no truth)."""
+    ``belief_xy_m``, ``belief_cov_m2``, ``lost_for_s`` (the estimator's own, no truth) and
+    ``leader_sigma_m`` (the leader's broadcast)."""
     est = agent.estimator
     pose = est.pose()
     if pose is None:
-        return {"lost_for_s": est.lost_for_s}
+        return {"lost_for_s": est.lost_for_s, "leader_sigma_m": agent.leader_sigma_m}
     p = est.covariance
     return {"belief_xy_m": (float(pose[0]), float(pose[1])),
             "belief_cov_m2": (float(p[0, 0]), float(p[0, 1]), float(p[1, 1])),
-            "lost_for_s": est.lost_for_s}
+            "lost_for_s": est.lost_for_s, "leader_sigma_m": agent.leader_sigma_m}

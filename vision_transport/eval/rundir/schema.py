@@ -156,13 +156,14 @@ BELIEF_NAME = "belief.csv"
 
 BELIEF_CSV_COLUMNS: tuple[str, ...] = (
     "t_s", "follower", "belief_x_m", "belief_y_m", "P_xx_m2", "P_xy_m2", "P_yy_m2",
-    "true_x_m", "true_y_m", "lost_for_s", "trusted", "searching")
+    "true_x_m", "true_y_m", "lost_for_s", "trusted", "searching", "leader_sigma_m")
 """Columns of ``belief.csv`` (extension), one row per control step per follower: the
 mean of its belief of the leader's position in its body frame (m, after the step's
 estimator update; empty without a belief), the position block of the belief's covariance
 (m^2, :data:`COV` cells), the true leader position in that frame (m), the time since the
 estimator's last fused measurement (s, ``inf`` before the first), whether the belief was
-trusted and whether the camera was searching."""
+trusted, whether the camera was searching, and the leader's own position 1-sigma as its
+newest broadcast heard said (m; 0 with the ideal plant)."""
 
 STREAMED_FILES: Mapping[str, tuple[str, ...]] = MappingProxyType({
     LOG_NAME: LOG_COLUMNS, CAMERA_NAME: CAMERA_COLUMNS, TIMING_NAME: TIMING_COLUMNS,
