@@ -6,7 +6,7 @@ figure (:mod:`vision_transport.studies.objectives`; default the worst follower's
 tracking-error RMS, m). A trial whose runs missed the goal or broke any constraint on
 some seed is infeasible: Optuna's constraint (``goal miss rate + mean violations``, > 0
 infeasible) (``Trial.set_constraint``) steers the TPE sampler away from it, and it can
-never be the best. The objective is the same for every objective choice's feasibility.
+never be the best. Feasibility is the same whatever the objective.
 
 Each objective has its own Optuna study in the storage (:data:`STUDY_NAMES`; tag loss
 keeps the name ``tune`` of the tunes before ``--objective``). A tune resumed with another
