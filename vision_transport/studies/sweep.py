@@ -313,10 +313,11 @@ def format_sweep(result: SweepResult) -> list[str]:
             f"{100 * p['goal_reached_mean']:4.0f}% {p['violations_mean']:6.1f} "
             f"{p['pan_effort_rad_mean']:8.2f} {p['pan_reversals_mean']:6.1f}")
     best = best_point(result.points, goal)
+    loss = "" if not extra or best is None else (
+        f", worst-follower tag loss {pct(best['worst_follower_tag_loss_rate_mean']).strip()}%")
     out.append(f"best feasible by {goal.name}: " + (
         f"delta_c {best['delta_c_rad']:g}, k_c {best['k_c']:g} ({goal.label} "
-        f"{goal.shown(best[f'{goal.metric}_mean'])}, worst-follower tag loss "
-        f"{pct(best['worst_follower_tag_loss_rate_mean']).strip()}%)" if best else "none"))
+        f"{goal.shown(best[f'{goal.metric}_mean'])}{loss})" if best else "none"))
     if result.resumed:
         out.append(f"{result.resumed} of {len(result.runs)} runs read back (resumed)")
     return out
