@@ -1,4 +1,6 @@
-"""Golden logs: the first 20 s of every built-in scenario, seed 0, ``--no-timing``.
+"""Golden logs: the first 20 s of every built-in scenario, seed 0, ``--no-timing``, with
+``plant.model = "ideal"`` (the built-ins' own default is the drive plant since issue 30;
+the ideal plant reproduces the logs from before the plant existed, byte for byte).
 
 Refactoring must not change behaviour. These hashes were recorded before the codebase
 was reorganised; a change that alters a log on purpose re-records them in a commit of
@@ -45,6 +47,6 @@ def test_every_builtin_has_a_golden_record():
 def test_first_20_s_are_byte_identical(name, tmp_path):
     out = tmp_path / name
     code = main(["run", name, "--seed", "0", "--duration", "20", "--no-timing",
-                 "--no-plots", "--out", str(out)])
+                 "--no-plots", "--set", "plant.model=ideal", "--out", str(out)])
     assert code == 0
     assert (_sha256(out / "log.csv"), _sha256(out / "camera.csv")) == GOLDEN[name]
