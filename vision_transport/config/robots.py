@@ -223,17 +223,21 @@ class EstimatorConfig:
                                       "unheard; 0: never)", lo=0.0, hi=10.0)
     walk_theta: float = _f(0.03, "rad/sqrt(s)", "heading random walk of the prediction",
                            lo=0.0, hi=100.0)
-    drive_meas_rel: float = _f(0.004, "", "with a drive plant (plant.model != 'ideal'): "
+    drive_meas_rel: float = _f(0.0015, "", "with a drive plant (plant.model != 'ideal'): "
                                "PnP position 1-sigma per metre of range (the ideal plant "
                                "keeps 0.02). Measured: the belief's error just after a "
                                "detection on the dev runs (docs/guide/plant.md)", lo=0.0,
                                hi=1.0, lo_open=True)
-    drive_walk_xy: float = _f(0.01, "m/sqrt(s)", "with a drive plant: the position random "
+    drive_meas_theta_rad: float = _f(0.012, "rad", "with a drive plant: PnP heading 1-sigma "
+                                     "(the ideal plant keeps 0.08). Measured: the runs' "
+                                     "heading_error_rms_rad, 0.006-0.028 rad", lo=0.0,
+                                     hi=3.2, lo_open=True)
+    drive_walk_xy: float = _f(0.003, "m/sqrt(s)", "with a drive plant: the position random "
                               "walk of the prediction, for what the odometry error model "
                               "does not say (the broadcast's latency, the wheels' lag "
                               "behind the leader's broadcast command); replaces walk_xy",
                               lo=0.0, hi=100.0)
-    drive_walk_theta: float = _f(0.01, "rad/sqrt(s)", "with a drive plant: the heading "
+    drive_walk_theta: float = _f(0.003, "rad/sqrt(s)", "with a drive plant: the heading "
                                  "random walk of the prediction; replaces walk_theta",
                                  lo=0.0, hi=100.0)
 

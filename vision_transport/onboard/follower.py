@@ -71,7 +71,8 @@ def estimator_noise(sc: Scenario) -> EstimatorNoise:
     if sc.plant.ideal:
         return EstimatorNoise(walk_xy=est.walk_xy, walk_theta=est.walk_theta)
     p = sc.plant
-    return EstimatorNoise(meas_rel=est.drive_meas_rel, walk_xy=est.drive_walk_xy,
+    return EstimatorNoise(meas_rel=est.drive_meas_rel, meas_theta_rad=est.drive_meas_theta_rad,
+                          walk_xy=est.drive_walk_xy,
                           walk_theta=est.drive_walk_theta,
                           motion=MotionNoise(p.alpha1, p.alpha2, p.alpha3, p.alpha4,
                                              p.radius_spread, p.track_spread, p.track_m))
