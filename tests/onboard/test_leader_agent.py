@@ -174,3 +174,22 @@ def test_the_leader_slows_with_a_follower_unsure_of_it(paper_sim):
     assert speed(paper_sim, 0.2) == pytest.approx((v_tilde, 1.0))
     off = load_scenario("paper-sim", ["scenario.seed=0", "leader.slow_with_followers=false"])
     assert speed(off, 0.3) == pytest.approx((v_tilde, 1.0))
+
+
+def test_goal_stop_radius_shrinks_with_the_leaders_own_sigma(paper_sim):
+    agent = LeaderAgent(paper_sim)
+    tol = paper_sim.goal.tolerance_m
+    assert agent._goal_params() is agent.params  # no drive plant yet: 1-sigma 0
+    agent.fusion.var_xy = 0.05 ** 2
+    assert agent._goal_params().goal_tolerance_m == pytest.approx(
+        tol - paper_sim.leader.goal_margin_sigmas * 0.05)
+    agent.fusion.var_xy = 1.0  # a hopeless belief: the radius stops at half
+    assert agent._goal_params().goal_tolerance_m == pytest.approx(0.5 * tol)
+
+
+def test_the_broadcast_carries_the_leaders_own_sigma(paper_sim):
+    agent = LeaderAgent(paper_sim)
+    agent.fusion.var_xy, agent.fusion.var_theta = 0.04 ** 2, 0.01 ** 2
+    _, msg = agent.step(0.0, _empty_scan(0.0))
+    assert msg is not None
+    assert msg.sigma_m == pytest.approx(0.04) and msg.sigma_rad == pytest.approx(0.01)

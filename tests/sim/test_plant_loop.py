@@ -55,7 +55,7 @@ def test_same_seed_same_diff_drive_logs(tmp_path):
 
 
 def test_ideal_run_has_no_plant_columns(tmp_path):
-    summary, run_dir = _run(tmp_path, "ideal", "scenario.duration_s=1.0")
+    summary, run_dir = _run(tmp_path, "ideal", "scenario.duration_s=1.0", "plant.model=ideal")
     assert tuple((run_dir / "log.csv").read_text().splitlines()[0].split(",")) == LOG_COLUMNS
     assert summary["plant"] == {"model": "ideal"}
     assert summary["leader"]["final_belief_error_m"] == 0.0
@@ -63,7 +63,8 @@ def test_ideal_run_has_no_plant_columns(tmp_path):
 
 def test_plant_shifts_no_other_stream():
     extra = ["variation.enabled=true", "sensing.mode=ideal"]
-    with Simulation(_scenario(*extra)) as ideal, Simulation(_scenario(*extra, *DRIVE)) as dd:
+    with (Simulation(_scenario(*extra, "plant.model=ideal")) as ideal,
+          Simulation(_scenario(*extra, *DRIVE)) as dd):
         assert isinstance(ideal._plant, Plant) and isinstance(dd._plant, DiffDrivePlant)
         assert ideal.initial.as_dict() == dd.initial.as_dict()
         assert dd._plant.calibrations == run_calibrations(dd.scenario)
@@ -116,3 +117,14 @@ def test_leader_fix_bounds_the_belief_error():
                                        - last.truth.poses[0, :2])))
     assert errors["absolute"] < errors["none"]
     assert errors["absolute"] < 0.15
+
+
+def test_the_followers_hear_the_leaders_own_sigma(tmp_path):
+    import csv
+
+    _, run_dir = _run(tmp_path, "heard", *DRIVE, "plant.leader_fix=none")
+    with (run_dir / "belief.csv").open() as f:
+        heard = [float(r["leader_sigma_m"]) for r in csv.DictReader(f)]
+    # Odometry alone: the leader's 1-sigma grows as it drives, and its broadcast says so.
+    assert heard[0] == 0.0 and heard[-1] > 0.0
+    assert all(b >= a for a, b in zip(heard[::2], heard[2::2], strict=False))
