@@ -218,9 +218,9 @@ TINY_RUNS = [
                                   "camera.width_px=160", "--set", "camera.height_px=120"), True),
     ("scenarios", "paper-experiment-seed0", ("run", "paper-experiment", "--out", "{out}",
                                              "--no-plots", *TINY), False),
-    ("layouts", "paper-experiment-ideal", ("layouts", "paper-experiment", "--count", "1",
-                                           "--sensing", "both", "--no-progress", "--out",
-                                           "{out}", *TINY), False),
+    ("layouts", "paper-experiment", ("layouts", "paper-experiment", "--count", "1",
+                                     "--sensing", "camera", "--no-progress", "--out",
+                                     "{out}", *TINY), False),
     ("faults", "paper-experiment", ("faults", "paper-experiment", "--seeds", "1",
                                     "--fault-seeds", "1", "--case", "latency", "--no-progress",
                                     "--out", "{out}", *TINY), False),
@@ -230,8 +230,7 @@ TINY_RUNS = [
 COPIES = {("sensing", "640x480-full"): ["320x240-full"],
           ("loop", "paper-experiment.json"): ["paper-sim-30s.json"],
           ("scenarios", "paper-experiment-seed0"): ["paper-experiment-seed1", "paper-sim-seed0"],
-          ("layouts", "paper-experiment-ideal"): ["paper-sim-ideal", "paper-experiment-camera",
-                                                  "paper-sim-camera"],
+          ("layouts", "paper-experiment"): ["paper-sim"],
           ("faults", "paper-experiment"): ["paper-sim"], ("tune", "grid"): ["fresh-seeds"]}
 
 
@@ -348,9 +347,12 @@ def test_scenarios_parser(work):
 def test_layouts_parser(work):
     built = _build(work, "layouts")
     rows, failures = (t["rows"] for t in built["tables"])
-    assert len(rows) == 8 and {r[1] for r in rows} == {"camera", "ideal"}
+    assert len(rows) == 2 and {r[1] for r in rows} == {"diff_drive"}
     assert rows[0][2] == "1 (1 x 1)" and rows[0][3].startswith("0 % [0, ")
-    assert len(failures) == 8 and failures[0][4] == "leader_stuck_or_timeout"
+    assert len(failures) == 2 and failures[0][4] == "leader_stuck_or_timeout"
+    ideal = rs.PARTS["layouts-ideal"].build(work[0] / "layouts")
+    assert {r[1] for r in ideal["tables"][0]["rows"]} == {"ideal"}
+    assert "plant.model = 'ideal'" in ideal["tables"][0]["caption"]
 
 
 def test_faults_parser(work):

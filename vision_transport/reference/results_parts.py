@@ -6,12 +6,14 @@ from __future__ import annotations
 import shlex
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 from vision_transport.reference.results_studies import (
     FAULT_RUNS,
-    LAYOUT_RUNS,
+    LAYOUT_PLANTS,
+    LAYOUT_ROBOTS,
     TUNE_RUNS,
     build_faults,
     build_layouts,
@@ -89,9 +91,11 @@ PARTS: dict[str, Part] = {p.name: p for p in (
     Part("loop", "Speed of the closed loop, full frame against window (bench loop)", 4.5,
          tuple(Step(k, ("bench", "loop", *a, "--json"), stdout=True) for k, a in LOOP_RUNS),
          build_loop, timing=True),
-    Part("layouts", "The layout benchmark: 30 layouts x 2 seeds, camera and ideal", 120,
-         tuple(_study(f"{r}-{m}", "layouts", r, "--count", "30", "--seeds", "2",
-                      "--sensing", m, "--resume") for r, m in LAYOUT_RUNS), build_layouts),
+    *(Part(part, f"The layout benchmark: 30 layouts x 2 seeds, camera, {plant} plant", 60,
+           tuple(_study(r, "layouts", r, "--count", "30", "--seeds", "2", "--sensing",
+                        "camera", "--set", f"plant.model={plant}", "--resume")
+                 for r in LAYOUT_ROBOTS), partial(build_layouts, plant=plant))
+      for part, plant in LAYOUT_PLANTS.items()),
     Part("faults", "The fault table: single faults and the harsh preset", 30,
          tuple(_study(s, "faults", s, "--seeds", "20", "--fault-seeds", f, "--resume")
                for s, f in FAULT_RUNS), build_faults),

@@ -17,15 +17,17 @@ from vision_transport.reference.results_tables import (
 
 # layouts: the layout benchmark
 
-LAYOUT_RUNS = tuple((robots, mode) for mode in ("ideal", "camera")
-                    for robots in ("paper-experiment", "paper-sim"))
+#: The robot sets of the layout benchmark (each with its own camera, camera sensing).
+LAYOUT_ROBOTS = ("paper-experiment", "paper-sim")
+#: The plant of each layout part: the built-ins' own (the drive plant) and the ideal one.
+LAYOUT_PLANTS = {"layouts": "diff_drive", "layouts-ideal": "ideal"}
 
 
-def _layout_row(s: dict[str, Any], mode: str, m: dict[str, Any]) -> list[Any]:
-    runs = [r for r in s["runs"] if r["sensing"] == mode]
+def _layout_row(s: dict[str, Any], plant: str, m: dict[str, Any]) -> list[Any]:
+    runs = [r for r in s["runs"] if r["sensing"] == "camera"]
     n_lay, n_seed = len({r["layout"] for r in runs}), len({r["seed"] for r in runs})
     f = m["failures"]
-    return [s["scenario"], mode, f"{m['runs']} ({n_lay} x {n_seed})",
+    return [s["scenario"], plant, f"{m['runs']} ({n_lay} x {n_seed})",
             f"{100 * m['success_rate']:.0f} % [{100 * m['success_rate_lo']:.0f}, "
             f"{100 * m['success_rate_hi']:.0f}]", f["leader_stuck_or_timeout"],
             f["formation_broken"], f["collision"], f["estimator_diverged"],
@@ -36,24 +38,25 @@ def _layout_row(s: dict[str, Any], mode: str, m: dict[str, Any]) -> list[Any]:
                   m["success_max_v_sign_changes_per_s"], 2), m["success_period2_runs"]]
 
 
-def build_layouts(work: Path) -> dict[str, Any]:
-    studies = {f"{r}-{m}": load_json(work / f"{r}-{m}" / "summary.json") for r, m in LAYOUT_RUNS}
+def build_layouts(work: Path, plant: str = "diff_drive") -> dict[str, Any]:
+    """The layout benchmark's tables with ``plant`` (``plant.model``), camera sensing."""
+    studies = {r: load_json(work / r / "summary.json") for r in LAYOUT_ROBOTS}
     rows, failures = [], []
     for s in studies.values():
-        for mode, m in s["modes"].items():
-            rows.append(_layout_row(s, mode, m))
-        failures += [[s["scenario"], r["sensing"], r["layout"], r["seed"], r["failure_class"],
+        rows.append(_layout_row(s, plant, s["modes"]["camera"]))
+        failures += [[s["scenario"], plant, r["layout"], r["seed"], r["failure_class"],
                       r["failure_detail"]] for r in s["runs"] if not r["success"]]
-    cols = ["robots", "sensing", "runs (layouts x seeds)", "success [95 % CI]",
+    cols = ["robots", "plant", "runs (layouts x seeds)", "success [95 % CI]",
             "stuck / timed out", "formation broken", "collision", "estimator diverged",
             "worst-follower tag loss (median / worst)", "losses > 5 s", "inside a Q band",
             "successes: max sign changes/s ω / v", "successes with period-2"]
-    caption = ("Generated layouts x run seeds, the scenario's own robots and camera, "
-               "[variation] on. Success: goal reached, no constraint broken, no collision "
+    caption = (f"Generated layouts x run seeds, the scenario's own robots and camera, "
+               f"camera sensing, plant.model = {plant!r}, [variation] on. Success: goal "
+               "reached, no constraint broken, no collision "
                "(Wilson 95 % interval over runs; runs of one layout are not independent).")
     return {"tables": [make_table("layouts", caption, cols, rows),
                        make_table("failures", "The runs that failed, by class.",
-                              ["robots", "sensing", "layout", "seed", "class", "detail"],
+                              ["robots", "plant", "layout", "seed", "class", "detail"],
                               failures)],
             "data": {k: {key: v for key, v in s.items() if key != "layouts"}
                      for k, s in studies.items()}}
