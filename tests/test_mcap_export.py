@@ -39,7 +39,7 @@ from vision_transport.studies.run import run_scenario  # noqa: E402
 
 DURATION_S = 2.0
 # Dropped frames give lost frames and frames without an image.
-OVERRIDES = [f"scenario.duration_s={DURATION_S}", "camera.width_px=320",
+OVERRIDES = ["plant.model=ideal", f"scenario.duration_s={DURATION_S}", "camera.width_px=320",
              "camera.height_px=240", "faults.camera_drop_rate=0.2"]
 
 

@@ -17,8 +17,8 @@ from vision_transport.eval.rundir.recording import read_frames_csv, read_meta, r
 from vision_transport.studies.run import run_scenario
 
 # Dropped frames give lost frames (and frames without an image) in 2 s.
-OVERRIDES = ["scenario.duration_s=2.0", "camera.width_px=320", "camera.height_px=240",
-             "faults.camera_drop_rate=0.2"]
+OVERRIDES = ["plant.model=ideal", "scenario.duration_s=2.0", "camera.width_px=320",
+             "camera.height_px=240", "faults.camera_drop_rate=0.2"]
 
 
 @pytest.fixture(scope="module")

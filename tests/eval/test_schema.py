@@ -152,7 +152,8 @@ def test_plots_read_only_schema_columns(run, monkeypatch):
     seen = {"log": set(), "camera": set()}
     _recording_readers(monkeypatch, plots, seen)
     plots.make_plots(run, synthetic.scenario())
-    assert seen["log"] <= set(schema.LOG_COLUMNS)
+    # the drive plant's columns are looked for (absent here: an ideal-plant log)
+    assert seen["log"] <= set(schema.LOG_COLUMNS) | set(schema.PLANT_LOG_COLUMNS)
     assert seen["camera"] <= set(schema.CAMERA_COLUMNS)
     # every extension column is drawn (the tracking and constraint-velocity figures)
     assert set(schema.EXTRA_LOG_COLUMNS) <= seen["log"]

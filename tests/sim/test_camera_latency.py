@@ -9,7 +9,7 @@ import numpy as np
 from vision_transport.config import load_scenario
 from vision_transport.sim.simulation import Simulation
 
-FAST = ["camera.width_px=160", "camera.height_px=120", 'sensing.mode="ideal"',
+FAST = ["plant.model=ideal", "camera.width_px=160", "camera.height_px=120", 'sensing.mode="ideal"',
         "scenario.duration_s=15"]
 
 

@@ -18,7 +18,8 @@ from vision_transport.sim.network import GilbertElliott, Network
 from vision_transport.sim.simulation import Simulation
 from vision_transport.studies.run import run_scenario
 
-SMALL = ["camera.width_px=320", "camera.height_px=240", "scenario.duration_s=3.0"]
+SMALL = ["plant.model=ideal", "camera.width_px=320", "camera.height_px=240",
+         "scenario.duration_s=3.0"]
 
 
 def _scenario(*extra: str, spec: str = "paper-experiment"):

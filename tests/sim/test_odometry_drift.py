@@ -21,7 +21,8 @@ from vision_transport.studies.tasks import finished_summary
 
 NAMES = ("leader", "f1", "f2")
 DT = 0.05
-SMALL = ["camera.width_px=160", "camera.height_px=120", "scenario.duration_s=3.0"]
+SMALL = ["plant.model=ideal", "plant.leader_fix=none", "camera.width_px=160",
+         "camera.height_px=120", "scenario.duration_s=3.0"]
 
 
 def _intervals(*items: dict) -> str:

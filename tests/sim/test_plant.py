@@ -258,7 +258,7 @@ def test_bad_plant_value_exits_2_from_the_cli(capsys, tmp_path):
 
 
 def test_ideal_plant_ignores_the_drive_geometry():
-    sc = load_scenario("paper-sim", ["plant.track_m=0.1"])
+    sc = load_scenario("paper-sim", ["plant.model=ideal", "plant.track_m=0.1"])
     assert sc.plant.ideal
 
 
@@ -271,5 +271,6 @@ def test_wheel_limits_below_the_limits_warn_what_is_cut():
     assert "turns are cut to 1.81 rad/s" in text[1]
     derived = load_scenario("paper-experiment", ["plant.model=diff_drive"])
     assert not [w for w in scenario_warnings(derived) if w.startswith("plant.")]
-    ideal = load_scenario("paper-experiment", ["plant.wheel_speed_max_mps=0.26"])
+    ideal = load_scenario("paper-experiment", ["plant.model=ideal",
+                                          "plant.wheel_speed_max_mps=0.26"])
     assert not [w for w in scenario_warnings(ideal) if w.startswith("plant.")]

@@ -83,7 +83,9 @@ def _without_plant(text: str) -> str:
 
 
 def test_a_run_from_before_the_plant_resumes_as_ideal_and_says_so(tmp_path):
-    text = dump_toml(load_scenario("paper-experiment"))
+    # The built-in's own plant is the drive plant: a run from before [plant] is a run of
+    # it with the ideal plant, whatever the ideal plant's unread keys (leader_fix) say.
+    text = dump_toml(load_scenario("paper-experiment", ["plant.model=ideal"]))
     run = _finished_run(tmp_path, _without_plant(text))
     summary = finished_summary(run, text)
     assert summary is not None and summary["warnings"] == [PRE_PLANT_NOTE]

@@ -78,8 +78,8 @@ def test_the_best_point_depends_on_the_objective():
     assert best_point(points, OBJECTIVES["belief"]) is None   # no point has it
 
 
-TINY = ["--duration", "0.4", "--set", "camera.width_px=160", "--set", "camera.height_px=120",
-        "--no-progress"]
+TINY = ["--duration", "0.4", "--set", "plant.model=ideal", "--set", "camera.width_px=160",
+        "--set", "camera.height_px=120", "--no-progress"]
 
 
 def _sweep(capsys, out, *extra):

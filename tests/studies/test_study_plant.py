@@ -13,7 +13,8 @@ from vision_transport.config import load_scenario, to_dict
 from vision_transport.studies.manifest import plant_notes
 from vision_transport.studies.sweep import run_sweep
 
-TINY = ["camera.width_px=160", "camera.height_px=120", "scenario.duration_s=0.3"]
+TINY = ["plant.model=ideal", "camera.width_px=160", "camera.height_px=120",
+        "scenario.duration_s=0.3"]
 POINT = {"delta_c": [0.4], "k_c": [1.0], "seeds": 1}
 
 
@@ -62,7 +63,7 @@ def test_a_study_from_before_the_plant_resumes_as_ideal_and_says_so(tmp_path):
 
 
 def test_plant_notes_without_running():
-    ideal = load_scenario("paper-experiment")
+    ideal = load_scenario("paper-experiment", ["plant.model=ideal"])
     drive = load_scenario("paper-experiment", ["plant.model=diff_drive"])
     assert plant_notes(None, drive) == []
     assert plant_notes({"study": {}}, ideal)[0].startswith("resumed as plant.model = 'ideal'")

@@ -11,7 +11,7 @@ from vision_transport.studies.batch import Backend
 from vision_transport.studies.tune import format_tune, run_tune
 
 # The goal 0.6 m ahead and 0.5 s of settling: the runs reach it, so trials can be feasible.
-FAST = ["camera.width_px=320", "camera.height_px=240", "scenario.duration_s=3",
+FAST = ["plant.model=ideal", "camera.width_px=320", "camera.height_px=240", "scenario.duration_s=3",
         "goal.x_m=0.6", "goal.y_m=0", "scenario.settle_s=0.5"]
 
 

@@ -62,6 +62,8 @@ def plant_notes(previous: dict[str, Any] | None, sc: Scenario) -> list[str]:
         return [f"study.toml predates the [plant] table (its runs ran the ideal plant): "
                 f"with plant.model = {model!r} its runs are run again"]
     current = to_dict(sc.plant)
+    if sc.plant.ideal and stored.get("model") == "ideal":
+        return []  # the ideal plant reads none of the other keys
     changed = [k for k in current if stored.get(k) != current[k]]
     if not changed:
         return []

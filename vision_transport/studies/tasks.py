@@ -69,6 +69,33 @@ def _read_today(stored_text: str) -> str | None:
         return None
 
 
+def _ideal_canonical(text: str | None) -> dict[str, Any] | None:
+    """``text`` (a scenario.toml) parsed, without its ``[plant]`` table when that table
+    says the ideal plant, which reads none of its other keys (``leader_fix``, the wheel
+    geometry): two ideal-plant scenarios that differ only there run the same; None for
+    None or a plant that is not ideal."""
+    if text is None:
+        return None
+    data = tomllib.loads(text)
+    if data.get("plant", {}).get("model", "ideal") != "ideal":
+        return None
+    data.pop("plant", None)
+    return data
+
+
+def _same_run(stored: str, scenario_text: str) -> bool:
+    """Whether a stored scenario.toml is a run of ``scenario_text``: equal, or equal once
+    read by today's loader (:func:`_read_today`), both up to an ideal plant's unread keys
+    (:func:`_ideal_canonical`)."""
+    if stored == scenario_text:
+        return True
+    today = _read_today(stored)
+    if today == scenario_text:
+        return True
+    want = _ideal_canonical(scenario_text)
+    return want is not None and _ideal_canonical(today) == want
+
+
 def finished_summary(run_dir: Path | str, scenario_text: str) -> dict[str, Any] | None:
     """The summary of a finished run of exactly this scenario, else None: its stored
     scenario.toml equals ``scenario_text``, or does once read by today's loader
@@ -77,7 +104,7 @@ def finished_summary(run_dir: Path | str, scenario_text: str) -> dict[str, Any] 
     run_dir = Path(run_dir)
     try:
         stored = (run_dir / "scenario.toml").read_text(encoding="utf-8")
-        if stored != scenario_text and _read_today(stored) != scenario_text:
+        if not _same_run(stored, scenario_text):
             return None
         summary = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
         pre_plant = "plant" not in tomllib.loads(stored)
