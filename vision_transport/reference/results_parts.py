@@ -10,6 +10,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+from vision_transport.reference.results_belief import belief_runs, build_belief
 from vision_transport.reference.results_studies import (
     FAULT_RUNS,
     LAYOUT_PLANTS,
@@ -96,6 +97,8 @@ PARTS: dict[str, Part] = {p.name: p for p in (
                         "camera", "--set", f"plant.model={plant}", "--resume")
                  for r in LAYOUT_ROBOTS), partial(build_layouts, plant=plant))
       for part, plant in LAYOUT_PLANTS.items()),
+    Part("belief", "The belief's calibration and what an outage costs (10 seeds x 3)", 15,
+         tuple(Step(k, a) for k, a in belief_runs()), build_belief),
     Part("faults", "The fault table: single faults and the harsh preset", 30,
          tuple(_study(s, "faults", s, "--seeds", "20", "--fault-seeds", f, "--resume")
                for s, f in FAULT_RUNS), build_faults),
