@@ -87,7 +87,8 @@ def _run_figures(run: Path) -> dict[str, Any]:
         "omega_sign_changes_per_s": max_finite(r["omega_sign_changes_per_s"] for r in smooth),
         "v_sign_changes_per_s": max_finite(r["v_sign_changes_per_s"] for r in smooth),
         "period2": any(r["period2"] for r in smooth),
-        "wall_time_s": s["wall_time_s"], "real_time_factor": s["real_time_factor"]}
+        "wall_time_s": s["wall_time_s"], "real_time_factor": s["real_time_factor"],
+        "plant": s.get("plant", {}).get("model", "ideal")}
 
 
 def build_scenarios(work: Path) -> dict[str, Any]:
@@ -106,7 +107,9 @@ def build_scenarios(work: Path) -> dict[str, Any]:
             "violated steps", "pose error RMS (cm)", "final error, sensed / true (cm)",
             "sign changes/s ω / v (worst robot)", "period-2", "wall time (s)",
             "real-time factor"]
-    caption = ("Whole runs of the built-in scenarios (default configuration, plots off). "
+    plants = ", ".join(sorted({r["plant"] for r in runs}))
+    caption = (f"Whole runs of the built-in scenarios (default configuration, plant.model "
+               f"= {plants}, plots off). "
                "Tag loss: share of frames without a detection, over all followers and for "
                "the worst one; violated steps: logged steps breaking (2a)-(2g) on ground "
                "truth, summed over the constraints; pose error: RMS over detected frames "
