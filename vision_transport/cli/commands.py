@@ -17,9 +17,9 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 
     if args.generate is not None:
         return generate_layout(args)
-    if args.out or args.layout_seed is not None or args.set:
-        raise ConfigError("<cli>", "generate", "--out, --layout-seed and --set go with "
-                          "--generate ROBOTS")
+    if args.out or args.layout_seed is not None or args.set or args.split:
+        raise ConfigError("<cli>", "generate", "--out, --layout-seed, --split and --set go "
+                          "with --generate ROBOTS")
     from vision_transport.config.presets import preset_description, preset_names
 
     for name in builtin_names():
@@ -43,9 +43,11 @@ def generate_layout(args: argparse.Namespace) -> int:
         raise ConfigError("<cli>", "out", f"{out} must end in .toml (so `run` reads it as a "
                           "file)")
     seed = 0 if args.layout_seed is None else args.layout_seed
+    split = args.split or "dev"
     sc = load_scenario(args.generate, [*(args.set or []), "layout.kind=random",
-                                       f"layout.seed={seed}"])
+                                       f"layout.seed={seed}", f"layout.split={split}"])
     text = (f"# vision-transport scenarios --generate {args.generate} --layout-seed {seed}"
+            f" --split {split}"
             + "".join(f" --set {o}" for o in args.set or []) + "\n" + dump_toml(sc))
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -70,6 +72,8 @@ def scenario_overrides(args: argparse.Namespace) -> list[str]:
         overrides.append(f"scenario.seed={args.seed}")
     if args.duration is not None:
         overrides.append(f"scenario.duration_s={args.duration}")
+    if getattr(args, "split", None):
+        overrides.append(f"layout.split={args.split}")
     return overrides
 
 

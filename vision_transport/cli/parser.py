@@ -17,6 +17,7 @@ from vision_transport.cli.arguments import (
     seeds,
 )
 from vision_transport.config import RENDER_MODES, SENSING_MODES
+from vision_transport.config.world import LAYOUT_SPLITS
 from vision_transport.control.constraint_set import TERM_METHODS
 from vision_transport.studies.objectives import DEFAULT_OBJECTIVE, OBJECTIVES
 
@@ -59,6 +60,13 @@ def add_study_options(p: argparse.ArgumentParser, out: str) -> None:
     add_preset_option(p)
 
 
+def add_split_option(p: argparse.ArgumentParser) -> None:
+    """``--split dev|test``: which generated layouts (``layout.split``)."""
+    p.add_argument("--split", choices=LAYOUT_SPLITS,
+                   help="generated layouts: 'dev' (the default: developed and tuned on) or "
+                        "'test' (held out: run once, when a piece of work is finished)")
+
+
 def _add_run_commands(sub: argparse._SubParsersAction) -> None:
     """run, demo, scenarios: one run, and the scenarios to run."""
     p = sub.add_parser("run", help="run a scenario headless and write a run directory")
@@ -70,6 +78,7 @@ def _add_run_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override one key, e.g. camera.delta_c_rad=0.3 (repeatable)")
     add_preset_option(p)
+    add_split_option(p)
     p.add_argument("--frames", type=nonneg_int, default=0, metavar="N",
                    help="save every N-th camera frame of every follower (0: none)")
     p.add_argument("--record", action="store_true",
@@ -98,6 +107,7 @@ def _add_run_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="--generate: override one key, e.g. layout.min_gap_m=0.2")
     p.add_argument("--out", metavar="FILE.toml", help="--generate: the scenario file to write")
+    add_split_option(p)
     p.set_defaults(func=cmd.cmd_scenarios)
 
 
@@ -147,6 +157,7 @@ def _add_study_commands(sub: argparse._SubParsersAction) -> None:
                         "(default 1)")
     p.add_argument("--sensing", choices=(*SENSING_MODES, "both"), default="camera",
                    help="sensing.mode of the runs (default camera)")
+    add_split_option(p)
     p.add_argument("--resume", action="store_true",
                    help="continue the study in --out (finished runs are read back)")
     add_study_options(p, "runs/layouts")

@@ -119,6 +119,7 @@ class Layout:
             counted in ``layout.obstacles_min``/``obstacles_max``).
         widths: the formation's :class:`PassageWidths`.
         duration_s: the scenario duration for this goal (module docstring), s.
+        split: ``layout.split`` (:func:`generator_seed`).
     """
 
     seed: int
@@ -133,6 +134,7 @@ class Layout:
     walls: int
     widths: PassageWidths
     duration_s: float
+    split: str = "dev"
 
     @property
     def needs_band(self) -> bool:
@@ -347,7 +349,7 @@ def generate_layout(sc: Scenario, source: str = "<layout>") -> Layout:
     widths = passage_widths(sc)
     _check_ranges(sc, widths, source)
     goal_rng, gap_rng, obs_rng = (np.random.default_rng(s) for s in
-                                  np.random.SeedSequence(lay.seed).spawn(3))
+                                  np.random.SeedSequence(generator_seed(lay)).spawn(3))
     distance = float(goal_rng.uniform(lay.goal_distance_min_m, lay.goal_distance_max_m))
     bearing = float(goal_rng.uniform(lay.goal_bearing_min_rad, lay.goal_bearing_max_rad))
     count = int(goal_rng.integers(lay.obstacles_min, lay.obstacles_max + 1))
@@ -372,7 +374,7 @@ def generate_layout(sc: Scenario, source: str = "<layout>") -> Layout:
         raise VisionTransportError(
             f"{source}: layout seed {lay.seed}: generated passage {2 * clearance:.3f} m is "
             f"narrower than W = {widths.min_m:.3f} m (generator bug)")
-    return Layout(seed=lay.seed, goal_xy=(float(goal[0]), float(goal[1])),
+    return Layout(seed=lay.seed, split=lay.split, goal_xy=(float(goal[0]), float(goal[1])),
                   distance_m=distance, bearing_rad=bearing, obstacles=obstacles,
                   gap_m=2.0 * clearance, stratum=stratum, gate=gate, gate_closed=closed,
                   walls=placer.walls,
@@ -380,11 +382,24 @@ def generate_layout(sc: Scenario, source: str = "<layout>") -> Layout:
                   duration_s=layout_duration(sc, distance, bearing, 2.0 * clearance))
 
 
+#: What a test layout's generator seed adds to ``layout.seed`` (``layout.split = "test"``):
+#: beyond every dev seed (``layout.seed`` < 2^31), so no test layout is a dev one.
+TEST_SEED_OFFSET = 2**31
+
+
+def generator_seed(lay: LayoutConfig) -> int:
+    """The seed the generator draws layout ``lay.seed`` of ``lay.split`` from: the layout
+    seed itself on dev (today's layouts exactly), plus :data:`TEST_SEED_OFFSET` on test.
+    The passage's stratum (even: narrower than the bands) stays that of ``lay.seed``."""
+    return lay.seed + (TEST_SEED_OFFSET if lay.split == "test" else 0)
+
+
 def describe(layout: Layout, robots: str) -> str:
     """One line: what was drawn (the resolved scenario's description)."""
     w = layout.widths
     gap = "no obstacle" if math.isinf(layout.gap_m) else f"narrowest passage {layout.gap_m:.2f} m"
-    return (f"layout {layout.seed} for {robots}'s robots: goal {layout.distance_m:.1f} m at "
+    split = "" if layout.split == "dev" else f" ({layout.split})"
+    return (f"layout {layout.seed}{split} for {robots}'s robots: goal {layout.distance_m:.1f} m at "
             f"{math.degrees(layout.bearing_rad):.0f} deg, {len(layout.obstacles)} obstacles, "
             f"{gap} (W {w.min_m:.2f} m, (2b)/(2d) bands below {w.band_m:.2f} m)")
 
@@ -404,7 +419,8 @@ def resolve_layout(sc: Scenario, source: str = "<layout>", keep_duration: bool =
         return sc
     lay = generate_layout(sc, source)
     meta = dataclasses.replace(
-        sc.scenario, name=f"{sc.scenario.name}-layout{lay.seed}",
+        sc.scenario, name=f"{sc.scenario.name}-{'' if lay.split == 'dev' else 'test-'}"
+                          f"layout{lay.seed}",
         description=describe(lay, sc.scenario.name),
         duration_s=sc.scenario.duration_s if keep_duration else lay.duration_s)
     return dataclasses.replace(

@@ -70,6 +70,8 @@ class WorldConfig:
 
 #: ``layout.kind`` values: the scenario's own obstacles and goal, or a generated field.
 LAYOUT_KINDS = ("file", "random")
+#: ``layout.split`` values: the layouts developed on, and the ones held out from it.
+LAYOUT_SPLITS = ("dev", "test")
 
 
 @dataclass(frozen=True)
@@ -85,7 +87,12 @@ class LayoutConfig:
     kind: str = _f("file", "", "'file': the scenario's obstacles and goal; 'random': drawn "
                    "from layout.seed", choices=LAYOUT_KINDS)
     seed: int = _f(0, "", "seed of the layout (independent of scenario.seed)", lo=0,
-                   hi=2**63 - 1)
+                   hi=2**31 - 1)
+    split: str = _f("dev", "", "'dev': the layouts the controller is developed and tuned on "
+                    "(layout L is drawn from seed L); 'test': held out from development, "
+                    "layout L drawn from seed L + 2^31 by the same rules. Tune and fix on "
+                    "dev only; run test once, when a piece of work is finished",
+                    choices=LAYOUT_SPLITS)
     goal_distance_min_m: float = _f(15.0, "m", "goal distance from the start, low end",
                                     lo=1.0, hi=500.0)
     goal_distance_max_m: float = _f(30.0, "m", "goal distance from the start, high end",

@@ -90,13 +90,15 @@ def layout_measure(summary: dict[str, Any], run_dir: Path) -> dict[str, Any]:
 @dataclass(frozen=True)
 class LayoutsResult:
     """A finished layout study: run rows (sensing, then layout, then seed), the layouts,
-    the per-mode aggregates, the passage widths, and how many runs were read back."""
+    the per-mode aggregates, the passage widths, how many runs were read back, and the
+    layouts' ``layout.split``."""
 
     runs: list[dict[str, Any]]
     layouts: list[dict[str, Any]]
     modes: dict[str, dict[str, Any]]
     widths: dict[str, float]
     resumed: int
+    split: str = "dev"
 
 
 def _layout_row(spec: str, base: list[str], seed: int) -> dict[str, Any]:
@@ -199,7 +201,8 @@ def run_layouts(spec: str, out_dir: Path, count: int, seeds: int | Sequence[int]
     out_dir.mkdir(parents=True, exist_ok=True)
     write_study_toml(out_dir / "study.toml", {
         "kind": "layouts", "scenario": spec, "overrides": list(overrides),
-        "variation": variation, "layouts": count, "seeds": seeds, "sensing": modes}, sc)
+        "variation": variation, "layouts": count, "split": sc.layout.split, "seeds": seeds,
+        "sensing": modes}, sc)
     results = run_batch(tasks, backend, layout_measure, progress=progress, desc="layouts")
     runs = [_run_row(mode, lay, seed, res, layouts[lay])
             for (mode, lay, seed), res in zip(keys, results, strict=True)]
@@ -209,7 +212,7 @@ def run_layouts(spec: str, out_dir: Path, count: int, seeds: int | Sequence[int]
     result = LayoutsResult(runs, layouts, agg, {
         "leader_clearance_m": widths.leader_clearance_m, "formation_m": widths.formation_m,
         "min_gap_m": widths.min_gap_m, "min_m": widths.min_m, "band_m": widths.band_m},
-        sum(r.resumed for r in results))
+        sum(r.resumed for r in results), sc.layout.split)
     write_layouts_files(out_dir, spec, list(overrides), result)
     return result
 
@@ -266,7 +269,8 @@ def write_layouts_files(out_dir: Path, spec: str, overrides: list[str],
 
     atomic_write_text(out_dir / "results.csv", results_csv(result))
     atomic_write_text(out_dir / "summary.json", json.dumps(json_safe({
-        "scenario": spec, "overrides": overrides, "widths": result.widths,
+        "scenario": spec, "split": result.split, "overrides": overrides,
+        "widths": result.widths,
         "layouts": result.layouts, "modes": result.modes, "resumed": result.resumed,
         "runs": result.runs}), indent=2) + "\n")
     panels = []
@@ -288,8 +292,8 @@ def format_layouts(result: LayoutsResult) -> list[str]:
     """The study as a table: one line per sensing mode, then one per failed run."""
     w = result.widths
     needs = sum(bool(x["needs_band"]) for x in result.layouts)
-    out = [f"{len(result.layouts)} layouts: passage >= W = {w['min_m']:.2f} m (formation plus "
-           f"margins {w['formation_m']:.2f} m + min gap {w['min_gap_m']:.2f} m); "
+    out = [f"{len(result.layouts)} {result.split} layouts: passage >= W = {w['min_m']:.2f} m "
+           f"(formation plus margins {w['formation_m']:.2f} m + min gap {w['min_gap_m']:.2f} m); "
            f"{needs} need the (2b)/(2d) Q bands (passage < {w['band_m']:.2f} m)"]
     head = (f"{'sensing':>8} {'runs':>5} {'success [95% CI]':>20} "
             + " ".join(f"{CLASS_LABELS[c]:>13}" for c in FAILURE_CLASSES)
