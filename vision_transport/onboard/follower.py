@@ -41,6 +41,7 @@ from vision_transport.control.preservation import (
     FollowerObservation,
 )
 from vision_transport.onboard.leader import ROBOT_POINT_MARGIN_M
+from vision_transport.onboard.localisation import motion_noise
 from vision_transport.onboard.messages import (
     PoseShare,
     TrajectoryMessage,
@@ -54,7 +55,7 @@ from vision_transport.onboard.params import (
     follower_params,
     followers_sq,
 )
-from vision_transport.perception.estimator import EstimatorNoise, LeaderEstimator, MotionNoise
+from vision_transport.perception.estimator import EstimatorNoise, LeaderEstimator
 from vision_transport.perception.pose import TagMount, estimate_leader_pose
 from vision_transport.perception.scan import obstacle_points
 from vision_transport.perception.tags import DETECT_PAD_PX, TagDetector
@@ -70,12 +71,9 @@ def estimator_noise(sc: Scenario) -> EstimatorNoise:
     est = sc.estimator
     if sc.plant.ideal:
         return EstimatorNoise(walk_xy=est.walk_xy, walk_theta=est.walk_theta)
-    p = sc.plant
     return EstimatorNoise(meas_rel=est.drive_meas_rel, meas_theta_rad=est.drive_meas_theta_rad,
-                          walk_xy=est.drive_walk_xy,
-                          walk_theta=est.drive_walk_theta,
-                          motion=MotionNoise(p.alpha1, p.alpha2, p.alpha3, p.alpha4,
-                                             p.radius_spread, p.track_spread, p.track_m))
+                          walk_xy=est.drive_walk_xy, walk_theta=est.drive_walk_theta,
+                          motion=motion_noise(sc.plant))
 
 
 def _quad_area_px(corners: np.ndarray) -> float:

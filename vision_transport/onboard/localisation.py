@@ -21,6 +21,13 @@ from vision_transport.control.geometry import wrap_angle
 from vision_transport.perception.estimator import MotionNoise
 
 
+def motion_noise(plant: PlantConfig) -> MotionNoise:
+    """``[plant]``'s odometry error model as the robots' software knows it: the configured
+    slip and calibration spreads, never the drawn errors."""
+    return MotionNoise(plant.alpha1, plant.alpha2, plant.alpha3, plant.alpha4,
+                       plant.radius_spread, plant.track_spread, plant.track_m)
+
+
 class PoseFusion:
     """The leader's pose variance and its fix update.
 
@@ -33,8 +40,7 @@ class PoseFusion:
 
     def __init__(self, plant: PlantConfig) -> None:
         self._p = plant
-        self._motion = MotionNoise(plant.alpha1, plant.alpha2, plant.alpha3, plant.alpha4,
-                                   plant.radius_spread, plant.track_spread, plant.track_m)
+        self._motion = motion_noise(plant)
         self.var_xy = 0.0
         self.var_theta = 0.0
         # distance and turn since the last fix (m, rad): the calibration biases grow

@@ -327,7 +327,8 @@ class LeaderEstimator:
     def _motion_covariance(self, motion: MotionNoise, v_l: float, w_l: float, v_f: float,
                            w_f: float, dt: float) -> np.ndarray:
         """What the two robots' odometry errors over ``dt`` add to the covariance of the
-        new relative pose ``m' = D_f^-1 m D_l`` (3, 3).
+        new relative pose ``m' = D_f^-1 m D_l`` (3, 3); the distances and turns since the
+        last measurement advance by the step's.
 
         Each increment's error is taken along its own direction of travel (distance)
         and in its turn, both in the robot's own frame (right perturbation): the
