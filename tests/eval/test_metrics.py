@@ -37,7 +37,8 @@ def base(tmp_path_factory):
 
 def test_keys_exactly_as_design(base):
     assert list(base) == DESIGN_TOP + ["constraint_margins", "sensing_mode", "success",
-                                       "collisions", "smoothness", "faults", "plant"]
+                                       "collisions", "smoothness", "faults", "plant",
+                                       "efficiency"]
     assert base["plant"] == {"model": "ideal"}
     assert base["faults"] == {"active": False, "events": 0, "by_fault": {}}
     assert list(base["smoothness"]) == ["leader", "1", "2"]

@@ -62,7 +62,8 @@ SENSING_CHOICES = (*SENSING_MODES, "both")
 
 CSV_COLUMNS = (
     "sensing", "layout", "seed", "success", "failure_class", "failure_detail", "also",
-    "goal_reached", "time_to_goal_s", "collisions", "violations",
+    "goal_reached", "time_to_goal_s", "time_ratio", "wait_fraction", "collisions",
+    "violations",
     "worst_follower_tag_loss_rate", "longest_tag_loss_s", "long_tag_loss",
     "min_follower_obstacle_distance_m", "min_link_distance_m", "entered_band",
     "estimate_error_max_m", "estimate_off_longest_s", "max_omega_sign_changes_per_s",
@@ -115,7 +116,9 @@ def _layout_row(spec: str, base: list[str], seed: int) -> dict[str, Any]:
 
 
 def aggregate_mode(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Per sensing mode: success rate and Wilson interval, failures by class, tag loss."""
+    """Per sensing mode: success rate and Wilson interval, failures by class, tag loss,
+    and the medians of the leader's formation-wait share and of the time ratio of the
+    runs that reached the goal (:mod:`~vision_transport.eval.metrics.efficiency`)."""
     n = len(rows)
     ok = sum(bool(r["success"]) for r in rows)
     rate, lo, hi = wilson_interval(ok, n)
@@ -130,8 +133,16 @@ def aggregate_mode(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "worst_follower_tag_loss_rate": max(worst) if worst else math.nan,
         "long_tag_losses": sum(bool(r["long_tag_loss"]) for r in rows),
         "entered_band_rate": (sum(bool(r["entered_band"]) for r in rows) / n) if n else math.nan,
+        "median_wait_fraction": _median(r.get("wait_fraction") for r in rows),
+        "median_time_ratio": _median(r.get("time_ratio") for r in rows),
         **_success_smoothness([r for r in rows if r["success"]]),
     }
+
+
+def _median(values: Any) -> float:
+    """The median of the finite values (NaN without one)."""
+    vals = [x for x in values if x is not None and math.isfinite(x)]
+    return statistics.median(vals) if vals else math.nan
 
 
 def _success_smoothness(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
@@ -224,7 +235,10 @@ def _run_row(mode: str, lay: int, seed: int, res: RunResult, layout: dict[str, A
         "sensing": mode, "layout": lay, "seed": seed, "success": o["success"],
         "failure_class": o["failure_class"], "failure_detail": o["failure_detail"],
         "also": o["also"], "goal_reached": bool(s["goal_reached"]),
-        "time_to_goal_s": s.get("time_to_goal_s"), "collisions": o["collisions"],
+        "time_to_goal_s": s.get("time_to_goal_s"),
+        "time_ratio": s.get("efficiency", {}).get("time_ratio", math.nan),
+        "wait_fraction": s.get("leader", {}).get("wait_fraction", math.nan),
+        "collisions": o["collisions"],
         "violations": o["violations"], "violated": o["violated"],
         "worst_follower_tag_loss_rate": o["worst_follower_tag_loss_rate"],
         "longest_tag_loss_s": o["longest_tag_loss_s"], "long_tag_loss": o["long_tag_loss"],

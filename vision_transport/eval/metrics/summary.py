@@ -86,6 +86,7 @@ from vision_transport.config import Scenario
 from vision_transport.control.geometry import wrap_angle
 from vision_transport.control.preservation import PROCESSES
 from vision_transport.eval.metrics.belief import run_belief_metrics
+from vision_transport.eval.metrics.efficiency import efficiency
 from vision_transport.eval.metrics.fault_log import fault_summary
 from vision_transport.eval.metrics.geometry import (
     payload_height,
@@ -344,6 +345,7 @@ def summarize(run_dir: Path, scenario: Scenario, extra: Mapping[str, Any] | None
         "faults": fault_summary(run.run_dir, scenario.faults.active,
                                 float(run.log.t_s[-1]) if run.steps else 0.0),
         "plant": plant_summary(scenario),
+        "efficiency": efficiency(scenario, goal["time_to_goal_s"]),
     }
 
 
