@@ -55,3 +55,19 @@ def test_leader_params_and_setup_knowledge(paper_sim):
 def test_warnings_name_the_broken_condition():
     sc = load_scenario("paper-sim", ["leader.d_o_m=0.5"])
     assert any("d_o" in w for w in scenario_warnings(sc))
+
+
+def test_a_slot_beside_the_leader_is_warned_of_edge_on_losses():
+    from vision_transport.config.presets import data_overrides
+    from vision_transport.onboard.params import scenario_warnings, tag_view_warnings
+
+    # The built-ins' slots see the back tag within 60 deg of its normal.
+    for name in ("paper-sim", "paper-experiment", "open-field"):
+        assert tag_view_warnings(load_scenario(name)) == []
+    # A slot level with the leader (the five-follower hexagon's side slots) does not.
+    side = data_overrides({"followers": [{"s_m": 1.0, "q_m": -1.0}, {"s_m": 0.1, "q_m": 1.0}]})
+    sc = load_scenario("paper-sim", side)
+    text = tag_view_warnings(sc)
+    assert len(text) == 1 and text[0].startswith("follower 2's slot (s 0.1 m, q 1 m)")
+    assert "tag.side_panels = true" in text[0] and text[0] in scenario_warnings(sc)
+    assert tag_view_warnings(load_scenario("paper-sim", [*side, "tag.side_panels=true"])) == []

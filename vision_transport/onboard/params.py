@@ -129,6 +129,38 @@ def scenario_warnings(sc: Scenario) -> list[str]:
         out.append(f"payload geometry infeasible (R_f outside [R_min, l + R_s]): {geom}")
     out += nominal_band_warnings(sc)
     out += plant_warnings(sc)
+    out += tag_view_warnings(sc)
+    return out
+
+
+#: Beyond this angle between the back tag's normal and the line to a follower's camera
+#: (at its formation slot), rad, the tag is seen too obliquely to be found reliably: the
+#: ``edge_on`` losses of the five-follower hexagon's side slots (issue 31).
+TAG_VIEW_MAX_RAD = math.radians(60.0)
+
+
+def tag_view_warnings(sc: Scenario) -> list[str]:
+    """The followers whose formation slot sees the leader's back tag more than
+    :data:`TAG_VIEW_MAX_RAD` off its normal (none with ``tag.side_panels``, whose panels
+    face the side slots). The tag is ``radius + 0.01`` m behind the leader's centre,
+    facing -x (the asset); the camera's pan axis ``camera.mount_x_m`` ahead of the slot,
+    the formation on a straight path."""
+    from vision_transport.control.formation import formation_slots
+
+    if sc.tag.side_panels:
+        return []
+    slots = formation_slots(followers_sq(sc))
+    tag_x = -(sc.leader.body_radius_m + 0.01)
+    out = []
+    for number in range(1, len(sc.followers) + 1):
+        dx = tag_x - (slots[number, 0] + sc.camera.mount_x_m)   # along the normal, -x
+        angle = math.atan2(abs(slots[number, 1]), dx)
+        if angle > TAG_VIEW_MAX_RAD:
+            out.append(f"follower {number}'s slot (s {sc.followers[number - 1].s_m:g} m, q "
+                       f"{sc.followers[number - 1].q_m:g} m) sees the leader's back tag "
+                       f"{math.degrees(angle):.0f} deg off its normal (more than "
+                       f"{math.degrees(TAG_VIEW_MAX_RAD):.0f}): expect edge-on losses; "
+                       "set tag.side_panels = true, or move the slot further behind")
     return out
 
 
