@@ -51,3 +51,9 @@ def test_the_time_ratio_is_the_time_to_goal_over_the_path_at_v_tilde():
     straight = math.hypot(sc.goal.x_m, sc.goal.y_m) - sc.goal.tolerance_m
     assert straight - 0.15 <= e["shortest_path_m"] <= 1.1 * straight
     assert math.isnan(efficiency(sc, math.nan)["time_ratio"])
+
+
+def test_a_far_goal_coarsens_the_grid_instead_of_filling_memory():
+    # 10 km each way at 0.1 m would be 2e10 cells
+    path = shortest_free_path_m((0.0, 0.0), (1e4, 1e4), (), 0.2, 0.3)
+    assert math.hypot(1e4, 1e4) * 0.99 <= path <= 1.03 * math.hypot(1e4, 1e4)
