@@ -11,7 +11,7 @@ from tests.studies.rows import study_rows as _rows
 from vision_transport.cli import main
 from vision_transport.config import load_scenario
 from vision_transport.errors import ConfigError
-from vision_transport.studies.layouts import run_layouts
+from vision_transport.studies.layouts import format_layouts, run_layouts
 
 # paper-experiment robots, 160x120, short goals in a small field, 3 s simulated.
 FAST = ["camera.width_px=160", "camera.height_px=120", "scenario.duration_s=3.0",
@@ -93,6 +93,12 @@ def test_generate_writes_a_plain_scenario_file(tmp_path, capsys):
     (["layouts", "paper-experiment", "--count", "0", "--out", "{tmp}/study"], "--count"),
     (["layouts", "paper-experiment", "--count", "1", "--sensing", "lidar",
       "--out", "{tmp}/study"], "--sensing"),
+    (["layouts", "paper-experiment", "--out", "{tmp}/study"], "--count"),
+    (["layouts", "paper-experiment", "--count", "1", "--family", "narrow", "--set",
+      "layout.narrow_margin_m=0.5", "--out", "{tmp}/study"], "layout.narrow_margin_m"),
+    (["layouts", "paper-experiment", "--worlds", "{tmp}", "--out", "{tmp}/study"],
+     "--worlds"),
+    (["layouts", "--worlds", "{tmp}", "--out", "{tmp}/study"], "no .toml scenario file"),
 ])
 def test_bad_input_exits_2_in_one_line_and_writes_nothing(tmp_path, capsys, argv, fragment):
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
@@ -121,3 +127,38 @@ def test_mode_aggregate_reports_the_successes_smoothness():
     assert a["success_max_omega_sign_changes_per_s"] == 0.8  # the failure is not counted
     assert a["success_max_v_sign_changes_per_s"] == 0.1
     assert a["success_period2_runs"] == 1
+
+
+def test_family_study_records_family_and_draws_its_worlds(tmp_path):
+    out = tmp_path / "wall"
+    result = run_layouts("paper-experiment", out, count=2, seeds=1, sensing=["ideal"],
+                         overrides=[*FAST, "layout.family=wall"])
+    assert [x["family"] for x in result.layouts] == ["wall", "wall"]
+    data = json.loads((out / "summary.json").read_text())
+    assert data["family"] == "wall" and data["redrawn"] == sum(
+        x["redraws"] for x in data["layouts"])
+    sc = load_scenario(str(out / "runs" / "ideal" / "layout001" / "seed0" / "scenario.toml"))
+    assert sc.scenario.name == "paper-experiment-wall-layout1" and len(sc.obstacles) == 2
+    assert (out / "layouts.png").read_bytes()[:4] == b"\x89PNG"
+    assert "wall layouts" in format_layouts(result)[0]
+
+
+def test_worlds_folder_runs_every_file_and_names_the_broken_one(tmp_path, capsys):
+    worlds = tmp_path / "worlds"
+    worlds.mkdir()
+    for seed in (1, 2):
+        assert main(["scenarios", "--generate", "paper-experiment", "--layout-seed",
+                     str(seed), "--out", str(worlds / f"lab{seed}.toml")]) == 0
+    (worlds / "broken.toml").write_text('[camera]\nhfov_dge = 60.0\n')
+    out = tmp_path / "study"
+    code = main(["layouts", "--worlds", str(worlds), "--sensing", "ideal", "--duration", "2",
+                 "--no-progress", "--out", str(out)])
+    text = capsys.readouterr().out
+    assert code == 0
+    assert "skipped" in text and "broken.toml" in text and "camera.hfov_dge" in text
+    rows = _rows(out)
+    assert [(r["layout"], r["seed"]) for r in rows] == [("lab1", "0"), ("lab2", "0")]
+    assert (out / "runs" / "ideal" / "lab2" / "seed0" / "summary.json").exists()
+    data = json.loads((out / "summary.json").read_text())
+    assert [x["file"] for x in data["skipped"]] == [str(worlds / "broken.toml")]
+    assert data["split"] == "file" and data["modes"]["ideal"]["runs"] == 2

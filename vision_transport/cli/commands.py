@@ -17,9 +17,9 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 
     if args.generate is not None:
         return generate_layout(args)
-    if args.out or args.layout_seed is not None or args.set or args.split:
-        raise ConfigError("<cli>", "generate", "--out, --layout-seed, --split and --set go "
-                          "with --generate ROBOTS")
+    if args.out or args.layout_seed is not None or args.set or args.split or args.family:
+        raise ConfigError("<cli>", "generate", "--out, --layout-seed, --split, --family and "
+                          "--set go with --generate ROBOTS")
     from vision_transport.config.presets import preset_description, preset_names
 
     for name in builtin_names():
@@ -33,7 +33,7 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 def generate_layout(args: argparse.Namespace) -> int:
     """``scenarios --generate ROBOTS``: one drawn layout as a plain scenario file."""
     from vision_transport.config import dump_toml, load_scenario
-    from vision_transport.config.layout import GRID_M, passage_width
+    from vision_transport.config.layout import GRID_M, layout_corridor, passage_width
     from vision_transport.eval.rundir.writer import atomic_write_text
 
     if not args.out:
@@ -44,17 +44,19 @@ def generate_layout(args: argparse.Namespace) -> int:
                           "file)")
     seed = 0 if args.layout_seed is None else args.layout_seed
     split = args.split or "dev"
+    family = [f"layout.family={args.family}"] if args.family else []
     sc = load_scenario(args.generate, [*(args.set or []), "layout.kind=random",
-                                       f"layout.seed={seed}", f"layout.split={split}"])
+                                       f"layout.seed={seed}", f"layout.split={split}",
+                                       *family])
     text = (f"# vision-transport scenarios --generate {args.generate} --layout-seed {seed}"
-            f" --split {split}"
+            f" --split {split}" + (f" --family {args.family}" if args.family else "")
             + "".join(f" --set {o}" for o in args.set or []) + "\n" + dump_toml(sc))
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_text(out, text)
     except OSError as exc:
         raise ConfigError(str(out), "", f"cannot write file ({exc.strerror})") from None
-    passage = passage_width((sc.goal.x_m, sc.goal.y_m), sc.obstacles, sc.layout.corridor_m)
+    passage = passage_width((sc.goal.x_m, sc.goal.y_m), sc.obstacles, layout_corridor(sc))
     print(f"wrote {out}: {sc.scenario.description}; widest route inside the corridor "
           f"{passage:.2f} m ({GRID_M:g} m grid); duration {sc.scenario.duration_s:g} s")
     return 0
@@ -74,6 +76,8 @@ def scenario_overrides(args: argparse.Namespace) -> list[str]:
         overrides.append(f"scenario.duration_s={args.duration}")
     if getattr(args, "split", None):
         overrides.append(f"layout.split={args.split}")
+    if getattr(args, "family", None):
+        overrides.append(f"layout.family={args.family}")
     return overrides
 
 
@@ -207,8 +211,25 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
 
 def cmd_layouts(args: argparse.Namespace) -> int:
-    from vision_transport.studies.layouts import format_layouts, run_layouts, sensing_modes
+    from vision_transport.studies.layouts import (
+        format_layouts,
+        run_layouts,
+        run_worlds,
+        sensing_modes,
+    )
 
+    if args.worlds:
+        if args.robots or args.count or args.family or args.split:
+            raise ConfigError("<cli>", "worlds", "--worlds DIR runs its own scenario files: "
+                              "give no ROBOTS, --count, --family or --split with it")
+        result = run_worlds(Path(args.worlds), Path(args.out), args.seeds,
+                            sensing_modes(args.sensing), scenario_overrides(args),
+                            backend(args), variation=not args.no_variation,
+                            resume=args.resume, progress=not args.no_progress)
+        return print_study(args.out, format_layouts(result))
+    if not args.robots or not args.count:
+        raise ConfigError("<cli>", "count", "layouts needs ROBOTS and --count N (or "
+                          "--worlds DIR)")
     result = run_layouts(args.robots, Path(args.out), args.count, args.seeds,
                          sensing_modes(args.sensing), scenario_overrides(args), backend(args),
                          variation=not args.no_variation, resume=args.resume,

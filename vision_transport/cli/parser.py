@@ -17,7 +17,7 @@ from vision_transport.cli.arguments import (
     seeds,
 )
 from vision_transport.config import RENDER_MODES, SENSING_MODES
-from vision_transport.config.world import LAYOUT_SPLITS
+from vision_transport.config.world import LAYOUT_FAMILIES, LAYOUT_SPLITS
 from vision_transport.control.constraint_set import TERM_METHODS
 from vision_transport.studies.objectives import DEFAULT_OBJECTIVE, OBJECTIVES
 
@@ -61,10 +61,14 @@ def add_study_options(p: argparse.ArgumentParser, out: str) -> None:
 
 
 def add_split_option(p: argparse.ArgumentParser) -> None:
-    """``--split dev|test``: which generated layouts (``layout.split``)."""
+    """``--split dev|test`` and ``--family NAME``: which generated layouts
+    (``layout.split``, ``layout.family``)."""
     p.add_argument("--split", choices=LAYOUT_SPLITS,
                    help="generated layouts: 'dev' (the default: developed and tuned on) or "
                         "'test' (held out: run once, when a piece of work is finished)")
+    p.add_argument("--family", choices=LAYOUT_FAMILIES,
+                   help="generated layouts' family (layout.family; default mixed; "
+                        "docs/guide/layouts.md)")
 
 
 def _add_run_commands(sub: argparse._SubParsersAction) -> None:
@@ -148,10 +152,15 @@ def _add_study_commands(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("layouts", help="benchmark: N generated layouts x K seeds x sensing "
                                        "modes; success rate, failure classes, gallery")
-    p.add_argument("robots", metavar="ROBOTS",
-                   help="built-in name or .toml: the robots, gains and camera to use")
-    p.add_argument("--count", type=positive_int, required=True, metavar="N",
-                   help="layouts 0..N-1 (layout.seed)")
+    p.add_argument("robots", metavar="ROBOTS", nargs="?",
+                   help="built-in name or .toml: the robots, gains and camera to use (not "
+                        "with --worlds)")
+    p.add_argument("--count", type=positive_int, metavar="N",
+                   help="layouts 0..N-1 (layout.seed); needed unless --worlds")
+    p.add_argument("--worlds", metavar="DIR",
+                   help="benchmark the scenario files in DIR (*.toml, each run as it is) "
+                        "instead of generated layouts; a file that does not load is "
+                        "reported and the rest run")
     p.add_argument("--seeds", type=seeds, default=1, metavar="K|LIST",
                    help="K: run seeds scenario.seed + 0..K-1; LIST: comma-separated "
                         "(default 1)")

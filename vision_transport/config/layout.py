@@ -1,6 +1,10 @@
 """Seeded random layouts (``[layout] kind = "random"``): a goal and an obstacle field with a
 free passage the formation fits through, guaranteed by construction and checked.
 
+This module draws ``layout.family = "mixed"`` (the default: the layouts described below);
+the other families (wall, chicane, clutter, narrow, behind) are drawn by
+:mod:`vision_transport.config.families` and checked solvable there.
+
 Pure geometry (numpy); the widths a formation needs and the distances are in
 :mod:`vision_transport.config.passage` (re-exported here). The loader draws a random
 layout while a scenario is loaded (:func:`resolve_layout`).
@@ -64,18 +68,27 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vision_transport.config.families import draw_family, family_corridor
 from vision_transport.config.passage import (
     BAND_MARGIN_M,
     GRID_M,
     GRID_MAX_CELLS,
     PassageWidths,
     RouteFrame,
-    bounding_radius,
     passage_width,
     passage_widths,
     point_distance,
     route_clearance,
     segment_distance,
+)
+from vision_transport.config.placement import (
+    TRIES,
+    Placer,
+    draw_shape,
+    half_range,
+    round_to,
+    route_obstacle,
+    scatter,
 )
 from vision_transport.config.schema import LayoutConfig, ObstacleConfig, Scenario
 from vision_transport.control.leader import speed_scale
@@ -83,8 +96,9 @@ from vision_transport.errors import ConfigError, VisionTransportError
 
 __all__ = [
     "BAND_MARGIN_M", "GRID_M", "GRID_MAX_CELLS", "Layout", "PassageWidths", "RouteFrame",
-    "describe", "generate_layout", "layout_duration", "passage_width", "passage_widths",
-    "point_distance", "resolve_layout", "route_clearance", "segment_distance",
+    "describe", "generate_layout", "layout_corridor", "layout_duration", "layout_name",
+    "passage_width", "passage_widths", "point_distance", "resolve_layout", "route_clearance",
+    "segment_distance",
 ]
 
 #: Consecutive wall obstacles overlap by this much on the gate's cross line, m, so no gap
@@ -93,13 +107,9 @@ WALL_OVERLAP_M = 0.01
 #: The gate's first obstacles stand this much beyond G/2, m: the written coordinates are
 #: rounded to 1 mm (:data:`ROUND_M`) and must not eat into the passage.
 GATE_SLACK_M = 0.002
-#: Coordinates and sizes are rounded to this, m (rad for yaw: 1e-4).
-ROUND_M = 1e-3
 #: Floor of eq. (5)'s speed scale in :func:`layout_duration`'s gate term (a passage
 #: whose middle is within d_o of its sides would stop the leader for good).
 GATE_PHI_MIN = 0.05
-#: Placement attempts per scattered obstacle and per gate station.
-TRIES = 300
 
 @dataclass(frozen=True)
 class Layout:
@@ -120,6 +130,13 @@ class Layout:
         widths: the formation's :class:`PassageWidths`.
         duration_s: the scenario duration for this goal (module docstring), s.
         split: ``layout.split`` (:func:`generator_seed`).
+        family: ``layout.family``; redraws: how many of its draws were not solvable
+            (always 0 for ``mixed``, solvable by construction). For a family other than
+            ``mixed``, ``gap_m`` is the widest passage from start to goal
+            (:func:`passage_width`; the straight route may be blocked), ``stratum`` whether
+            it is narrower than ``widths.band_m``, and there is no gate.
+        corridor_m: the corridor the layout was drawn in, m (``layout.corridor_m``, or a
+            family's wider one).
     """
 
     seed: int
@@ -135,6 +152,9 @@ class Layout:
     widths: PassageWidths
     duration_s: float
     split: str = "dev"
+    family: str = "mixed"
+    redraws: int = 0
+    corridor_m: float = math.nan
 
     @property
     def needs_band(self) -> bool:
@@ -146,89 +166,24 @@ class Layout:
 # Construction
 
 
-def _r(x: float, step: float = ROUND_M) -> float:
-    return round(round(x / step) * step, 6)
 
-
-def _start_points(sc: Scenario) -> tuple[np.ndarray, float]:
-    """Start positions the obstacles keep ``clear_start_m`` from, (P, 2), and that
-    distance (widened by the variation's position error when it is on), m."""
-    slots = [(0.0, 0.0)] + [(-f.s_m + f.dx0_m, f.q_m + f.dy0_m) for f in sc.followers]
-    var = sc.variation
-    radius = sc.layout.clear_start_m
-    angles = [0.0]
-    if var.enabled:
-        radius += var.position_m
-        angles = list(np.linspace(-var.leader_heading_rad, var.leader_heading_rad, 9))
-    pts = [(c * x - s * y, s * x + c * y) for a in angles
-           for c, s in ((math.cos(a), math.sin(a)),) for x, y in slots]
-    return np.array(pts, dtype=float), radius
-
-
-class _Placer:
-    """Checks of one layout's obstacles: the route tube, the clear zones, the corridor."""
-
-    def __init__(self, sc: Scenario, frame: RouteFrame, goal: np.ndarray, gap: float) -> None:
-        lay = sc.layout
-        self.frame, self.goal, self.half_gap = frame, goal, gap / 2
-        self.start_pts, self.start_r = _start_points(sc)
-        self.goal_r = lay.clear_goal_m
-        self.corridor = lay.corridor_m
-        self.placed: list[ObstacleConfig] = []
-        self.walls = 0
-
-    def clear_of_zones(self, ob: ObstacleConfig) -> bool:
-        return (float(point_distance(self.start_pts, ob).min()) >= self.start_r
-                and float(point_distance(self.goal[None, :], ob)[0]) >= self.goal_r)
-
-    def clear_of_route(self, ob: ObstacleConfig) -> bool:
-        return segment_distance(np.zeros(2), self.goal, ob) >= self.half_gap
-
-    def clear_of_others(self, ob: ObstacleConfig) -> bool:
-        r = bounding_radius(ob)
-        return all(math.hypot(ob.x_m - o.x_m, ob.y_m - o.y_m) >= r + bounding_radius(o)
-                   for o in self.placed)
-
-
-def _draw_shape(rng: np.random.Generator, lay: LayoutConfig) -> str:
-    return "box" if rng.random() < lay.box_fraction else "cylinder"
-
-
-def _obstacle(frame: RouteFrame, shape: str, t: float, y: float, along: float, lateral: float,
-              yaw: float | None = None) -> ObstacleConfig:
-    """An obstacle centred at (t, y) of the route frame; ``along``/``lateral`` are the
-    half-extents of a box along and across the route (a cylinder: lateral = radius)."""
-    x, yy = frame.world(t, y)
-    if shape == "cylinder":
-        return ObstacleConfig(shape="cylinder", x_m=_r(x), y_m=_r(yy), radius_m=_r(lateral))
-    return ObstacleConfig(shape="box", x_m=_r(x), y_m=_r(yy), size_x_m=_r(2 * along),
-                          size_y_m=_r(2 * lateral),
-                          yaw_rad=_r(frame.yaw if yaw is None else yaw, 1e-4))
-
-
-def _half_range(lay: LayoutConfig, shape: str) -> tuple[float, float]:
-    if shape == "cylinder":
-        return lay.radius_min_m, lay.radius_max_m
-    return lay.box_side_min_m / 2, lay.box_side_max_m / 2
-
-
-def _gate_at(rng: np.random.Generator, lay: LayoutConfig, placer: _Placer
+def _gate_at(rng: np.random.Generator, lay: LayoutConfig, placer: Placer
              ) -> tuple[list[ObstacleConfig], bool] | None:
     """One try of step 2 at a drawn station: the gate's two obstacles and the walls out to
     the corridor's edge, all clear of the start and goal zones, and whether both walls
     reach it; None where the first two do not fit."""
     frame = placer.frame
     t = float(rng.uniform(0.25, 0.75)) * frame.length
-    shapes = [_draw_shape(rng, lay) for _ in range(2)]
-    sizes = [_r(float(rng.uniform(*_half_range(lay, s)))) for s in shapes]
-    alongs = [_r(float(rng.uniform(*_half_range(lay, "box")))) for _ in range(2)]
+    shapes = [draw_shape(rng, lay) for _ in range(2)]
+    sizes = [round_to(float(rng.uniform(*half_range(lay, s)))) for s in shapes]
+    alongs = [round_to(float(rng.uniform(*half_range(lay, "box")))) for _ in range(2)]
     near = placer.half_gap + GATE_SLACK_M
     obs, reach = [], {}
     for side, shape, h, al in zip((1.0, -1.0), shapes, sizes, alongs, strict=True):
-        h = _r(min(h, placer.corridor - near))  # centre within the corridor
-        if h < _half_range(lay, shape)[0] - 1e-12:
+        h = round_to(min(h, placer.corridor - near))  # centre within the corridor
+        if h < half_range(lay, shape)[0] - 1e-12:
             return None
-        obs.append(_obstacle(frame, shape, t, side * (near + h), al, h))
+        obs.append(route_obstacle(frame, shape, t, side * (near + h), al, h))
         reach[side] = near + 2 * h
     if not all(placer.clear_of_zones(ob) for ob in obs):
         return None
@@ -236,14 +191,14 @@ def _gate_at(rng: np.random.Generator, lay: LayoutConfig, placer: _Placer
     for side in (1.0, -1.0):
         while reach[side] < placer.corridor - 1e-9:
             near = reach[side] - WALL_OVERLAP_M
-            shape = _draw_shape(rng, lay)
-            hmin, hmax = _half_range(lay, shape)
-            h = _r(float(rng.uniform(hmin, hmax)))
+            shape = draw_shape(rng, lay)
+            hmin, hmax = half_range(lay, shape)
+            h = round_to(float(rng.uniform(hmin, hmax)))
             # The centre stays in the corridor: the last piece may overlap its neighbour
             # by more than the 1 cm.
             y = min(near + h, placer.corridor)
-            ob = _obstacle(frame, shape, t, side * y, _r(float(rng.uniform(
-                *_half_range(lay, "box")))), h)
+            ob = route_obstacle(frame, shape, t, side * y, round_to(float(rng.uniform(
+                *half_range(lay, "box")))), h)
             if not placer.clear_of_zones(ob):
                 closed = False  # this wall stops here; the other side goes on
                 break
@@ -252,7 +207,7 @@ def _gate_at(rng: np.random.Generator, lay: LayoutConfig, placer: _Placer
     return obs, closed
 
 
-def _build_gate(rng: np.random.Generator, sc: Scenario, placer: _Placer
+def _build_gate(rng: np.random.Generator, sc: Scenario, placer: Placer
                 ) -> tuple[bool, bool]:
     """Gate and walls (module docstring, step 2): the first station of :data:`TRIES`
     whose gate closes the corridor, else the first whose two obstacles fit (its walls
@@ -275,30 +230,11 @@ def _build_gate(rng: np.random.Generator, sc: Scenario, placer: _Placer
     return True, closed
 
 
-def _scatter(rng: np.random.Generator, sc: Scenario, placer: _Placer, count: int) -> None:
-    """Step 3 of the module docstring: ``count`` obstacles anywhere allowed (fewer if
-    they do not fit in :data:`TRIES` attempts each)."""
-    lay, frame = sc.layout, placer.frame
-    for _ in range(count):
-        for _ in range(TRIES):
-            shape = _draw_shape(rng, lay)
-            h = _r(float(rng.uniform(*_half_range(lay, shape))))
-            al = _r(float(rng.uniform(*_half_range(lay, "box"))))
-            t = float(rng.uniform(0.0, frame.length))
-            y = float(rng.uniform(-1.0, 1.0)) * placer.corridor
-            yaw = frame.yaw + float(rng.uniform(-math.pi / 2, math.pi / 2))
-            ob = _obstacle(frame, shape, t, y, al, h, yaw)
-            if (placer.clear_of_route(ob) and placer.clear_of_zones(ob)
-                    and placer.clear_of_others(ob)):
-                placer.placed.append(ob)
-                break
-
-
 def _smallest_half(lay: LayoutConfig) -> float:
     """The smallest half-extent across the route an obstacle of an allowed shape has, m."""
     shapes = ([] if lay.box_fraction >= 1.0 else ["cylinder"]) + (
         [] if lay.box_fraction <= 0.0 else ["box"])
-    return min(_half_range(lay, s)[0] for s in shapes)
+    return min(half_range(lay, s)[0] for s in shapes)
 
 
 def _check_ranges(sc: Scenario, widths: PassageWidths, source: str) -> None:
@@ -326,14 +262,31 @@ def _draw_gap(rng: np.random.Generator, seed: int, widths: PassageWidths, cap: f
 
 
 def layout_duration(sc: Scenario, distance_m: float, bearing_rad: float,
-                    passage_m: float = math.inf) -> float:
-    """``ceil(4 D / v~ + |b| / omega~ + 2 d_t / (phi(G / 2) v~) + 30)``, s (module
-    docstring); G: ``passage_m``, the narrowest passage (inf: none, phi = 1)."""
+                    passage_m: float = math.inf, extra_path_m: float = 0.0) -> float:
+    """``ceil(4 (D + E) / v~ + |b| / omega~ + 2 d_t / (phi(G / 2) v~) + 30)``, s (module
+    docstring); G: ``passage_m``, the narrowest passage (inf: none, phi = 1); E:
+    ``extra_path_m``, the detour a layout family adds to the straight route (0 for the
+    mixed layouts)."""
     ld = sc.leader
     phi = 1.0 if math.isinf(passage_m) else speed_scale(passage_m / 2, ld.d_o_m, ld.d_t_m)
     gate = 2.0 * ld.d_t_m / (max(phi, GATE_PHI_MIN) * ld.v_tilde_mps)
-    return float(math.ceil(4.0 * distance_m / ld.v_tilde_mps
+    return float(math.ceil(4.0 * (distance_m + extra_path_m) / ld.v_tilde_mps
                            + abs(bearing_rad) / ld.omega_tilde_radps + gate + 30.0))
+
+
+def _family_layout(sc: Scenario, widths: PassageWidths, source: str) -> Layout:
+    """A ``layout.family`` other than ``mixed`` (:mod:`vision_transport.config.families`)."""
+    lay = sc.layout
+    got = draw_family(sc, widths, generator_seed(lay), source)
+    goal = np.asarray(got.goal_xy)
+    distance, bearing = float(np.hypot(*goal)), math.atan2(goal[1], goal[0])
+    return Layout(seed=lay.seed, split=lay.split, family=lay.family, redraws=got.redraws,
+                  goal_xy=got.goal_xy, distance_m=distance, bearing_rad=bearing,
+                  obstacles=got.obstacles, gap_m=got.passage_m,
+                  stratum="band" if got.passage_m < widths.band_m else "wide", gate=False,
+                  gate_closed=False, walls=0, widths=widths, corridor_m=got.corridor_m,
+                  duration_s=layout_duration(sc, distance, bearing, got.passage_m,
+                                             got.extra_path_m))
 
 
 def generate_layout(sc: Scenario, source: str = "<layout>") -> Layout:
@@ -347,20 +300,23 @@ def generate_layout(sc: Scenario, source: str = "<layout>") -> Layout:
     """
     lay = sc.layout
     widths = passage_widths(sc)
+    if lay.family != "mixed":
+        return _family_layout(sc, widths, source)
     _check_ranges(sc, widths, source)
     goal_rng, gap_rng, obs_rng = (np.random.default_rng(s) for s in
                                   np.random.SeedSequence(generator_seed(lay)).spawn(3))
     distance = float(goal_rng.uniform(lay.goal_distance_min_m, lay.goal_distance_max_m))
     bearing = float(goal_rng.uniform(lay.goal_bearing_min_rad, lay.goal_bearing_max_rad))
     count = int(goal_rng.integers(lay.obstacles_min, lay.obstacles_max + 1))
-    goal = np.array([_r(distance * math.cos(bearing)), _r(distance * math.sin(bearing))])
+    goal = np.array([round_to(distance * math.cos(bearing)),
+                     round_to(distance * math.sin(bearing))])
     distance, bearing = float(np.hypot(*goal)), math.atan2(goal[1], goal[0])
     cap = 2.0 * (lay.corridor_m - GATE_SLACK_M - _smallest_half(lay))
     gap, stratum = _draw_gap(gap_rng, lay.seed, widths, cap)
     frame = RouteFrame(goal)
-    placer = _Placer(sc, frame, goal, gap)
+    placer = Placer(sc, frame, goal, gap)
     gate, closed = _build_gate(obs_rng, sc, placer) if count >= 2 else (False, False)
-    _scatter(obs_rng, sc, placer, count - 2 if gate else count)  # the walls on top
+    scatter(obs_rng, sc, placer, count - 2 if gate else count)  # the walls on top
     obstacles = tuple(placer.placed)
     counted = len(obstacles) - placer.walls
     if counted < lay.obstacles_min:
@@ -377,8 +333,7 @@ def generate_layout(sc: Scenario, source: str = "<layout>") -> Layout:
     return Layout(seed=lay.seed, split=lay.split, goal_xy=(float(goal[0]), float(goal[1])),
                   distance_m=distance, bearing_rad=bearing, obstacles=obstacles,
                   gap_m=2.0 * clearance, stratum=stratum, gate=gate, gate_closed=closed,
-                  walls=placer.walls,
-                  widths=widths,
+                  walls=placer.walls, widths=widths, corridor_m=lay.corridor_m,
                   duration_s=layout_duration(sc, distance, bearing, 2.0 * clearance))
 
 
@@ -399,9 +354,26 @@ def describe(layout: Layout, robots: str) -> str:
     w = layout.widths
     gap = "no obstacle" if math.isinf(layout.gap_m) else f"narrowest passage {layout.gap_m:.2f} m"
     split = "" if layout.split == "dev" else f" ({layout.split})"
-    return (f"layout {layout.seed}{split} for {robots}'s robots: goal {layout.distance_m:.1f} m at "
+    family = "" if layout.family == "mixed" else f"{layout.family} "
+    return (f"{family}layout {layout.seed}{split} for {robots}'s robots: goal "
+            f"{layout.distance_m:.1f} m at "
             f"{math.degrees(layout.bearing_rad):.0f} deg, {len(layout.obstacles)} obstacles, "
             f"{gap} (W {w.min_m:.2f} m, (2b)/(2d) bands below {w.band_m:.2f} m)")
+
+
+def layout_corridor(sc: Scenario) -> float:
+    """The corridor ``sc``'s layout is drawn in, m: ``layout.corridor_m`` for ``mixed``,
+    a family's own (:func:`vision_transport.config.families.family_corridor`) else."""
+    if sc.layout.family == "mixed":
+        return sc.layout.corridor_m
+    return family_corridor(sc.layout, passage_widths(sc))
+
+
+def layout_name(robots: str, layout: Layout) -> str:
+    """``<robots>-[test-][<family>-]layout<L>`` (the family left out for ``mixed``)."""
+    split = "" if layout.split == "dev" else f"{layout.split}-"
+    family = "" if layout.family == "mixed" else f"{layout.family}-"
+    return f"{robots}-{split}{family}layout{layout.seed}"
 
 
 def resolve_layout(sc: Scenario, source: str = "<layout>", keep_duration: bool = False
@@ -419,8 +391,7 @@ def resolve_layout(sc: Scenario, source: str = "<layout>", keep_duration: bool =
         return sc
     lay = generate_layout(sc, source)
     meta = dataclasses.replace(
-        sc.scenario, name=f"{sc.scenario.name}-{'' if lay.split == 'dev' else 'test-'}"
-                          f"layout{lay.seed}",
+        sc.scenario, name=layout_name(sc.scenario.name, lay),
         description=describe(lay, sc.scenario.name),
         duration_s=sc.scenario.duration_s if keep_duration else lay.duration_s)
     return dataclasses.replace(

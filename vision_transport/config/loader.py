@@ -173,7 +173,13 @@ def validate(sc: Scenario, source: str) -> Scenario:
                            ("goal_bearing_min_rad", "goal_bearing_max_rad"),
                            ("obstacles_min", "obstacles_max"),
                            ("radius_min_m", "radius_max_m"),
-                           ("box_side_min_m", "box_side_max_m")):
+                           ("box_side_min_m", "box_side_max_m"),
+                           ("wall_opening_min_w", "wall_opening_max_w"),
+                           ("chicane_count_min", "chicane_count_max"),
+                           ("chicane_overlap_min_w", "chicane_overlap_max_w"),
+                           ("clutter_count_min", "clutter_count_max"),
+                           ("narrow_length_min_w", "narrow_length_max_w"),
+                           ("behind_clearance_min_w", "behind_clearance_max_w")):
         if getattr(lay, lo_key) > getattr(lay, hi_key):
             raise ConfigError(source, f"layout.{hi_key}", f"must be >= layout.{lo_key}")
     _validate_faults(sc, source)

@@ -20,6 +20,14 @@ never need to enter them, which is what the benchmark is for). The minimum passa
 ``W = formation_m + layout.min_gap_m``. ``band_m`` is the same sum with d_o + gamma_obstacle
 and d_l + gamma_link for the followers: through a passage narrower than ``band_m`` no
 sideways placement of the formation keeps (2b) and (2d) out of their Q bands.
+
+Two more widths leave out the leader's guidance clearance and count the leader's own
+``leader.d_o_m`` instead (eq. (5)'s speed scale is zero within it, so no passage narrower
+than twice it can be driven): ``nominal_m``, the formation at its nominal slots, and
+``scaled_m``, the formation shrunk to r- of Section II-B (every follower's offset ``q``
+times r-). ``scaled_m`` is the width of the disc the layout families' solvability check
+slides from start to goal (:mod:`vision_transport.config.families`); through a passage
+between the two the team must scale to pass.
 """
 
 from __future__ import annotations
@@ -30,6 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vision_transport.config.schema import ObstacleConfig, Scenario
+from vision_transport.control.payload import payload_geometry
 
 #: The band stratum's passages stay this much below band_m, m: more than the gate's slack
 #: and the rounding add to the drawn width.
@@ -51,6 +60,10 @@ class PassageWidths:
         min_gap_m: ``layout.min_gap_m``.
         min_m: W = formation_m + min_gap_m, the narrowest passage a layout may have.
         band_m: below this width (2b) or (2d) must enter its Q band.
+        r_minus: r- of Section II-B, the smallest formation scale (dimensionless).
+        nominal_m: the nominal formation with d_o, d_l and the leader's own d_o (module
+            docstring), m.
+        scaled_m: the same with every follower's q times r-: the solvability disc, m.
     """
 
     leader_clearance_m: float
@@ -60,6 +73,9 @@ class PassageWidths:
     min_gap_m: float
     min_m: float
     band_m: float
+    r_minus: float = 1.0
+    nominal_m: float = 0.0
+    scaled_m: float = 0.0
 
     @property
     def band_reachable(self) -> bool:
@@ -70,21 +86,27 @@ class PassageWidths:
 
 def passage_widths(sc: Scenario) -> PassageWidths:
     """The passage widths of ``sc``'s robots and gains (module docstring), m."""
-    ld, pv = sc.leader, sc.preservation
+    ld, pv, fm = sc.leader, sc.preservation, sc.formation
     lead = max(ld.d_t_m - 2.0 * ld.v_tilde_mps / ld.omega_tilde_radps, 0.0)
-    q = [0.0] + [f.q_m for f in sc.followers]
 
-    def need(side: float, d_o: float, d_l: float) -> float:
-        followers = [side * f.q_m + max(d_o, f.body_radius_m) for f in sc.followers]
-        return max([lead, ld.body_radius_m, max(side * v for v in q) + d_l, *followers])
+    def need(side: float, d_o: float, d_l: float, lead_m: float, scale: float = 1.0
+             ) -> float:
+        q = [0.0] + [scale * f.q_m for f in sc.followers]
+        followers = [side * scale * f.q_m + max(d_o, f.body_radius_m) for f in sc.followers]
+        return max([lead_m, ld.body_radius_m, max(side * v for v in q) + d_l, *followers])
 
-    left, right = need(1.0, pv.d_o_m, pv.d_l_m), need(-1.0, pv.d_o_m, pv.d_l_m)
-    band = (need(1.0, pv.d_o_m + pv.gamma_obstacle_m, pv.d_l_m + pv.gamma_link_m)
-            + need(-1.0, pv.d_o_m + pv.gamma_obstacle_m, pv.d_l_m + pv.gamma_link_m))
+    left, right = need(1.0, pv.d_o_m, pv.d_l_m, lead), need(-1.0, pv.d_o_m, pv.d_l_m, lead)
+    band = (need(1.0, pv.d_o_m + pv.gamma_obstacle_m, pv.d_l_m + pv.gamma_link_m, lead)
+            + need(-1.0, pv.d_o_m + pv.gamma_obstacle_m, pv.d_l_m + pv.gamma_link_m, lead))
+    r_minus = min(payload_geometry(fm.cable_length_m, fm.attach_height_m, fm.payload_height_m,
+                                   fm.h_min_m, fm.suspension_radius_m,
+                                   fm.formation_radius_m).r_minus, 1.0)
+    nominal = sum(need(side, pv.d_o_m, pv.d_l_m, ld.d_o_m) for side in (1.0, -1.0))
+    scaled = sum(need(side, pv.d_o_m, pv.d_l_m, ld.d_o_m, r_minus) for side in (1.0, -1.0))
     gap = sc.layout.min_gap_m
     return PassageWidths(leader_clearance_m=lead, left_m=left, right_m=right,
                          formation_m=left + right, min_gap_m=gap, min_m=left + right + gap,
-                         band_m=band)
+                         band_m=band, r_minus=r_minus, nominal_m=nominal, scaled_m=scaled)
 
 
 class RouteFrame:

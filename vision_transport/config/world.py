@@ -70,6 +70,9 @@ class WorldConfig:
 
 #: ``layout.kind`` values: the scenario's own obstacles and goal, or a generated field.
 LAYOUT_KINDS = ("file", "random")
+#: ``layout.family`` values: the generators of :mod:`vision_transport.config.families`
+#: (``mixed``: :mod:`vision_transport.config.layout`'s own).
+LAYOUT_FAMILIES = ("mixed", "wall", "chicane", "clutter", "narrow", "behind")
 #: ``layout.split`` values: the layouts developed on, and the ones held out from it.
 LAYOUT_SPLITS = ("dev", "test")
 
@@ -118,6 +121,54 @@ class LayoutConfig:
                               lo=0.0, hi=100.0)
     clear_goal_m: float = _f(2.0, "m", "no obstacle within this distance of the goal",
                              lo=0.0, hi=100.0)
+    family: str = _f("mixed", "", "which generator draws the world: 'mixed' (a gate and "
+                     "scattered obstacles), 'wall', 'chicane', 'clutter', 'narrow' or 'behind' "
+                     "(docs/guide/layouts.md); W below is the narrowest passage the mixed "
+                     "layouts may have, the formation plus its margins plus min_gap_m",
+                     choices=LAYOUT_FAMILIES)
+    wall_opening_min_w: float = _f(0.05, "W", "wall: the opening is W wider by this share "
+                                   "of W, low end", lo=0.0, hi=5.0)
+    wall_opening_max_w: float = _f(0.3, "W", "wall: the same, high end", lo=0.0, hi=5.0)
+    wall_offset_max_w: float = _f(0.5, "W", "wall: the opening's middle lies at most this "
+                                  "share of W to either side of the start-goal line",
+                                  lo=0.0, hi=20.0)
+    wall_thickness_m: float = _f(0.3, "m", "wall, chicane, narrow, behind: thickness of a "
+                                 "wall piece", lo=0.05, hi=10.0)
+    chicane_count_min: int = _f(3, "", "chicane: number of alternating pieces, low end",
+                                lo=2, hi=40)
+    chicane_count_max: int = _f(6, "", "chicane: the same, high end (fewer where the route "
+                                "is too short for chicane_spacing_w)", lo=2, hi=40)
+    chicane_spacing_w: float = _f(2.0, "W", "chicane: pieces at least this many W apart "
+                                  "along the route", lo=1.0, hi=20.0)
+    chicane_overlap_min_w: float = _f(0.1, "W", "chicane: a piece reaches this share of W "
+                                      "past the start-goal line, low end", lo=0.0, hi=5.0)
+    chicane_overlap_max_w: float = _f(0.4, "W", "chicane: the same, high end", lo=0.0,
+                                      hi=5.0)
+    clutter_count_min: int = _f(12, "", "clutter: number of obstacles, low end", lo=1,
+                                hi=30)
+    clutter_count_max: int = _f(24, "", "clutter: the same, high end", lo=1, hi=30)
+    clutter_size_scale: float = _f(0.5, "", "clutter: obstacle sizes are the radius_* and "
+                                   "box_side_* ranges times this", lo=0.05, hi=0.5)
+    narrow_length_min_w: float = _f(0.5, "W", "narrow: length of the passage, low end",
+                                    lo=0.05, hi=20.0)
+    narrow_length_max_w: float = _f(1.5, "W", "narrow: the same, high end", lo=0.05,
+                                    hi=20.0)
+    narrow_margin_m: float = _f(0.02, "m", "narrow: the passage is drawn between the "
+                                "formation's r--scaled width plus this and its nominal width "
+                                "minus this", lo=0.0, hi=5.0)
+    behind_bearing_rad: float = _f(0.5, "rad", "behind: the goal's bearing is within this "
+                                   "of straight behind the formation", lo=0.0, hi=math.pi / 2)
+    behind_clearance_min_w: float = _f(0.1, "W", "behind: the walls beside the start stand "
+                                       "this share of W beyond the formation's hard width, "
+                                       "low end", lo=0.0, hi=5.0)
+    behind_clearance_max_w: float = _f(0.5, "W", "behind: the same, high end", lo=0.0,
+                                       hi=5.0)
+    family_corridor_w: float = _f(2.0, "W", "families other than mixed: their corridor "
+                                  "(how far walls reach from the start-goal line, where "
+                                  "clutter lies and the solvability disc may pass) is the "
+                                  "larger of corridor_m and this many W", lo=0.5, hi=50.0)
+    redraw_max: int = _f(50, "", "families other than mixed: draws tried for a solvable "
+                         "world before the layout is an error", lo=1, hi=10_000)
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ service (:mod:`vision_transport.studies.batch`: any backend, resume), classifies
                                          failures by class, tag-loss figures, the share of
                                          runs inside the (2b)/(2d) Q bands; every run row
     OUT/gallery.png                      the failed runs' trajectories
+    OUT/layouts.png                      every layout's world: obstacles, start slots, goal
 
 (the last three atomically, when every run has finished). As in the sweeps, ``[variation]``
 is on by default, so run seeds differ in their initial conditions too. A folder that
@@ -33,6 +34,7 @@ runs with a period-2 oscillation (``success_period2_runs``).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import statistics
@@ -92,7 +94,8 @@ def layout_measure(summary: dict[str, Any], run_dir: Path) -> dict[str, Any]:
 class LayoutsResult:
     """A finished layout study: run rows (sensing, then layout, then seed), the layouts,
     the per-mode aggregates, the passage widths, how many runs were read back, and the
-    layouts' ``layout.split``."""
+    layouts' ``layout.split`` (``"file"`` for a ``--worlds`` folder, which ``worlds``
+    names, with the files that did not load in ``skipped``)."""
 
     runs: list[dict[str, Any]]
     layouts: list[dict[str, Any]]
@@ -100,14 +103,17 @@ class LayoutsResult:
     widths: dict[str, float]
     resumed: int
     split: str = "dev"
+    worlds: str | None = None
+    skipped: list[dict[str, str]] = dataclasses.field(default_factory=list)
 
 
 def _layout_row(spec: str, base: list[str], seed: int) -> dict[str, Any]:
     """What layout ``seed`` is for these robots (drawn again here, as every run draws it)."""
     raw = load_scenario(spec, [*base, "layout.kind=file", f"layout.seed={seed}"])
     lay = generate_layout(raw, spec)
-    passage = passage_width(lay.goal_xy, lay.obstacles, raw.layout.corridor_m)
-    return {"layout": seed, "goal_x_m": lay.goal_xy[0], "goal_y_m": lay.goal_xy[1],
+    passage = passage_width(lay.goal_xy, lay.obstacles, lay.corridor_m)
+    return {"layout": seed, "family": lay.family, "redraws": lay.redraws,
+            "goal_x_m": lay.goal_xy[0], "goal_y_m": lay.goal_xy[1],
             "goal_distance_m": lay.distance_m, "goal_bearing_rad": lay.bearing_rad,
             "obstacles": len(lay.obstacles), "route_gap_m": lay.gap_m, "passage_m": passage,
             "stratum": lay.stratum, "gate_closed": lay.gate_closed,
@@ -214,18 +220,119 @@ def run_layouts(spec: str, out_dir: Path, count: int, seeds: int | Sequence[int]
         "kind": "layouts", "scenario": spec, "overrides": list(overrides),
         "variation": variation, "layouts": count, "split": sc.layout.split, "seeds": seeds,
         "sensing": modes}, sc)
+    return _finish(out_dir, spec, overrides, tasks, keys, layouts, modes, backend, progress,
+                   widths, sc.layout.split)
+
+
+def _widths_dict(widths: Any) -> dict[str, float]:
+    return {"leader_clearance_m": widths.leader_clearance_m, "formation_m": widths.formation_m,
+            "min_gap_m": widths.min_gap_m, "min_m": widths.min_m, "band_m": widths.band_m,
+            "nominal_m": widths.nominal_m, "scaled_m": widths.scaled_m,
+            "r_minus": widths.r_minus}
+
+
+def _finish(out_dir: Path, spec: str, overrides: Sequence[str], tasks: list[RunTask],
+            keys: list[tuple[str, Any, int]], layouts: list[dict[str, Any]],
+            modes: list[str], backend: Backend, progress: bool, widths: Any, split: str,
+            worlds: str | None = None, skipped: Sequence[dict[str, str]] = ()
+            ) -> LayoutsResult:
+    """Run the tasks, classify every run, aggregate per mode and write the files."""
     results = run_batch(tasks, backend, layout_measure, progress=progress, desc="layouts")
-    runs = [_run_row(mode, lay, seed, res, layouts[lay])
+    by_key = {x["layout"]: x for x in layouts}
+    runs = [_run_row(mode, lay, seed, res, by_key[lay])
             for (mode, lay, seed), res in zip(keys, results, strict=True)]
+    position = {x["layout"]: k for k, x in enumerate(layouts)}
+    seeds = list(dict.fromkeys(seed for _, _, seed in keys))
     order = {s: k for k, s in enumerate(seeds)}
-    runs.sort(key=lambda r: (modes.index(r["sensing"]), r["layout"], order[r["seed"]]))
+    runs.sort(key=lambda r: (modes.index(r["sensing"]), position[r["layout"]], order[r["seed"]]))
     agg = {m: aggregate_mode([r for r in runs if r["sensing"] == m]) for m in modes}
-    result = LayoutsResult(runs, layouts, agg, {
-        "leader_clearance_m": widths.leader_clearance_m, "formation_m": widths.formation_m,
-        "min_gap_m": widths.min_gap_m, "min_m": widths.min_m, "band_m": widths.band_m},
-        sum(r.resumed for r in results), sc.layout.split)
+    result = LayoutsResult(runs, layouts, agg, _widths_dict(widths),
+                           sum(r.resumed for r in results), split, worlds, list(skipped))
     write_layouts_files(out_dir, spec, list(overrides), result)
     return result
+
+
+def _world_row(path: Path, sc: Any) -> dict[str, Any]:
+    """What the world in scenario file ``path`` is (``sc``: it, loaded)."""
+    from vision_transport.config.layout import layout_corridor
+    from vision_transport.config.passage import passage_widths
+
+    widths = passage_widths(sc)
+    goal = (sc.goal.x_m, sc.goal.y_m)
+    passage = passage_width(goal, sc.obstacles, layout_corridor(sc))
+    return {"layout": path.stem, "family": "file", "redraws": 0, "file": str(path),
+            "goal_x_m": goal[0], "goal_y_m": goal[1],
+            "goal_distance_m": math.hypot(*goal), "goal_bearing_rad": math.atan2(goal[1], goal[0]),
+            "obstacles": len(sc.obstacles), "route_gap_m": math.nan, "passage_m": passage,
+            "stratum": "band" if passage < widths.band_m else "wide", "gate_closed": False,
+            "needs_band": bool(passage < widths.band_m),
+            "duration_s": sc.scenario.duration_s, "widths": _widths_dict(widths),
+            "_widths": widths}
+
+
+def run_worlds(worlds_dir: Path, out_dir: Path, seeds: int | Sequence[int] = 1,
+               sensing: Sequence[str] = ("camera",), overrides: Sequence[str] = (),
+               backend: Backend | None = None, variation: bool = True, resume: bool = False,
+               progress: bool = False) -> LayoutsResult:
+    """The layout benchmark over a folder of the user's own scenario files: every
+    ``*.toml`` in ``worlds_dir`` (sorted by name) is one world, run as it is (its robots,
+    gains, camera and obstacles; a ``[layout] kind = "random"`` in it is drawn as usual)
+    on K seeds (its own ``scenario.seed`` + 0..K-1) in each sensing mode, and the study
+    folder is written as :func:`run_layouts` writes it, the file's stem in the
+    ``layout`` column and ``runs/<mode>/<stem>/seed<k>/``. A file that does not load is
+    left out and listed under ``skipped`` (file and error) in summary.json and the table;
+    the rest run.
+
+    Raises:
+        ConfigError: no ``*.toml`` in the folder, none of them loads, a bad override,
+            seed or mode, or ``out_dir`` already holds a study and ``resume`` is False.
+    """
+    worlds_dir = Path(worlds_dir)
+    files = sorted(worlds_dir.glob("*.toml"))
+    if not files:
+        raise ConfigError(str(worlds_dir), "", "holds no .toml scenario file (--worlds)")
+    modes = list(dict.fromkeys(sensing))
+    for m in modes:
+        sensing_modes(m)
+    backend = (backend or Backend()).check()
+    out_dir = Path(out_dir)
+    require_new_study(out_dir, resume)
+    base = study_overrides(overrides, variation)
+    layouts, skipped, loaded = [], [], []
+    for f in files:
+        try:
+            sc = load_scenario(str(f), base)
+            layouts.append(_world_row(f, sc))
+        except ConfigError as exc:
+            skipped.append({"file": str(f), "error": str(exc)})
+            continue
+        loaded.append((f, sc))
+    if not loaded:
+        raise ConfigError(str(worlds_dir), "", "no scenario file in it loads; the first: "
+                          + skipped[0]["error"])
+    widths = layouts[0]["_widths"]
+    for row in layouts:
+        row.pop("_widths")
+    tasks, keys = [], []
+    per_world = {f.stem: seed_list(seeds, sc.scenario.seed) for f, sc in loaded}
+    for k in range(len(next(iter(per_world.values())))):
+        for f, _ in loaded:
+            seed = per_world[f.stem][k]
+            for mode in modes:
+                run_dir = out_dir / "runs" / mode / f.stem / f"seed{seed}"
+                tasks.append(RunTask(str(f), (*base, f"scenario.seed={seed}",
+                                              f"sensing.mode={mode}"),
+                                     str(run_dir), f"{mode}/{f.stem}/seed{seed}"))
+                keys.append((mode, f.stem, seed))
+    check_tasks(tasks)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_study_toml(out_dir / "study.toml", {
+        "kind": "layouts", "worlds": str(worlds_dir), "files": [str(f) for f, _ in loaded],
+        "skipped": skipped, "overrides": list(overrides), "variation": variation,
+        "seeds": seeds if isinstance(seeds, int) else list(seeds), "sensing": modes},
+        loaded[0][1])
+    return _finish(out_dir, str(worlds_dir), overrides, tasks, keys, layouts, modes,
+                   backend, progress, widths, "file", str(worlds_dir), skipped)
 
 
 def _run_row(mode: str, lay: int, seed: int, res: RunResult, layout: dict[str, Any]
@@ -278,12 +385,15 @@ def results_csv(result: LayoutsResult) -> str:
 
 def write_layouts_files(out_dir: Path, spec: str, overrides: list[str],
                         result: LayoutsResult) -> None:
-    """results.csv, summary.json and gallery.png, each written atomically."""
-    from vision_transport.eval.views.layout_gallery import Panel, gallery_png
+    """results.csv, summary.json, gallery.png and layouts.png, each written atomically."""
+    from vision_transport.eval.views.layout_gallery import Panel, gallery_png, worlds_png
 
     atomic_write_text(out_dir / "results.csv", results_csv(result))
     atomic_write_text(out_dir / "summary.json", json.dumps(json_safe({
         "scenario": spec, "split": result.split, "overrides": overrides,
+        "family": _family(result), "redrawn": sum(int(x.get("redraws", 0))
+                                                  for x in result.layouts),
+        **({"worlds": result.worlds, "skipped": result.skipped} if result.worlds else {}),
         "widths": result.widths,
         "layouts": result.layouts, "modes": result.modes, "resumed": result.resumed,
         "runs": result.runs}), indent=2) + "\n")
@@ -296,6 +406,27 @@ def write_layouts_files(out_dir: Path, spec: str, overrides: list[str],
                                 f"{r['sensing']} layout {r['layout']} seed {r['seed']}: "
                                 f"{label}\n{_short(r['failure_detail'])}"))
     gallery_png(out_dir / "gallery.png", panels, f"{spec}: failed runs")
+    worlds_png(out_dir / "layouts.png", _worlds(result), f"{spec}: the {result.split} "
+               f"{_family(result)} layouts")
+
+
+def _family(result: LayoutsResult) -> str:
+    return "/".join(dict.fromkeys(str(x.get("family", "mixed")) for x in result.layouts))
+
+
+def _worlds(result: LayoutsResult) -> list[tuple[Any, str]]:
+    """Each layout's world, read from the scenario.toml of its first run, and a title."""
+    first: dict[Any, str] = {}
+    for r in result.runs:
+        first.setdefault(r["layout"], r["run_dir"])
+    out = []
+    for x in result.layouts:
+        if x["layout"] not in first:
+            continue
+        sc = load_scenario(str(Path(first[x["layout"]]) / "scenario.toml"))
+        redrawn = f", {x['redraws']} redrawn" if x.get("redraws") else ""
+        out.append((sc, f"layout {x['layout']}: passage {x['passage_m']:.2f} m{redrawn}"))
+    return out
 
 
 def _short(text: str, n: int = 48) -> str:
@@ -306,9 +437,17 @@ def format_layouts(result: LayoutsResult) -> list[str]:
     """The study as a table: one line per sensing mode, then one per failed run."""
     w = result.widths
     needs = sum(bool(x["needs_band"]) for x in result.layouts)
-    out = [f"{len(result.layouts)} {result.split} layouts: passage >= W = {w['min_m']:.2f} m "
-           f"(formation plus margins {w['formation_m']:.2f} m + min gap {w['min_gap_m']:.2f} m); "
-           f"{needs} need the (2b)/(2d) Q bands (passage < {w['band_m']:.2f} m)"]
+    redrawn = sum(int(x.get("redraws", 0)) for x in result.layouts)
+    if result.worlds:
+        out = [f"{len(result.layouts)} worlds from {result.worlds}; {needs} need the "
+               "(2b)/(2d) Q bands"]
+        out += [f"  skipped {x['file']}: {x['error']}" for x in result.skipped]
+    else:
+        out = [f"{len(result.layouts)} {result.split} {_family(result)} layouts: "
+               f"W = {w['min_m']:.2f} m (formation plus margins {w['formation_m']:.2f} m + "
+               f"min gap {w['min_gap_m']:.2f} m), solvable >= {w['scaled_m']:.2f} m "
+               f"(scaled to r- = {w['r_minus']:.2f}); {needs} need the (2b)/(2d) Q bands "
+               f"(passage < {w['band_m']:.2f} m); {redrawn} unsolvable draws redrawn"]
     head = (f"{'sensing':>8} {'runs':>5} {'success [95% CI]':>20} "
             + " ".join(f"{CLASS_LABELS[c]:>13}" for c in FAILURE_CLASSES)
             + f" {'tag loss med/worst':>19} {'>5 s':>5} {'in band':>8}"
@@ -346,5 +485,5 @@ def format_layouts(result: LayoutsResult) -> list[str]:
 
 
 __all__ = ["CSV_COLUMNS", "SENSING_CHOICES", "LayoutsResult", "aggregate_mode", "csv_cell",
-           "format_layouts", "layout_measure", "results_csv", "run_layouts", "sensing_modes",
-           "write_layouts_files"]
+           "format_layouts", "layout_measure", "results_csv", "run_layouts", "run_worlds",
+           "sensing_modes", "write_layouts_files"]

@@ -2,7 +2,9 @@
 panel per run, drawn from each run's ``log.csv`` in the style of
 :mod:`vision_transport.eval.views.plots`' trajectory figure (its robot colours and labels, its
 figure helper and resolution; PNG metadata pinned, so the same runs give the same bytes).
-Every panel's title names its sensing mode."""
+Every panel's title names its sensing mode. :func:`worlds_png` draws the worlds themselves
+(no run): each layout's obstacles, the robots' start slots and the goal, one panel per
+layout (a family's gallery)."""
 
 from __future__ import annotations
 
@@ -60,6 +62,47 @@ def _panel(ax: Any, panel: Panel) -> None:
     ax.grid(alpha=0.3)
 
 
+def _world_panel(ax: Any, sc: Scenario, title: str) -> None:
+    from matplotlib.patches import Circle
+
+    draw_obstacles(ax, sc)
+    starts = [(0.0, 0.0)] + [(-f.s_m + f.dx0_m, f.q_m + f.dy0_m) for f in sc.followers]
+    for k, (x, y) in enumerate(starts):
+        ax.plot(x, y, "o", color=robot_colour(k), ms=3, label=robot_label(k))
+    g = sc.goal
+    ax.add_patch(Circle((g.x_m, g.y_m), g.tolerance_m, fill=False, edgecolor="green", ls="--"))
+    ax.plot(g.x_m, g.y_m, marker="*", color="green", ms=10, ls="none")
+    ax.plot([0.0, g.x_m], [0.0, g.y_m], color="green", lw=0.5, ls=":")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title(title, fontsize=7)
+    ax.tick_params(labelsize=6)
+    ax.grid(alpha=0.3)
+
+
+def worlds_png(path: Path, worlds: Sequence[tuple[Scenario, str]], title: str) -> Path:
+    """Write the worlds (resolved scenarios with their panel titles; the first
+    :data:`MAX_PANELS`) to ``path`` atomically: obstacles, start slots, goal and the
+    start-goal line of each."""
+    shown = list(worlds)[:MAX_PANELS]
+    n = max(len(shown), 1)
+    cols = min(5, n)
+    rows = math.ceil(n / cols)
+    fig, axes = new_figure(rows, cols, 2.6, width=2.8 * cols, sharex=False)
+    more = len(worlds) - len(shown)
+    fig.suptitle(title + (f" (first {len(shown)} of {len(worlds)})" if more else ""),
+                 fontsize=9)
+    for k, ax in enumerate(axes.ravel()):
+        if k < len(shown):
+            _world_panel(ax, *shown[k])
+        else:
+            ax.set_axis_off()
+    if shown:
+        axes[0, 0].legend(loc="best", fontsize=5)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
+    return atomic_write_bytes(path, buf.getvalue())
+
+
 def gallery_png(path: Path, panels: Sequence[Panel], title: str) -> Path:
     """Write the gallery of ``panels`` (the first :data:`MAX_PANELS`) to ``path``
     atomically; with no panels, one that says so.
@@ -92,4 +135,4 @@ def gallery_png(path: Path, panels: Sequence[Panel], title: str) -> Path:
     return atomic_write_bytes(path, buf.getvalue())
 
 
-__all__ = ["MAX_PANELS", "Panel", "gallery_png"]
+__all__ = ["MAX_PANELS", "Panel", "gallery_png", "worlds_png"]

@@ -1,0 +1,154 @@
+"""The layout families (``layout.family``): each generator yields solvable worlds across
+its documented parameter ranges, deterministic per seed, disjoint between the splits; what
+makes each family what it is (a blocked straight line, an offset opening, a narrow passage
+between the scaled and the nominal width, a goal behind with walls beside the start); and
+bad parameters as one ConfigError naming the key, never an endless redraw."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vision_transport.config import load_scenario
+from vision_transport.config.families import FAMILY_NAMES, family_corridor, solvable
+from vision_transport.config.layout import generate_layout
+from vision_transport.config.passage import RouteFrame, passage_widths, route_clearance
+from vision_transport.errors import ConfigError
+
+ROBOTS = ("paper-experiment", "paper-sim")
+
+
+def draw(robots: str, family: str, seed: int, *extra: str, split: str = "dev"):
+    sc = load_scenario(robots, ["variation.enabled=true", "layout.kind=file",
+                                f"layout.family={family}", f"layout.seed={seed}",
+                                f"layout.split={split}", *extra])
+    return sc, generate_layout(sc)
+
+
+def check_world(sc, lay) -> None:
+    """Solvable by the stated rule, and every obstacle clear of the goal zone."""
+    widths = passage_widths(sc)
+    ok, width = solvable(lay.goal_xy, lay.obstacles, family_corridor(sc.layout, widths),
+                         widths)
+    assert ok and width == pytest.approx(lay.gap_m)
+    assert lay.obstacles
+    goal = np.asarray(lay.goal_xy)
+    for ob in lay.obstacles:
+        assert math.hypot(ob.x_m - goal[0], ob.y_m - goal[1]) > 0.0
+    assert lay.duration_s > 0
+
+
+#: Each family's parameters at the ends of their documented ranges (as far as these
+#: robots allow).
+EXTREMES = {
+    "wall": [("layout.wall_opening_min_w=0", "layout.wall_opening_max_w=0"),
+             ("layout.wall_opening_min_w=0.3", "layout.wall_opening_max_w=0.3",
+              "layout.wall_offset_max_w=5")],
+    "chicane": [("layout.chicane_count_min=2", "layout.chicane_count_max=2"),
+                ("layout.chicane_count_min=8", "layout.chicane_count_max=8",
+                 "layout.chicane_spacing_w=1", "layout.chicane_overlap_min_w=0.4")],
+    "clutter": [("layout.clutter_count_min=1", "layout.clutter_count_max=1"),
+                ("layout.clutter_count_min=30", "layout.clutter_count_max=30",
+                 "layout.clutter_size_scale=0.5")],
+    "narrow": [("layout.narrow_length_min_w=0.05", "layout.narrow_length_max_w=0.05"),
+               ("layout.narrow_length_min_w=3", "layout.narrow_length_max_w=3",
+                "layout.narrow_margin_m=0")],
+    "behind": [("layout.behind_bearing_rad=0", "layout.behind_clearance_min_w=0",
+                "layout.behind_clearance_max_w=0"),
+               ("layout.behind_bearing_rad=1.5", "layout.obstacles_min=8",
+                "layout.obstacles_max=8")],
+}
+
+
+@pytest.mark.parametrize("robots", ROBOTS)
+@pytest.mark.parametrize("family", FAMILY_NAMES)
+def test_every_family_is_solvable_and_deterministic(robots, family):
+    for seed in range(3):
+        sc, lay = draw(robots, family, seed)
+        check_world(sc, lay)
+        assert lay.family == family and lay.redraws >= 0
+        assert draw(robots, family, seed)[1] == lay  # same seed, same world
+    for extra in EXTREMES[family]:
+        check_world(*draw(robots, family, 5, *extra))
+
+
+@pytest.mark.parametrize("family", FAMILY_NAMES)
+def test_test_split_draws_other_worlds(family):
+    dev = {draw("paper-experiment", family, s)[1].obstacles for s in range(3)}
+    test = {draw("paper-experiment", family, s, split="test")[1].obstacles for s in range(3)}
+    assert not dev & test
+
+
+def test_resolved_name_says_split_and_family():
+    sc = load_scenario("paper-experiment", ["layout.kind=random", "layout.family=wall",
+                                            "layout.seed=3", "layout.split=test"])
+    assert sc.scenario.name == "paper-experiment-test-wall-layout3"
+    assert sc.scenario.description.startswith("wall layout 3 (test)")
+    assert sc.layout.family == "wall" and sc.layout.kind == "file"
+
+
+@pytest.mark.parametrize("robots", ROBOTS)
+def test_chicane_blocks_the_straight_line_and_alternates(robots):
+    for seed in range(3):
+        sc, lay = draw(robots, "chicane", seed)
+        widths = passage_widths(sc)
+        # The straight route is closed to the scaled disc: the team must slalom.
+        assert route_clearance(lay.goal_xy, lay.obstacles) < widths.scaled_m / 2
+        frame = RouteFrame(np.asarray(lay.goal_xy))
+        sides = [np.sign((np.array([o.x_m, o.y_m]) @ frame.n)) for o in lay.obstacles]
+        assert len(sides) >= sc.layout.chicane_count_min
+        assert all(a == -b for a, b in zip(sides, sides[1:], strict=False))
+
+
+@pytest.mark.parametrize("robots", ROBOTS)
+def test_narrow_passage_lies_between_the_scaled_and_the_nominal_width(robots):
+    for seed in range(3):
+        sc, lay = draw(robots, "narrow", seed)
+        w = passage_widths(sc)
+        assert w.scaled_m < lay.gap_m < w.nominal_m + 0.15  # the grid's resolution
+
+
+def test_wall_opening_is_a_little_wider_than_w():
+    for seed in range(3):
+        sc, lay = draw("paper-sim", "wall", seed)
+        w = passage_widths(sc).min_m
+        assert len(lay.obstacles) == 2
+        assert w - 0.15 <= lay.gap_m <= w * (1 + sc.layout.wall_opening_max_w) + 0.15
+
+
+def test_behind_puts_the_goal_behind_and_walls_beside_the_start():
+    for seed in range(4):
+        sc, lay = draw("paper-experiment", "behind", seed)
+        assert abs(abs(lay.bearing_rad) - math.pi) <= sc.layout.behind_bearing_rad + 1e-6
+        beside = [o for o in lay.obstacles[:2]]
+        assert {np.sign(o.y_m) for o in beside} == {1.0, -1.0}
+        assert all(abs(o.x_m) < 2.0 for o in beside)
+
+
+def test_mixed_family_is_the_old_generator():
+    a = generate_layout(load_scenario("paper-sim", ["layout.kind=file", "layout.seed=4"]))
+    b = generate_layout(load_scenario("paper-sim", ["layout.kind=file", "layout.seed=4",
+                                                    "layout.family=mixed"]))
+    assert a == b and a.family == "mixed" and a.redraws == 0
+
+
+@pytest.mark.parametrize(("extra", "key"), [
+    (["layout.family=narrow", "layout.narrow_margin_m=0.5"], "layout.narrow_margin_m"),
+    (["layout.family=chicane", "layout.family_corridor_w=0.5", "layout.corridor_m=1"],
+     "layout.family_corridor_w"),
+    (["layout.family=wall", "layout.family_corridor_w=0.5", "layout.corridor_m=0.5"],
+     "layout.family_corridor_w"),
+    (["layout.family=clutter", "layout.clutter_count_min=30", "layout.clutter_count_max=30",
+      "layout.clutter_size_scale=0.5", "layout.corridor_m=0.6", "layout.family_corridor_w=0.5",
+      "layout.redraw_max=1"], "layout.redraw_max"),
+    (["layout.family=wall", "layout.wall_opening_min_w=0.4", "layout.wall_opening_max_w=0.2"],
+     "layout.wall_opening_max_w"),
+    (["layout.family=hedge"], "layout.family"),
+])
+def test_bad_family_parameters_name_the_key(extra, key):
+    with pytest.raises(ConfigError) as err:
+        load_scenario("paper-experiment", ["layout.kind=random", *extra])
+    assert err.value.key == key
+    assert "\n" not in str(err.value)
