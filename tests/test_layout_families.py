@@ -97,7 +97,7 @@ def test_chicane_blocks_the_straight_line_and_alternates(robots):
         # The straight route is closed to the scaled disc: the team must slalom.
         assert route_clearance(lay.goal_xy, lay.obstacles) < widths.scaled_m / 2
         frame = RouteFrame(np.asarray(lay.goal_xy))
-        sides = [np.sign((np.array([o.x_m, o.y_m]) @ frame.n)) for o in lay.obstacles]
+        sides = [np.sign(np.array([o.x_m, o.y_m]) @ frame.n) for o in lay.obstacles]
         assert len(sides) >= sc.layout.chicane_count_min
         assert all(a == -b for a, b in zip(sides, sides[1:], strict=False))
 

@@ -52,6 +52,10 @@ class CameraConfig:
                                hi=1e5, allow_inf=True)
     search_rate_radps: float = _f(1.0, "rad/s", "pan rate of the search sweep", lo=0.0,
                                   hi=1e3, lo_open=True)
+    search_sigmas: float = _f(math.inf, "", "the search sweeps no further from the "
+                              "predicted bearing than a point this many 1-sigma of the "
+                              "belief's position off it (and at least most of the field "
+                              "of view; inf: unbounded)", lo=0.0, hi=1e3, allow_inf=True)
     light_ambient_spread: float = _f(0.0, "", "lighting varies by seed: the ambient term "
                                      "uniform in 0.6 +- this (0: fixed)", lo=0.0, hi=0.6)
     light_diffuse_spread: float = _f(0.0, "", "... the diffuse term uniform in 0.45 +- this",

@@ -50,6 +50,32 @@ def search_offset(k: int, step_rad: float) -> float:
     return (k + 1) * step_rad * (1.0 if k % 2 == 0 else -1.0)
 
 
+def search_bound(sigma_m: float, range_m: float, n_sigma: float) -> float:
+    """Half-width of the bearings where the leader can be, rad: the bearing of a point
+    ``n_sigma`` x ``sigma_m`` (the belief's 1-sigma position radius) off the believed one
+    at ``range_m`` from the pan axis, asin(n sigma / range), pi/2 once that reaches the
+    axis (and for n_sigma = inf: unbounded).
+
+    The search zig-zag (:func:`search_offset`) is clipped to it (:func:`bounded_offset`):
+    a camera that sweeps where the leader cannot be loses the time it needs to find it.
+    """
+    if not math.isfinite(n_sigma):
+        return math.inf
+    if range_m <= 0.0:
+        return math.pi / 2
+    return math.asin(min(1.0, n_sigma * max(sigma_m, 0.0) / range_m))
+
+
+def bounded_offset(k: int, step_rad: float, bound_rad: float) -> float:
+    """The k-th turning point of the search zig-zag (:func:`search_offset`) clipped to
+    +-max(bound, step), rad: the sweep grows out from the predicted bearing until it
+    spans the bearings the belief allows, then sweeps between their edges. The floor of
+    one step keeps a sweep that covers the field of view's width when the belief is
+    sharp (the tag is then hidden, not misplaced)."""
+    b = max(bound_rad, step_rad)
+    return min(b, max(-b, search_offset(k, step_rad)))
+
+
 def search_pan_rate(pan: float, target: float, rate_max: float, dt: float) -> float:
     """Pan rate toward ``target`` (rad) at ``rate_max`` (rad/s), landing on it within one
     step of ``dt`` s instead of overshooting."""

@@ -21,10 +21,11 @@ import numpy as np
 from vision_transport.config import Scenario
 from vision_transport.control.camera_pan import (
     bearing_rate,
+    bounded_offset,
     pan_integrate,
     pan_rate,
     pan_rate_feedforward,
-    search_offset,
+    search_bound,
     search_pan_rate,
 )
 from vision_transport.control.constraint_set import ScalableConstraint
@@ -393,15 +394,27 @@ class FollowerAgent:
                 nb[k] = compose(m_l, self._slots[r])[:2]
         return nb
 
+    def _belief_range_m(self) -> float:
+        """Distance from the pan axis to the believed back tag, m (inf with no belief)."""
+        m = self.estimator.pose()
+        if m is None:
+            return math.inf
+        tx = float(self.mount.t_lt[0])
+        return math.hypot(m[0] + tx * math.cos(m[2]) - self.camera.mount_x_m,
+                          m[1] + tx * math.sin(m[2]))
+
     def _search_rate(self, delta_rad: float, dt_s: float) -> float:
         """The pan rate of the search zig-zag around the predicted bearing ``delta_rad``
         (camera frame, rad): toward the current turning point, the next one once it is
-        reached (or the pan limit stops it)."""
+        reached (or the pan limit stops it); the turning points stay within the bearings
+        the belief allows (``camera.search_sigmas``, :func:`bounded_offset`)."""
         cam = self.camera
         centre = self.pan_rad + delta_rad
         limit = cam.pan_max_rad
-        target = min(limit, max(-limit, centre + search_offset(self._search_k,
-                                                               self._search_step)))
+        bound = search_bound(self.estimator.position_sigma_m, self._belief_range_m(),
+                             cam.search_sigmas)
+        target = min(limit, max(-limit, centre + bounded_offset(self._search_k,
+                                                                self._search_step, bound)))
         rate_max = min(cam.search_rate_radps, cam.pan_rate_max_radps)
         if abs(target - self.pan_rad) <= rate_max * dt_s + 1e-9:
             self._search_k += 1
