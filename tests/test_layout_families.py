@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from vision_transport.config import load_scenario
+from vision_transport.config import dump_toml, load_scenario
 from vision_transport.config.families import FAMILY_NAMES, family_corridor, solvable
 from vision_transport.config.layout import generate_layout
 from vision_transport.config.passage import RouteFrame, passage_widths, route_clearance
@@ -152,3 +152,39 @@ def test_bad_family_parameters_name_the_key(extra, key):
         load_scenario("paper-experiment", ["layout.kind=random", *extra])
     assert err.value.key == key
     assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("world", ["mixed", "wall"])
+def test_crowd_brings_4_to_6_followers_and_a_world_for_them(world):
+    from vision_transport.onboard.params import tag_view_warnings
+
+    sizes = {}
+    for seed in range(4):
+        sc = load_scenario("paper-sim", ["variation.enabled=true", "layout.kind=random",
+                                         "layout.family=crowd", f"layout.crowd_world={world}",
+                                         f"layout.seed={seed}"])
+        sizes[seed] = len(sc.followers)
+        assert sc.scenario.name == f"paper-sim-crowd-layout{seed}"
+        assert sc.layout.family == "crowd" and sc.layout.kind == "file"
+        # The world is solvable for the crowd, not for the scenario's own three.
+        widths = passage_widths(sc)
+        from vision_transport.config.layout import layout_corridor
+
+        ok, _ = solvable((sc.goal.x_m, sc.goal.y_m), sc.obstacles, layout_corridor(sc), widths)
+        assert ok
+        # The hexagon's side slots see the back tag edge-on: the loader says so.
+        assert bool(tag_view_warnings(sc)) == (seed == 3)
+    assert sizes == {0: 4, 1: 5, 2: 6, 3: 5}
+
+
+def test_crowd_formation_can_be_chosen_and_reruns_from_its_file(tmp_path):
+    sc = load_scenario("paper-experiment", ["layout.kind=random", "layout.family=crowd",
+                                            "layout.crowd_formation=columns6",
+                                            "layout.seed=1"])
+    assert [(f.s_m, f.q_m) for f in sc.followers][-1] == (pytest.approx(3.154),
+                                                          pytest.approx(1.051))
+    # The resolved scenario (as a run directory's scenario.toml holds it) reruns as a
+    # plain file with the crowd's followers and world.
+    path = tmp_path / "crowd.toml"
+    path.write_text(dump_toml(sc))
+    assert load_scenario(str(path)) == sc

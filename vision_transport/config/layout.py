@@ -68,7 +68,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vision_transport.config.families import draw_family, family_corridor
+from vision_transport.config.families import (
+    crowd_formation,
+    crowd_team,
+    draw_family,
+    family_corridor,
+)
 from vision_transport.config.passage import (
     BAND_MARGIN_M,
     GRID_M,
@@ -90,7 +95,12 @@ from vision_transport.config.placement import (
     route_obstacle,
     scatter,
 )
-from vision_transport.config.schema import LayoutConfig, ObstacleConfig, Scenario
+from vision_transport.config.schema import (
+    FollowerConfig,
+    LayoutConfig,
+    ObstacleConfig,
+    Scenario,
+)
 from vision_transport.control.leader import speed_scale
 from vision_transport.errors import ConfigError, VisionTransportError
 
@@ -137,6 +147,9 @@ class Layout:
             it is narrower than ``widths.band_m``, and there is no gate.
         corridor_m: the corridor the layout was drawn in, m (``layout.corridor_m``, or a
             family's wider one).
+        team, formation: ``crowd`` only: the followers that replace the scenario's, and
+            the name of their formation (:data:`~vision_transport.config.families.CROWD_TEAMS`);
+            the rest describes the world drawn for them.
     """
 
     seed: int
@@ -155,6 +168,8 @@ class Layout:
     family: str = "mixed"
     redraws: int = 0
     corridor_m: float = math.nan
+    team: tuple[FollowerConfig, ...] | None = None
+    formation: str = ""
 
     @property
     def needs_band(self) -> bool:
@@ -299,6 +314,11 @@ def generate_layout(sc: Scenario, source: str = "<layout>") -> Layout:
         VisionTransportError: the passage check failed (a bug of the construction).
     """
     lay = sc.layout
+    if lay.family == "crowd":
+        team = crowd_team(sc)
+        drawn = generate_layout(team, source)
+        return dataclasses.replace(drawn, family="crowd", team=team.followers,
+                                   formation=crowd_formation(lay))
     widths = passage_widths(sc)
     if lay.family != "mixed":
         return _family_layout(sc, widths, source)
@@ -355,6 +375,8 @@ def describe(layout: Layout, robots: str) -> str:
     gap = "no obstacle" if math.isinf(layout.gap_m) else f"narrowest passage {layout.gap_m:.2f} m"
     split = "" if layout.split == "dev" else f" ({layout.split})"
     family = "" if layout.family == "mixed" else f"{layout.family} "
+    if layout.team is not None:
+        family = f"crowd ({layout.formation}, {len(layout.team)} followers) "
     return (f"{family}layout {layout.seed}{split} for {robots}'s robots: goal "
             f"{layout.distance_m:.1f} m at "
             f"{math.degrees(layout.bearing_rad):.0f} deg, {len(layout.obstacles)} obstacles, "
@@ -363,7 +385,9 @@ def describe(layout: Layout, robots: str) -> str:
 
 def layout_corridor(sc: Scenario) -> float:
     """The corridor ``sc``'s layout is drawn in, m: ``layout.corridor_m`` for ``mixed``,
-    a family's own (:func:`vision_transport.config.families.family_corridor`) else."""
+    a family's own (a crowd's too, in either world)
+    (:func:`vision_transport.config.families.family_corridor`) else. ``sc``: the
+    resolved scenario (a crowd's own followers)."""
     if sc.layout.family == "mixed":
         return sc.layout.corridor_m
     return family_corridor(sc.layout, passage_widths(sc))
@@ -378,7 +402,8 @@ def layout_name(robots: str, layout: Layout) -> str:
 
 def resolve_layout(sc: Scenario, source: str = "<layout>", keep_duration: bool = False
                    ) -> Scenario:
-    """``sc`` with its random layout drawn: goal x/y and obstacles replaced, the name
+    """``sc`` with its random layout drawn: goal x/y and obstacles replaced (and, for the
+    ``crowd`` family, the followers; the caller validates the result again), the name
     ``<name>-layout<seed>``, the description from :func:`describe`, ``scenario.duration_s``
     from :func:`layout_duration` unless ``keep_duration``, and ``layout.kind = "file"``
     (the other layout keys kept, so the record says what was drawn from). A scenario with
@@ -397,4 +422,5 @@ def resolve_layout(sc: Scenario, source: str = "<layout>", keep_duration: bool =
     return dataclasses.replace(
         sc, scenario=meta, goal=dataclasses.replace(sc.goal, x_m=lay.goal_xy[0],
                                                     y_m=lay.goal_xy[1]),
-        obstacles=lay.obstacles, layout=dataclasses.replace(sc.layout, kind="file"))
+        obstacles=lay.obstacles, layout=dataclasses.replace(sc.layout, kind="file"),
+        followers=sc.followers if lay.team is None else lay.team)

@@ -241,7 +241,9 @@ def from_dict(data: dict, source: str = "<dict>", keep_duration: bool = False) -
     ``keep_duration``: leave ``scenario.duration_s`` as given)."""
     sc = validate(_build(Scenario, data, source, ""), source)
     if sc.layout.kind == "random":
-        sc = resolve_layout(sc, source, keep_duration=keep_duration)
+        drawn = resolve_layout(sc, source, keep_duration=keep_duration)
+        # A crowd brings its own followers: what depends on them is checked again.
+        sc = drawn if drawn.followers == sc.followers else validate(drawn, source)
     return sc
 
 

@@ -72,7 +72,10 @@ class WorldConfig:
 LAYOUT_KINDS = ("file", "random")
 #: ``layout.family`` values: the generators of :mod:`vision_transport.config.families`
 #: (``mixed``: :mod:`vision_transport.config.layout`'s own).
-LAYOUT_FAMILIES = ("mixed", "wall", "chicane", "clutter", "narrow", "behind")
+LAYOUT_FAMILIES = ("mixed", "wall", "chicane", "clutter", "narrow", "behind", "crowd")
+#: ``layout.crowd_formation`` values: ``cycle`` takes layout L's formation from the
+#: others in turn (L mod 4).
+CROWD_FORMATIONS = ("cycle", "v4", "wedge5", "columns6", "hexagon5")
 #: ``layout.split`` values: the layouts developed on, and the ones held out from it.
 LAYOUT_SPLITS = ("dev", "test")
 
@@ -122,9 +125,10 @@ class LayoutConfig:
     clear_goal_m: float = _f(2.0, "m", "no obstacle within this distance of the goal",
                              lo=0.0, hi=100.0)
     family: str = _f("mixed", "", "which generator draws the world: 'mixed' (a gate and "
-                     "scattered obstacles), 'wall', 'chicane', 'clutter', 'narrow' or 'behind' "
-                     "(docs/guide/layouts.md); W below is the narrowest passage the mixed "
-                     "layouts may have, the formation plus its margins plus min_gap_m",
+                     "scattered obstacles), 'wall', 'chicane', 'clutter', 'narrow', 'behind', "
+                     "or 'crowd' (4-6 followers, crowd_*) (docs/guide/layouts.md); W below "
+                     "is the narrowest passage the mixed layouts may have, the formation "
+                     "plus its margins plus min_gap_m",
                      choices=LAYOUT_FAMILIES)
     wall_opening_min_w: float = _f(0.05, "W", "wall: the opening is W wider by this share "
                                    "of W, low end", lo=0.0, hi=5.0)
@@ -163,6 +167,16 @@ class LayoutConfig:
                                        "low end", lo=0.0, hi=5.0)
     behind_clearance_max_w: float = _f(0.5, "W", "behind: the same, high end", lo=0.0,
                                        hi=5.0)
+    crowd_world: str = _f("mixed", "", "crowd: the world the larger team crosses, 'mixed' "
+                          "or 'wall'", choices=("mixed", "wall"))
+    crowd_formation: str = _f("cycle", "", "crowd: the team, replacing [[followers]]: "
+                              "'v4' (a V of 4), 'wedge5' (the V and one behind the "
+                              "leader), 'columns6' (two columns of 3), 'hexagon5' (the "
+                              "leader and 5 followers on a hexagon), or 'cycle' (layout L "
+                              "takes the (L mod 4)-th of these)", choices=CROWD_FORMATIONS)
+    crowd_spacing_m: float = _f(0.0, "m", "crowd: the formations' unit spacing u (0: the "
+                                "scenario's first follower's distance from the leader over "
+                                "sqrt 2)", lo=0.0, hi=100.0)
     family_corridor_w: float = _f(2.0, "W", "families other than mixed: their corridor "
                                   "(how far walls reach from the start-goal line, where "
                                   "clutter lies and the solvability disc may pass) is the "
