@@ -32,7 +32,8 @@ from vision_transport.config.presets import preset_names, preset_overrides
 from vision_transport.errors import ConfigError
 
 #: The keys whose documentation gives +-inf a meaning (accepted besides the finite range).
-INF_KEYS = {"constraints[].lower", "constraints[].upper", "camera.search_after_s"}
+INF_KEYS = {"constraints[].lower", "constraints[].upper", "camera.search_after_s",
+            "camera.search_sigmas"}
 #: A small camera and a short run, as the property test runs every scenario it loads.
 SMALL = ["camera.width_px=160", "camera.height_px=120", "scenario.duration_s=0.5"]
 

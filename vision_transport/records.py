@@ -277,10 +277,13 @@ class TruthRecord:
     Attributes:
         poses: (n_robots, 3) true (x, y, theta) in G, row 0 the leader, m and rad.
         relative: (n_followers, 3) the leader's true pose in each follower's body frame.
+        people: (n_people, 4) each person's (x, y, walking heading, speed) in G
+            (``[[people]]``; (0, 4) without), m, rad and m/s (speed 0 while it stands).
     """
 
     poses: np.ndarray
     relative: np.ndarray
+    people: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
 
 
 @dataclass(frozen=True)
@@ -292,15 +295,19 @@ class CollisionEvent:
     Attributes:
         t_s: time of the step the contact began, s.
         robot: ``"leader"``, ``"f1"``, ...; of a robot pair, the lower index.
-        other: ``"obstacle:<k>"`` (k indexes the scenario's obstacles) or a robot name.
+        other: ``"obstacle:<k>"`` (k indexes the scenario's obstacles), a robot name, or
+            ``"person<k>"`` (1-based, the scenario's ``[[people]]``).
         distance_m: closest distance of the two bodies at the onset, m (<= the margin;
             negative: they overlap by that much).
+        by_person: a person walked into the robot (the robot was not closing on the
+            person at the onset); not the robot's collision, counted apart.
     """
 
     t_s: float
     robot: str
     other: str
     distance_m: float
+    by_person: bool = False
 
 
 @dataclass(frozen=True)

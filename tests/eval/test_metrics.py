@@ -259,8 +259,10 @@ def test_success_and_collisions(tmp_path):
     assert c["count"] == 2 and c["first_t_s"] == 1.0
     assert c["robots"] == {"leader": 1, "1": 1, "2": 1}   # a robot pair counts for both
     assert c["events"] == [
-        {"t_s": 1.0, "robot": "f1", "other": "obstacle:0", "distance_m": -0.01},
-        {"t_s": 2.5, "robot": "leader", "other": "f2", "distance_m": -0.02}]
+        {"t_s": 1.0, "robot": "f1", "other": "obstacle:0", "distance_m": -0.01,
+         "by_person": False},
+        {"t_s": 2.5, "robot": "leader", "other": "f2", "distance_m": -0.02,
+         "by_person": False}]  # a file from before people has no by_person column
     (run / "collisions.csv").unlink()   # a run directory from before collisions.csv
     assert summarize(run, synthetic.scenario(), {})["collisions"]["count"] == 0
 

@@ -97,8 +97,8 @@ def test_collision_rows(tmp_path):
             rw.collision_row(t_s=2.0, robot="leader", other="f1", depth=0.0)
         assert not (run / "collisions.csv").exists()   # streamed to the partial file
     assert (run / "collisions.csv").read_text().splitlines() == [
-        "t_s,robot,other,distance_m", "1.250000,f2,obstacle:3,-0.012500",
-        "2.000000,leader,f1,0.000000"]
+        "t_s,robot,other,distance_m,by_person", "1.250000,f2,obstacle:3,-0.012500,",
+        "2.000000,leader,f1,0.000000,"]
 
 
 def test_exception_leaves_no_summary_and_no_csv(tmp_path):

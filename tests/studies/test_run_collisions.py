@@ -49,7 +49,7 @@ def test_collisions_are_in_the_csv_and_the_summary(crash):
 def test_a_clean_run_has_an_empty_collisions_file(tmp_path):
     sc = load_scenario("paper-sim", FAST)
     summary, run_dir = run_scenario(sc, tmp_path, plots=False, record_timing=False)
-    assert (run_dir / "collisions.csv").read_text() == "t_s,robot,other,distance_m\n"
+    assert (run_dir / "collisions.csv").read_text() == "t_s,robot,other,distance_m,by_person\n"
     assert summary["collisions"] == {"count": 0, "robots": {"leader": 0, "1": 0, "2": 0,
                                                              "3": 0},
                                      "first_t_s": None, "events": []}

@@ -49,6 +49,12 @@ on a hexagon; ``crowd_formation``, by default the four in turn) at unit spacing 
 the world is drawn for that team by ``crowd_world`` (``mixed`` or ``wall``)
 (:func:`crowd_team`).
 
+``crossing`` adds people to a ``mixed`` world: ``crossing_count_min``..``max`` walks across
+the route (:func:`crossing_people`), each a person (:class:`~vision_transport.config.world.
+PersonConfig`: a cylinder 0.25 m wide and 1.7 m tall) walking back and forth at 0.5-1.4 m/s
+and stopping while a robot is within 0.5 m ahead of it. People are left out of the
+solvability check (they move).
+
 **Solvable** (:func:`solvable`): a disc of the formation's r--scaled width
 (``PassageWidths.scaled_m``) slides from the start to the goal within the corridor
 (:func:`~vision_transport.config.passage.passage_width`). A draw that is not solvable is
@@ -73,14 +79,15 @@ from vision_transport.config.passage import (
     bounding_radius,
     passage_width,
     passage_widths,
+    segment_distance,
 )
 from vision_transport.config.placement import ROUND_M, TRIES, Placer, scatter
 from vision_transport.config.placement import round_to as _r
-from vision_transport.config.schema import LayoutConfig, ObstacleConfig, Scenario
+from vision_transport.config.schema import LayoutConfig, ObstacleConfig, PersonConfig, Scenario
 from vision_transport.errors import ConfigError
 
-__all__ = ["CROWD_TEAMS", "FAMILY_NAMES", "FamilyLayout", "check_family", "crowd_formation",
-           "crowd_team", "draw_family", "family_corridor", "solvable"]
+__all__ = ["CROWD_TEAMS", "FAMILY_NAMES", "FamilyLayout", "check_family", "crossing_people",
+           "crowd_formation", "crowd_team", "draw_family", "family_corridor", "solvable"]
 
 #: The families this module draws (``layout.family`` other than ``mixed``).
 FAMILY_NAMES = ("wall", "chicane", "clutter", "narrow", "behind")
@@ -379,3 +386,73 @@ def crowd_team(sc: Scenario) -> Scenario:
     corridor = family_corridor(lay, passage_widths(out))
     return dataclasses.replace(out, layout=dataclasses.replace(
         lay, family=lay.crowd_world, corridor_m=corridor))
+
+
+# ---------------------------------------------------------------------------------------
+# crossing: people walking across the route (module docstring)
+
+#: The people's walks keep this far from the start slots (surface to centre), m: a person
+#: must not stand on a robot at the start.
+PERSON_START_CLEAR_M = 1.0
+
+
+def crossing_people(sc: Scenario, goal_xy: tuple[float, float],
+                    obstacles: tuple[ObstacleConfig, ...], widths: PassageWidths,
+                    seed: int) -> tuple[PersonConfig, ...]:
+    """The ``crossing`` family's people for a world (goal, obstacles) drawn for ``sc``:
+    N in [crossing_count_min, crossing_count_max] walks, each across the route at a
+    station in its middle 60 % (beyond the start zone), at right angles to it give or
+    take ``crossing_angle_rad``, ``crossing_reach_w`` W to either side, clear of every
+    obstacle (by the person's radius plus 5 cm) and of the start slots, walked back and
+    forth at U[crossing_speed_min_mps, crossing_speed_max_mps] from a phase drawn over
+    the walk's whole period (module docstring). The draws come from the stream
+    ``SeedSequence([seed, 1 << 20])``, apart from the world's.
+
+    Raises:
+        ConfigError: fewer than ``crossing_count_min`` walks fit
+            (``layout.crossing_count_min``).
+    """
+    lay = sc.layout
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 1 << 20]))
+    goal = np.asarray(goal_xy, dtype=float)
+    frame = RouteFrame(goal)
+    starts = np.array([(0.0, 0.0)] + [(-f.s_m, f.q_m) for f in sc.followers], dtype=float)
+    reach = lay.crossing_reach_w * widths.min_m
+    count = int(rng.integers(lay.crossing_count_min, lay.crossing_count_max + 1))
+    template = PersonConfig()
+    people: list[PersonConfig] = []
+    for _ in range(count):
+        for _ in range(TRIES):
+            t = float(rng.uniform(0.2, 0.8)) * frame.length
+            turn = float(rng.uniform(-lay.crossing_angle_rad, lay.crossing_angle_rad))
+            side = 1.0 if rng.random() < 0.5 else -1.0
+            c, s = math.cos(turn), math.sin(turn)
+            across = side * (c * frame.n + s * frame.u)
+            mid = t * frame.u
+            a, b = mid - reach * across, mid + reach * across
+            speed = float(rng.uniform(lay.crossing_speed_min_mps, lay.crossing_speed_max_mps))
+            phase = float(rng.uniform(0.0, 4.0 * reach / max(speed, 1e-6)))
+            if _walk_is_clear(a, b, starts, obstacles, template.radius_m, sc):
+                people.append(dataclasses.replace(
+                    template, x0_m=_r(float(a[0])), y0_m=_r(float(a[1])), x1_m=_r(float(b[0])),
+                    y1_m=_r(float(b[1])), speed_mps=_r(speed), phase_s=_r(phase)))
+                break
+    if len(people) < lay.crossing_count_min:
+        raise ConfigError("<layout>", "layout.crossing_count_min", (
+            f"layout seed {lay.seed}: only {len(people)} walks across the route fit clear "
+            "of the obstacles and the start; lower it or layout.crossing_reach_w"))
+    return tuple(people)
+
+
+def _walk_is_clear(a: np.ndarray, b: np.ndarray, starts: np.ndarray,
+                   obstacles: tuple[ObstacleConfig, ...], radius_m: float, sc: Scenario
+                   ) -> bool:
+    """Whether the walk a -> b keeps clear of every obstacle and of the start slots."""
+    d = b - a
+    dd = float(d @ d)
+    u = np.clip(((starts - a) @ d) / dd, 0.0, 1.0) if dd > 0 else np.zeros(len(starts))
+    near = np.hypot(*(starts - (a + u[:, None] * d)).T)
+    body = max([sc.leader.body_radius_m] + [f.body_radius_m for f in sc.followers])
+    if float(near.min()) < radius_m + body + PERSON_START_CLEAR_M + sc.layout.clear_start_m / 2:
+        return False
+    return all(segment_distance(a, b, ob) >= radius_m + 0.05 for ob in obstacles)

@@ -69,6 +69,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vision_transport.config.families import (
+    crossing_people,
     crowd_formation,
     crowd_team,
     draw_family,
@@ -99,6 +100,7 @@ from vision_transport.config.schema import (
     FollowerConfig,
     LayoutConfig,
     ObstacleConfig,
+    PersonConfig,
     Scenario,
 )
 from vision_transport.control.leader import speed_scale
@@ -150,6 +152,7 @@ class Layout:
         team, formation: ``crowd`` only: the followers that replace the scenario's, and
             the name of their formation (:data:`~vision_transport.config.families.CROWD_TEAMS`);
             the rest describes the world drawn for them.
+        people: ``crossing`` only: the people walking across the route.
     """
 
     seed: int
@@ -170,6 +173,7 @@ class Layout:
     corridor_m: float = math.nan
     team: tuple[FollowerConfig, ...] | None = None
     formation: str = ""
+    people: tuple[PersonConfig, ...] = ()
 
     @property
     def needs_band(self) -> bool:
@@ -314,6 +318,12 @@ def generate_layout(sc: Scenario, source: str = "<layout>") -> Layout:
         VisionTransportError: the passage check failed (a bug of the construction).
     """
     lay = sc.layout
+    if lay.family == "crossing":
+        world = dataclasses.replace(sc, layout=dataclasses.replace(lay, family="mixed"))
+        drawn = generate_layout(world, source)
+        people = crossing_people(sc, drawn.goal_xy, drawn.obstacles, drawn.widths,
+                                 generator_seed(lay))
+        return dataclasses.replace(drawn, family="crossing", people=people)
     if lay.family == "crowd":
         team = crowd_team(sc)
         drawn = generate_layout(team, source)
@@ -377,6 +387,8 @@ def describe(layout: Layout, robots: str) -> str:
     family = "" if layout.family == "mixed" else f"{layout.family} "
     if layout.team is not None:
         family = f"crowd ({layout.formation}, {len(layout.team)} followers) "
+    if layout.people:
+        family = f"crossing ({len(layout.people)} people) "
     return (f"{family}layout {layout.seed}{split} for {robots}'s robots: goal "
             f"{layout.distance_m:.1f} m at "
             f"{math.degrees(layout.bearing_rad):.0f} deg, {len(layout.obstacles)} obstacles, "
@@ -423,4 +435,5 @@ def resolve_layout(sc: Scenario, source: str = "<layout>", keep_duration: bool =
         sc, scenario=meta, goal=dataclasses.replace(sc.goal, x_m=lay.goal_xy[0],
                                                     y_m=lay.goal_xy[1]),
         obstacles=lay.obstacles, layout=dataclasses.replace(sc.layout, kind="file"),
-        followers=sc.followers if lay.team is None else lay.team)
+        followers=sc.followers if lay.team is None else lay.team,
+        people=sc.people + lay.people)

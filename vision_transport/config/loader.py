@@ -179,7 +179,9 @@ def validate(sc: Scenario, source: str) -> Scenario:
                            ("chicane_overlap_min_w", "chicane_overlap_max_w"),
                            ("clutter_count_min", "clutter_count_max"),
                            ("narrow_length_min_w", "narrow_length_max_w"),
-                           ("behind_clearance_min_w", "behind_clearance_max_w")):
+                           ("behind_clearance_min_w", "behind_clearance_max_w"),
+                           ("crossing_count_min", "crossing_count_max"),
+                           ("crossing_speed_min_mps", "crossing_speed_max_mps")):
         if getattr(lay, lo_key) > getattr(lay, hi_key):
             raise ConfigError(source, f"layout.{hi_key}", f"must be >= layout.{lo_key}")
     _validate_faults(sc, source)

@@ -46,6 +46,7 @@ from vision_transport.config.world import (
     GoalConfig,
     LayoutConfig,
     ObstacleConfig,
+    PersonConfig,
     ScenarioMeta,
     VariationConfig,
     WorldConfig,
@@ -79,6 +80,7 @@ __all__ = [
     "LidarConfig",
     "LimitsConfig",
     "ObstacleConfig",
+    "PersonConfig",
     "PLANT_MODELS",
     "PlantConfig",
     "PreservationConfig",
@@ -113,6 +115,7 @@ class Scenario:
     tag: TagConfig = field(default_factory=TagConfig)
     lidar: LidarConfig = field(default_factory=LidarConfig)
     obstacles: tuple[ObstacleConfig, ...] = field(default_factory=tuple)
+    people: tuple[PersonConfig, ...] = field(default_factory=tuple)
     constraints: tuple[ConstraintConfig, ...] = field(default_factory=tuple)
     comms: CommsConfig = field(default_factory=CommsConfig)
     variation: VariationConfig = field(default_factory=VariationConfig)

@@ -53,6 +53,28 @@ class ObstacleConfig:
     height_m: float = _f(1.2, "m", "height", lo=0.0, hi=1e3, lo_open=True)
 
 
+@dataclass(frozen=True)
+class PersonConfig:
+    """``[[people]]``: a person walking back and forth between two points in G at a
+    constant speed, a vertical cylinder the lidar sees and the cameras render (so it
+    hides tags), who stops while a robot is within ``stop_distance_m`` ahead (surface to
+    surface, in the half plane the person walks toward) and walks on when none is
+    (:mod:`vision_transport.sim.people`)."""
+
+    x0_m: float = _f(0.0, "m", "one end of the walk, x in G", lo=-1e4, hi=1e4)
+    y0_m: float = _f(-3.0, "m", "one end of the walk, y in G", lo=-1e4, hi=1e4)
+    x1_m: float = _f(0.0, "m", "the other end, x in G", lo=-1e4, hi=1e4)
+    y1_m: float = _f(3.0, "m", "the other end, y in G", lo=-1e4, hi=1e4)
+    speed_mps: float = _f(1.0, "m/s", "walking speed (people walk at 0.5-1.4 m/s)",
+                          lo=0.0, hi=5.0)
+    phase_s: float = _f(0.0, "s", "at t = 0 the person has walked this long from the "
+                        "first end", lo=0.0, hi=1e5)
+    radius_m: float = _f(0.125, "m", "cylinder radius (0.25 m wide)", lo=0.05, hi=1.0)
+    height_m: float = _f(1.7, "m", "cylinder height", lo=0.1, hi=3.0)
+    stop_distance_m: float = _f(0.5, "m", "stops while a robot's body is this close ahead",
+                                lo=0.0, hi=10.0)
+
+
 #: ``world.collision`` values.
 COLLISION_MODES = ("stop", "pass")
 
@@ -72,7 +94,8 @@ class WorldConfig:
 LAYOUT_KINDS = ("file", "random")
 #: ``layout.family`` values: the generators of :mod:`vision_transport.config.families`
 #: (``mixed``: :mod:`vision_transport.config.layout`'s own).
-LAYOUT_FAMILIES = ("mixed", "wall", "chicane", "clutter", "narrow", "behind", "crowd")
+LAYOUT_FAMILIES = ("mixed", "wall", "chicane", "clutter", "narrow", "behind", "crowd",
+                   "crossing")
 #: ``layout.crowd_formation`` values: ``cycle`` takes layout L's formation from the
 #: others in turn (L mod 4).
 CROWD_FORMATIONS = ("cycle", "v4", "wedge5", "columns6", "hexagon5")
@@ -126,7 +149,8 @@ class LayoutConfig:
                              lo=0.0, hi=100.0)
     family: str = _f("mixed", "", "which generator draws the world: 'mixed' (a gate and "
                      "scattered obstacles), 'wall', 'chicane', 'clutter', 'narrow', 'behind', "
-                     "or 'crowd' (4-6 followers, crowd_*) (docs/guide/layouts.md); W below "
+                     "'crowd' (4-6 followers, crowd_*), or 'crossing' (people walking across "
+                     "a mixed world, crossing_*) (docs/guide/layouts.md); W below "
                      "is the narrowest passage the mixed layouts may have, the formation "
                      "plus its margins plus min_gap_m",
                      choices=LAYOUT_FAMILIES)
@@ -177,6 +201,17 @@ class LayoutConfig:
     crowd_spacing_m: float = _f(0.0, "m", "crowd: the formations' unit spacing u (0: the "
                                 "scenario's first follower's distance from the leader over "
                                 "sqrt 2)", lo=0.0, hi=100.0)
+    crossing_count_min: int = _f(2, "", "crossing: people walking across the route, low "
+                                 "end", lo=1, hi=20)
+    crossing_count_max: int = _f(4, "", "crossing: the same, high end", lo=1, hi=20)
+    crossing_speed_min_mps: float = _f(0.5, "m/s", "crossing: walking speed, low end",
+                                       lo=0.0, hi=3.0)
+    crossing_speed_max_mps: float = _f(1.4, "m/s", "crossing: walking speed, high end",
+                                       lo=0.0, hi=3.0)
+    crossing_angle_rad: float = _f(0.4, "rad", "crossing: a walk crosses the route at right "
+                                   "angles give or take this", lo=0.0, hi=1.2)
+    crossing_reach_w: float = _f(1.5, "W", "crossing: a walk runs this far to either side "
+                                 "of the route", lo=0.5, hi=20.0)
     family_corridor_w: float = _f(2.0, "W", "families other than mixed: their corridor "
                                   "(how far walls reach from the start-goal line, where "
                                   "clutter lies and the solvability disc may pass) is the "

@@ -22,7 +22,7 @@ from vision_transport.control.follower import (
 )
 from vision_transport.control.leader import PROCESS_LEADER
 from vision_transport.eval.metrics.loss_causes import loss_cause
-from vision_transport.eval.rundir.schema import robot_name
+from vision_transport.eval.rundir.schema import PERSON_ROBOT_PREFIX, robot_name
 from vision_transport.records import FollowerStep, StepRecord
 
 #: Capacity of the leader's true-path buffer (samples); a run appends one per change of
@@ -121,9 +121,12 @@ class StepLogger:
                 self._sink.camera_row(**ideal_camera_row(t, fs, record.truth.relative[k],
                                                          self._ideal_frames[k]))
                 self._ideal_frames[k] += 1
+        for k, (x, y, heading, speed) in enumerate(record.truth.people):
+            self._sink.log_row(t_s=t, robot=f"{PERSON_ROBOT_PREFIX}{k + 1}", x_m=x, y_m=y,
+                               theta_rad=heading, v_mps=speed)
         for ev in record.collisions:
             self._sink.collision_row(t_s=ev.t_s, robot=ev.robot, other=ev.other,
-                                     distance_m=ev.distance_m)
+                                     distance_m=ev.distance_m, by_person=ev.by_person)
         for fe in record.faults:
             self._sink.fault_row(t_s=fe.t_s, fault=fe.fault, target=fe.target,
                                  event=fe.event, count=fe.count)

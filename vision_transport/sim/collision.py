@@ -44,6 +44,17 @@ def obstacle_name(index: int) -> str:
     return f"obstacle:{int(index)}"
 
 
+def person_name(index: int) -> str:
+    """The ``other`` of a contact with person ``index`` (0-based into ``[[people]]``):
+    ``person1``, ``person2``, ..."""
+    return f"person{int(index) + 1}"
+
+
+#: A robot closing on a person slower than this at the onset did not drive into it: the
+#: person walked into the robot, m/s.
+APPROACH_MIN_MPS = 0.02
+
+
 def obstacle_reach_m(ob: ObstacleConfig) -> float:
     """Radius of the obstacle's bounding circle in the ground plane about (x_m, y_m), m."""
     if ob.shape == "cylinder":
@@ -79,6 +90,8 @@ class CollisionChecker:
                                        f"{len(self._obstacles)} obstacle bodies")
         self._ob_xy = np.array([[ob.x_m, ob.y_m] for ob in obstacles]).reshape(-1, 2)
         self._ob_reach = np.array([obstacle_reach_m(ob) for ob in obstacles])
+        self._people = list(world.person_body_ids)
+        self._person_reach = np.array([c.radius_m for c in world.person_configs])
         self.reach_m = np.array([self._robot_reach(world, n) for n in self.names])
 
     def _robot_reach(self, world: World, name: str) -> float:
@@ -103,17 +116,21 @@ class CollisionChecker:
         d = min(float(c[8]) for c in pts)
         return d if d <= self.margin_m else None
 
-    def contacts(self, poses: np.ndarray) -> dict[tuple[str, str], float]:
+    def contacts(self, poses: np.ndarray, people_xy: np.ndarray | None = None
+                 ) -> dict[tuple[str, str], float]:
         """The pairs in contact now, with their closest distance, m.
 
         Args:
             poses: (n_robots, 3) the poses the robots are placed at in the world (for
                 the prefilter), m and rad.
+            people_xy: (n_people, 2) where the people's bodies are placed, m (None:
+                none, or not asked about).
 
         Returns:
             ``{(robot, other): distance_m}``, in a fixed order: robot by index, then its
             obstacles by index (``other`` = ``"obstacle:<k>"``), then the robots after it
-            (``other`` = their name; a robot pair appears once, lower index first).
+            (``other`` = their name; a robot pair appears once, lower index first), then
+            the people (``other`` = ``"person<k>"``).
         """
         xy = np.asarray(poses, dtype=float)[:, :2]
         reach = self.reach_m + self.margin_m + PREFILTER_SLACK_M
@@ -130,6 +147,12 @@ class CollisionChecker:
                     d = self._distance(body, self._robots[j])
                     if d is not None:
                         out[(self.names[i], self.names[j])] = d
+            if people_xy is not None and self._people:
+                gap = np.linalg.norm(np.asarray(people_xy) - xy[i], axis=1) - self._person_reach
+                for k in np.flatnonzero(gap <= reach[i]):
+                    d = self._distance(body, self._people[k])
+                    if d is not None:
+                        out[(self.names[i], person_name(k))] = d
         return out
 
 
@@ -138,7 +161,9 @@ class ContactMonitor:
 
     With ``stop`` (``[world] collision = "stop"``) a robot in contact stops for the rest
     of the run from the step of the onset (the plant applies v = omega = 0 to it); else
-    the contact is only logged.
+    the contact is only logged. A contact with a person that the person made (the robot
+    was closing on it slower than :data:`APPROACH_MIN_MPS` at the onset:
+    ``CollisionEvent.by_person``) stops no robot.
 
     Attributes:
         stopped: indices (into the checker's names) of the robots stopped so far.
@@ -148,6 +173,7 @@ class ContactMonitor:
         self._checker, self._stop = checker, stop
         self._index = {n: r for r, n in enumerate(checker.names)}
         self._in_contact: dict[tuple[str, str], float] = {}
+        self._by_person: dict[tuple[str, str], bool] = {}
         self.stopped: set[int] = set()
 
     @property
@@ -155,20 +181,37 @@ class ContactMonitor:
         """The stopped robots' names, by index."""
         return tuple(self._checker.names[r] for r in sorted(self.stopped))
 
-    def update(self, t: float, poses: np.ndarray) -> tuple[CollisionEvent, ...]:
-        """The contacts that began at ``t``, the bodies placed at ``poses`` (n_robots, 3)."""
-        contacts = self._checker.contacts(poses)
-        events = tuple(CollisionEvent(t, robot, other, d)
-                       for (robot, other), d in contacts.items()
-                       if (robot, other) not in self._in_contact)
+    def update(self, t: float, poses: np.ndarray, people_xy: np.ndarray | None = None,
+               velocities: np.ndarray | None = None) -> tuple[CollisionEvent, ...]:
+        """The contacts that began at ``t``, the bodies placed at ``poses`` (n_robots, 3)
+        and the people at ``people_xy`` (n_people, 2); ``velocities`` (n_robots, 2), m/s,
+        tell who closed on whom at a contact with a person (None: the robot did)."""
+        contacts = self._checker.contacts(poses, people_xy)
+        events = []
+        for (robot, other), d in contacts.items():
+            if (robot, other) in self._in_contact:
+                continue
+            by_person = False
+            if other.startswith("person") and velocities is not None:
+                r, k = self._index[robot], int(other[len("person"):]) - 1
+                toward = np.asarray(people_xy[k]) - np.asarray(poses[r, :2])
+                norm = float(np.hypot(*toward))
+                closing = float(velocities[r] @ toward) / norm if norm > 0 else 0.0
+                by_person = closing < APPROACH_MIN_MPS
+            events.append(CollisionEvent(t, robot, other, d, by_person))
+            self._by_person[(robot, other)] = by_person
         self._in_contact = contacts
+        self._by_person = {pair: self._by_person[pair] for pair in contacts
+                           if pair in self._by_person}
         if self._stop:
             for robot, other in contacts:
+                if self._by_person.get((robot, other), False):
+                    continue
                 self.stopped.add(self._index[robot])
                 if other in self._index:
                     self.stopped.add(self._index[other])
-        return events
+        return tuple(events)
 
 
-__all__ = ["PREFILTER_SLACK_M", "CollisionChecker", "ContactMonitor", "obstacle_name",
-           "obstacle_reach_m"]
+__all__ = ["APPROACH_MIN_MPS", "PREFILTER_SLACK_M", "CollisionChecker", "ContactMonitor",
+           "obstacle_name", "obstacle_reach_m", "person_name"]

@@ -62,6 +62,7 @@ from vision_transport.sim.control_phase import ControlPhase
 from vision_transport.sim.faults import FaultInjector
 from vision_transport.sim.lidar import Lidar
 from vision_transport.sim.network import GilbertElliott, Network
+from vision_transport.sim.people import People
 from vision_transport.sim.plant import make_plant, plant_child_index
 from vision_transport.sim.sensing import SensingPhase
 from vision_transport.sim.tag_views import TagViewer
@@ -108,7 +109,8 @@ class Simulation:
         side_ids = (sc.tag.left_id, sc.tag.right_id) if sc.tag.side_panels else None
         self._world = World(camera=sc.camera, tag=sc.tag, followers=sc.followers,
                             obstacles=sc.obstacles, leader=sc.leader, lidar=sc.lidar,
-                            formation=sc.formation, side_tag_ids=side_ids)
+                            formation=sc.formation, side_tag_ids=side_ids,
+                            people=sc.people)
         self._world.open()
         try:
             body_ids = [self._world.body_id(n) for n in self.names]
@@ -202,6 +204,12 @@ class Simulation:
         self._control = ControlPhase(self.names, self.dt_s, self._net, self._leader,
                                      self._followers, self._sensing, self._faults)
         self._contacts = ContactMonitor(self._collider, sc.world.collision == "stop")
+        self._people = People(sc.people)
+        self._radii = np.array([sc.leader.body_radius_m]
+                               + [f.body_radius_m for f in sc.followers])
+        self._prev_xy = np.asarray(self.truth.poses)[:, :2].copy()
+        if self._people.count:
+            self._world.place_people(self._people.positions)
         self._index = 0
         self._goal_t: float | None = None
         self.done = False
@@ -250,19 +258,45 @@ class Simulation:
             leader, followers = self._control.run(t, sensors)
         if pan_rates:
             followers = self._override_pan(followers, pan_rates)
-        truth = truth_record(self.truth.poses)
+        truth = truth_record(self.truth.poses, self._people_state())
         views = self._viewer.missed_views(followers, truth, self._sensing.exposure_poses)
-        collisions = self._contacts.update(t, truth.poses)
+        collisions = self._update_contacts(t, truth.poses)
         goal_reached, self.done = self._check_end(t, truth.poses)
         if not self.done:
             self.truth.poses = self._plant.act(truth.poses, t, leader, followers,
                                                self._contacts.stopped)
+            self._walk(truth.poses)
         events += self._message_losses()
         record = StepRecord(self._index, t, sensors, leader, followers, truth, goal_reached,
                             self.done, collisions, self._contacts.stopped_names,
                             tuple(events), views, self._plant.drive_records(not self.done))
         self._index += 1
         return record
+
+    def _people_state(self) -> np.ndarray | None:
+        """(n_people, 4) where the people are, which way and how fast they walk; None
+        without people."""
+        if not self._people.count:
+            return None
+        speed = np.hypot(*self._people.velocities.T)
+        return np.column_stack((self._people.positions, self._people.headings, speed))
+
+    def _update_contacts(self, t: float, poses: np.ndarray) -> tuple:
+        """The contacts that began at ``t``; with people, who closed on whom is told by
+        each robot's velocity over the last step."""
+        if not self._people.count:
+            return self._contacts.update(t, poses)
+        velocities = (np.asarray(poses)[:, :2] - self._prev_xy) / self.dt_s
+        return self._contacts.update(t, poses, self._people.positions, velocities)
+
+    def _walk(self, before: np.ndarray) -> None:
+        """After the robots moved from ``before``: the people take their step (stopping
+        for the robots where they stand now) and their bodies move with them."""
+        self._prev_xy = np.asarray(before)[:, :2].copy()
+        if not self._people.count:
+            return
+        self._people.advance(self.dt_s, np.asarray(self.truth.poses)[:, :2], self._radii)
+        self._world.place_people(self._people.positions)
 
     def _fault_transitions(self, t: float) -> list[FaultEvent]:
         """The faults' interval starts and ends at ``t``."""

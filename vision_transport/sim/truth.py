@@ -30,11 +30,15 @@ def read_only(a: np.ndarray) -> np.ndarray:
     return out
 
 
-def truth_record(poses: np.ndarray) -> TruthRecord:
-    """The step's truth: ``poses`` (n_robots, 3), row 0 the leader, and the leader's true
-    pose in each follower's body frame, (n_followers, 3)."""
+def truth_record(poses: np.ndarray, people: np.ndarray | None = None) -> TruthRecord:
+    """The step's truth: ``poses`` (n_robots, 3), row 0 the leader, the leader's true
+    pose in each follower's body frame, (n_followers, 3), and the people's (x, y,
+    heading, speed), (n_people, 4) (None: no people)."""
     rel = [relative(poses[k], poses[0]) for k in range(1, len(poses))]
-    return TruthRecord(poses, read_only(np.reshape(rel, (-1, 3))))
+    if people is None:
+        return TruthRecord(poses, read_only(np.reshape(rel, (-1, 3))))
+    return TruthRecord(poses, read_only(np.reshape(rel, (-1, 3))),
+                       read_only(np.asarray(people, dtype=float)))
 
 
 class GroundTruth:

@@ -29,6 +29,7 @@ from vision_transport.config import (
     LeaderConfig,
     LidarConfig,
     ObstacleConfig,
+    PersonConfig,
     TagConfig,
 )
 from vision_transport.errors import VisionTransportError
@@ -41,6 +42,8 @@ PAN_JOINT_INDEX = 0
 GROUND_HALF_M = 100.0
 _GROUND_RGBA = (0.55, 0.55, 0.55, 1.0)
 _OBSTACLE_RGBA = (0.45, 0.35, 0.25, 1.0)
+#: People (``[[people]]``): a muted blue, apart from the obstacles and the tags.
+_PERSON_RGBA = (0.25, 0.35, 0.6, 1.0)
 _OCCLUDER_RGBA = [0.35, 0.3, 0.25, 1.0]
 #: Where an occluder waits while no occlusion is on: far below the ground, out of every
 #: camera's view and every lidar's scan plane.
@@ -80,7 +83,8 @@ class World:
                  leader: LeaderConfig | None = None, lidar: LidarConfig | None = None,
                  formation: FormationConfig | None = None,
                  side_tag_ids: tuple[int, int] | None = None,
-                 with_payload: bool = True, with_ground: bool = True) -> None:
+                 with_payload: bool = True, with_ground: bool = True,
+                 people: Sequence[PersonConfig] = ()) -> None:
         self.camera = camera or CameraConfig()
         self.tag = tag or TagConfig()
         self.leader_config = leader or LeaderConfig()
@@ -90,6 +94,7 @@ class World:
             followers = tuple(FollowerConfig() for _ in range(followers))
         self.follower_configs = tuple(followers)
         self.obstacle_configs = tuple(obstacles)
+        self.person_configs = tuple(people)
         self.side_tag_ids = side_tag_ids
         self._with_payload = with_payload
         self._with_ground = with_ground
@@ -97,6 +102,7 @@ class World:
         self._tmp: tempfile.TemporaryDirectory | None = None
         self._robots: dict[str, int] = {}
         self._obstacles: list[int] = []
+        self._people: list[int] = []
         self._extra: list[int] = []
         self._ground: int | None = None
         self._payload: int | None = None
@@ -143,6 +149,7 @@ class World:
             self._tmp = None
         self._robots.clear()
         self._obstacles.clear()
+        self._people.clear()
         self._extra.clear()
         self._ground = self._payload = None
 
@@ -171,6 +178,8 @@ class World:
             self._robots[f"f{k}"] = body
         if self._with_payload:
             self._payload = self._add_payload(tmp / "leader")
+        for person in self.person_configs:
+            self._people.append(self._add_person(person))
         if self._with_ground:
             # Created last: TinyRenderer draws bodies in creation order, and with the
             # robots, payload and obstacles already in its depth buffer it rejects the
@@ -209,6 +218,33 @@ class World:
             raise VisionTransportError(f"unknown obstacle shape {ob.shape!r}")
         return p.createMultiBody(0, col, vis, basePosition=[ob.x_m, ob.y_m, ob.height_m / 2.0],
                                  baseOrientation=_quat_yaw(yaw), physicsClientId=cid)
+
+    def _add_person(self, person: PersonConfig) -> int:
+        """A person's cylinder (collision and visual shape), at the first end of its walk
+        until :meth:`place_people` moves it."""
+        cid = self.client
+        col = p.createCollisionShape(p.GEOM_CYLINDER, radius=person.radius_m,
+                                     height=person.height_m, physicsClientId=cid)
+        vis = p.createVisualShape(p.GEOM_CYLINDER, radius=person.radius_m,
+                                  length=person.height_m, rgbaColor=_PERSON_RGBA,
+                                  physicsClientId=cid)
+        return p.createMultiBody(0, col, vis, basePosition=[person.x0_m, person.y0_m,
+                                                            person.height_m / 2.0],
+                                 physicsClientId=cid)
+
+    def place_people(self, xy: np.ndarray) -> None:
+        """Put the people's cylinders at ``xy`` (K, 2) in G, m, standing on the ground."""
+        cid = self._require_open()
+        for body, person, (x, y) in zip(self._people, self.person_configs, np.asarray(xy),
+                                        strict=True):
+            p.resetBasePositionAndOrientation(body, [float(x), float(y),
+                                                     person.height_m / 2.0],
+                                              [0.0, 0.0, 0.0, 1.0], physicsClientId=cid)
+
+    @property
+    def person_body_ids(self) -> tuple[int, ...]:
+        """Body ids of the people, in config order."""
+        return tuple(self._people)
 
     def add_occluder(self, side_m: float) -> int:
         """A thin square board (``side_m`` x ``side_m``, 1 cm thick) parked out of sight,

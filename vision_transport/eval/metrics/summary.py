@@ -59,7 +59,10 @@ Extension keys after ``constraint_margins``:
   one), ``robots`` per robot (``leader``, ``1``, ...) the events it took part in (a
   robot pair counts for both, so these may add up to more than ``count``), ``first_t_s``
   the first event's time (``null`` without one), ``events`` every event as ``{t_s,
-  robot, other, distance_m}``;
+  robot, other, distance_m, by_person}``. A contact a person made by walking into a
+  robot that was not closing on it (``by_person``) is an event but not counted in
+  ``count``, ``robots`` or ``first_t_s``; with ``[[people]]``, ``person_contacts`` counts
+  those and ``people_hit`` the robots' own collisions with a person;
 - per follower, after ``loss_causes``: ``belief_coverage_90``, ``belief_coverage_steps``,
   ``belief_singular_steps``, ``belief_error_rms_m`` and ``error_vs_outage`` from
   ``belief.csv`` (:mod:`vision_transport.eval.metrics.belief`; null without the file);
@@ -117,6 +120,7 @@ from vision_transport.eval.rundir.read import read_csv_columns
 from vision_transport.eval.rundir.schema import (
     COLLISIONS_NAME,
     LEADER_ROBOT,
+    PERSON_ROBOT_PREFIX,
     follower_number,
 )
 
@@ -258,18 +262,25 @@ def _collisions(run: RunData) -> dict[str, Any]:
     cols = read_csv_columns(path) if path.exists() else None
     events: list[dict[str, Any]] = []
     if cols is not None:
-        for t, robot, other, d in zip(cols["t_s"], cols["robot"], cols["other"],
-                                      cols["distance_m"], strict=True):
+        # A run directory from before people existed has no by_person column.
+        by_person = cols.get("by_person", np.zeros(len(cols["t_s"])))
+        for t, robot, other, d, bp in zip(cols["t_s"], cols["robot"], cols["other"],
+                                          cols["distance_m"], by_person, strict=True):
             events.append({"t_s": float(t), "robot": str(robot), "other": str(other),
-                           "distance_m": float(d)})
+                           "distance_m": float(d), "by_person": bool(bp == 1)})
     robots = {_robot_key(name): 0 for name in run.log.robots}
-    for ev in events:
+    own = [ev for ev in events if not ev["by_person"]]
+    for ev in own:
         for name in (ev["robot"], ev["other"]):
-            if not name.startswith("obstacle:"):
+            if not name.startswith(("obstacle:", PERSON_ROBOT_PREFIX)):
                 key = _robot_key(name)
                 robots[key] = robots.get(key, 0) + 1
-    return {"count": len(events), "robots": robots,
-            "first_t_s": events[0]["t_s"] if events else None, "events": events}
+    out = {"count": len(own), "robots": robots,
+           "first_t_s": own[0]["t_s"] if own else None, "events": events}
+    if run.scenario.people:
+        out["person_contacts"] = len(events) - len(own)
+        out["people_hit"] = sum(ev["other"].startswith(PERSON_ROBOT_PREFIX) for ev in own)
+    return out
 
 
 def summarize(run_dir: Path, scenario: Scenario, extra: Mapping[str, Any] | None = None

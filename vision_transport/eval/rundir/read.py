@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,6 +15,7 @@ import numpy as np
 
 from vision_transport.eval.rundir.schema import (
     LEADER_ROBOT,
+    PERSON_ROBOT_PREFIX,
     follower_number,
     read_as_text,
     robot_name,
@@ -57,11 +59,14 @@ class RunLog:
         t_s: step times, s, shape (T,), in log order.
         robots: robot names, ``("leader", "f1", ...)``.
         columns: column name -> (T, n + 1) array (float, or str for ``process``).
+        people: (T, K, 4) the people's x, y, heading and speed (``[[people]]``; K = 0
+            without), m, rad, m/s.
     """
 
     t_s: np.ndarray
     robots: tuple[str, ...]
     columns: dict[str, np.ndarray]
+    people: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 0, 4)))
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.columns[name]
@@ -81,15 +86,16 @@ def read_log(path: Path, n_followers: int | None = None) -> RunLog:
     """
     cols = read_csv_columns(path)
     robot = cols["robot"]
-    numbers = np.array([0 if r == LEADER_ROBOT else follower_number(r) for r in robot],
-                       dtype=int)
+    person = np.array([str(r).startswith(PERSON_ROBOT_PREFIX) for r in robot], dtype=bool)
+    numbers = np.array([-1 if is_person else 0 if r == LEADER_ROBOT else follower_number(r)
+                        for r, is_person in zip(robot, person, strict=True)], dtype=int)
     n = int(numbers.max(initial=0)) if n_followers is None else int(n_followers)
     # Group by time value; the writer formats t_s with fixed digits, so equal times are
     # equal floats after parsing.
     t_all = cols["t_s"]
     times, step = np.unique(t_all, return_inverse=True)
     T, R = times.shape[0], n + 1
-    keep = numbers <= n
+    keep = (numbers <= n) & (numbers >= 0)
     out: dict[str, np.ndarray] = {}
     for name, values in cols.items():
         if name in ("t_s", "robot"):
@@ -101,7 +107,21 @@ def read_log(path: Path, n_followers: int | None = None) -> RunLog:
         arr[step[keep], numbers[keep]] = values[keep]
         out[name] = arr
     names = tuple(robot_name(k) for k in range(n + 1))
-    return RunLog(t_s=times, robots=names, columns=out)
+    return RunLog(t_s=times, robots=names, columns=out,
+                  people=_people(cols, person, step, T))
+
+
+def _people(cols: dict[str, np.ndarray], person: np.ndarray, step: np.ndarray, T: int
+            ) -> np.ndarray:
+    """(T, K, 4) the people's rows of log.csv: x, y, heading, speed (NaN where absent)."""
+    names = sorted({str(r) for r in cols["robot"][person]},
+                   key=lambda r: int(r[len(PERSON_ROBOT_PREFIX):]))
+    out = np.full((T, len(names), 4), math.nan)
+    index = {r: k for k, r in enumerate(names)}
+    for row in np.flatnonzero(person):
+        k = index[str(cols["robot"][row])]
+        out[step[row], k] = [cols[c][row] for c in ("x_m", "y_m", "theta_rad", "v_mps")]
+    return out
 
 
 def read_camera(path: Path) -> dict[str, np.ndarray]:

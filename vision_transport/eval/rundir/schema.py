@@ -133,12 +133,19 @@ exposure's renders drew (a full frame culled to where a tag can appear,
 # ---------------------------------------------------------------------------------------
 # collisions.csv
 
-COLLISION_COLUMNS: tuple[str, ...] = ("t_s", "robot", "other", "distance_m")
+COLLISION_COLUMNS: tuple[str, ...] = ("t_s", "robot", "other", "distance_m", "by_person")
 """Columns of ``collisions.csv`` (extension), one row per collision event (the onset of a
 contact, :class:`~vision_transport.records.CollisionEvent`): ``robot`` ``leader``/``f1``...
 (of a robot pair, the lower index), ``other`` ``obstacle:<k>`` (k indexes the scenario's
-obstacles) or a robot name, ``distance_m`` the closest distance at the onset (negative:
-overlap)."""
+obstacles), a robot name or ``person<k>`` (``[[people]]``, 1-based), ``distance_m`` the
+closest distance at the onset (negative: overlap), ``by_person`` 1 where a person walked
+into a robot that was not closing on it (not the robot's collision)."""
+
+PERSON_ROBOT_PREFIX = "person"
+"""``log.csv`` rows of the people (``[[people]]``) say ``robot = person1``, ``person2``,
+...: ``x_m``, ``y_m``, ``theta_rad`` (the way they walk) and ``v_mps`` (0 while they stand),
+the other columns empty. :func:`~vision_transport.eval.rundir.read.read_log` keeps them
+apart from the robots' (``RunLog.people``)."""
 
 # ---------------------------------------------------------------------------------------
 # faults.csv
@@ -199,7 +206,7 @@ COV_DIGITS = 10
 
 COLUMN_FORMATS: Mapping[str, str] = MappingProxyType({
     "robot": TEXT, "process": TEXT, "other": TEXT, "loss_cause": TEXT, "fault": TEXT,
-    "target": TEXT, "event": TEXT, "count": INT,
+    "target": TEXT, "event": TEXT, "count": INT, "by_person": INT,
     "follower": INT, "frame": INT, "tag_id": INT, "detected": INT, "window_px": INT,
     "rendered_px": INT,
     "fallback": INT, "searching": INT, "trusted": INT, "render_ms": MS, "detect_ms": MS,
@@ -247,7 +254,7 @@ __all__ = [
     "CAMERA_COLUMNS", "CAMERA_NAME", "CAMERA_TIMING_COLUMNS", "CAMERA_YAML_NAME",
     "COLUMN_FORMATS", "CONSTRAINT_VELOCITY_COLUMNS", "DESIGN_LOG_COLUMNS",
     "EXTRA_LOG_COLUMNS", "FLOAT", "FLOAT_DIGITS", "INT", "LEADER_ROBOT", "LOG_COLUMNS",
-    "LOG_NAME", "LOG_PROCESSES", "MS", "MS_DIGITS", "PLANT_LOG_COLUMNS",
+    "LOG_NAME", "LOG_PROCESSES", "MS", "MS_DIGITS", "PERSON_ROBOT_PREFIX", "PLANT_LOG_COLUMNS",
     "PLANT_LOG_FILE_COLUMNS", "ROBOT_COLUMNS", "SCENARIO_NAME",
     "SENSING_COLUMNS", "SENSING_CSV_NAME", "SENSING_JSON_NAME", "STREAMED_FILES",
     "SUMMARY_NAME", "TEXT",

@@ -20,6 +20,7 @@ live simulation. Messages are Foxglove's well-known protobuf schemas
 - ``/scene``, ``foxglove.SceneUpdate``: once at t = 0, the obstacles (entities
   ``obstacle:<k>``, k as in collisions.csv) and the goal (``goal``), lifetime 0 (forever);
 - ``/scene/payload``, ``foxglove.SceneUpdate``: one per control step, entity ``payload``;
+- ``/scene/people``: with ``[[people]]`` only, per step, ``person<k>`` (:mod:`.mcap_people`);
 - ``/log``, JSON ``vision_transport.LogRow``: one per row of log.csv;
 - ``/camera_rows``, JSON ``vision_transport.CameraRow``: one per row of camera.csv.
 
@@ -93,6 +94,7 @@ from vision_transport.eval.views.mcap_odometry import (
     odometry_robots,
     odometry_topic,
 )
+from vision_transport.eval.views.mcap_people import PEOPLE_TOPIC, people_events
 
 EXTRA_HINT = "pip install vision-transport[viz]"
 #: Foxglove image coordinates minus OpenCV's, px (u, v): Foxglove's origin is the top-left
@@ -388,6 +390,8 @@ def _topics(run: RecordedRun, robots: list[str], fx: SimpleNamespace,
     out += [_Topic("/tf", "foxglove.FrameTransforms", proto=fx.FrameTransforms),
             _Topic("/scene", "foxglove.SceneUpdate", proto=fx.SceneUpdate),
             _Topic("/scene/payload", "foxglove.SceneUpdate", proto=fx.SceneUpdate),
+            *([_Topic(PEOPLE_TOPIC, "foxglove.SceneUpdate", proto=fx.SceneUpdate)]
+              if run.log.people.shape[1] else []),
             _Topic("/log", "vision_transport.LogRow", json_schema(
                 "vision_transport.LogRow", "one row of log.csv: one robot at one control "
                 "step (units in the column names)", log_kinds)),
@@ -432,6 +436,7 @@ def export_mcap(run_dir: Path | str, out: Path | str) -> tuple[Path, dict[str, i
         streams += list(b.camera_streams(k))
     streams += [b.scans(), odometry_events(run.log, fx, b.stamp, WORLD_FRAME),
                 b.transforms(), b.static_scene(), b.payload(),
+                people_events(run.log, run.sc, fx, b.stamp, WORLD_FRAME),
                 b.table("/log", log_cols, log_kinds),
                 b.table("/camera_rows", run.camera, camera_kinds)]
     # Merge in log-time order; ties keep the streams' order (stable: key includes rank).

@@ -39,6 +39,8 @@ EXTRA_HINT = "pip install vision-transport[viz]"
 #: BGR colours of the overlays.
 GREEN, CYAN, YELLOW, RED = (60, 200, 60), (230, 200, 0), (0, 220, 255), (40, 40, 230)
 WHITE, GREY, DARK = (255, 255, 255), (170, 170, 170), (40, 40, 40)
+#: The people on the map (BGR of the simulation's muted blue).
+PERSON_BGR = (153, 89, 64)
 #: Colours of the robots on the map (leader, f1, f2, ...), BGR.
 ROBOT_COLOURS = ((40, 40, 200), (200, 120, 30), (40, 160, 40), (160, 60, 160), (0, 140, 200))
 #: Length of a follower's field-of-view wedge on the map, m.
@@ -218,10 +220,22 @@ def _map_panel(view: _RunView, tf: _Map, t: float, size: int,
         _draw_odometry_trails(img, view, tf, s)
     img = _draw_camera_wedges(img, view, tf, s, poses, seen)
     _draw_robots(img, view, tf, poses)
+    _draw_people(img, view, tf, s)
     if view.odom is not None:
         _draw_odometry_poses(img, view, tf, s)
     _draw_legend(img, view, tf, s, size)
     return img
+
+
+def _draw_people(img: np.ndarray, view: _RunView, tf: _Map, s: int) -> None:
+    """The people (``[[people]]``) at step ``s``: blue discs of their radius."""
+    import cv2
+
+    for k, cfg in enumerate(view.sc.people[:view.log.people.shape[1]]):
+        x, y = view.log.people[s, k, :2]
+        if np.isfinite(x) and np.isfinite(y):
+            cv2.circle(img, tuple(tf.ipx([x, y])), max(2, int(cfg.radius_m * tf.scale)),
+                       PERSON_BGR, -1, cv2.LINE_AA)
 
 
 def _draw_obstacles_and_goal(img: np.ndarray, sc: Any, tf: _Map, size: int) -> None:

@@ -1,0 +1,117 @@
+"""People (``[[people]]``, the ``crossing`` family): they walk back and forth, stop for a
+robot ahead of them, hide tags from the cameras, show in the lidar and in log.csv, and a
+contact is the robot's collision only when the robot drove into the person."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from vision_transport.cli import main
+from vision_transport.config import PersonConfig, load_scenario
+from vision_transport.eval.rundir import read_log
+from vision_transport.sim.collision import CollisionChecker, ContactMonitor
+from vision_transport.sim.people import People
+from vision_transport.sim.world import World
+
+WALK = PersonConfig(x0_m=0.0, y0_m=0.0, x1_m=4.0, y1_m=0.0, speed_mps=1.0)
+
+
+def test_people_walk_back_and_forth_from_their_phase():
+    people = People([WALK, PersonConfig(x0_m=0.0, y0_m=0.0, x1_m=4.0, y1_m=0.0,
+                                        speed_mps=1.0, phase_s=5.0)])
+    far = np.array([[100.0, 100.0]])
+    assert people.positions[:, 0].tolist() == [0.0, 3.0]  # 5 s in: out 4 m, back 1 m
+    for _ in range(20):
+        people.advance(0.1, far, np.array([0.2]))
+    assert people.positions[:, 0] == pytest.approx([2.0, 1.0])
+    assert np.cos(people.headings) == pytest.approx([1.0, -1.0])  # the second walks back
+    assert np.hypot(*people.velocities.T) == pytest.approx([1.0, 1.0])
+
+
+def test_a_person_stops_for_a_robot_ahead_and_not_for_one_behind():
+    people = People([WALK])
+    radius = np.array([0.2])
+    ahead = np.array([[0.125 + 0.2 + 0.4, 0.0]])  # 0.4 m surface to surface, ahead
+    behind = np.array([[-0.6, 0.0]])
+    people.advance(0.1, ahead, radius)
+    assert not people.walking[0] and people.positions[0, 0] == 0.0
+    people.advance(0.1, behind, radius)
+    assert people.walking[0] and people.positions[0, 0] == pytest.approx(0.1)
+    people.advance(0.1, np.array([[2.0, 0.0]]), radius)  # ahead but 1.5 m away
+    assert people.walking[0]
+
+
+@pytest.mark.parametrize(("robot_velocity", "by_person", "stopped"),
+                         [((0.0, 0.0), True, set()), ((0.5, 0.0), False, {1})])
+def test_contact_is_the_robots_only_when_it_closed_on_the_person(robot_velocity, by_person,
+                                                                 stopped):
+    person = PersonConfig(x0_m=0.5, y0_m=0.0, x1_m=0.5, y1_m=0.0, speed_mps=0.0)
+    with World(followers=1, people=[person], with_payload=False) as world:
+        world.set_robot_pose("leader", 10.0, 10.0, 0.0)
+        world.set_robot_pose("f1", 0.2, 0.0, 0.0)  # its body reaches x = 0.4 > 0.375
+        checker = CollisionChecker(world, ("leader", "f1"), [])
+        monitor = ContactMonitor(checker, stop=True)
+        poses = np.array([[10.0, 10.0, 0.0], [0.2, 0.0, 0.0]])
+        velocities = np.array([[0.0, 0.0], robot_velocity])
+        events = monitor.update(0.0, poses, np.array([[0.5, 0.0]]), velocities)
+    assert [(e.robot, e.other, e.by_person) for e in events] == [("f1", "person1", by_person)]
+    assert monitor.stopped == stopped
+
+
+@pytest.fixture(scope="module")
+def occluded_run(tmp_path_factory):
+    """paper-experiment for 1 s with a person standing between F1's camera and the back
+    tag."""
+    out = tmp_path_factory.mktemp("people") / "run"
+    code = main(["run", "paper-experiment", "--duration", "1", "--no-plots", "--set",
+                 "camera.width_px=320", "--set", "camera.height_px=240", "--set",
+                 "people=[{x0_m=-0.8, y0_m=-0.27, x1_m=-0.8, y1_m=-0.27, speed_mps=0.0}]",
+                 "--out", str(out)])
+    assert code == 0
+    return out
+
+
+def test_a_person_hides_the_tag_and_the_lidar_sees_it(occluded_run):
+    rows = list(csv.DictReader(open(occluded_run / "camera.csv")))
+    f1 = [r for r in rows if r["follower"] == "1"]
+    f2 = [r for r in rows if r["follower"] == "2"]
+    assert f1 and all(r["detected"] == "0" and r["loss_cause"] == "occluded" for r in f1[:3])
+    assert any(r["detected"] == "1" for r in f2)  # the other side is clear
+    scans = json.loads((occluded_run / "summary.json").read_text())
+    assert scans["collisions"]["count"] == 0 and scans["collisions"]["person_contacts"] == 0
+
+
+def test_people_are_rows_of_log_csv(occluded_run):
+    log = read_log(occluded_run / "log.csv")
+    assert log.robots == ("leader", "f1", "f2")  # the person is not a robot
+    assert log.people.shape == (log.t_s.shape[0], 1, 4)
+    assert log.people[0, 0, :2] == pytest.approx([-0.8, -0.27])
+    assert np.all(log.people[:, 0, 3] == 0.0)  # standing
+
+
+def test_lidar_hits_a_person():
+    from vision_transport.config import LidarConfig
+    from vision_transport.sim.lidar import Lidar
+
+    person = PersonConfig(x0_m=2.0, y0_m=0.0, x1_m=2.0, y1_m=0.0, speed_mps=0.0)
+    with World(followers=1, people=[person], with_payload=False) as world:
+        world.place_people(np.array([[2.0, 0.0]]))
+        lidar = Lidar(world, LidarConfig(beams=360, noise_std_m=0.0), None, 0.25)
+        scan = lidar.scan(np.array([0.0, 0.0, 0.0]))
+    ahead = scan.ranges[np.argmin(np.abs(scan.angles))]
+    assert ahead == pytest.approx(2.0 - 0.125, abs=0.01)
+
+
+def test_crossing_family_puts_people_on_the_route():
+    sc = load_scenario("paper-experiment", ["layout.kind=random", "layout.family=crossing",
+                                            "layout.seed=2"])
+    assert sc.scenario.name == "paper-experiment-crossing-layout2"
+    assert sc.layout.crossing_count_min <= len(sc.people) <= sc.layout.crossing_count_max
+    mixed = load_scenario("paper-experiment", ["layout.kind=random", "layout.seed=2"])
+    assert sc.obstacles == mixed.obstacles and not mixed.people  # the same world, plus people
+    for person in sc.people:
+        assert 0.5 <= person.speed_mps <= 1.4

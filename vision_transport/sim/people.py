@@ -1,0 +1,107 @@
+"""People walking through the world (``[[people]]``): where they are, when they stop.
+
+Person k walks back and forth between the ends ``p0`` and ``p1`` of its walk at
+``speed_mps``: its walked distance s (starting at ``phase_s`` x speed) maps to the point
+``p0 + u d`` for ``u = s mod 2L`` below L and ``p1 - (u - L) d`` above (L = |p1 - p0|, d
+the unit vector from p0 to p1). A step of dt adds ``speed x dt`` to s unless the person
+is *blocked*: a robot's body is within ``stop_distance_m`` of the person's (surface to
+surface) in the half plane ahead of it (the robot's centre has a positive component along
+the direction the person walks). A blocked person stands until no robot is.
+
+The bodies are PyBullet cylinders the world builds (:meth:`vision_transport.sim.world.
+World.place_people` puts them where :attr:`People.positions` says), so the lidars hit them,
+the cameras render them and the tag-visibility ray tests count them as occluders; the
+collision checker asks about robot-person contacts (:mod:`vision_transport.sim.collision`).
+Pure numpy here: the state and the rule.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from vision_transport.config import PersonConfig
+
+__all__ = ["People"]
+
+
+class People:
+    """The walkers of one run.
+
+    Args:
+        people: the ``[[people]]`` of the scenario.
+
+    Attributes:
+        count: how many. radius_m, height_m: (K,) their cylinders, m.
+        walking: (K,) whether each moved at the last :meth:`advance` (True before the
+            first).
+    """
+
+    def __init__(self, people: Sequence[PersonConfig]) -> None:
+        self.count = len(people)
+        self._p0 = np.array([[c.x0_m, c.y0_m] for c in people], dtype=float).reshape(-1, 2)
+        p1 = np.array([[c.x1_m, c.y1_m] for c in people], dtype=float).reshape(-1, 2)
+        span = p1 - self._p0
+        self._length = np.hypot(span[:, 0], span[:, 1])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            self._dir = np.where(self._length[:, None] > 0, span / self._length[:, None], 0.0)
+        self._speed = np.array([c.speed_mps for c in people], dtype=float)
+        self._stop = np.array([c.stop_distance_m for c in people], dtype=float)
+        self.radius_m = np.array([c.radius_m for c in people], dtype=float)
+        self.height_m = np.array([c.height_m for c in people], dtype=float)
+        self._s0 = np.array([c.phase_s * c.speed_mps for c in people], dtype=float)
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the start of the run (walked distance ``phase_s`` x speed)."""
+        self._s = self._s0.copy()
+        self.walking = np.ones(self.count, dtype=bool)
+
+    def _phase(self) -> tuple[np.ndarray, np.ndarray]:
+        """Where along the walk (u in [0, 2L)) and which way (+1 toward p1, -1 back)."""
+        two = 2.0 * self._length
+        u = np.where(two > 0, np.mod(self._s, np.where(two > 0, two, 1.0)), 0.0)
+        return u, np.where(u < self._length, 1.0, -1.0)
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(K, 2) where each person is in G, m."""
+        u, way = self._phase()
+        along = np.where(way > 0, u, 2.0 * self._length - u)
+        return self._p0 + along[:, None] * self._dir
+
+    @property
+    def headings(self) -> np.ndarray:
+        """(K,) the direction each walks in G, rad."""
+        _, way = self._phase()
+        d = way[:, None] * self._dir
+        return np.arctan2(d[:, 1], d[:, 0])
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """(K, 2) each person's velocity over the last :meth:`advance`, m/s."""
+        _, way = self._phase()
+        return (self.walking * self._speed)[:, None] * way[:, None] * self._dir
+
+    def blocked(self, robot_xy: np.ndarray, robot_radius_m: np.ndarray) -> np.ndarray:
+        """(K,) whether a robot is within each person's stop distance ahead of it.
+
+        Args:
+            robot_xy: (R, 2) the robots' positions in G, m.
+            robot_radius_m: (R,) their body radii, m.
+        """
+        if self.count == 0 or len(robot_xy) == 0:
+            return np.zeros(self.count, dtype=bool)
+        _, way = self._phase()
+        ahead_dir = way[:, None] * self._dir  # (K, 2)
+        rel = np.asarray(robot_xy, dtype=float)[None, :, :] - self.positions[:, None, :]
+        gap = (np.hypot(rel[..., 0], rel[..., 1]) - self.radius_m[:, None]
+               - np.asarray(robot_radius_m, dtype=float)[None, :])
+        ahead = np.einsum("krj,kj->kr", rel, ahead_dir) > 0.0
+        return np.any(ahead & (gap < self._stop[:, None]), axis=1)
+
+    def advance(self, dt_s: float, robot_xy: np.ndarray, robot_radius_m: np.ndarray) -> None:
+        """One step of ``dt_s``: every person not :meth:`blocked` walks on."""
+        self.walking = ~self.blocked(robot_xy, robot_radius_m)
+        self._s = self._s + np.where(self.walking, self._speed * dt_s, 0.0)
