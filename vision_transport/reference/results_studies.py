@@ -87,8 +87,20 @@ def _fault_row(scenario: str, case: str, c: dict[str, Any], seeds: list[int]) ->
             f"{fmt_fixed(mg['margin_robot_m'], 2)} / {fmt_fixed(mg['margin_scale'], 3)}"]
 
 
+def _study_plant(folder: Path) -> str:
+    """``plant.model`` of the study in ``folder`` (its study.toml; ideal before plants)."""
+    import tomllib
+
+    try:
+        data = tomllib.loads((folder / "study.toml").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return "ideal"
+    return str(data.get("plant", {}).get("model", "ideal"))
+
+
 def build_faults(work: Path) -> dict[str, Any]:
     studies = {key: load_json(work / key / "summary.json") for key, _ in FAULT_RUNS}
+    plants = ", ".join(sorted({_study_plant(work / key) for key, _ in FAULT_RUNS}))
     rows, failures = [], []
     for s in studies.values():
         for case, c in s["cases"].items():
@@ -100,8 +112,8 @@ def build_faults(work: Path) -> dict[str, Any]:
             "worst-follower tag loss mean / worst", "longest loss",
             "final tracking error mean / worst", "min margin 2b / 2d / 2c (m) / 2a"]
     caption = ("Each fault alone and the harsh preset's faults combined, over seeds "
-               "(640x480, window mode, [variation] on). Success: goal reached, no "
-               "constraint broken, no collision (Wilson 95 % interval).")
+               f"(640x480, window mode, [variation] on, plant.model = {plants}). Success: "
+               "goal reached, no constraint broken, no collision (Wilson 95 % interval).")
     return {"tables": [make_table("faults", caption, cols, rows),
                        make_table("failures", "The runs that failed.",
                               ["scenario", "case", "seed", "class", "detail"], failures)],
@@ -142,7 +154,10 @@ def build_tune(work: Path) -> dict[str, Any]:
     def seeds(s: dict) -> str:
         return ", ".join(map(str, s["seeds"]))
 
-    where = f"{grid['scenario']}, [variation] on; means over seeds"
+    # sweep.json names its plant and objective since issue 30 (before: ideal, tag loss).
+    objective = grid.get("objective") or {"name": "tag-loss"}
+    where = (f"{grid['scenario']}, plant.model = {grid.get('plant') or 'ideal'}, objective "
+             f"{objective['name']}, [variation] on; means over seeds")
     best = grid["best"]
     note = ("Best feasible point of the grid: " + (f"δc {best['delta_c_rad']:g}, kc "
             f"{best['k_c']:g}." if best else "none."))
