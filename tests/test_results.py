@@ -221,6 +221,9 @@ TINY_RUNS = [
     ("layouts", "paper-experiment", ("layouts", "paper-experiment", "--count", "1",
                                      "--sensing", "camera", "--no-progress", "--out",
                                      "{out}", *TINY), False),
+    ("families-dev-crossing", "paper-experiment", (
+        "layouts", "paper-experiment", "--count", "1", "--sensing", "camera", "--family",
+        "crossing", "--no-progress", "--out", "{out}", *TINY), False),
     ("faults", "paper-experiment", ("faults", "paper-experiment", "--seeds", "1",
                                     "--fault-seeds", "1", "--case", "latency", "--no-progress",
                                     "--out", "{out}", *TINY), False),
@@ -231,6 +234,7 @@ COPIES = {("sensing", "640x480-full"): ["320x240-full"],
           ("loop", "paper-experiment.json"): ["paper-sim-30s.json"],
           ("scenarios", "paper-experiment-seed0"): ["paper-experiment-seed1", "paper-sim-seed0"],
           ("layouts", "paper-experiment"): ["paper-sim"],
+          ("families-dev-crossing", "paper-experiment"): ["paper-sim"],
           ("faults", "paper-experiment"): ["paper-sim"], ("tune", "grid"): ["fresh-seeds"]}
 
 
@@ -353,6 +357,21 @@ def test_layouts_parser(work):
     ideal = rs.PARTS["layouts-ideal"].build(work[0] / "layouts")
     assert {r[1] for r in ideal["tables"][0]["rows"]} == {"ideal"}
     assert "plant.model = 'ideal'" in ideal["tables"][0]["caption"]
+
+
+def test_family_parser(work):
+    built = _build(work, "families-dev-crossing")
+    rows, failures = (t["rows"] for t in built["tables"])
+    assert [r[0] for r in rows] == ["paper-experiment", "paper-sim"]
+    assert rows[0][1] == "diff_drive" and rows[0][2] == "1 (1 x 1)"
+    assert "The crossing family, dev layouts" in built["tables"][0]["caption"]
+    assert len(failures) == 2  # a tiny run reaches no goal
+    steps = rs.PARTS["families-dev-crowd"].steps
+    assert [s.key for s in steps] == ["paper-experiment-mixed", "paper-experiment-wall",
+                                      "paper-sim-mixed", "paper-sim-wall"]
+    test = rs.PARTS["families-test-wall"].steps[0].args
+    assert ("--split", "test") == test[test.index("--split"):test.index("--split") + 2]
+    assert "webcam" in test
 
 
 def test_faults_parser(work):

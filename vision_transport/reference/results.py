@@ -235,12 +235,14 @@ def _duration(minutes: float) -> str:
 
 def _print_list(names: list[str], results_dir: Path) -> None:
     commit = head_commit()
+    width = max(len(n) for n in [*names, "total"])
     for name in names:
         part = PARTS[name]
         status = stale_reason(results_dir / f"{name}.json", commit) or "up to date"
-        print(f"{name:11s} {_duration(part.estimate_min):>12s}  {part.title} [{status}]")
+        print(f"{name:{width}s} {_duration(part.estimate_min):>12s}  {part.title} "
+              f"[{status}]")
     total = sum(PARTS[n].estimate_min for n in names)
-    print(f"{'total':11s} {_duration(total):>12s}  (estimated, 2 cores)")
+    print(f"{'total':{width}s} {_duration(total):>12s}  (estimated, 2 cores)")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -12,13 +12,17 @@ from typing import Any
 
 from vision_transport.reference.results_belief import belief_runs, build_belief
 from vision_transport.reference.results_studies import (
+    FAMILY_PARTS,
     FAULT_RUNS,
     LAYOUT_PLANTS,
     LAYOUT_ROBOTS,
     TUNE_RUNS,
+    WEBCAM_FAMILIES,
+    build_family,
     build_faults,
     build_layouts,
     build_tune,
+    family_steps,
 )
 from vision_transport.reference.results_tables import (
     LOOP_RUNS,
@@ -105,4 +109,23 @@ PARTS: dict[str, Part] = {p.name: p for p in (
     Part("tune", "Tuning δc and kc on paper-experiment: the grid, then fresh seeds", 35,
          tuple(Step(k, ("sweep", "paper-experiment", *a, "--jobs", "2", "--out", "{out}"),
                     done="sweep.json") for k, a in TUNE_RUNS), build_tune),
+    # Issue 31's held-out worlds: dev per family (10 layouts x 2 seeds, each robot set's
+    # own camera), the realistic camera on dev for two families (10 x 1), and test once
+    # (10 x 1, the realistic camera): about 15 h in all. Estimates from the mixed layouts' 36 s a run at --jobs 2
+    # (x 2 for crowd's two worlds, x 3 for the webcam preset's exposures).
+    *(Part(f"families-dev-{f}", f"The {f} family on dev: 10 layouts x 2 seeds, own camera",
+           80 if f == "crowd" else 40,
+           tuple(_study(k, *a) for k, a in family_steps(f, "dev", 10, 2)),
+           partial(build_family, family=f, split="dev"))
+      for f in FAMILY_PARTS),
+    *(Part(f"families-dev-webcam-{f}", f"The {f} family on dev with the webcam camera: "
+           "10 layouts x 1 seed", 60,
+           tuple(_study(k, *a) for k, a in family_steps(f, "dev", 10, 1, "webcam")),
+           partial(build_family, family=f, split="dev", preset="webcam"))
+      for f in WEBCAM_FAMILIES),
+    *(Part(f"families-test-{f}", f"The {f} family on test, once: 10 layouts x 1 seed, "
+           "webcam camera", 120 if f == "crowd" else 60,
+           tuple(_study(k, *a) for k, a in family_steps(f, "test", 10, 1, "webcam")),
+           partial(build_family, family=f, split="test", preset="webcam"))
+      for f in ("mixed", *FAMILY_PARTS)),
 )}

@@ -168,3 +168,69 @@ def build_tune(work: Path) -> dict[str, Any]:
                f"use ({where} {seeds(fresh)}).", cols[:2] + ["chosen how"] + cols[2:],
                fresh_rows)],
         "notes": note, "data": {"grid": grid, "fresh-seeds": fresh}}
+
+
+# families: the held-out worlds of issue 31, per family and split
+
+#: The families of the family parts, in order (the mixed one has its own parts above).
+FAMILY_PARTS = ("wall", "chicane", "clutter", "narrow", "behind", "crowd", "crossing")
+#: The families whose dev runs are also measured with the realistic camera.
+WEBCAM_FAMILIES = ("mixed", "chicane")
+
+
+def family_steps(family: str, split: str, count: int, seeds: int,
+                 preset: str | None = None) -> list[tuple[str, tuple[str, ...]]]:
+    """(work key, ``layouts`` arguments) of one family part: both robot sets, and for
+    ``crowd`` both of its worlds."""
+    worlds = ("mixed", "wall") if family == "crowd" else (None,)
+    out = []
+    for robots in LAYOUT_ROBOTS:
+        for world in worlds:
+            key = robots + ("" if world is None else f"-{world}")
+            args = ["layouts", robots, "--count", str(count), "--seeds", str(seeds),
+                    "--sensing", "camera", "--split", split, "--family", family, "--resume"]
+            if world is not None:
+                args += ["--set", f"layout.crowd_world={world}"]
+            if preset:
+                args += ["--preset", preset]
+            out.append((key, tuple(args)))
+    return out
+
+
+def build_family(work: Path, family: str, split: str, preset: str | None = None
+                 ) -> dict[str, Any]:
+    """One family's table: per robot set (and crowd world), success, failures by class,
+    the medians the issue's targets are on, redrawn layouts and (crossing) the contacts
+    people made."""
+    keys = [k for k, _ in family_steps(family, split, 1, 1, preset)]
+    studies = {k: load_json(work / k / "summary.json") for k in keys}
+    rows, failures = [], []
+    for key, s in studies.items():
+        m = s["modes"]["camera"]
+        runs = [r for r in s["runs"] if r["sensing"] == "camera"]
+        n_lay, n_seed = len({r["layout"] for r in runs}), len({r["seed"] for r in runs})
+        f = m["failures"]
+        rows.append([key, _study_plant(work / key), f"{m['runs']} ({n_lay} x {n_seed})",
+                     f"{100 * m['success_rate']:.0f} % [{100 * m['success_rate_lo']:.0f}, "
+                     f"{100 * m['success_rate_hi']:.0f}]", f["leader_stuck_or_timeout"],
+                     f["formation_broken"], f["collision"], f["estimator_diverged"],
+                     f"{fmt_percent(m['median_worst_follower_tag_loss_rate'], 0)} / "
+                     f"{fmt_percent(m['worst_follower_tag_loss_rate'], 0)}",
+                     fmt_percent(m["median_wait_fraction"], 0),
+                     fmt_fixed(m["median_time_ratio"], 2), s.get("redrawn", 0)])
+        failures += [[key, r["layout"], r["seed"], r["failure_class"], r["failure_detail"]]
+                     for r in runs if not r["success"]]
+    cols = ["robots", "plant", "runs (layouts x seeds)", "success [95 % CI]",
+            "stuck / timed out", "formation broken", "collision", "estimator diverged",
+            "worst-follower tag loss (median / worst)", "leader wait (median)",
+            "time ratio (median)", "unsolvable draws redrawn"]
+    camera = f"the {preset} camera preset" if preset else "each robot set's own camera"
+    caption = (f"The {family} family, {split} layouts x run seeds, {camera}, camera "
+               "sensing, [variation] on. Success: goal reached, no constraint broken, no "
+               "collision a robot caused (Wilson 95 % interval over runs).")
+    return {"tables": [make_table(f"{family}-{split}", caption, cols, rows),
+                       make_table("failures", "The runs that failed, by class.",
+                                  ["robots", "layout", "seed", "class", "detail"],
+                                  failures)],
+            "data": {k: {key: v for key, v in s.items() if key != "layouts"}
+                     for k, s in studies.items()}}
