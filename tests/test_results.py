@@ -221,6 +221,9 @@ TINY_RUNS = [
     ("layouts", "paper-experiment", ("layouts", "paper-experiment", "--count", "1",
                                      "--sensing", "camera", "--no-progress", "--out",
                                      "{out}", *TINY), False),
+    ("render", "paper-experiment", ("bench", "loop", "paper-experiment", "--compare",
+                                    "--layouts", "1", "--families", "wall", "--out",
+                                    "{out}", *TINY), False),
     ("families-dev-crossing", "paper-experiment", (
         "layouts", "paper-experiment", "--count", "1", "--sensing", "camera", "--family",
         "crossing", "--no-progress", "--out", "{out}", *TINY), False),
@@ -235,6 +238,7 @@ COPIES = {("sensing", "640x480-full"): ["320x240-full"],
           ("scenarios", "paper-experiment-seed0"): ["paper-experiment-seed1", "paper-sim-seed0"],
           ("layouts", "paper-experiment"): ["paper-sim"],
           ("families-dev-crossing", "paper-experiment"): ["paper-sim"],
+          ("render", "paper-experiment"): ["paper-sim"],
           ("faults", "paper-experiment"): ["paper-sim"], ("tune", "grid"): ["fresh-seeds"]}
 
 
@@ -370,8 +374,16 @@ def test_family_parser(work):
     assert [s.key for s in steps] == ["paper-experiment-mixed", "paper-experiment-wall",
                                       "paper-sim-mixed", "paper-sim-wall"]
     test = rs.PARTS["families-test-wall"].steps[0].args
-    assert ("--split", "test") == test[test.index("--split"):test.index("--split") + 2]
+    assert test[test.index("--split"):test.index("--split") + 2] == ("--split", "test")
     assert "webcam" in test
+
+
+def test_render_parser(work):
+    built = _build(work, "render")
+    agreement, pairs = (t["rows"] for t in built["tables"])
+    assert [r[0] for r in agreement] == ["paper-experiment", "paper-sim"]
+    assert agreement[0][1] == "1 of 1"
+    assert pairs[0][:3] == ["paper-experiment", "wall", 0]
 
 
 def test_faults_parser(work):

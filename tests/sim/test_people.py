@@ -76,7 +76,8 @@ def occluded_run(tmp_path_factory):
 
 
 def test_a_person_hides_the_tag_and_the_lidar_sees_it(occluded_run):
-    rows = list(csv.DictReader(open(occluded_run / "camera.csv")))
+    with open(occluded_run / "camera.csv") as fh:
+        rows = list(csv.DictReader(fh))
     f1 = [r for r in rows if r["follower"] == "1"]
     f2 = [r for r in rows if r["follower"] == "2"]
     assert f1 and all(r["detected"] == "0" and r["loss_cause"] == "occluded" for r in f1[:3])

@@ -252,6 +252,25 @@ def cmd_bench_loop(args: argparse.Namespace) -> int:
 
     overrides = scenario_overrides(args)
     scenario = load_scenario(args.scenario, overrides)
+    if args.compare and args.layouts:
+        from vision_transport.config.world import LAYOUT_FAMILIES
+        from vision_transport.studies.batch import Backend
+        from vision_transport.studies.compare import (
+            compare_render_layouts,
+            format_compare_layouts,
+        )
+
+        bad = [f for f in args.families if f not in LAYOUT_FAMILIES]
+        if bad:
+            raise ConfigError("<cli>", "families", f"{bad[0]!r} is not a layout family "
+                              f"({', '.join(LAYOUT_FAMILIES)})")
+        rows = compare_render_layouts(args.scenario, args.families, args.layouts,
+                                      Path(args.out), overrides,
+                                      Backend(jobs=args.jobs).check())
+        print(f"comparison directory: {args.out}")
+        for line in format_compare_layouts(rows):
+            print(line)
+        return 0
     if args.compare:
         from vision_transport.studies.batch import Backend
         from vision_transport.studies.compare import compare_render_modes, format_compare

@@ -267,6 +267,12 @@ def _add_bench_commands(sub: argparse._SubParsersAction) -> None:
                    help="folder of --compare's run directories")
     b.add_argument("--jobs", type=positive_int, default=1,
                    help="--compare: runs at a time (local processes)")
+    b.add_argument("--layouts", type=positive_int, metavar="N",
+                   help="--compare generated layouts 0..N-1 of each --families instead of "
+                        "the scenario's own world (one run seed)")
+    b.add_argument("--families", type=lambda t: [x.strip() for x in t.split(",") if x.strip()],
+                   default=["mixed"], metavar="LIST",
+                   help="--layouts: layout families, comma-separated (default mixed)")
     b.set_defaults(func=cmd.cmd_bench_loop)
     b = bsub.add_parser("table1", help="the paper's Table I: ours against CBF-QP and HQP "
                                        "(distributed and centralised) per step, and their "

@@ -16,11 +16,14 @@ from vision_transport.reference.results_studies import (
     FAULT_RUNS,
     LAYOUT_PLANTS,
     LAYOUT_ROBOTS,
+    RENDER_FAMILIES,
+    RENDER_LAYOUTS,
     TUNE_RUNS,
     WEBCAM_FAMILIES,
     build_family,
     build_faults,
     build_layouts,
+    build_render,
     build_tune,
     family_steps,
 )
@@ -109,10 +112,17 @@ PARTS: dict[str, Part] = {p.name: p for p in (
     Part("tune", "Tuning δc and kc on paper-experiment: the grid, then fresh seeds", 35,
          tuple(Step(k, ("sweep", "paper-experiment", *a, "--jobs", "2", "--out", "{out}"),
                     done="sweep.json") for k, a in TUNE_RUNS), build_tune),
+    Part("render", f"Window against full frame on whole runs: {RENDER_LAYOUTS} layouts x "
+         f"{len(RENDER_FAMILIES)} families per robot set", 90,
+         tuple(Step(r, ("bench", "loop", r, "--compare", "--layouts", str(RENDER_LAYOUTS),
+                        "--families", ",".join(RENDER_FAMILIES), "--jobs", "2", "--out",
+                        "{out}"), done="compare.json") for r in LAYOUT_ROBOTS),
+         build_render),
     # Issue 31's held-out worlds: dev per family (10 layouts x 2 seeds, each robot set's
     # own camera), the realistic camera on dev for two families (10 x 1), and test once
-    # (10 x 1, the realistic camera): about 15 h in all. Estimates from the mixed layouts' 36 s a run at --jobs 2
-    # (x 2 for crowd's two worlds, x 3 for the webcam preset's exposures).
+    # (10 x 1, the realistic camera): about 15 h in all. Estimates from the mixed
+    # layouts' 36 s a run at --jobs 2 (x 2 for crowd's two worlds, x 3 for the webcam
+    # preset's exposures).
     *(Part(f"families-dev-{f}", f"The {f} family on dev: 10 layouts x 2 seeds, own camera",
            80 if f == "crowd" else 40,
            tuple(_study(k, *a) for k, a in family_steps(f, "dev", 10, 2)),

@@ -234,3 +234,44 @@ def build_family(work: Path, family: str, split: str, preset: str | None = None
                                   failures)],
             "data": {k: {key: v for key, v in s.items() if key != "layouts"}
                      for k, s in studies.items()}}
+
+
+# render: windowed against full-frame rendering on whole runs of generated layouts
+
+#: The families and layouts per family of the render comparison (20 runs per robot set).
+RENDER_FAMILIES = ("mixed", "wall", "chicane", "clutter", "behind")
+RENDER_LAYOUTS = 4
+
+
+def build_render(work: Path) -> dict[str, Any]:
+    """Per robot set and run pair: success, worst-follower tag loss and goal time in each
+    mode and the largest pose difference; then the agreement over all pairs."""
+    cols = ["robots", "family", "layout", "success full / window",
+            "worst-follower tag loss full / window", "goal s full / window",
+            "largest pose difference (m)"]
+    rows, agree = [], []
+    data = {}
+    for robots in LAYOUT_ROBOTS:
+        pairs = load_json(work / robots / "compare.json")
+        data[robots] = pairs
+        for r in pairs:
+            goal = "/".join("-" if r[k] is None else f"{r[k]:.1f}"
+                            for k in ("goal_s_full", "goal_s_window"))
+            rows.append([robots, r["family"], r["layout"],
+                         f"{'yes' if r['success_full'] else 'no'} / "
+                         f"{'yes' if r['success_window'] else 'no'}",
+                         f"{fmt_percent(r['loss_full'])} / {fmt_percent(r['loss_window'])}",
+                         goal, fmt_fixed(r["pose_diff_m"], 3)])
+        same = sum(r["success_full"] == r["success_window"] for r in pairs)
+        agree.append([robots, f"{same} of {len(pairs)}",
+                      fmt_percent(max(abs(r["loss_full"] - r["loss_window"]) for r in pairs)),
+                      fmt_fixed(max(r["pose_diff_m"] for r in pairs), 3)])
+    caption = (f"Generated dev layouts 0-{RENDER_LAYOUTS - 1} of the families "
+               f"{', '.join(RENDER_FAMILIES)}, one run seed, each robot set's own camera "
+               "and plant, run once rendering the whole frame and once the window "
+               "(camera.render_mode).")
+    return {"tables": [
+        make_table("render-agreement", caption, ["robots", "pairs agreeing on success",
+                                                 "largest tag-loss difference",
+                                                 "largest pose difference (m)"], agree),
+        make_table("render-pairs", "Every run pair.", cols, rows)], "data": data}
