@@ -146,6 +146,9 @@ def test_mixed_family_is_the_old_generator():
     (["layout.family=wall", "layout.wall_opening_min_w=0.4", "layout.wall_opening_max_w=0.2"],
      "layout.wall_opening_max_w"),
     (["layout.family=hedge"], "layout.family"),
+    # A leader that needs more room than W: no opening of the family is passable.
+    (["layout.family=wall", "leader.d_o_m=1.05", "layout.wall_opening_min_w=0",
+      "layout.wall_opening_max_w=0"], "layout.wall_opening_max_w"),
 ])
 def test_bad_family_parameters_name_the_key(extra, key):
     with pytest.raises(ConfigError) as err:

@@ -18,8 +18,8 @@ from vision_transport.sim.simulation import Simulation
 
 def test_bound_known_answers():
     assert search_bound(0.1, 2.0, 3.0) == pytest.approx(math.asin(0.15))
-    assert search_bound(1.0, 2.0, 3.0) == pytest.approx(math.pi / 2)  # reaches the axis
-    assert search_bound(0.1, 0.0, 3.0) == pytest.approx(math.pi / 2)
+    assert search_bound(1.0, 2.0, 3.0) == math.inf  # reaches the axis: anywhere round it
+    assert search_bound(0.1, 0.0, 3.0) == math.inf  # no belief
     assert search_bound(0.1, 2.0, math.inf) == math.inf
     # Unbounded, the zig-zag is the old one.
     assert [bounded_offset(k, 0.5, math.inf) for k in range(4)] == [

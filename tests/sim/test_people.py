@@ -45,10 +45,14 @@ def test_a_person_stops_for_a_robot_ahead_and_not_for_one_behind():
     assert people.walking[0]
 
 
-@pytest.mark.parametrize(("robot_velocity", "by_person", "stopped"),
-                         [((0.0, 0.0), True, set()), ((0.5, 0.0), False, {1})])
-def test_contact_is_the_robots_only_when_it_closed_on_the_person(robot_velocity, by_person,
-                                                                 stopped):
+@pytest.mark.parametrize(("robot_velocity", "person_velocity", "by_person", "stopped"), [
+    ((0.0, 0.0), (-0.5, 0.0), True, set()),   # the person walked into a standing robot
+    ((0.5, 0.0), (0.0, 0.0), False, {1}),     # the robot drove into a standing person
+    ((0.0, 0.0), (0.0, 0.0), False, {1}),     # nobody moved (a start inside): the robot's
+    ((0.5, 0.0), (-0.5, 0.0), False, {1}),    # both closed: the robot's
+])
+def test_contact_is_the_persons_only_when_the_person_closed_and_the_robot_did_not(
+        robot_velocity, person_velocity, by_person, stopped):
     person = PersonConfig(x0_m=0.5, y0_m=0.0, x1_m=0.5, y1_m=0.0, speed_mps=0.0)
     with World(followers=1, people=[person], with_payload=False) as world:
         world.set_robot_pose("leader", 10.0, 10.0, 0.0)
@@ -56,10 +60,18 @@ def test_contact_is_the_robots_only_when_it_closed_on_the_person(robot_velocity,
         checker = CollisionChecker(world, ("leader", "f1"), [])
         monitor = ContactMonitor(checker, stop=True)
         poses = np.array([[10.0, 10.0, 0.0], [0.2, 0.0, 0.0]])
-        velocities = np.array([[0.0, 0.0], robot_velocity])
-        events = monitor.update(0.0, poses, np.array([[0.5, 0.0]]), velocities)
-    assert [(e.robot, e.other, e.by_person) for e in events] == [("f1", "person1", by_person)]
-    assert monitor.stopped == stopped
+        people_xy = np.array([[0.5, 0.0]])
+        events = monitor.update(0.0, poses, people_xy, np.array([[0.0, 0.0], robot_velocity]),
+                                np.array([person_velocity]))
+        assert [(e.robot, e.other, e.by_person) for e in events] == [
+            ("f1", "person1", by_person)]
+        assert monitor.stopped == stopped
+        if by_person:
+            # Still touching, the robot now drives on into the person: its collision.
+            later = monitor.update(0.05, poses, people_xy, np.array([[0.0, 0.0], [0.3, 0.0]]),
+                                   np.array([[0.0, 0.0]]))
+            assert [(e.t_s, e.by_person) for e in later] == [(0.05, False)]
+            assert monitor.stopped == {1}
 
 
 @pytest.fixture(scope="module")

@@ -121,8 +121,9 @@ class FamilyLayout:
 
 def _box(frame: RouteFrame, t: float, y0: float, y1: float, along: float) -> ObstacleConfig:
     """A box across the route at station ``t`` spanning lateral [y0, y1], ``along`` thick
-    (m); rounded outward so that rounding never narrows the free space between pieces
-    by more than :data:`~vision_transport.config.placement.ROUND_M`."""
+    (m), centre and size rounded to :data:`~vision_transport.config.placement.ROUND_M`
+    (an opening may narrow by about 2 mm; the solvability check runs on the rounded
+    boxes)."""
     x, y = frame.world(t, (y0 + y1) / 2)
     return ObstacleConfig(shape="box", x_m=_r(x), y_m=_r(y), size_x_m=_r(along),
                           size_y_m=_r(abs(y1 - y0)), yaw_rad=_r(frame.yaw, 1e-4))
@@ -151,7 +152,7 @@ def _chicane_length(sc: Scenario, count: int, w: float) -> float:
     apart between the start and goal zones, whichever way the route leaves the formation,
     m."""
     lay = sc.layout
-    reach = max([0.0] + [math.hypot(f.s_m, f.q_m) for f in sc.followers])
+    reach = max([0.0] + [math.hypot(f.s_m - f.dx0_m, f.q_m + f.dy0_m) for f in sc.followers])
     return (reach + lay.clear_start_m + lay.clear_goal_m + lay.wall_thickness_m
             + VARIATION_ROOM_M + (count - 1) * lay.chicane_spacing_w * w)
 
@@ -161,6 +162,10 @@ def check_family(sc: Scenario, widths: PassageWidths, source: str) -> None:
     (module docstring), before any draw."""
     lay, w = sc.layout, widths.min_m
     if lay.family == "wall":
+        if w * (1 + lay.wall_opening_max_w) < widths.scaled_m:
+            raise ConfigError(source, "layout.wall_opening_max_w", (
+                f"gives openings of at most {w * (1 + lay.wall_opening_max_w):.3f} m, "
+                f"narrower than the formation shrunk to r-, {widths.scaled_m:.3f} m"))
         half = w * (1 + lay.wall_opening_max_w) / 2
         if lay.corridor_m < half + lay.wall_thickness_m:
             raise ConfigError(source, "layout.family_corridor_w", (
@@ -175,6 +180,11 @@ def check_family(sc: Scenario, widths: PassageWidths, source: str) -> None:
                 f"gives a corridor of {lay.corridor_m:.3f} m; a chicane needs {need:.3f} m: "
                 f"a piece reaches {lay.chicane_overlap_max_w:g} W past the route and W = "
                 f"{w:.2f} m must stay free beside it"))
+        free = lay.corridor_m - w * lay.chicane_overlap_max_w
+        if free < widths.scaled_m:
+            raise ConfigError(source, "layout.chicane_overlap_max_w", (
+                f"leaves {free:.3f} m beside a piece (corridor {lay.corridor_m:.3f} m), "
+                f"narrower than the formation shrunk to r-, {widths.scaled_m:.3f} m"))
     elif lay.family == "narrow":
         lo = widths.scaled_m + lay.narrow_margin_m
         hi = widths.nominal_m - lay.narrow_margin_m
@@ -278,10 +288,15 @@ def _behind(rng: np.random.Generator, sc: Scenario, placer: Placer,
     lay, w = sc.layout, widths.min_m
     s_max = max([0.0] + [f.s_m for f in sc.followers])
     x0, x1 = -s_max - w / 2, w / 2  # from behind the last follower to ahead of the leader
+    # The start slots as [variation] may turn and move them (placer.start_pts), each
+    # robot's body and its position error beside it.
+    body = max([sc.leader.body_radius_m] + [f.body_radius_m for f in sc.followers])
+    slack = body + (sc.variation.position_m if sc.variation.enabled else 0.0)
     pieces = []
     for side, need in ((1.0, widths.left_m), (-1.0, widths.right_m)):
-        y = side * (need + w * float(rng.uniform(lay.behind_clearance_min_w,
-                                                 lay.behind_clearance_max_w))
+        reach = max(need, float((side * placer.start_pts[:, 1]).max()) + slack)
+        y = side * (reach + w * float(rng.uniform(lay.behind_clearance_min_w,
+                                                  lay.behind_clearance_max_w))
                     + lay.wall_thickness_m / 2)
         pieces.append(ObstacleConfig(shape="box", x_m=_r((x0 + x1) / 2), y_m=_r(y),
                                      size_x_m=_r(x1 - x0), size_y_m=_r(lay.wall_thickness_m),
@@ -398,7 +413,7 @@ PERSON_START_CLEAR_M = 1.0
 
 def crossing_people(sc: Scenario, goal_xy: tuple[float, float],
                     obstacles: tuple[ObstacleConfig, ...], widths: PassageWidths,
-                    seed: int) -> tuple[PersonConfig, ...]:
+                    seed: int, source: str = "<layout>") -> tuple[PersonConfig, ...]:
     """The ``crossing`` family's people for a world (goal, obstacles) drawn for ``sc``:
     N in [crossing_count_min, crossing_count_max] walks, each across the route at a
     station in its middle 60 % (beyond the start zone), at right angles to it give or
@@ -438,7 +453,7 @@ def crossing_people(sc: Scenario, goal_xy: tuple[float, float],
                     y1_m=_r(float(b[1])), speed_mps=_r(speed), phase_s=_r(phase)))
                 break
     if len(people) < lay.crossing_count_min:
-        raise ConfigError("<layout>", "layout.crossing_count_min", (
+        raise ConfigError(source, "layout.crossing_count_min", (
             f"layout seed {lay.seed}: only {len(people)} walks across the route fit clear "
             "of the obstacles and the start; lower it or layout.crossing_reach_w"))
     return tuple(people)

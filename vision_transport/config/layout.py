@@ -322,7 +322,7 @@ def generate_layout(sc: Scenario, source: str = "<layout>") -> Layout:
         world = dataclasses.replace(sc, layout=dataclasses.replace(lay, family="mixed"))
         drawn = generate_layout(world, source)
         people = crossing_people(sc, drawn.goal_xy, drawn.obstacles, drawn.widths,
-                                 generator_seed(lay))
+                                 generator_seed(lay), source)
         return dataclasses.replace(drawn, family="crossing", people=people)
     if lay.family == "crowd":
         team = crowd_team(sc)
@@ -396,11 +396,12 @@ def describe(layout: Layout, robots: str) -> str:
 
 
 def layout_corridor(sc: Scenario) -> float:
-    """The corridor ``sc``'s layout is drawn in, m: ``layout.corridor_m`` for ``mixed``,
+    """The corridor ``sc``'s layout is drawn in, m: ``layout.corridor_m`` for ``mixed``
+    and ``crossing``,
     a family's own (a crowd's too, in either world)
     (:func:`vision_transport.config.families.family_corridor`) else. ``sc``: the
     resolved scenario (a crowd's own followers)."""
-    if sc.layout.family == "mixed":
+    if sc.layout.family in ("mixed", "crossing"):  # crossing: a mixed world and people
         return sc.layout.corridor_m
     return family_corridor(sc.layout, passage_widths(sc))
 

@@ -205,9 +205,9 @@ class LayoutConfig:
                                  "end", lo=1, hi=20)
     crossing_count_max: int = _f(4, "", "crossing: the same, high end", lo=1, hi=20)
     crossing_speed_min_mps: float = _f(0.5, "m/s", "crossing: walking speed, low end",
-                                       lo=0.0, hi=3.0)
+                                       lo=0.1, hi=3.0)
     crossing_speed_max_mps: float = _f(1.4, "m/s", "crossing: walking speed, high end",
-                                       lo=0.0, hi=3.0)
+                                       lo=0.1, hi=3.0)
     crossing_angle_rad: float = _f(0.4, "rad", "crossing: a walk crosses the route at right "
                                    "angles give or take this", lo=0.0, hi=1.2)
     crossing_reach_w: float = _f(1.5, "W", "crossing: a walk runs this far to either side "

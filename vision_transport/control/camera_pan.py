@@ -53,17 +53,17 @@ def search_offset(k: int, step_rad: float) -> float:
 def search_bound(sigma_m: float, range_m: float, n_sigma: float) -> float:
     """Half-width of the bearings where the leader can be, rad: the bearing of a point
     ``n_sigma`` x ``sigma_m`` (the belief's 1-sigma position radius) off the believed one
-    at ``range_m`` from the pan axis, asin(n sigma / range), pi/2 once that reaches the
-    axis (and for n_sigma = inf: unbounded).
+    at ``range_m`` from the pan axis, asin(n sigma / range); unbounded (inf) once that
+    reaches the axis (the leader may then be anywhere round it), for a range of 0 or
+    less (no belief) and for n_sigma = inf.
 
     The search zig-zag (:func:`search_offset`) is clipped to it (:func:`bounded_offset`):
     a camera that sweeps where the leader cannot be loses the time it needs to find it.
     """
-    if not math.isfinite(n_sigma):
+    if not math.isfinite(n_sigma) or range_m <= 0.0:
         return math.inf
-    if range_m <= 0.0:
-        return math.pi / 2
-    return math.asin(min(1.0, n_sigma * max(sigma_m, 0.0) / range_m))
+    ratio = n_sigma * max(sigma_m, 0.0) / range_m
+    return math.inf if ratio >= 1.0 else math.asin(ratio)
 
 
 def bounded_offset(k: int, step_rad: float, bound_rad: float) -> float:

@@ -395,10 +395,11 @@ class FollowerAgent:
         return nb
 
     def _belief_range_m(self) -> float:
-        """Distance from the pan axis to the believed back tag, m (inf with no belief)."""
+        """Distance from the pan axis to the believed back tag, m (0 with no belief: the
+        search is then unbounded, :func:`search_bound`)."""
         m = self.estimator.pose()
         if m is None:
-            return math.inf
+            return 0.0
         tx = float(self.mount.t_lt[0])
         return math.hypot(m[0] + tx * math.cos(m[2]) - self.camera.mount_x_m,
                           m[1] + tx * math.sin(m[2]))

@@ -50,8 +50,9 @@ def person_name(index: int) -> str:
     return f"person{int(index) + 1}"
 
 
-#: A robot closing on a person slower than this at the onset did not drive into it: the
-#: person walked into the robot, m/s.
+#: Closing speed below which a body did not move into the other, m/s: a contact is the
+#: person's (``by_person``) when the person closes on the robot at least this fast and
+#: the robot on the person slower.
 APPROACH_MIN_MPS = 0.02
 
 
@@ -161,9 +162,11 @@ class ContactMonitor:
 
     With ``stop`` (``[world] collision = "stop"``) a robot in contact stops for the rest
     of the run from the step of the onset (the plant applies v = omega = 0 to it); else
-    the contact is only logged. A contact with a person that the person made (the robot
-    was closing on it slower than :data:`APPROACH_MIN_MPS` at the onset:
-    ``CollisionEvent.by_person``) stops no robot.
+    the contact is only logged. A contact with a person that the person made (at its
+    onset the person closed on the robot at :data:`APPROACH_MIN_MPS` or faster and the
+    robot on the person slower: ``CollisionEvent.by_person``) stops no robot; if the
+    robot then closes on the person while they touch, the contact becomes the robot's (a
+    new event, ``by_person`` false) and stops it.
 
     Attributes:
         stopped: indices (into the checker's names) of the robots stopped so far.
@@ -181,25 +184,45 @@ class ContactMonitor:
         """The stopped robots' names, by index."""
         return tuple(self._checker.names[r] for r in sorted(self.stopped))
 
+    def _persons_doing(self, robot: str, other: str, poses: np.ndarray,
+                       people_xy: np.ndarray, velocities: np.ndarray | None,
+                       people_velocities: np.ndarray | None) -> bool:
+        """Whether the person ``other`` closes on ``robot`` and the robot does not."""
+        if velocities is None or people_velocities is None:
+            return False
+        r, k = self._index[robot], int(other[len("person"):]) - 1
+        toward = np.asarray(people_xy[k], dtype=float) - np.asarray(poses[r, :2], dtype=float)
+        norm = float(np.hypot(*toward))
+        if norm <= 0.0:
+            return False
+        robot_closing = float(np.asarray(velocities[r]) @ toward) / norm
+        person_closing = -float(np.asarray(people_velocities[k]) @ toward) / norm
+        return person_closing >= APPROACH_MIN_MPS and robot_closing < APPROACH_MIN_MPS
+
     def update(self, t: float, poses: np.ndarray, people_xy: np.ndarray | None = None,
-               velocities: np.ndarray | None = None) -> tuple[CollisionEvent, ...]:
+               velocities: np.ndarray | None = None,
+               people_velocities: np.ndarray | None = None) -> tuple[CollisionEvent, ...]:
         """The contacts that began at ``t``, the bodies placed at ``poses`` (n_robots, 3)
-        and the people at ``people_xy`` (n_people, 2); ``velocities`` (n_robots, 2), m/s,
-        tell who closed on whom at a contact with a person (None: the robot did)."""
+        and the people at ``people_xy`` (n_people, 2); ``velocities`` (n_robots, 2) and
+        ``people_velocities`` (n_people, 2), m/s, over the last step tell who closed on
+        whom at a contact with a person (None: the robot did)."""
         contacts = self._checker.contacts(poses, people_xy)
         events = []
         for (robot, other), d in contacts.items():
-            if (robot, other) in self._in_contact:
+            pair = (robot, other)
+            person = other.startswith("person")
+            if pair in self._in_contact:
+                if (person and self._by_person.get(pair)
+                        and not self._persons_doing(robot, other, poses, people_xy,
+                                                    velocities, people_velocities)
+                        and self._robot_closes(robot, other, poses, people_xy, velocities)):
+                    events.append(CollisionEvent(t, robot, other, d, False))
+                    self._by_person[pair] = False
                 continue
-            by_person = False
-            if other.startswith("person") and velocities is not None:
-                r, k = self._index[robot], int(other[len("person"):]) - 1
-                toward = np.asarray(people_xy[k]) - np.asarray(poses[r, :2])
-                norm = float(np.hypot(*toward))
-                closing = float(velocities[r] @ toward) / norm if norm > 0 else 0.0
-                by_person = closing < APPROACH_MIN_MPS
+            by_person = person and self._persons_doing(robot, other, poses, people_xy,
+                                                       velocities, people_velocities)
             events.append(CollisionEvent(t, robot, other, d, by_person))
-            self._by_person[(robot, other)] = by_person
+            self._by_person[pair] = by_person
         self._in_contact = contacts
         self._by_person = {pair: self._by_person[pair] for pair in contacts
                            if pair in self._by_person}
@@ -211,6 +234,17 @@ class ContactMonitor:
                 if other in self._index:
                     self.stopped.add(self._index[other])
         return tuple(events)
+
+
+    def _robot_closes(self, robot: str, other: str, poses: np.ndarray,
+                      people_xy: np.ndarray, velocities: np.ndarray | None) -> bool:
+        """Whether ``robot`` closes on the person ``other`` (None velocities: it does)."""
+        if velocities is None:
+            return True
+        r, k = self._index[robot], int(other[len("person"):]) - 1
+        toward = np.asarray(people_xy[k], dtype=float) - np.asarray(poses[r, :2], dtype=float)
+        norm = float(np.hypot(*toward))
+        return norm > 0.0 and float(np.asarray(velocities[r]) @ toward) / norm >= APPROACH_MIN_MPS
 
 
 __all__ = ["APPROACH_MIN_MPS", "PREFILTER_SLACK_M", "CollisionChecker", "ContactMonitor",

@@ -287,7 +287,8 @@ class Simulation:
         if not self._people.count:
             return self._contacts.update(t, poses)
         velocities = (np.asarray(poses)[:, :2] - self._prev_xy) / self.dt_s
-        return self._contacts.update(t, poses, self._people.positions, velocities)
+        return self._contacts.update(t, poses, self._people.positions, velocities,
+                                     self._people.velocities)
 
     def _walk(self, before: np.ndarray) -> None:
         """After the robots moved from ``before``: the people take their step (stopping

@@ -114,12 +114,10 @@ def read_log(path: Path, n_followers: int | None = None) -> RunLog:
 def _people(cols: dict[str, np.ndarray], person: np.ndarray, step: np.ndarray, T: int
             ) -> np.ndarray:
     """(T, K, 4) the people's rows of log.csv: x, y, heading, speed (NaN where absent)."""
-    names = sorted({str(r) for r in cols["robot"][person]},
-                   key=lambda r: int(r[len(PERSON_ROBOT_PREFIX):]))
-    out = np.full((T, len(names), 4), math.nan)
-    index = {r: k for k, r in enumerate(names)}
-    for row in np.flatnonzero(person):
-        k = index[str(cols["robot"][row])]
+    numbers = [int(str(r)[len(PERSON_ROBOT_PREFIX):]) for r in cols["robot"][person]]
+    out = np.full((T, max(numbers, default=0), 4), math.nan)
+    for row, number in zip(np.flatnonzero(person), numbers, strict=True):
+        k = number - 1  # person<k> is column k - 1, whether or not the others logged
         out[step[row], k] = [cols[c][row] for c in ("x_m", "y_m", "theta_rad", "v_mps")]
     return out
 

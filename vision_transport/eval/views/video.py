@@ -219,8 +219,8 @@ def _map_panel(view: _RunView, tf: _Map, t: float, size: int,
     if view.odom is not None:
         _draw_odometry_trails(img, view, tf, s)
     img = _draw_camera_wedges(img, view, tf, s, poses, seen)
-    _draw_robots(img, view, tf, poses)
     _draw_people(img, view, tf, s)
+    _draw_robots(img, view, tf, poses)
     if view.odom is not None:
         _draw_odometry_poses(img, view, tf, s)
     _draw_legend(img, view, tf, s, size)
