@@ -128,3 +128,22 @@ def test_crossing_family_puts_people_on_the_route():
     assert sc.obstacles == mixed.obstacles and not mixed.people  # the same world, plus people
     for person in sc.people:
         assert 0.5 <= person.speed_mps <= 1.4
+
+
+def test_a_blocked_person_turns_back_after_its_patience():
+    people = People([PersonConfig(x0_m=0.0, y0_m=0.0, x1_m=4.0, y1_m=0.0, speed_mps=1.0,
+                                  phase_s=1.0, patience_s=1.0)])
+    robot, radius = np.array([[1.7, 0.0]]), np.array([0.2])  # 0.375 m ahead of x = 1
+    for _ in range(19):
+        people.advance(0.05, robot, radius)
+    assert not people.walking[0] and people.positions[0, 0] == pytest.approx(1.0)
+    people.advance(0.05, robot, radius)  # 1 s stood: turns back and walks away
+    assert people.walking[0] and np.cos(people.headings[0]) == pytest.approx(-1.0)
+    assert people.positions[0, 0] == pytest.approx(0.95)
+    # With patience inf it would stand there for ever, and a robot that keeps d_o from it
+    # too: the deadlock of the first crossing runs.
+    stubborn = People([PersonConfig(x0_m=0.0, y0_m=0.0, x1_m=4.0, y1_m=0.0, speed_mps=1.0,
+                                    phase_s=1.0, patience_s=float("inf"))])
+    for _ in range(200):
+        stubborn.advance(0.05, robot, radius)
+    assert stubborn.positions[0, 0] == pytest.approx(1.0)

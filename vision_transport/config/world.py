@@ -58,8 +58,8 @@ class PersonConfig:
     """``[[people]]``: a person walking back and forth between two points in G at a
     constant speed, a vertical cylinder the lidar sees and the cameras render (so it
     hides tags), who stops while a robot is within ``stop_distance_m`` ahead (surface to
-    surface, in the half plane the person walks toward) and walks on when none is
-    (:mod:`vision_transport.sim.people`)."""
+    surface, in the half plane the person walks toward) and walks on when none is, or
+    turns back after ``patience_s`` (:mod:`vision_transport.sim.people`)."""
 
     x0_m: float = _f(0.0, "m", "one end of the walk, x in G", lo=-1e4, hi=1e4)
     y0_m: float = _f(-3.0, "m", "one end of the walk, y in G", lo=-1e4, hi=1e4)
@@ -73,6 +73,10 @@ class PersonConfig:
     height_m: float = _f(1.7, "m", "cylinder height", lo=0.1, hi=3.0)
     stop_distance_m: float = _f(0.5, "m", "stops while a robot's body is this close ahead",
                                 lo=0.0, hi=10.0)
+    patience_s: float = _f(3.0, "s", "a person stopped this long turns back (a robot that "
+                           "keeps its distance from people stops too, and neither would "
+                           "move again; inf: waits for ever)", lo=0.0, hi=1e5,
+                           allow_inf=True)
 
 
 #: ``world.collision`` values.

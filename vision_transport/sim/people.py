@@ -6,7 +6,11 @@ Person k walks back and forth between the ends ``p0`` and ``p1`` of its walk at
 the unit vector from p0 to p1). A step of dt adds ``speed x dt`` to s unless the person
 is *blocked*: a robot's body is within ``stop_distance_m`` of the person's (surface to
 surface) in the half plane ahead of it (the robot's centre has a positive component along
-the direction the person walks). A blocked person stands until no robot is.
+the direction the person walks). A blocked person stands until no robot is, or until it
+has stood ``patience_s``: then it turns back where it stands (s becomes the walked
+distance of the same point on the way back) and walks on. Without that, a leader whose
+eq. (5) stops it within d_o of a person who stopped for it would wait for ever, and so
+would the person (the first crossing runs did exactly that).
 
 The bodies are PyBullet cylinders the world builds (:meth:`vision_transport.sim.world.
 World.place_people` puts them where :attr:`People.positions` says), so the lidars hit them,
@@ -51,12 +55,14 @@ class People:
         self.radius_m = np.array([c.radius_m for c in people], dtype=float)
         self.height_m = np.array([c.height_m for c in people], dtype=float)
         self._s0 = np.array([c.phase_s * c.speed_mps for c in people], dtype=float)
+        self._patience = np.array([c.patience_s for c in people], dtype=float)
         self.reset()
 
     def reset(self) -> None:
         """Back to the start of the run (walked distance ``phase_s`` x speed)."""
         self._s = self._s0.copy()
         self.walking = np.ones(self.count, dtype=bool)
+        self._stood = np.zeros(self.count)
 
     def _phase(self) -> tuple[np.ndarray, np.ndarray]:
         """Where along the walk (u in [0, 2L)) and which way (+1 toward p1, -1 back)."""
@@ -102,6 +108,16 @@ class People:
         return np.any(ahead & (gap < self._stop[:, None]), axis=1)
 
     def advance(self, dt_s: float, robot_xy: np.ndarray, robot_radius_m: np.ndarray) -> None:
-        """One step of ``dt_s``: every person not :meth:`blocked` walks on."""
-        self.walking = ~self.blocked(robot_xy, robot_radius_m)
+        """One step of ``dt_s``: every person not :meth:`blocked` walks on; one that has
+        stood ``patience_s`` turns back first (module docstring)."""
+        blocked = self.blocked(robot_xy, robot_radius_m)
+        self._stood = np.where(blocked, self._stood + dt_s, 0.0)
+        turn = blocked & (self._stood >= self._patience - 1e-9)
+        if turn.any():
+            u, _ = self._phase()
+            # The same point walked the other way: u -> 2L - u (mod 2L).
+            self._s = np.where(turn, self._s + 2.0 * (self._length - u), self._s)
+            self._stood = np.where(turn, 0.0, self._stood)
+            blocked = self.blocked(robot_xy, robot_radius_m)
+        self.walking = ~blocked
         self._s = self._s + np.where(self.walking, self._speed * dt_s, 0.0)
