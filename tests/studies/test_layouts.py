@@ -162,3 +162,11 @@ def test_worlds_folder_runs_every_file_and_names_the_broken_one(tmp_path, capsys
     data = json.loads((out / "summary.json").read_text())
     assert [x["file"] for x in data["skipped"]] == [str(worlds / "broken.toml")]
     assert data["split"] == "file" and data["modes"]["ideal"]["runs"] == 2
+
+
+def test_run_with_a_family_draws_a_layout(tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", "paper-experiment", "--family", "wall", "--duration", "0.2",
+                 "--no-plots", "--set", "sensing.mode=ideal", "--out", str(out)]) == 0
+    sc = load_scenario(str(out / "scenario.toml"))
+    assert sc.scenario.name == "paper-experiment-wall-layout0" and len(sc.obstacles) == 2

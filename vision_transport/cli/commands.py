@@ -84,7 +84,9 @@ def scenario_overrides(args: argparse.Namespace) -> list[str]:
 def cmd_run(args: argparse.Namespace) -> int:
     from vision_transport.config import load_scenario
 
-    overrides = scenario_overrides(args)
+    # --family or --split asks for a generated layout (a --set layout.kind=file still wins).
+    drawn = ["layout.kind=random"] if args.family or args.split else []
+    overrides = [*drawn, *scenario_overrides(args)]
     scenario = load_scenario(args.scenario, overrides)
     # Imported after the scenario is checked: bad input fails fast, before pybullet loads.
     from vision_transport.eval.metrics.summary import format_summary_lines

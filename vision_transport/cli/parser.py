@@ -68,7 +68,8 @@ def add_split_option(p: argparse.ArgumentParser) -> None:
                         "'test' (held out: run once, when a piece of work is finished)")
     p.add_argument("--family", choices=LAYOUT_FAMILIES,
                    help="generated layouts' family (layout.family; default mixed; "
-                        "docs/guide/layouts.md)")
+                        "docs/guide/layouts.md); on run, --family or --split draws a "
+                        "layout (layout.kind = random, layout.seed from --set)")
 
 
 def _add_run_commands(sub: argparse._SubParsersAction) -> None:
