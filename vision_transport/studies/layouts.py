@@ -165,6 +165,20 @@ def _success_smoothness(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
             "success_period2_runs": sum(bool(r.get("period2")) for r in rows)}
 
 
+def _prepare(sensing: Sequence[str], backend: Backend | None, out_dir: Path, resume: bool,
+             overrides: Sequence[str], variation: bool
+             ) -> tuple[list[str], Backend, Path, list[str]]:
+    """What every layout study checks first: the modes, the backend, a folder that holds
+    no other study (unless resuming); and the overrides of every run."""
+    modes = list(dict.fromkeys(sensing))
+    for m in modes:
+        sensing_modes(m)
+    backend = (backend or Backend()).check()
+    out_dir = Path(out_dir)
+    require_new_study(out_dir, resume)
+    return modes, backend, out_dir, study_overrides(overrides, variation)
+
+
 def run_layouts(spec: str, out_dir: Path, count: int, seeds: int | Sequence[int] = 1,
                 sensing: Sequence[str] = ("camera",), overrides: Sequence[str] = (),
                 backend: Backend | None = None, variation: bool = True, resume: bool = False,
@@ -191,13 +205,8 @@ def run_layouts(spec: str, out_dir: Path, count: int, seeds: int | Sequence[int]
     """
     if count < 1:
         raise ConfigError("<cli>", "count", f"must be >= 1, got {count}")
-    modes = list(dict.fromkeys(sensing))
-    for m in modes:
-        sensing_modes(m)
-    backend = (backend or Backend()).check()
-    out_dir = Path(out_dir)
-    require_new_study(out_dir, resume)
-    base = study_overrides(overrides, variation)
+    modes, backend, out_dir, base = _prepare(sensing, backend, out_dir, resume, overrides,
+                                             variation)
     sc = load_scenario(spec, base)
     seeds = seed_list(seeds, sc.scenario.seed)
     layouts = [_layout_row(spec, base, k) for k in range(count)]  # bad ranges fail here
@@ -291,13 +300,8 @@ def run_worlds(worlds_dir: Path, out_dir: Path, seeds: int | Sequence[int] = 1,
     files = sorted(worlds_dir.glob("*.toml"))
     if not files:
         raise ConfigError(str(worlds_dir), "", "holds no .toml scenario file (--worlds)")
-    modes = list(dict.fromkeys(sensing))
-    for m in modes:
-        sensing_modes(m)
-    backend = (backend or Backend()).check()
-    out_dir = Path(out_dir)
-    require_new_study(out_dir, resume)
-    base = study_overrides(overrides, variation)
+    modes, backend, out_dir, base = _prepare(sensing, backend, out_dir, resume, overrides,
+                                             variation)
     layouts, skipped, loaded = [], [], []
     for f in files:
         try:

@@ -79,28 +79,41 @@ def _world_panel(ax: Any, sc: Scenario, title: str) -> None:
     ax.grid(alpha=0.3)
 
 
+def _grid_png(path: Path, count: int, draw: Any, title: str, cols_max: int,
+              height: float, width: float, legend_size: float, empty: str | None) -> Path:
+    """A grid of ``count`` panels (``draw(ax, k)`` fills panel k), written atomically;
+    with none, one panel that says ``empty`` (or nothing)."""
+    n = max(count, 1)
+    cols = min(cols_max, n)
+    rows = math.ceil(n / cols)
+    fig, axes = new_figure(rows, cols, height, width=width * cols, sharex=False)
+    fig.suptitle(title, fontsize=9)
+    for k, ax in enumerate(axes.ravel()):
+        if k < count:
+            draw(ax, k)
+        else:
+            ax.set_axis_off()
+    if not count and empty:
+        axes[0, 0].set_axis_on()
+        note(axes[0, 0], empty)
+    elif count:
+        axes[0, 0].legend(loc="best", fontsize=legend_size)
+    buf = io.BytesIO()
+    # Metadata pinned (as plots' figures) so the same runs give the same bytes; not
+    # plots._save, whose suptitle names one sensing mode and a gallery may hold both.
+    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
+    return atomic_write_bytes(path, buf.getvalue())
+
+
 def worlds_png(path: Path, worlds: Sequence[tuple[Scenario, str]], title: str) -> Path:
     """Write the worlds (resolved scenarios with their panel titles; the first
     :data:`MAX_PANELS`) to ``path`` atomically: obstacles, start slots, goal and the
     start-goal line of each."""
     shown = list(worlds)[:MAX_PANELS]
-    n = max(len(shown), 1)
-    cols = min(5, n)
-    rows = math.ceil(n / cols)
-    fig, axes = new_figure(rows, cols, 2.6, width=2.8 * cols, sharex=False)
     more = len(worlds) - len(shown)
-    fig.suptitle(title + (f" (first {len(shown)} of {len(worlds)})" if more else ""),
-                 fontsize=9)
-    for k, ax in enumerate(axes.ravel()):
-        if k < len(shown):
-            _world_panel(ax, *shown[k])
-        else:
-            ax.set_axis_off()
-    if shown:
-        axes[0, 0].legend(loc="best", fontsize=5)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
-    return atomic_write_bytes(path, buf.getvalue())
+    return _grid_png(path, len(shown), lambda ax, k: _world_panel(ax, *shown[k]),
+                     title + (f" (first {len(shown)} of {len(worlds)})" if more else ""),
+                     5, 2.6, 2.8, 5, None)
 
 
 def gallery_png(path: Path, panels: Sequence[Panel], title: str) -> Path:
@@ -111,28 +124,10 @@ def gallery_png(path: Path, panels: Sequence[Panel], title: str) -> Path:
         path: the PNG file. panels: the runs, in order. title: the figure's title.
     """
     shown = list(panels)[:MAX_PANELS]
-    n = max(len(shown), 1)
-    cols = min(4, n)
-    rows = math.ceil(n / cols)
-    fig, axes = new_figure(rows, cols, 3.0, width=3.2 * cols, sharex=False)
     more = len(panels) - len(shown)
-    fig.suptitle(title + (f" (first {len(shown)}; {more} more in results.csv)" if more else ""),
-                 fontsize=9)
-    for k, ax in enumerate(axes.ravel()):
-        if k < len(shown):
-            _panel(ax, shown[k])
-        else:
-            ax.set_axis_off()
-    if not shown:
-        axes[0, 0].set_axis_on()
-        note(axes[0, 0], "no failed runs")
-    elif shown:
-        axes[0, 0].legend(loc="best", fontsize=6)
-    buf = io.BytesIO()
-    # Metadata pinned (as plots' figures) so the same runs give the same bytes; not
-    # plots._save, whose suptitle names one sensing mode and a gallery may hold both.
-    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
-    return atomic_write_bytes(path, buf.getvalue())
+    return _grid_png(path, len(shown), lambda ax, k: _panel(ax, shown[k]),
+                     title + (f" (first {len(shown)}; {more} more in results.csv)"
+                              if more else ""), 4, 3.0, 3.2, 6, "no failed runs")
 
 
 __all__ = ["MAX_PANELS", "Panel", "gallery_png", "worlds_png"]
