@@ -33,7 +33,7 @@ from vision_transport.errors import ConfigError
 
 #: The keys whose documentation gives +-inf a meaning (accepted besides the finite range).
 INF_KEYS = {"constraints[].lower", "constraints[].upper", "camera.search_after_s",
-            "camera.search_sigmas"}
+            "camera.search_sigmas", "people[].patience_s"}
 #: A small camera and a short run, as the property test runs every scenario it loads.
 SMALL = ["camera.width_px=160", "camera.height_px=120", "scenario.duration_s=0.5"]
 
