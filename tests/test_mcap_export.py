@@ -409,3 +409,25 @@ def test_odometry_poses_are_log_csvs(plant_export):
         last = msgs[-1][1].pose.position
         assert (last.x, last.y) != pytest.approx((log["x_m"][-1, r], log["y_m"][-1, r]),
                                                  abs=1e-6)
+
+
+def test_people_are_on_their_own_topic(tmp_path):
+    sc = load_scenario("paper-experiment", [*OVERRIDES[:4], "scenario.duration_s=0.5",
+                                            "people=[{x0_m=2.0, y0_m=-2.0, x1_m=2.0, "
+                                            "y1_m=2.0, speed_mps=1.0}]"])
+    run = tmp_path / "run"
+    run_scenario(sc, out_dir=run, plots=False, record=True, record_timing=False)
+    path, counts = export_mcap(run, tmp_path / "run.mcap")
+    log = read_log(run / "log.csv")
+    assert counts["/scene/people"] == len(log.t_s)
+    factory = DecoderFactory()
+    with open(path, "rb") as fh:
+        scenes = [factory.decoder_for(c.message_encoding, s)(m.data)
+                  for s, c, m in make_reader(fh).iter_messages(topics=["/scene/people"])]
+    for s in (0, len(log.t_s) - 1):
+        (person,) = scenes[s].entities
+        (cyl,) = person.cylinders
+        assert person.id == "person1" and cyl.size.z == pytest.approx(1.7)
+        assert (cyl.pose.position.x, cyl.pose.position.y) == pytest.approx(
+            tuple(log.people[s, 0, :2]))
+    assert log.people[-1, 0, 1] > log.people[0, 0, 1]  # walking toward y1
