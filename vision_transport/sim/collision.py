@@ -184,19 +184,26 @@ class ContactMonitor:
         """The stopped robots' names, by index."""
         return tuple(self._checker.names[r] for r in sorted(self.stopped))
 
+    def _toward(self, robot: str, other: str, poses: np.ndarray, people_xy: np.ndarray
+                ) -> tuple[int, int, np.ndarray | None]:
+        """The robot's and the person's indices and the unit vector from the robot to the
+        person ``other`` (None where they stand on one point)."""
+        r, k = self._index[robot], int(other[len("person"):]) - 1
+        toward = np.asarray(people_xy[k], dtype=float) - np.asarray(poses[r, :2], dtype=float)
+        norm = float(np.hypot(*toward))
+        return r, k, (toward / norm if norm > 0.0 else None)
+
     def _persons_doing(self, robot: str, other: str, poses: np.ndarray,
                        people_xy: np.ndarray, velocities: np.ndarray | None,
                        people_velocities: np.ndarray | None) -> bool:
         """Whether the person ``other`` closes on ``robot`` and the robot does not."""
         if velocities is None or people_velocities is None:
             return False
-        r, k = self._index[robot], int(other[len("person"):]) - 1
-        toward = np.asarray(people_xy[k], dtype=float) - np.asarray(poses[r, :2], dtype=float)
-        norm = float(np.hypot(*toward))
-        if norm <= 0.0:
+        r, k, unit = self._toward(robot, other, poses, people_xy)
+        if unit is None:
             return False
-        robot_closing = float(np.asarray(velocities[r]) @ toward) / norm
-        person_closing = -float(np.asarray(people_velocities[k]) @ toward) / norm
+        robot_closing = float(np.asarray(velocities[r]) @ unit)
+        person_closing = -float(np.asarray(people_velocities[k]) @ unit)
         return person_closing >= APPROACH_MIN_MPS and robot_closing < APPROACH_MIN_MPS
 
     def update(self, t: float, poses: np.ndarray, people_xy: np.ndarray | None = None,
@@ -241,10 +248,8 @@ class ContactMonitor:
         """Whether ``robot`` closes on the person ``other`` (None velocities: it does)."""
         if velocities is None:
             return True
-        r, k = self._index[robot], int(other[len("person"):]) - 1
-        toward = np.asarray(people_xy[k], dtype=float) - np.asarray(poses[r, :2], dtype=float)
-        norm = float(np.hypot(*toward))
-        return norm > 0.0 and float(np.asarray(velocities[r]) @ toward) / norm >= APPROACH_MIN_MPS
+        r, _, unit = self._toward(robot, other, poses, people_xy)
+        return unit is not None and float(np.asarray(velocities[r]) @ unit) >= APPROACH_MIN_MPS
 
 
 __all__ = ["APPROACH_MIN_MPS", "PREFILTER_SLACK_M", "CollisionChecker", "ContactMonitor",
