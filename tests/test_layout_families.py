@@ -6,6 +6,7 @@ bad parameters as one ConfigError naming the key, never an endless redraw."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -161,23 +162,54 @@ def test_bad_family_parameters_name_the_key(extra, key):
 def test_crowd_brings_4_to_6_followers_and_a_world_for_them(world):
     from vision_transport.onboard.params import tag_view_warnings
 
-    sizes = {}
+    sizes, panels = {}, {}
     for seed in range(4):
-        sc = load_scenario("paper-sim", ["variation.enabled=true", "layout.kind=random",
-                                         "layout.family=crowd", f"layout.crowd_world={world}",
-                                         f"layout.seed={seed}"])
-        sizes[seed] = len(sc.followers)
-        assert sc.scenario.name == f"paper-sim-crowd-layout{seed}"
+        sc = load_scenario("paper-experiment", [
+            "variation.enabled=true", "layout.kind=random", "layout.family=crowd",
+            f"layout.crowd_world={world}", f"layout.seed={seed}"])
+        sizes[seed], panels[seed] = len(sc.followers), sc.tag.side_panels
+        assert sc.scenario.name == f"paper-experiment-crowd-layout{seed}"
         assert sc.layout.family == "crowd" and sc.layout.kind == "file"
-        # The world is solvable for the crowd, not for the scenario's own three.
+        # The world is solvable for the crowd, not for the scenario's own two.
         widths = passage_widths(sc)
         from vision_transport.config.layout import layout_corridor
 
         ok, _ = solvable((sc.goal.x_m, sc.goal.y_m), sc.obstacles, layout_corridor(sc), widths)
         assert ok
-        # The hexagon's side slots see the back tag edge-on: the loader says so.
-        assert bool(tag_view_warnings(sc)) == (seed == 3)
+        # No slot's view of the tag is spoilt: the V is bent, the hexagon has panels.
+        assert tag_view_warnings(sc) == []
+        # The inner follower's turn keeps paper-experiment's 1 m - 0.5 m.
+        q_max = max(abs(f.q_m) for f in sc.followers)
+        assert sc.leader.goal_turn_radius_m == pytest.approx(max(1.0, q_max + 0.5), abs=1e-3)
     assert sizes == {0: 4, 1: 5, 2: 6, 3: 5}
+    assert panels == {0: False, 1: False, 2: False, 3: True}
+
+
+def test_a_straight_v_hides_the_tag_and_the_loader_says_so():
+    from vision_transport.onboard.params import tag_view_warnings
+
+    sc = load_scenario("paper-experiment")
+    straight = tuple(dataclasses.replace(sc.followers[0], s_m=s, q_m=q)
+                     for s, q in ((1.05, -1.05), (1.05, 1.05), (2.1, -2.1), (2.1, 2.1)))
+    warnings = tag_view_warnings(dataclasses.replace(sc, followers=straight))
+    assert len(warnings) == 2
+    assert all("past another follower's body" in w for w in warnings)
+    assert "follower 3's slot" in warnings[0] and "follower 4's slot" in warnings[1]
+
+
+def test_crowd_keeps_to_formations_that_hold_the_scalable_constraints():
+    # paper-sim's (2g) pair "v_bar^2 + |omega| dist <= 8" and "omega_bar + dist^2 <= 8"
+    # allow no pair beyond 2.49 m: of the crowd's formations only the hexagon (diameter
+    # 2 m) keeps them.
+    for seed in range(4):
+        sc = load_scenario("paper-sim", ["layout.kind=random", "layout.family=crowd",
+                                         f"layout.seed={seed}"])
+        assert "hexagon5" in sc.scenario.description and len(sc.followers) == 5
+    with pytest.raises(ConfigError) as err:
+        load_scenario("paper-sim", ["layout.kind=random", "layout.family=crowd",
+                                    "layout.crowd_formation=columns6"])
+    assert err.value.key == "layout.crowd_formation"
+    assert "v_bar^2 + |omega| dist <= 8' is broken at its slots" in str(err.value)
 
 
 def test_crowd_formation_can_be_chosen_and_reruns_from_its_file(tmp_path):

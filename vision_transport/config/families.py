@@ -44,10 +44,10 @@ Except ``behind``'s walls beside the start, every obstacle keeps ``clear_start_m
 start slots and ``clear_goal_m`` from the goal.
 
 ``crowd`` changes the team, not the world: layout L's ``[[followers]]`` become one of
-:data:`CROWD_TEAMS` (a V of 4, a wedge of 5, two columns of 3, the leader and 5 followers
-on a hexagon; ``crowd_formation``, by default the four in turn) at unit spacing u, and
-the world is drawn for that team by ``crowd_world`` (``mixed`` or ``wall``)
-(:func:`crowd_team`).
+:mod:`vision_transport.config.crowd`'s teams (a V of 4, a wedge of 5, two columns of 3,
+the leader and 5 followers on a hexagon; ``crowd_formation``, by default the four in
+turn) at unit spacing u, and the world is drawn for that team by ``crowd_world``
+(``mixed`` or ``wall``).
 
 ``crossing`` adds people to a ``mixed`` world: ``crossing_count_min``..``max`` walks across
 the route (:func:`crossing_people`), each a person (:class:`~vision_transport.config.world.
@@ -78,7 +78,6 @@ from vision_transport.config.passage import (
     RouteFrame,
     bounding_radius,
     passage_width,
-    passage_widths,
     segment_distance,
 )
 from vision_transport.config.placement import ROUND_M, TRIES, Placer, scatter
@@ -86,8 +85,8 @@ from vision_transport.config.placement import round_to as _r
 from vision_transport.config.schema import LayoutConfig, ObstacleConfig, PersonConfig, Scenario
 from vision_transport.errors import ConfigError
 
-__all__ = ["CROWD_TEAMS", "FAMILY_NAMES", "FamilyLayout", "check_family", "crossing_people",
-           "crowd_formation", "crowd_team", "draw_family", "family_corridor", "solvable"]
+__all__ = ["FAMILY_NAMES", "FamilyLayout", "check_family", "crossing_people",
+           "draw_family", "family_corridor", "solvable"]
 
 #: The families this module draws (``layout.family`` other than ``mixed``).
 FAMILY_NAMES = ("wall", "chicane", "clutter", "narrow", "behind")
@@ -358,49 +357,6 @@ def draw_family(sc: Scenario, widths: PassageWidths, seed: int, source: str) -> 
         f"layout seed {lay.seed}: none of {lay.redraw_max} {lay.family} draws lets a disc "
         f"of the r--scaled formation width {widths.scaled_m:.2f} m pass from start to goal; "
         "loosen the family's parameters or widen layout.corridor_m"))
-
-
-# ---------------------------------------------------------------------------------------
-# crowd: a larger team (module docstring)
-
-#: The crowd's formations: (s, q) of each follower in units of u (the leader at the
-#: origin heading +x; a follower s behind and q to the left).
-CROWD_TEAMS: dict[str, tuple[tuple[float, float], ...]] = {
-    "v4": ((1.0, -1.0), (1.0, 1.0), (2.0, -2.0), (2.0, 2.0)),
-    "wedge5": ((1.0, -1.0), (1.0, 1.0), (2.0, -2.0), (2.0, 2.0), (2.0, 0.0)),
-    "columns6": ((1.0, -1.0), (1.0, 1.0), (2.0, -1.0), (2.0, 1.0), (3.0, -1.0), (3.0, 1.0)),
-    # The leader on the front vertex of a hexagon of radius u, the followers on the rest.
-    "hexagon5": tuple((1.0 - math.cos(math.radians(a)), math.sin(math.radians(a)))
-                      for a in (60, 300, 120, 240, 180)),
-}
-
-
-def crowd_formation(lay: LayoutConfig) -> str:
-    """The crowd's formation of layout ``lay.seed``: ``crowd_formation``, or with
-    ``cycle`` the (seed mod 4)-th of :data:`CROWD_TEAMS`."""
-    if lay.crowd_formation != "cycle":
-        return lay.crowd_formation
-    names = list(CROWD_TEAMS)
-    return names[lay.seed % len(names)]
-
-
-def crowd_team(sc: Scenario) -> Scenario:
-    """``sc`` with its ``[[followers]]`` replaced by the crowd's formation
-    (:func:`crowd_formation`) at unit spacing u (``crowd_spacing_m``, or the first
-    follower's distance from the leader over sqrt 2), each follower as the first one
-    (body radius) with no initial error, its world's family ``crowd_world``, and the
-    family corridor (:func:`family_corridor`) for the larger team, mixed world or not."""
-    lay = sc.layout
-    first = sc.followers[0]
-    u = lay.crowd_spacing_m or math.hypot(first.s_m, first.q_m) / math.sqrt(2.0)
-    team = tuple(dataclasses.replace(first, s_m=_r(u * s), q_m=_r(u * q), dx0_m=0.0,
-                                     dy0_m=0.0, dtheta0_rad=0.0)
-                 for s, q in CROWD_TEAMS[crowd_formation(lay)])
-    out = dataclasses.replace(sc, followers=team)
-    # The larger team needs a corridor to match, in a mixed world too.
-    corridor = family_corridor(lay, passage_widths(out))
-    return dataclasses.replace(out, layout=dataclasses.replace(
-        lay, family=lay.crowd_world, corridor_m=corridor))
 
 
 # ---------------------------------------------------------------------------------------

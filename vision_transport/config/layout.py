@@ -68,10 +68,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vision_transport.config.crowd import crowd_formation, crowd_team
 from vision_transport.config.families import (
     crossing_people,
-    crowd_formation,
-    crowd_team,
     draw_family,
     family_corridor,
 )
@@ -99,9 +98,11 @@ from vision_transport.config.placement import (
 from vision_transport.config.schema import (
     FollowerConfig,
     LayoutConfig,
+    LeaderConfig,
     ObstacleConfig,
     PersonConfig,
     Scenario,
+    TagConfig,
 )
 from vision_transport.control.leader import speed_scale
 from vision_transport.errors import ConfigError, VisionTransportError
@@ -150,8 +151,10 @@ class Layout:
         corridor_m: the corridor the layout was drawn in, m (``layout.corridor_m``, or a
             family's wider one).
         team, formation: ``crowd`` only: the followers that replace the scenario's, and
-            the name of their formation (:data:`~vision_transport.config.families.CROWD_TEAMS`);
-            the rest describes the world drawn for them.
+            the name of their formation (:data:`~vision_transport.config.crowd.CROWD_TEAMS`);
+            the rest describes the world drawn for them. team_leader, team_tag: the
+            leader and tag tables that go with the team
+            (:func:`~vision_transport.config.crowd.crowd_team`).
         people: ``crossing`` only: the people walking across the route.
     """
 
@@ -173,6 +176,8 @@ class Layout:
     corridor_m: float = math.nan
     team: tuple[FollowerConfig, ...] | None = None
     formation: str = ""
+    team_leader: LeaderConfig | None = None
+    team_tag: TagConfig | None = None
     people: tuple[PersonConfig, ...] = ()
 
     @property
@@ -325,10 +330,11 @@ def generate_layout(sc: Scenario, source: str = "<layout>") -> Layout:
                                  generator_seed(lay), source)
         return dataclasses.replace(drawn, family="crossing", people=people)
     if lay.family == "crowd":
-        team = crowd_team(sc)
+        team = crowd_team(sc, source)
         drawn = generate_layout(team, source)
         return dataclasses.replace(drawn, family="crowd", team=team.followers,
-                                   formation=crowd_formation(lay))
+                                   formation=crowd_formation(sc, source), team_leader=team.leader,
+                                   team_tag=team.tag)
     widths = passage_widths(sc)
     if lay.family != "mixed":
         return _family_layout(sc, widths, source)
@@ -437,4 +443,5 @@ def resolve_layout(sc: Scenario, source: str = "<layout>", keep_duration: bool =
                                                     y_m=lay.goal_xy[1]),
         obstacles=lay.obstacles, layout=dataclasses.replace(sc.layout, kind="file"),
         followers=sc.followers if lay.team is None else lay.team,
+        leader=lay.team_leader or sc.leader, tag=lay.team_tag or sc.tag,
         people=sc.people + lay.people)

@@ -101,7 +101,7 @@ LAYOUT_KINDS = ("file", "random")
 LAYOUT_FAMILIES = ("mixed", "wall", "chicane", "clutter", "narrow", "behind", "crowd",
                    "crossing")
 #: ``layout.crowd_formation`` values: ``cycle`` takes layout L's formation from the
-#: others in turn (L mod 4).
+#: others that hold the scenario's [[constraints]], in turn (L mod their number).
 CROWD_FORMATIONS = ("cycle", "v4", "wedge5", "columns6", "hexagon5")
 #: ``layout.split`` values: the layouts developed on, and the ones held out from it.
 LAYOUT_SPLITS = ("dev", "test")
@@ -201,7 +201,8 @@ class LayoutConfig:
                               "'v4' (a V of 4), 'wedge5' (the V and one behind the "
                               "leader), 'columns6' (two columns of 3), 'hexagon5' (the "
                               "leader and 5 followers on a hexagon), or 'cycle' (layout L "
-                              "takes the (L mod 4)-th of these)", choices=CROWD_FORMATIONS)
+                              "takes the (L mod n)-th of the n of these that hold the "
+                              "[[constraints]])", choices=CROWD_FORMATIONS)
     crowd_spacing_m: float = _f(0.0, "m", "crowd: the formations' unit spacing u (0: the "
                                 "scenario's first follower's distance from the leader over "
                                 "sqrt 2)", lo=0.0, hi=100.0)

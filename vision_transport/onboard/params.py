@@ -25,6 +25,7 @@ from vision_transport.control.preservation import (
     follower_step,
     make_follower_params,
 )
+from vision_transport.control.sightlines import TAG_VIEW_MAX_RAD
 from vision_transport.control.tracking import check_tracking_bounds
 
 
@@ -133,35 +134,43 @@ def scenario_warnings(sc: Scenario) -> list[str]:
     return out
 
 
-#: Beyond this angle between the back tag's normal and the line to a follower's camera
-#: (at its formation slot), rad, the tag is seen too obliquely to be found reliably: the
-#: ``edge_on`` losses of the five-follower hexagon's side slots (issue 31).
-TAG_VIEW_MAX_RAD = math.radians(60.0)
 
 
 def tag_view_warnings(sc: Scenario) -> list[str]:
     """The followers whose formation slot sees the leader's back tag more than
     :data:`TAG_VIEW_MAX_RAD` off its normal (none with ``tag.side_panels``, whose panels
-    face the side slots). The tag is ``radius + 0.01`` m behind the leader's centre,
-    facing -x (the asset); the camera's pan axis ``camera.mount_x_m`` ahead of the slot,
-    the formation on a straight path."""
+    face the side slots), and those whose line of sight to the tag passes within
+    :data:`SIGHTLINE_MIN_GAP_M` of another follower's body. The tag is ``radius + 0.01`` m
+    behind the leader's centre, facing -x (the asset); the camera's pan axis
+    ``camera.mount_x_m`` ahead of the slot, the formation on a straight path
+    (:mod:`vision_transport.control.sightlines`)."""
     from vision_transport.control.formation import formation_slots
+    from vision_transport.control.sightlines import sightline_clearances, tag_view_angles
 
-    if sc.tag.side_panels:
-        return []
     slots = formation_slots(followers_sq(sc))
     tag_x = -(sc.leader.body_radius_m + 0.01)
+    angles = tag_view_angles(slots, tag_x, sc.camera.mount_x_m)
+    gaps = sightline_clearances(slots, [f.body_radius_m for f in sc.followers], tag_x,
+                                sc.camera.mount_x_m)
     out = []
-    for number in range(1, len(sc.followers) + 1):
-        dx = tag_x - (slots[number, 0] + sc.camera.mount_x_m)   # along the normal, -x
-        angle = math.atan2(abs(slots[number, 1]), dx)
-        if angle > TAG_VIEW_MAX_RAD:
-            out.append(f"follower {number}'s slot (s {sc.followers[number - 1].s_m:g} m, q "
-                       f"{sc.followers[number - 1].q_m:g} m) sees the leader's back tag "
-                       f"{math.degrees(angle):.0f} deg off its normal (more than "
+    for number, f in enumerate(sc.followers, start=1):
+        where = f"follower {number}'s slot (s {f.s_m:g} m, q {f.q_m:g} m)"
+        if not sc.tag.side_panels and angles[number - 1] > TAG_VIEW_MAX_RAD:
+            out.append(f"{where} sees the leader's back tag "
+                       f"{math.degrees(angles[number - 1]):.0f} deg off its normal (more than "
                        f"{math.degrees(TAG_VIEW_MAX_RAD):.0f}): expect edge-on losses; "
                        "set tag.side_panels = true, or move the slot further behind")
+        if gaps[number - 1] < SIGHTLINE_MIN_GAP_M:
+            out.append(f"{where} sees the leader's tag past another follower's body "
+                       f"{gaps[number - 1]:.2f} m off its line of sight (less than "
+                       f"{SIGHTLINE_MIN_GAP_M:g}): expect occluded losses; move the slot "
+                       "off the line through the other")
     return out
+
+
+#: A follower's line of sight to the back tag must clear every other follower's body by
+#: this much, m: the tag is 0.1-0.2 m wide and the formation is never exact.
+SIGHTLINE_MIN_GAP_M = 0.1
 
 
 def nominal_band_warnings(sc: Scenario) -> list[str]:

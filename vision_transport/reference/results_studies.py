@@ -217,13 +217,14 @@ def build_family(work: Path, family: str, split: str, preset: str | None = None
                      f"{fmt_percent(m['median_worst_follower_tag_loss_rate'], 0)} / "
                      f"{fmt_percent(m['worst_follower_tag_loss_rate'], 0)}",
                      fmt_percent(m["median_wait_fraction"], 0),
-                     fmt_fixed(m["median_time_ratio"], 2), s.get("redrawn", 0)])
+                     fmt_fixed(m["median_time_ratio"], 2), s.get("redrawn", 0),
+                     _panels(runs)])
         failures += [[key, r["layout"], r["seed"], r["failure_class"], r["failure_detail"]]
                      for r in runs if not r["success"]]
     cols = ["robots", "plant", "runs (layouts x seeds)", "success [95 % CI]",
             "stuck / timed out", "formation broken", "collision", "estimator diverged",
             "worst-follower tag loss (median / worst)", "leader wait (median)",
-            "time ratio (median)", "unsolvable draws redrawn"]
+            "time ratio (median)", "unsolvable draws redrawn", "tag.side_panels"]
     camera = f"the {preset} camera preset" if preset else "each robot set's own camera"
     caption = (f"The {family} family, {split} layouts x run seeds, {camera}, camera "
                "sensing, [variation] on. Success: goal reached, no constraint broken, no "
@@ -234,6 +235,16 @@ def build_family(work: Path, family: str, split: str, preset: str | None = None
                                   failures)],
             "data": {k: {key: v for key, v in s.items() if key != "layouts"}
                      for k, s in studies.items()}}
+
+
+def _panels(runs: list[dict[str, Any]]) -> str:
+    """Whether the runs' leaders carried the side panels: on, off, or on in k of n (a
+    crowd gives them to its hexagon; studies before the column say nothing)."""
+    known = [r["side_panels"] for r in runs if r.get("side_panels") is not None]
+    if not known:
+        return "-"
+    k = sum(map(bool, known))
+    return "on" if k == len(known) else "off" if k == 0 else f"on in {k} of {len(known)}"
 
 
 # render: windowed against full-frame rendering on whole runs of generated layouts

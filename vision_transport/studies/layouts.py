@@ -64,7 +64,8 @@ SENSING_CHOICES = (*SENSING_MODES, "both")
 
 CSV_COLUMNS = (
     "sensing", "layout", "seed", "success", "failure_class", "failure_detail", "also",
-    "goal_reached", "time_to_goal_s", "time_ratio", "wait_fraction", "collisions",
+    "goal_reached", "time_to_goal_s", "time_ratio", "wait_fraction", "followers",
+    "side_panels", "collisions",
     "violations",
     "worst_follower_tag_loss_rate", "longest_tag_loss_s", "long_tag_loss",
     "min_follower_obstacle_distance_m", "min_link_distance_m", "entered_band",
@@ -87,7 +88,9 @@ def layout_measure(summary: dict[str, Any], run_dir: Path) -> dict[str, Any]:
     """The batch measure: :func:`~vision_transport.eval.metrics.outcome.classify_run` with the run's
     own scenario.toml (computed where the run ran; JSON-safe)."""
     sc = load_scenario(str(Path(run_dir) / "scenario.toml"))
-    return json_safe(classify_run(summary, run_dir, sc))
+    # What the table must say of each run's robots: the side panels, and a crowd's size.
+    return json_safe({**classify_run(summary, run_dir, sc), "side_panels": sc.tag.side_panels,
+                      "followers": len(sc.followers)})
 
 
 @dataclass(frozen=True)
@@ -141,6 +144,7 @@ def aggregate_mode(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "entered_band_rate": (sum(bool(r["entered_band"]) for r in rows) / n) if n else math.nan,
         "median_wait_fraction": _median(r.get("wait_fraction") for r in rows),
         "median_time_ratio": _median(r.get("time_ratio") for r in rows),
+        "side_panel_runs": sum(bool(r.get("side_panels")) for r in rows),
         **_success_smoothness([r for r in rows if r["success"]]),
     }
 
@@ -349,6 +353,7 @@ def _run_row(mode: str, lay: int, seed: int, res: RunResult, layout: dict[str, A
         "time_to_goal_s": s.get("time_to_goal_s"),
         "time_ratio": s.get("efficiency", {}).get("time_ratio", math.nan),
         "wait_fraction": s.get("leader", {}).get("wait_fraction", math.nan),
+        "followers": o.get("followers"), "side_panels": o.get("side_panels"),
         "collisions": o["collisions"],
         "violations": o["violations"], "violated": o["violated"],
         "worst_follower_tag_loss_rate": o["worst_follower_tag_loss_rate"],
@@ -483,8 +488,9 @@ def format_layouts(result: LayoutsResult) -> list[str]:
                 + (f" | also: {r['also']}" if r["also"] else "")
                 + f" | tag loss {pct(loss).strip()}%, longest "
                 + ("-" if longest is None or not math.isfinite(longest) else f"{longest:.1f} s"))
-    if result.resumed:
-        out.append(f"{result.resumed} of {len(result.runs)} runs read back (resumed)")
+    panels = sum(bool(r.get("side_panels")) for r in result.runs)
+    out.append(f"tag.side_panels on in {panels} of {len(result.runs)} runs"
+               + (f"; {result.resumed} read back (resumed)" if result.resumed else ""))
     return out
 
 
