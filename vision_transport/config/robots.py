@@ -71,6 +71,10 @@ class LeaderConfig:
                                    "(at most half of it), so that it arrives on truth, not "
                                    "only in its belief (0: at the tolerance)", lo=0.0,
                                    hi=100.0)
+    speed_cone_rad: float = _f(math.pi, "rad", "eq. (5) slows the leader by the nearest "
+                               "obstacle point within this of dead ahead once the nearest "
+                               "of all is beyond d_o (pi: every point, the paper's law)",
+                               lo=0.0, hi=math.pi, lo_open=True)
     wait_start: float = _f(0.5, "", "formation wait: the leader slows once a robot pair "
                            "uses this share of (2a)'s upper band (ratio - 1)/(r+ - 1), from "
                            "the followers' shared positions", lo=0.0, hi=1.0)

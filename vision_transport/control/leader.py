@@ -115,6 +115,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vision_transport.control.geometry import wrap_angle
+from vision_transport.control.leader_speed import speed_range, speed_scale
 from vision_transport.control.openings import (
     GAP_FACING_COS2,
     GAP_HOLD_FACING_COS2,
@@ -182,6 +183,9 @@ class LeaderParams:
         wait_sigma: each follower's shared position counts as this many of its shared
             1-sigma uncertainties further out (:func:`.formation_wait.scale_band_use`'s
             ``uncertainty``), -.
+        speed_cone_rad: eq. (5)'s rho_lo counts only the points within this of dead
+            ahead once the nearest point is beyond d_o (:func:`speed_range`; pi: every
+            point, the paper's law), rad.
     """
 
     v_tilde: float = 0.5
@@ -204,6 +208,7 @@ class LeaderParams:
     wait_start: float = 0.0
     wait_stop: float = 0.0
     wait_sigma: float = 0.0
+    speed_cone_rad: float = math.pi
 
     def __post_init__(self) -> None:
         if self.switching not in SWITCHING_MODES:
@@ -254,18 +259,6 @@ class LeaderCommand:
     def gap(self) -> bool:
         """Whether the avoidance turn steered through an opening (gap steering)."""
         return self.gap_aim_rad is not None
-
-
-def speed_scale(rho_lo: float, d_o: float, d_t: float) -> float:
-    """phi(rho_lo) of eq. (5): 1 at or beyond d_t, 0 below d_o, linear in between.
-
-    Paper: eq. (5)
-    """
-    if rho_lo >= d_t:
-        return 1.0
-    if rho_lo < d_o:
-        return 0.0
-    return (rho_lo - d_o) / (d_t - d_o)
 
 
 def _sgn(x: float) -> int:
@@ -346,7 +339,8 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
     alpha_g = wrap_angle(math.atan2(dyg, dxg) - th)  # Algorithm 1, line 3
     pts = points_body
     px, py, d2, rho, alpha_lo = _nearest_point(pts)
-    v = speed_scale(rho, params.d_o, params.d_t) * params.v_tilde  # eq. (5)
+    v = speed_scale(speed_range(px, py, d2, rho, params.d_o, params.speed_cone_rad),
+                    params.d_o, params.d_t) * params.v_tilde  # eq. (5)
     a = params.predict_s * v
     pred, rho_hat, flag = _flag(px, d2, rho, a)
     if dist_g <= params.goal_tolerance_m:
