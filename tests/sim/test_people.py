@@ -128,6 +128,7 @@ def test_crossing_family_puts_people_on_the_route():
     assert sc.obstacles == mixed.obstacles and not mixed.people  # the same world, plus people
     for person in sc.people:
         assert 0.5 <= person.speed_mps <= 1.4
+        assert 5.0 <= person.dwell_s <= 20.0
 
 
 def test_a_blocked_person_turns_back_after_its_patience():
@@ -147,3 +148,39 @@ def test_a_blocked_person_turns_back_after_its_patience():
     for _ in range(200):
         stubborn.advance(0.05, robot, radius)
     assert stubborn.positions[0, 0] == pytest.approx(1.0)
+
+
+def test_a_person_stands_dwell_s_at_each_end_and_is_not_blocked_there():
+    # 4 m at 1 m/s, 2 s at each end: out 0-4 s, at x = 4 until 6 s, back until 10 s, at
+    # x = 0 until 12 s.
+    people = People([PersonConfig(x0_m=0.0, y0_m=0.0, x1_m=4.0, y1_m=0.0, speed_mps=1.0,
+                                  dwell_s=2.0)])
+    far, radius = np.array([[100.0, 100.0]]), np.array([0.2])
+    seen = {}
+    for k in range(1, 261):
+        people.advance(0.05, far, radius)
+        seen[round(k * 0.05, 2)] = (float(people.positions[0, 0]), bool(people.dwelling[0]),
+                                    float(np.hypot(*people.velocities[0])))
+    assert seen[3.0] == (pytest.approx(3.0), False, pytest.approx(1.0))
+    assert seen[5.0] == (pytest.approx(4.0), True, 0.0)
+    assert seen[7.0] == (pytest.approx(3.0), False, pytest.approx(1.0))
+    assert seen[11.0] == (pytest.approx(0.0), True, 0.0)
+    assert seen[12.5][0] == pytest.approx(0.5)
+    # A robot "ahead" of a person standing at an end does not hold it there.
+    at_end = People([PersonConfig(x0_m=0.0, y0_m=0.0, x1_m=4.0, y1_m=0.0, speed_mps=1.0,
+                                  dwell_s=2.0, phase_s=4.5)])
+    assert at_end.dwelling[0]
+    robot = np.array([[4.5, 0.0]])
+    for _ in range(40):  # 2 s: 1.5 s of stand left, then it walks back, away from the robot
+        at_end.advance(0.05, robot, radius)
+    assert at_end.positions[0, 0] == pytest.approx(3.5)
+
+
+def test_a_person_turned_back_during_a_walk_with_stands_keeps_its_point():
+    people = People([PersonConfig(x0_m=0.0, y0_m=0.0, x1_m=4.0, y1_m=0.0, speed_mps=1.0,
+                                  phase_s=1.0, patience_s=1.0, dwell_s=3.0)])
+    robot, radius = np.array([[1.7, 0.0]]), np.array([0.2])
+    for _ in range(20):
+        people.advance(0.05, robot, radius)
+    assert people.walking[0] and np.cos(people.headings[0]) == pytest.approx(-1.0)
+    assert people.positions[0, 0] == pytest.approx(0.95)

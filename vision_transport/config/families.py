@@ -375,8 +375,11 @@ def crossing_people(sc: Scenario, goal_xy: tuple[float, float],
     station in its middle 60 % (beyond the start zone), at right angles to it give or
     take ``crossing_angle_rad``, ``crossing_reach_w`` W to either side, clear of every
     obstacle (by the person's radius plus 5 cm) and of the start slots, walked back and
-    forth at U[crossing_speed_min_mps, crossing_speed_max_mps] from a phase drawn over
-    the walk's whole period (module docstring). The draws come from the stream
+    forth at U[crossing_speed_min_mps, crossing_speed_max_mps], standing U[crossing_dwell_min_s,
+    crossing_dwell_max_s] at each end, from a phase drawn over the walk's whole period
+    (module docstring). Without the stands the first crossing runs' people, at 0.5-1.4 m/s
+    over +-1.5 W, were on the route every few seconds, and paper-experiment's leader (0.2
+    m/s, slowed by eq. (5) near them) crept 3 m in 270 s. The draws come from the stream
     ``SeedSequence([seed, 1 << 20])``, apart from the world's.
 
     Raises:
@@ -402,11 +405,13 @@ def crossing_people(sc: Scenario, goal_xy: tuple[float, float],
             mid = t * frame.u
             a, b = mid - reach * across, mid + reach * across
             speed = float(rng.uniform(lay.crossing_speed_min_mps, lay.crossing_speed_max_mps))
-            phase = float(rng.uniform(0.0, 4.0 * reach / max(speed, 1e-6)))
+            dwell = float(rng.uniform(lay.crossing_dwell_min_s, lay.crossing_dwell_max_s))
+            phase = float(rng.uniform(0.0, 4.0 * reach / max(speed, 1e-6) + 2.0 * dwell))
             if _walk_is_clear(a, b, starts, obstacles, template.radius_m, sc):
                 people.append(dataclasses.replace(
                     template, x0_m=_r(float(a[0])), y0_m=_r(float(a[1])), x1_m=_r(float(b[0])),
-                    y1_m=_r(float(b[1])), speed_mps=_r(speed), phase_s=_r(phase)))
+                    y1_m=_r(float(b[1])), speed_mps=_r(speed), phase_s=_r(phase),
+                    dwell_s=_r(dwell)))
                 break
     if len(people) < lay.crossing_count_min:
         raise ConfigError(source, "layout.crossing_count_min", (

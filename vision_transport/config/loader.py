@@ -181,7 +181,8 @@ def validate(sc: Scenario, source: str) -> Scenario:
                            ("narrow_length_min_w", "narrow_length_max_w"),
                            ("behind_clearance_min_w", "behind_clearance_max_w"),
                            ("crossing_count_min", "crossing_count_max"),
-                           ("crossing_speed_min_mps", "crossing_speed_max_mps")):
+                           ("crossing_speed_min_mps", "crossing_speed_max_mps"),
+                           ("crossing_dwell_min_s", "crossing_dwell_max_s")):
         if getattr(lay, lo_key) > getattr(lay, hi_key):
             raise ConfigError(source, f"layout.{hi_key}", f"must be >= layout.{lo_key}")
     _validate_faults(sc, source)

@@ -55,11 +55,11 @@ class ObstacleConfig:
 
 @dataclass(frozen=True)
 class PersonConfig:
-    """``[[people]]``: a person walking back and forth between two points in G at a
-    constant speed, a vertical cylinder the lidar sees and the cameras render (so it
-    hides tags), who stops while a robot is within ``stop_distance_m`` ahead (surface to
-    surface, in the half plane the person walks toward) and walks on when none is, or
-    turns back after ``patience_s`` (:mod:`vision_transport.sim.people`)."""
+    """``[[people]]``: a person walking back and forth between two points in G at a constant speed
+    (standing ``dwell_s`` at each end), a vertical cylinder the lidar sees and the cameras
+    render (so it hides tags), who stops while a robot is within ``stop_distance_m`` ahead
+    (surface to surface, in the half plane the person walks toward) and walks on when none
+    is, or turns back after ``patience_s`` (:mod:`vision_transport.sim.people`)."""
 
     x0_m: float = _f(0.0, "m", "one end of the walk, x in G", lo=-1e4, hi=1e4)
     y0_m: float = _f(-3.0, "m", "one end of the walk, y in G", lo=-1e4, hi=1e4)
@@ -73,6 +73,8 @@ class PersonConfig:
     height_m: float = _f(1.7, "m", "cylinder height", lo=0.1, hi=3.0)
     stop_distance_m: float = _f(0.5, "m", "stops while a robot's body is this close ahead",
                                 lo=0.0, hi=10.0)
+    dwell_s: float = _f(0.0, "s", "stands this long at each end of the walk before it "
+                        "walks back", lo=0.0, hi=1e5)
     patience_s: float = _f(3.0, "s", "a person stopped this long turns back (a robot that "
                            "keeps its distance from people stops too, and neither would "
                            "move again; inf: waits for ever)", lo=0.0, hi=1e5,
@@ -213,6 +215,11 @@ class LayoutConfig:
                                        lo=0.1, hi=3.0)
     crossing_speed_max_mps: float = _f(1.4, "m/s", "crossing: walking speed, high end",
                                        lo=0.1, hi=3.0)
+    crossing_dwell_min_s: float = _f(5.0, "s", "crossing: a person stands at each end of "
+                                     "its walk for U[min, max] (dwell_s), low end",
+                                     lo=0.0, hi=1e4)
+    crossing_dwell_max_s: float = _f(20.0, "s", "crossing: the same, high end", lo=0.0,
+                                     hi=1e4)
     crossing_angle_rad: float = _f(0.4, "rad", "crossing: a walk crosses the route at right "
                                    "angles give or take this", lo=0.0, hi=1.2)
     crossing_reach_w: float = _f(1.5, "W", "crossing: a walk runs this far to either side "

@@ -1,16 +1,18 @@
 """People walking through the world (``[[people]]``): where they are, when they stop.
 
 Person k walks back and forth between the ends ``p0`` and ``p1`` of its walk at
-``speed_mps``: its walked distance s (starting at ``phase_s`` x speed) maps to the point
-``p0 + u d`` for ``u = s mod 2L`` below L and ``p1 - (u - L) d`` above (L = |p1 - p0|, d
-the unit vector from p0 to p1). A step of dt adds ``speed x dt`` to s unless the person
-is *blocked*: a robot's body is within ``stop_distance_m`` of the person's (surface to
-surface) in the half plane ahead of it (the robot's centre has a positive component along
-the direction the person walks). A blocked person stands until no robot is, or until it
-has stood ``patience_s``: then it turns back where it stands (s becomes the walked
-distance of the same point on the way back) and walks on. Without that, a leader whose
-eq. (5) stops it within d_o of a person who stopped for it would wait for ever, and so
-would the person (the first crossing runs did exactly that).
+``speed_mps`` and stands ``dwell_s`` at each end: its progress s (starting at ``phase_s`` x
+speed) maps, with u = s mod (2L + 2D) (L = |p1 - p0|, D = dwell x speed, d the unit vector
+from p0 to p1), to ``p0 + u d`` for u below L (out), p1 up to L + D (standing there), ``p1 -
+(u - L - D) d`` up to 2L + D (back) and p0 beyond (standing). A step of dt adds ``speed x
+dt`` to s unless the person is *blocked*: a robot's body is within ``stop_distance_m`` of
+the person's (surface to surface) in the half plane ahead of it (the robot's centre has a
+positive component along the direction the person walks). A blocked person stands until
+no robot is, or until it has stood ``patience_s``: then it turns back where it stands (u
+becomes 2L + D - u, the same point on the other leg) and walks on. A person standing at
+an end is not blocked. Without the turn, a leader whose eq. (5) stops it within d_o of a
+person who stopped for it would wait for ever, and so would the person (the first
+crossing runs did exactly that).
 
 The bodies are PyBullet cylinders the world builds (:meth:`vision_transport.sim.world.
 World.place_people` puts them where :attr:`People.positions` says), so the lidars hit them,
@@ -55,6 +57,7 @@ class People:
         self.radius_m = np.array([c.radius_m for c in people], dtype=float)
         self.height_m = np.array([c.height_m for c in people], dtype=float)
         self._s0 = np.array([c.phase_s * c.speed_mps for c in people], dtype=float)
+        self._dwell = np.array([c.dwell_s * c.speed_mps for c in people], dtype=float)
         self._patience = np.array([c.patience_s for c in people], dtype=float)
         self.reset()
 
@@ -65,17 +68,30 @@ class People:
         self._stood = np.zeros(self.count)
 
     def _phase(self) -> tuple[np.ndarray, np.ndarray]:
-        """Where along the walk (u in [0, 2L)) and which way (+1 toward p1, -1 back)."""
-        two = 2.0 * self._length
-        u = np.where(two > 0, np.mod(self._s, np.where(two > 0, two, 1.0)), 0.0)
-        return u, np.where(u < self._length, 1.0, -1.0)
+        """Where in the cycle (u in [0, 2L + 2D)) and which way (+1 toward p1, -1 back;
+        the way it last walked while it stands at an end)."""
+        cycle = 2.0 * (self._length + self._dwell)
+        u = np.where(cycle > 0, np.mod(self._s, np.where(cycle > 0, cycle, 1.0)), 0.0)
+        return u, np.where(u < self._length + self._dwell, 1.0, -1.0)
+
+    def _along(self) -> np.ndarray:
+        """(K,) how far from p0 along the walk each person is, m."""
+        u, _ = self._phase()
+        length, dwell = self._length, self._dwell
+        back = np.clip(2.0 * length + dwell - u, 0.0, length)
+        return np.where(u < length, u, np.where(u < length + dwell, length, back))
+
+    @property
+    def dwelling(self) -> np.ndarray:
+        """(K,) whether each person stands at an end of its walk (``dwell_s``)."""
+        u, _ = self._phase()
+        length, dwell = self._length, self._dwell
+        return ((u >= length) & (u < length + dwell)) | (u >= 2.0 * length + dwell)
 
     @property
     def positions(self) -> np.ndarray:
         """(K, 2) where each person is in G, m."""
-        u, way = self._phase()
-        along = np.where(way > 0, u, 2.0 * self._length - u)
-        return self._p0 + along[:, None] * self._dir
+        return self._p0 + self._along()[:, None] * self._dir
 
     @property
     def headings(self) -> np.ndarray:
@@ -88,7 +104,8 @@ class People:
     def velocities(self) -> np.ndarray:
         """(K, 2) each person's velocity over the last :meth:`advance`, m/s."""
         _, way = self._phase()
-        return (self.walking * self._speed)[:, None] * way[:, None] * self._dir
+        moving = self.walking & ~self.dwelling
+        return (moving * self._speed)[:, None] * way[:, None] * self._dir
 
     def blocked(self, robot_xy: np.ndarray, robot_radius_m: np.ndarray) -> np.ndarray:
         """(K,) whether a robot is within each person's stop distance ahead of it.
@@ -110,14 +127,16 @@ class People:
     def advance(self, dt_s: float, robot_xy: np.ndarray, robot_radius_m: np.ndarray) -> None:
         """One step of ``dt_s``: every person not :meth:`blocked` walks on; one that has
         stood ``patience_s`` turns back first (module docstring)."""
-        blocked = self.blocked(robot_xy, robot_radius_m)
+        # Standing at an end is not being blocked: the person is off the walk's middle.
+        blocked = self.blocked(robot_xy, robot_radius_m) & ~self.dwelling
         self._stood = np.where(blocked, self._stood + dt_s, 0.0)
         turn = blocked & (self._stood >= self._patience - 1e-9)
         if turn.any():
             u, _ = self._phase()
-            # The same point walked the other way: u -> 2L - u (mod 2L).
-            self._s = np.where(turn, self._s + 2.0 * (self._length - u), self._s)
+            # The same point on the other leg: u -> 2L + D - u (mod the cycle).
+            self._s = np.where(turn, self._s + 2.0 * self._length + self._dwell - 2.0 * u,
+                               self._s)
             self._stood = np.where(turn, 0.0, self._stood)
-            blocked = self.blocked(robot_xy, robot_radius_m)
+            blocked = self.blocked(robot_xy, robot_radius_m) & ~self.dwelling
         self.walking = ~blocked
         self._s = self._s + np.where(self.walking, self._speed * dt_s, 0.0)
