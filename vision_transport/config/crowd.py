@@ -24,8 +24,6 @@ from vision_transport.errors import ConfigError
 
 __all__ = ["CROWD_TEAMS", "constraint_misfit", "crowd_formation", "crowd_team"]
 
-
-
 #: The crowd's formations: (s, q) of each follower in units of u (the leader at the
 #: origin heading +x; a follower s behind and q to the left).
 CROWD_TEAMS: dict[str, tuple[tuple[float, float], ...]] = {
@@ -126,10 +124,10 @@ def crowd_team(sc: Scenario, source: str = "<layout>") -> Scenario:
 def _crowd_turn_radius(sc: Scenario, team) -> float:
     """The leader's goal turn radius for the crowd, m: the scenario's, grown so that the
     inner follower's turn keeps the scenario's radius (R - max|q|). On a turn tighter
-    than |q| a follower's offset path
-    on the inside runs backwards; with paper-experiment's 1 m radius and the V's 2.1 m
-    the inner followers met (2a)'s r- and the outer ones lagged, and the leader's
-    formation wait stood it for 98 % of the run."""
+    than |q| a follower's offset path on the inside runs backwards; with
+    paper-experiment's 1 m radius and the V's 2.1 m the inner followers met (2a)'s r-
+    and the outer ones lagged, and the leader's formation wait stood it for 98 % of the
+    run."""
     q_old = max(abs(f.q_m) for f in sc.followers)
     q_new = max(abs(f.q_m) for f in team)
     radius = sc.leader.goal_turn_radius_m
@@ -141,8 +139,12 @@ def _grazing(sc: Scenario) -> bool:
     :data:`~vision_transport.control.sightlines.TAG_VIEW_MAX_RAD` off its normal: the
     crowd then carries the side panels the loader's warning names (the hexagon)."""
     from vision_transport.control.formation import formation_slots
-    from vision_transport.control.sightlines import TAG_VIEW_MAX_RAD, tag_view_angles
+    from vision_transport.control.sightlines import (
+        TAG_VIEW_MAX_RAD,
+        back_tag_x,
+        tag_view_angles,
+    )
 
     slots = formation_slots([(f.s_m, f.q_m) for f in sc.followers])
-    angles = tag_view_angles(slots, -(sc.leader.body_radius_m + 0.01), sc.camera.mount_x_m)
+    angles = tag_view_angles(slots, back_tag_x(sc.leader.body_radius_m), sc.camera.mount_x_m)
     return bool(np.any(angles > TAG_VIEW_MAX_RAD))

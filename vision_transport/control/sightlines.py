@@ -17,12 +17,22 @@ import math
 
 import numpy as np
 
-__all__ = ["TAG_VIEW_MAX_RAD", "sightline_clearances", "tag_view_angles"]
+__all__ = ["TAG_STANDOFF_M", "TAG_VIEW_MAX_RAD", "back_tag_x", "sightline_clearances",
+           "tag_view_angles"]
+
+#: How far the leader's tag panels stand off its body's surface, m (the URDF puts the
+#: back tag at -(radius + this) on x, the side panels at +-(radius + this) on y).
+TAG_STANDOFF_M = 0.01
 
 #: Beyond this angle between the back tag's normal and the line to a follower's camera
 #: (at its formation slot), rad, the tag is seen too obliquely to be found reliably: the
 #: ``edge_on`` losses of the five-follower hexagon's side slots (issue 31).
 TAG_VIEW_MAX_RAD = math.radians(60.0)
+
+
+def back_tag_x(leader_radius_m: float) -> float:
+    """The back tag's centre on the leader's x axis, m (negative: behind its centre)."""
+    return -(leader_radius_m + TAG_STANDOFF_M)
 
 
 def tag_view_angles(slots, tag_x: float, mount_x: float) -> np.ndarray:

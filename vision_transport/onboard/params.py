@@ -134,21 +134,24 @@ def scenario_warnings(sc: Scenario) -> list[str]:
     return out
 
 
-
-
 def tag_view_warnings(sc: Scenario) -> list[str]:
     """The followers whose formation slot sees the leader's back tag more than
     :data:`TAG_VIEW_MAX_RAD` off its normal (none with ``tag.side_panels``, whose panels
     face the side slots), and those whose line of sight to the tag passes within
-    :data:`SIGHTLINE_MIN_GAP_M` of another follower's body. The tag is ``radius + 0.01`` m
-    behind the leader's centre, facing -x (the asset); the camera's pan axis
+    :data:`SIGHTLINE_MIN_GAP_M` of another follower's body. The tag is
+    :func:`~vision_transport.control.sightlines.back_tag_x` behind the leader's centre,
+    facing -x (the asset); the camera's pan axis
     ``camera.mount_x_m`` ahead of the slot, the formation on a straight path
     (:mod:`vision_transport.control.sightlines`)."""
     from vision_transport.control.formation import formation_slots
-    from vision_transport.control.sightlines import sightline_clearances, tag_view_angles
+    from vision_transport.control.sightlines import (
+        back_tag_x,
+        sightline_clearances,
+        tag_view_angles,
+    )
 
     slots = formation_slots(followers_sq(sc))
-    tag_x = -(sc.leader.body_radius_m + 0.01)
+    tag_x = back_tag_x(sc.leader.body_radius_m)
     angles = tag_view_angles(slots, tag_x, sc.camera.mount_x_m)
     gaps = sightline_clearances(slots, [f.body_radius_m for f in sc.followers], tag_x,
                                 sc.camera.mount_x_m)

@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass
 
 from vision_transport.config import CameraConfig, FormationConfig, LidarConfig, TagConfig
+from vision_transport.control.sightlines import TAG_STANDOFF_M
 
 #: top of a robot's collision cylinder, m: above the default lidar plane (0.25 m) so robots
 #: see each other in their scans.
@@ -116,11 +117,12 @@ def leader_urdf(g: RobotGeometry, back_tag_id: int,
     out = ['<?xml version="1.0"?>\n<robot name="leader">\n', _base_link("leader", g)]
     out.append(_link("lidar_link"))
     out.append(_fixed("lidar_joint", "base_link", "lidar_link", (0, 0, g.lidar_height_m)))
-    panels = [("tag_back", back_tag_id, (-(r + 0.01), 0.0, g.tag_center_z_m), math.pi)]
+    off = r + TAG_STANDOFF_M
+    panels = [("tag_back", back_tag_id, (-off, 0.0, g.tag_center_z_m), math.pi)]
     if side_tag_ids is not None:
-        panels.append(("tag_left", side_tag_ids[0], (0.0, r + 0.01, g.tag_center_z_m),
+        panels.append(("tag_left", side_tag_ids[0], (0.0, off, g.tag_center_z_m),
                        math.pi / 2))
-        panels.append(("tag_right", side_tag_ids[1], (0.0, -(r + 0.01), g.tag_center_z_m),
+        panels.append(("tag_right", side_tag_ids[1], (0.0, -off, g.tag_center_z_m),
                        -math.pi / 2))
     for name, tag_id, xyz, yaw in panels:
         out.append(_link(name, _visual(f"tag_panel_{tag_id}.obj")))
