@@ -141,6 +141,18 @@ def test_family_study_records_family_and_draws_its_worlds(tmp_path):
     assert sc.scenario.name == "paper-experiment-wall-layout1" and len(sc.obstacles) == 2
     assert (out / "layouts.png").read_bytes()[:4] == b"\x89PNG"
     assert "wall layouts" in format_layouts(result)[0]
+    # Each row says what the run's robots were: paper-experiment's two, no side panels.
+    assert [(r["followers"], r["side_panels"]) for r in result.runs] == [(2, False)] * 2
+    assert format_layouts(result)[-1] == "tag.side_panels on in 0 of 2 runs"
+
+
+def test_a_hexagon_crowd_study_says_its_leader_carries_the_side_panels(tmp_path):
+    result = run_layouts("paper-experiment", tmp_path / "hex", count=1, seeds=1,
+                         sensing=["ideal"], overrides=[
+                             *FAST, "layout.family=crowd", "layout.crowd_formation=hexagon5"])
+    assert [(r["followers"], r["side_panels"]) for r in result.runs] == [(5, True)]
+    assert result.modes["ideal"]["side_panel_runs"] == 1
+    assert format_layouts(result)[-1] == "tag.side_panels on in 1 of 1 runs"
 
 
 def test_worlds_folder_runs_every_file_and_names_the_broken_one(tmp_path, capsys):

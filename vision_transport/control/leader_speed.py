@@ -29,11 +29,6 @@ def speed_range(px, py, d2, rho_lo: float, d_o: float, cone_rad: float) -> float
     ``cone_rad = pi`` (``leader.speed_cone_rad``) or while rho_lo < d_o; else the nearest
     point within ``cone_rad`` of dead ahead (inf if none).
 
-    Args:
-        px, py, d2: the scan's points in the leader body frame and their squared ranges,
-            (M,) each, m and m^2 (None for an empty scan).
-        rho_lo: the nearest point's range, m. d_o: (2b)'s distance, m.
-
     Paper: eq. (5) (an option beside it)
 
     In a passage of half-width h the printed law runs at phi(h) along its whole length,
@@ -41,6 +36,12 @@ def speed_range(px, py, d2, rho_lo: float, d_o: float, cone_rad: float) -> float
     family) is one with h a few centimetres over d_o, where phi is 0.03-0.07. Counting
     only what is ahead, the walls of a straight passage are at h / sin(cone) or more;
     within d_o of anything the leader still stops as printed.
+
+    Args:
+        px, py, d2: the scan's points in the leader body frame and their squared ranges,
+            (M,) each, m and m^2 (None for an empty scan).
+        rho_lo: the nearest point's range, m. d_o: (2b)'s distance, m.
+        cone_rad: the half-angle of the cone, rad.
     """
     if cone_rad >= math.pi or rho_lo < d_o or px is None:
         return rho_lo

@@ -488,7 +488,7 @@ def format_layouts(result: LayoutsResult) -> list[str]:
                 + (f" | also: {r['also']}" if r["also"] else "")
                 + f" | tag loss {pct(loss).strip()}%, longest "
                 + ("-" if longest is None or not math.isfinite(longest) else f"{longest:.1f} s"))
-    panels = sum(bool(r.get("side_panels")) for r in result.runs)
+    panels = sum(a["side_panel_runs"] for a in result.modes.values())
     out.append(f"tag.side_panels on in {panels} of {len(result.runs)} runs"
                + (f"; {result.resumed} read back (resumed)" if result.resumed else ""))
     return out
