@@ -71,3 +71,21 @@ def test_a_slot_beside_the_leader_is_warned_of_edge_on_losses():
     assert len(text) == 1 and text[0].startswith("follower 2's slot (s 0.1 m, q 1 m)")
     assert "tag.side_panels = true" in text[0] and text[0] in scenario_warnings(sc)
     assert tag_view_warnings(load_scenario("paper-sim", [*side, "tag.side_panels=true"])) == []
+
+
+def test_a_goal_turn_radius_not_above_the_widest_slot_is_warned_of():
+    from vision_transport.onboard.params import scenario_warnings
+
+    def turn_warnings(sc):
+        return [w for w in scenario_warnings(sc) if "goal_turn_radius_m" in w]
+
+    for name in ("paper-sim", "paper-experiment", "open-field"):
+        assert turn_warnings(load_scenario(name)) == []
+    # paper-experiment's slots are 0.5 m to either side.
+    text = turn_warnings(load_scenario("paper-experiment", ["leader.goal_turn_radius_m=0.5"]))
+    assert len(text) == 1 and "|q| = 0.5 m" in text[0]
+    assert turn_warnings(load_scenario("paper-experiment", ["leader.goal_turn_radius_m=0"])) == []
+    # The crowd's V grows the radius with the team: no warning.
+    crowd = load_scenario("paper-experiment", ["layout.kind=random", "layout.family=crowd",
+                                               "layout.crowd_formation=v4"])
+    assert turn_warnings(crowd) == []

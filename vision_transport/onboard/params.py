@@ -125,6 +125,12 @@ def scenario_warnings(sc: Scenario) -> list[str]:
     q_max = max(abs(f.q_m) for f in sc.followers)
     out += check_tracking_bounds(ld.v_tilde_mps, ld.omega_tilde_radps, q_max, tr.c1, tr.c2,
                                  tr.c3, lim.v_bar_mps, lim.omega_bar_radps)
+    if ld.switching == "layer" and 0.0 < ld.goal_turn_radius_m <= q_max:
+        # On a turn of radius R <= |q| the inside follower's offset path runs backwards
+        # (the crowd's V on paper-experiment's 1 m: the leader stood 98 % of the run).
+        out.append(f"leader.goal_turn_radius_m = {ld.goal_turn_radius_m:g} m is not above "
+                   f"the widest slot's |q| = {q_max:g} m: on goal turns the inside "
+                   "follower's path runs backwards; raise it above |q|")
     geom = formation_geometry(sc)
     if not geom.feasible:
         out.append(f"payload geometry infeasible (R_f outside [R_min, l + R_s]): {geom}")
