@@ -108,7 +108,8 @@ class People:
         return (moving * self._speed)[:, None] * way[:, None] * self._dir
 
     def blocked(self, robot_xy: np.ndarray, robot_radius_m: np.ndarray) -> np.ndarray:
-        """(K,) whether a robot is within each person's stop distance ahead of it.
+        """(K,) whether a robot is within each person's stop distance ahead of it (never
+        for a person standing at an end of its walk: it is off the walk's middle).
 
         Args:
             robot_xy: (R, 2) the robots' positions in G, m.
@@ -122,13 +123,12 @@ class People:
         gap = (np.hypot(rel[..., 0], rel[..., 1]) - self.radius_m[:, None]
                - np.asarray(robot_radius_m, dtype=float)[None, :])
         ahead = np.einsum("krj,kj->kr", rel, ahead_dir) > 0.0
-        return np.any(ahead & (gap < self._stop[:, None]), axis=1)
+        return np.any(ahead & (gap < self._stop[:, None]), axis=1) & ~self.dwelling
 
     def advance(self, dt_s: float, robot_xy: np.ndarray, robot_radius_m: np.ndarray) -> None:
         """One step of ``dt_s``: every person not :meth:`blocked` walks on; one that has
         stood ``patience_s`` turns back first (module docstring)."""
-        # Standing at an end is not being blocked: the person is off the walk's middle.
-        blocked = self.blocked(robot_xy, robot_radius_m) & ~self.dwelling
+        blocked = self.blocked(robot_xy, robot_radius_m)
         self._stood = np.where(blocked, self._stood + dt_s, 0.0)
         turn = blocked & (self._stood >= self._patience - 1e-9)
         if turn.any():
@@ -137,6 +137,6 @@ class People:
             self._s = np.where(turn, self._s + 2.0 * self._length + self._dwell - 2.0 * u,
                                self._s)
             self._stood = np.where(turn, 0.0, self._stood)
-            blocked = self.blocked(robot_xy, robot_radius_m) & ~self.dwelling
+            blocked = self.blocked(robot_xy, robot_radius_m)
         self.walking = ~blocked
         self._s = self._s + np.where(self.walking, self._speed * dt_s, 0.0)
