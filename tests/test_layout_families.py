@@ -12,10 +12,17 @@ import math
 import numpy as np
 import pytest
 
-from vision_transport.config import dump_toml, load_scenario
+from vision_transport.config import ObstacleConfig, dump_toml, load_scenario
 from vision_transport.config.families import FAMILY_NAMES, family_corridor, solvable
 from vision_transport.config.layout import generate_layout
-from vision_transport.config.passage import RouteFrame, passage_widths, route_clearance
+from vision_transport.config.passage import (
+    RouteFrame,
+    narrowest_gap,
+    obstacle_gap,
+    passage_widths,
+    point_distance,
+    route_clearance,
+)
 from vision_transport.errors import ConfigError
 
 ROBOTS = ("paper-experiment", "paper-sim")
@@ -126,6 +133,50 @@ def test_behind_puts_the_goal_behind_and_walls_beside_the_start():
         beside = [o for o in lay.obstacles[:2]]
         assert {np.sign(o.y_m) for o in beside} == {1.0, -1.0}
         assert all(abs(o.x_m) < 2.0 for o in beside)
+
+
+def test_obstacle_gaps_hand_values_and_sampling():
+    cyl = ObstacleConfig(shape="cylinder", x_m=3.0, y_m=0.0, radius_m=0.5)
+    square = ObstacleConfig(shape="box", x_m=0.0, y_m=0.0, size_x_m=2.0, size_y_m=2.0)
+    turned = ObstacleConfig(shape="box", x_m=0.0, y_m=3.0, size_x_m=2.0, size_y_m=2.0,
+                            yaw_rad=math.pi / 4)
+    assert obstacle_gap(square, cyl) == pytest.approx(1.5)
+    assert obstacle_gap(cyl, square) == pytest.approx(1.5)
+    # the turned square's lowest corner is at y = 3 - sqrt(2), 2 - sqrt(2) above the top.
+    assert obstacle_gap(square, turned) == pytest.approx(2.0 - math.sqrt(2.0))
+    assert obstacle_gap(square, dataclasses.replace(cyl, x_m=1.2)) == 0.0
+    # exact, so never more than the gap between dense samples of one surface and the other
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        a = dataclasses.replace(turned, x_m=float(rng.uniform(-4, 4)),
+                                yaw_rad=float(rng.uniform(-3, 3)), size_y_m=0.4)
+        t = np.linspace(0.0, 2 * math.pi, 2000, endpoint=False)
+        ring = np.stack((cyl.x_m + 0.5 * np.cos(t), cyl.y_m + 0.5 * np.sin(t)), axis=1)
+        sampled = point_distance(ring, a).min()
+        assert obstacle_gap(a, cyl) == pytest.approx(sampled, abs=2e-3)
+
+
+def test_narrowest_gap_keeps_to_the_route_and_the_floor():
+    wall = ObstacleConfig(shape="box", x_m=2.0, y_m=1.0, size_x_m=3.0, size_y_m=0.2)
+    post = ObstacleConfig(shape="cylinder", x_m=2.0, y_m=2.9, radius_m=0.2)
+    far = ObstacleConfig(shape="cylinder", x_m=2.0, y_m=30.0, radius_m=0.2)
+    half = dataclasses.replace(wall, x_m=5.0)  # meets the wall: a piece of it
+    gap = 2.9 - 0.2 - 1.1
+    assert narrowest_gap((6.0, 0.0), (wall, post, far, half), 5.0, 1.0) == pytest.approx(gap)
+    assert narrowest_gap((6.0, 0.0), (wall, post, far), 5.0, gap + 0.1) == math.inf
+    assert narrowest_gap((6.0, 0.0), (wall, post), 1.5, 1.0) == math.inf
+
+
+def test_family_duration_counts_the_gaps_off_the_widest_route():
+    """behind dev layout 5: the leader crept 150 s through a 1.6 m gap between a start
+    wall and a scattered box (eq. (5) at 1-3 cm/s) and timed out 5.5 m from the goal; the
+    widest route's bottleneck had given it 254 s."""
+    sc, lay = draw("paper-experiment", "behind", 5)
+    widths = passage_widths(sc)
+    gap = narrowest_gap(lay.goal_xy, lay.obstacles, family_corridor(sc.layout, widths),
+                        widths.scaled_m)
+    assert gap < 1.7 < lay.gap_m
+    assert lay.duration_s >= 600.0
 
 
 def test_mixed_family_is_the_old_generator():

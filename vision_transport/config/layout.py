@@ -56,7 +56,13 @@ generated layouts the leader averages well below v~: it slows within d_t of obst
 and detours), the turn to the goal's bearing at omega~, the 2 d_t either side of the
 narrowest passage G at the speed eq. (5) gives in its middle (phi(rho) = (rho - d_o) /
 (d_t - d_o), floored at :data:`GATE_PHI_MIN`), and 30 s. A run ends ``settle_s`` after
-the goal anyway, so the slack only costs time where the leader is slow. A duration given
+the goal anyway, so the slack only costs time where the leader is slow. For a family
+other than ``mixed``, G is the narrower of that passage and the narrowest gap between two
+obstacles near the route that the scaled formation fits (``scaled_m`` of
+:func:`~vision_transport.config.passage.passage_widths`)
+(:func:`~vision_transport.config.passage.narrowest_gap`): the leader takes the direct way,
+not the widest, and a scattered obstacle beside a wall of ``behind`` made a 1.6 m gap in
+which eq. (5) let it creep at 1-3 cm/s until the limit. A duration given
 explicitly (``--set``/``--duration``) is kept, see :func:`resolve_layout`.
 """
 
@@ -80,6 +86,7 @@ from vision_transport.config.passage import (
     GRID_MAX_CELLS,
     PassageWidths,
     RouteFrame,
+    narrowest_gap,
     passage_width,
     passage_widths,
     point_distance,
@@ -304,13 +311,14 @@ def _family_layout(sc: Scenario, widths: PassageWidths, source: str) -> Layout:
     got = draw_family(sc, widths, generator_seed(lay), source)
     goal = np.asarray(got.goal_xy)
     distance, bearing = float(np.hypot(*goal)), math.atan2(goal[1], goal[0])
+    gate = min(got.passage_m, narrowest_gap(got.goal_xy, got.obstacles, got.corridor_m,
+                                            widths.scaled_m))
     return Layout(seed=lay.seed, split=lay.split, family=lay.family, redraws=got.redraws,
                   goal_xy=got.goal_xy, distance_m=distance, bearing_rad=bearing,
                   obstacles=got.obstacles, gap_m=got.passage_m,
                   stratum="band" if got.passage_m < widths.band_m else "wide", gate=False,
                   gate_closed=False, walls=0, widths=widths, corridor_m=got.corridor_m,
-                  duration_s=layout_duration(sc, distance, bearing, got.passage_m,
-                                             got.extra_path_m))
+                  duration_s=layout_duration(sc, distance, bearing, gate, got.extra_path_m))
 
 
 def generate_layout(sc: Scenario, source: str = "<layout>") -> Layout:

@@ -192,6 +192,46 @@ def route_clearance(goal_xy: tuple[float, float], obstacles: tuple[ObstacleConfi
     return min((segment_distance(a, b, ob) for ob in obstacles), default=math.inf)
 
 
+def _corners(ob: ObstacleConfig) -> np.ndarray:
+    """A box's four corners in G, (4, 2), m."""
+    hx, hy = ob.size_x_m / 2, ob.size_y_m / 2
+    c, s = math.cos(ob.yaw_rad), math.sin(ob.yaw_rad)
+    local = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
+    return local @ np.array([[c, s], [-s, c]]) + np.array([ob.x_m, ob.y_m])
+
+
+def obstacle_gap(a: ObstacleConfig, b: ObstacleConfig) -> float:
+    """Surface-to-surface distance of two obstacles, m (exact; 0 if they meet)."""
+    if a.shape == "cylinder":
+        return max(float(point_distance(np.array([[a.x_m, a.y_m]]), b)[0]) - a.radius_m,
+                   0.0)
+    if b.shape == "cylinder":
+        return obstacle_gap(b, a)
+    # Two disjoint rectangles are closest between an edge of one and the other.
+    ca, cb = _corners(a), _corners(b)
+    return min(min(segment_distance(ca[k], ca[(k + 1) % 4], b) for k in range(4)),
+               min(segment_distance(cb[k], cb[(k + 1) % 4], a) for k in range(4)))
+
+
+def narrowest_gap(goal_xy: tuple[float, float], obstacles: tuple[ObstacleConfig, ...],
+                  corridor_m: float, floor_m: float) -> float:
+    """The narrowest gap between two obstacles near the route that is at least
+    ``floor_m`` wide, m (inf if there is none).
+
+    The gaps a robot may drive through on its way, whichever route it takes: only the
+    obstacles within ``corridor_m`` of the start-goal segment count, and gaps narrower
+    than ``floor_m`` (pieces of one wall, gaps no robot enters) are left out. Unlike
+    :func:`passage_width` (the widest route's bottleneck) this bounds how slowly eq. (5)
+    may let the leader go on the route it does take.
+    """
+    goal = np.asarray(goal_xy, dtype=float)
+    near = [ob for ob in obstacles
+            if segment_distance(np.zeros(2), goal, ob) <= corridor_m]
+    gaps = [g for i, a in enumerate(near) for b in near[i + 1:]
+            if (g := obstacle_gap(a, b)) >= floor_m]
+    return min(gaps, default=math.inf)
+
+
 def bounding_radius(ob: ObstacleConfig) -> float:
     """Radius of the smallest circle about ``ob``'s centre that holds it, m."""
     return ob.radius_m if ob.shape == "cylinder" else math.hypot(ob.size_x_m, ob.size_y_m) / 2
