@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from vision_transport.config import CONTROLLER_KINDS, ControllerConfig, dump_toml, load_scenario
+from vision_transport.config.control_params import follower_controller, follower_params
 from vision_transport.control.baselines.distributed import (
     cbf_qp_step,
     hqp_step,
@@ -13,7 +14,6 @@ from vision_transport.control.baselines.distributed import (
 )
 from vision_transport.control.preservation import FollowerObservation, follower_step
 from vision_transport.errors import ConfigError
-from vision_transport.onboard.params import follower_controller, follower_params
 
 
 def test_default_and_choices():

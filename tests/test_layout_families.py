@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from vision_transport.config import ObstacleConfig, dump_toml, load_scenario
+from vision_transport.config.control_params import nominal_band_warnings
 from vision_transport.config.families import FAMILY_NAMES, family_corridor, solvable
 from vision_transport.config.layout import generate_layout
 from vision_transport.config.passage import (
@@ -211,7 +212,7 @@ def test_bad_family_parameters_name_the_key(extra, key):
 
 @pytest.mark.parametrize("world", ["mixed", "wall"])
 def test_crowd_brings_4_to_6_followers_and_a_world_for_them(world):
-    from vision_transport.onboard.params import tag_view_warnings
+    from vision_transport.config.control_params import tag_view_warnings
 
     sizes, panels = {}, {}
     for seed in range(4):
@@ -237,7 +238,7 @@ def test_crowd_brings_4_to_6_followers_and_a_world_for_them(world):
 
 
 def test_a_straight_v_hides_the_tag_and_the_loader_says_so():
-    from vision_transport.onboard.params import tag_view_warnings
+    from vision_transport.config.control_params import tag_view_warnings
 
     sc = load_scenario("paper-experiment")
     straight = tuple(dataclasses.replace(sc.followers[0], s_m=s, q_m=q)
@@ -248,19 +249,31 @@ def test_a_straight_v_hides_the_tag_and_the_loader_says_so():
     assert "follower 3's slot" in warnings[0] and "follower 4's slot" in warnings[1]
 
 
-def test_crowd_keeps_to_formations_that_hold_the_scalable_constraints():
+def test_crowd_keeps_to_formations_that_fit_the_constraints_at_their_slots():
     # paper-sim's (2g) pair "v_bar^2 + |omega| dist <= 8" and "omega_bar + dist^2 <= 8"
-    # allow no pair beyond 2.49 m: of the crowd's formations only the hexagon (diameter
-    # 2 m) keeps them.
+    # allow no pair beyond 2.49 m, and its (2a) band (0.25 m, r+ = 1.2) no pair under
+    # 1.25 m: the hexagon at 1 m sits in the band, grown to 1.25 m it breaks (2g). Only
+    # the pentagon fits, at the first 5 % step of its spacing that leaves the band.
     for seed in range(4):
         sc = load_scenario("paper-sim", ["layout.kind=random", "layout.family=crowd",
                                          f"layout.seed={seed}"])
-        assert "hexagon5" in sc.scenario.description and len(sc.followers) == 5
-    with pytest.raises(ConfigError) as err:
+        assert "pentagon4" in sc.scenario.description and len(sc.followers) == 4
+        # the pentagon's side is its front pair's distance
+        f1 = sc.followers[0]
+        assert math.hypot(f1.s_m, f1.q_m) == pytest.approx(1.3, abs=2e-3)
+        assert nominal_band_warnings(sc) == []
+    for name, says in (("columns6", "v_bar^2 + |omega| dist <= 8' is broken at its slots"),
+                       ("hexagon5", "sits in the Q band of formation_scale")):
+        with pytest.raises(ConfigError) as err:
+            load_scenario("paper-sim", ["layout.kind=random", "layout.family=crowd",
+                                        f"layout.crowd_formation={name}"])
+        assert err.value.key == "layout.crowd_formation"
+        assert says in str(err.value)
+    # A spacing given is kept as it is, band or not.
+    with pytest.raises(ConfigError, match="formation_scale"):
         load_scenario("paper-sim", ["layout.kind=random", "layout.family=crowd",
-                                    "layout.crowd_formation=columns6"])
-    assert err.value.key == "layout.crowd_formation"
-    assert "v_bar^2 + |omega| dist <= 8' is broken at its slots" in str(err.value)
+                                    "layout.crowd_formation=pentagon4",
+                                    "layout.crowd_spacing_m=1.0"])
 
 
 def test_crowd_formation_can_be_chosen_and_reruns_from_its_file(tmp_path):

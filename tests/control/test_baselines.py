@@ -12,6 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from vision_transport.config import load_scenario
+from vision_transport.config.control_params import follower_params, followers_sq
 from vision_transport.control.baselines import FALLBACK, STATUSES, _qp
 from vision_transport.control.baselines.barrier import displacement_jacobian
 from vision_transport.control.baselines.central import (
@@ -36,7 +37,6 @@ from vision_transport.control.preservation import (
     follower_step,
 )
 from vision_transport.errors import ConfigError
-from vision_transport.onboard.params import follower_params, followers_sq
 
 SC = load_scenario("paper-sim")
 FP = [follower_params(SC, i) for i in (1, 2, 3)]

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from vision_transport.config import load_scenario
+from vision_transport.config.control_params import followers_sq
 from vision_transport.control.formation_wait import scale_band_use
 from vision_transport.onboard.leader import LeaderAgent
 from vision_transport.onboard.messages import PoseShare, TrajectoryMessage
-from vision_transport.onboard.params import followers_sq
 from vision_transport.records import LaserScan
 
 DT = 0.05

@@ -13,10 +13,10 @@ from hypothesis import strategies as st
 
 from vision_transport.cli import main
 from vision_transport.config import load_scenario
+from vision_transport.config.control_params import scenario_warnings
 from vision_transport.config.plant import PlantConfig, wheel_speed_limit
 from vision_transport.errors import ConfigError
 from vision_transport.onboard.localisation import PoseFusion
-from vision_transport.onboard.params import scenario_warnings
 from vision_transport.sim.drive import (
     Calibration,
     DriveLimits,

@@ -89,8 +89,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     overrides = [*drawn, *scenario_overrides(args)]
     scenario = load_scenario(args.scenario, overrides)
     # Imported after the scenario is checked: bad input fails fast, before pybullet loads.
+    from vision_transport.config.control_params import scenario_warnings
     from vision_transport.eval.metrics.summary import format_summary_lines
-    from vision_transport.onboard.params import scenario_warnings
     from vision_transport.studies.run import run_scenario
 
     for text in scenario_warnings(scenario):

@@ -2,8 +2,10 @@
 
 :func:`crowd_team` replaces a scenario's ``[[followers]]`` with one of
 :data:`CROWD_TEAMS` (a V of 4, a wedge of 5, two columns of 3, the leader and 5 followers
-on a hexagon) at unit spacing u; the world is then drawn for that team by
-:mod:`vision_transport.config.families` (``crowd_world``). Two things change with the
+on a hexagon, the leader and 4 on a pentagon) at unit spacing u, grown until the
+formation fits the scenario's constraints at its slots (:func:`fitted_team`); the world
+is then drawn for that team by :mod:`vision_transport.config.families`
+(``crowd_world``). Two things change with the
 team besides the slots, each because the first crowd runs broke on it: the leader's goal
 turn radius grows with the team's width, and a formation with a slot that sees the back
 tag edge-on carries the side panels.
@@ -22,7 +24,11 @@ from vision_transport.config.placement import round_to as _r
 from vision_transport.config.schema import FollowerConfig, Scenario
 from vision_transport.errors import ConfigError
 
-__all__ = ["CROWD_TEAMS", "constraint_misfit", "crowd_formation", "crowd_team"]
+__all__ = ["CROWD_TEAMS", "constraint_misfit", "crowd_formation", "crowd_team",
+           "fitted_team", "formation_misfit"]
+
+#: A regular pentagon's circumradius over its side.
+_PENTAGON_R = 1.0 / (2.0 * math.sin(math.radians(36.0)))
 
 #: The crowd's formations: (s, q) of each follower in units of u (the leader at the
 #: origin heading +x; a follower s behind and q to the left).
@@ -37,18 +43,63 @@ CROWD_TEAMS: dict[str, tuple[tuple[float, float], ...]] = {
     # The leader on the front vertex of a hexagon of radius u, the followers on the rest.
     "hexagon5": tuple((1.0 - math.cos(math.radians(a)), math.sin(math.radians(a)))
                       for a in (60, 300, 120, 240, 180)),
+    # The leader on the front vertex of a regular pentagon of side u, the followers on the
+    # rest: every pair within 1..1.62 u, the narrowest spread of five points, which is
+    # what fits paper-sim's (2a) band (pairs >= 1.25 m) and its (2g) (pairs <= 2.4 m).
+    "pentagon4": tuple((_PENTAGON_R * (1.0 - math.cos(math.radians(a))),
+                        _PENTAGON_R * math.sin(math.radians(a)))
+                       for a in (72, 288, 144, 216)),
 }
 
+#: The auto spacing (``crowd_spacing_m = 0``) grows in these steps of the base spacing
+#: until the formation fits (:func:`formation_misfit`), at most :data:`SPACING_STEPS`.
+SPACING_STEP = 0.05
+SPACING_STEPS = 20
 
-def _team(sc: Scenario, name: str) -> tuple[FollowerConfig, ...]:
-    """Formation ``name`` at unit spacing u (``crowd_spacing_m``, or the first follower's
-    distance from the leader over sqrt 2), each follower as the first one (body radius)
-    with no initial error."""
+
+def _team(sc: Scenario, name: str, grow: float = 1.0) -> tuple[FollowerConfig, ...]:
+    """Formation ``name`` at unit spacing u (``crowd_spacing_m``, or ``grow`` times the
+    first follower's distance from the leader over sqrt 2), each follower as the first
+    one (body radius) with no initial error."""
     first = sc.followers[0]
-    u = sc.layout.crowd_spacing_m or math.hypot(first.s_m, first.q_m) / math.sqrt(2.0)
+    u = sc.layout.crowd_spacing_m or grow * math.hypot(first.s_m, first.q_m) / math.sqrt(2.0)
     return tuple(dataclasses.replace(first, s_m=_r(u * s), q_m=_r(u * q), dx0_m=0.0,
                                      dy0_m=0.0, dtheta0_rad=0.0)
                  for s, q in CROWD_TEAMS[name])
+
+
+def formation_misfit(sc: Scenario, team: tuple[FollowerConfig, ...]) -> str | None:
+    """Why ``team`` does not fit ``sc``'s constraints at its own slots, or None.
+
+    Paper: eq. (2a)-(2g), Section IV (the Q bands)
+
+    Broken: a scalable constraint (2g) breaks there (:func:`constraint_misfit`). In a
+    band: a follower's constraint set has a term inside its Q band gamma with every robot
+    on its slot (:func:`~vision_transport.config.control_params.nominal_band_warnings`),
+    so that follower never tracks in the normal process. paper-sim's hexagon at 1 m did
+    this to (2a): its 1 m pairs leave (r+ - 1) 1 m = 0.2 m of the band's 0.25 m, and its
+    followers pushed off their slots for whole runs.
+    """
+    from vision_transport.config.control_params import nominal_band_warnings
+
+    why = constraint_misfit(sc, team)
+    if why:
+        return why
+    bands = nominal_band_warnings(dataclasses.replace(sc, followers=team))
+    return bands[0] if bands else None
+
+
+def fitted_team(sc: Scenario, name: str) -> tuple[tuple[FollowerConfig, ...], str | None]:
+    """Formation ``name`` at the smallest auto spacing that fits (:func:`formation_misfit`),
+    and None; or at the base spacing with the reason none of :data:`SPACING_STEPS` fits.
+    A ``crowd_spacing_m`` given is taken as it is."""
+    steps = 1 if sc.layout.crowd_spacing_m > 0.0 else SPACING_STEPS + 1
+    for k in range(steps):
+        team = _team(sc, name, 1.0 + SPACING_STEP * k)
+        if formation_misfit(sc, team) is None:
+            return team, None
+    team = _team(sc, name)
+    return team, formation_misfit(sc, team)
 
 
 def constraint_misfit(sc: Scenario, team: tuple[FollowerConfig, ...]) -> str | None:
@@ -80,25 +131,25 @@ def constraint_misfit(sc: Scenario, team: tuple[FollowerConfig, ...]) -> str | N
 
 def crowd_formation(sc: Scenario, source: str = "<layout>") -> str:
     """The crowd's formation of layout ``layout.seed``: ``crowd_formation``, or with
-    ``cycle`` the (seed mod n)-th of the n :data:`CROWD_TEAMS` that hold ``sc``'s
-    scalable constraints (:func:`constraint_misfit`).
+    ``cycle`` the (seed mod n)-th of the n :data:`CROWD_TEAMS` that fit ``sc``
+    (:func:`fitted_team`).
 
     Raises:
-        ConfigError: the named formation, or every one with ``cycle``, breaks them
+        ConfigError: the named formation, or every one with ``cycle``, does not fit
             (``layout.crowd_formation``).
     """
     lay = sc.layout
     if lay.crowd_formation != "cycle":
-        why = constraint_misfit(sc, _team(sc, lay.crowd_formation))
+        why = fitted_team(sc, lay.crowd_formation)[1]
         if why:
             raise ConfigError(source, "layout.crowd_formation",
                               f"{lay.crowd_formation}: {why}; choose another formation or "
                               "set layout.crowd_spacing_m")
         return lay.crowd_formation
-    names = [n for n in CROWD_TEAMS if constraint_misfit(sc, _team(sc, n)) is None]
+    names = [n for n in CROWD_TEAMS if fitted_team(sc, n)[1] is None]
     if not names:
         raise ConfigError(source, "layout.crowd_formation",
-                          "no crowd formation holds the scenario's [[constraints]] at its "
+                          "no crowd formation fits the scenario's constraints at its "
                           "slots; set layout.crowd_spacing_m")
     return names[lay.seed % len(names)]
 
@@ -110,7 +161,7 @@ def crowd_team(sc: Scenario, source: str = "<layout>") -> Scenario:
     ``crowd_world``, and the family corridor (:func:`family_corridor`) for the larger
     team, mixed world or not (module docstring)."""
     lay = sc.layout
-    team = _team(sc, crowd_formation(sc, source))
+    team = fitted_team(sc, crowd_formation(sc, source))[0]
     out = dataclasses.replace(sc, followers=team, leader=dataclasses.replace(
         sc.leader, goal_turn_radius_m=_crowd_turn_radius(sc, team)))
     out = dataclasses.replace(out, tag=dataclasses.replace(

@@ -45,9 +45,9 @@ start slots and ``clear_goal_m`` from the goal.
 
 ``crowd`` changes the team, not the world: layout L's ``[[followers]]`` become one of
 :mod:`vision_transport.config.crowd`'s teams (a V of 4, a wedge of 5, two columns of 3,
-the leader and 5 followers on a hexagon; ``crowd_formation``, by default the four in
-turn) at unit spacing u, and the world is drawn for that team by ``crowd_world``
-(``mixed`` or ``wall``).
+the leader and 5 followers on a hexagon or 4 on a pentagon; ``crowd_formation``, by
+default those that fit the scenario in turn) at unit spacing u, and the world is drawn
+for that team by ``crowd_world`` (``mixed`` or ``wall``).
 
 ``crossing`` adds people to a ``mixed`` world: ``crossing_count_min``..``max`` walks across
 the route (:func:`crossing_people`), each a person (:class:`~vision_transport.config.world.

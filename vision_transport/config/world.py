@@ -104,7 +104,7 @@ LAYOUT_FAMILIES = ("mixed", "wall", "chicane", "clutter", "narrow", "behind", "c
                    "crossing")
 #: ``layout.crowd_formation`` values: ``cycle`` takes layout L's formation from the
 #: others that hold the scenario's [[constraints]], in turn (L mod their number).
-CROWD_FORMATIONS = ("cycle", "v4", "wedge5", "columns6", "hexagon5")
+CROWD_FORMATIONS = ("cycle", "v4", "wedge5", "columns6", "hexagon5", "pentagon4")
 #: ``layout.split`` values: the layouts developed on, and the ones held out from it.
 LAYOUT_SPLITS = ("dev", "test")
 
@@ -202,12 +202,14 @@ class LayoutConfig:
     crowd_formation: str = _f("cycle", "", "crowd: the team, replacing [[followers]]: "
                               "'v4' (a V of 4), 'wedge5' (the V and one behind the "
                               "leader), 'columns6' (two columns of 3), 'hexagon5' (the "
-                              "leader and 5 followers on a hexagon), or 'cycle' (layout L "
-                              "takes the (L mod n)-th of the n of these that hold the "
-                              "[[constraints]])", choices=CROWD_FORMATIONS)
+                              "leader and 5 followers on a hexagon), 'pentagon4' (the "
+                              "leader and 4 followers on a pentagon), or 'cycle' (layout L "
+                              "takes the (L mod n)-th of the n of these that fit the "
+                              "constraints at their slots)", choices=CROWD_FORMATIONS)
     crowd_spacing_m: float = _f(0.0, "m", "crowd: the formations' unit spacing u (0: the "
                                 "scenario's first follower's distance from the leader over "
-                                "sqrt 2)", lo=0.0, hi=100.0)
+                                "sqrt 2, grown in 5 % steps until the formation fits)",
+                                lo=0.0, hi=100.0)
     crossing_count_min: int = _f(2, "", "crossing: people walking across the route, low "
                                  "end", lo=1, hi=20)
     crossing_count_max: int = _f(4, "", "crossing: the same, high end", lo=1, hi=20)

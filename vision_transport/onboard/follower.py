@@ -19,6 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from vision_transport.config import Scenario
+from vision_transport.config.control_params import (
+    desired_relative_leader,
+    follower_controller,
+    follower_params,
+    followers_sq,
+)
 from vision_transport.control.camera_pan import (
     bearing_rate,
     bounded_offset,
@@ -49,12 +55,6 @@ from vision_transport.onboard.messages import (
     belief_margin,
     share_margin,
     share_position,
-)
-from vision_transport.onboard.params import (
-    desired_relative_leader,
-    follower_controller,
-    follower_params,
-    followers_sq,
 )
 from vision_transport.perception.estimator import EstimatorNoise, LeaderEstimator
 from vision_transport.perception.pose import TagMount, estimate_leader_pose

@@ -24,6 +24,7 @@ from dataclasses import replace
 import numpy as np
 
 from vision_transport.config import Scenario
+from vision_transport.config.control_params import followers_sq, formation_geometry, leader_params
 from vision_transport.control.follower import (
     LeaderTrajectory,
     append_sample,
@@ -49,7 +50,6 @@ from vision_transport.onboard.messages import (
     share_margin,
     share_position,
 )
-from vision_transport.onboard.params import followers_sq, formation_geometry, leader_params
 from vision_transport.perception.scan import obstacle_points
 from vision_transport.records import LaserScan
 

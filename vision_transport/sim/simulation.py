@@ -41,11 +41,11 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from vision_transport.config import Scenario
+from vision_transport.config.control_params import initial_pan
 from vision_transport.control.constraint_set import ScalableConstraint
 from vision_transport.errors import VisionTransportError
 from vision_transport.onboard.follower import FollowerAgent
 from vision_transport.onboard.leader import LeaderAgent
-from vision_transport.onboard.params import initial_pan
 from vision_transport.perception.camera_model import rot_z
 from vision_transport.perception.pose import TagMount, tag_mount_from_link_pose
 from vision_transport.perception.window import panels_from_mounts

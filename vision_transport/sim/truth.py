@@ -15,9 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from vision_transport.config import Scenario
+from vision_transport.config.control_params import formation_geometry
 from vision_transport.control.geometry import relative, wrap_angle
 from vision_transport.errors import TruthSealedError
-from vision_transport.onboard.params import formation_geometry
 from vision_transport.perception.camera_model import pan_camera_in_body
 from vision_transport.perception.pose import TagMount, camera_bearing
 from vision_transport.records import RelativePose, TruthRecord

@@ -9,12 +9,12 @@ from pathlib import Path
 from typing import Any
 
 from vision_transport.config import Scenario, dump_toml
+from vision_transport.config.control_params import scenario_warnings
 from vision_transport.control.constraint_set import ScalableConstraint
 from vision_transport.eval.metrics.summary import summarize
 from vision_transport.eval.rundir.recording import Recorder, recording_meta
 from vision_transport.eval.rundir.writer import RunWriter
 from vision_transport.eval.steplog import StepLogger
-from vision_transport.onboard.params import scenario_warnings
 from vision_transport.perception.camera_model import write_camera_yaml
 from vision_transport.records import StepRecord
 from vision_transport.sim.simulation import Simulation

@@ -9,7 +9,7 @@ median and interquartile range (plus mean and std, the summary's fields).
 Settings: the ``paper-sim`` scenario (Section V-A: 3 followers at (1, -1), (1, 1),
 (2, 0), the two scalable constraints ``v_bar**2 + abs(omega)*dist <= 8`` and
 ``omega_bar + dist**2 <= 8``), follower 1, parameters from
-:mod:`vision_transport.onboard.params` as in a run; the scaling figures add n = 10,
+:mod:`vision_transport.config.control_params` as in a run; the scaling figures add n = 10,
 100, 1000 further scalable constraints with distinct expressions (each applies to all 3
 neighbours, so it adds 3 Q terms) and report t(1000)/t(100), which is ~10 for linear complexity.
 With the extra ``fast`` (numba) installed, every follower figure is timed again with
@@ -25,6 +25,7 @@ from dataclasses import replace
 import numpy as np
 
 from vision_transport.config import ConstraintConfig, Scenario, load_scenario
+from vision_transport.config.control_params import follower_params, leader_params
 from vision_transport.control.constraint_set import EVALUATORS
 from vision_transport.control.follower import (
     append_sample,
@@ -34,7 +35,6 @@ from vision_transport.control.follower import (
 )
 from vision_transport.control.leader import leader_step
 from vision_transport.control.preservation import FollowerObservation, follower_step
-from vision_transport.onboard.params import follower_params, leader_params
 
 SCALING_N = (10, 100, 1000)
 TARGET_FOLLOWER_US = 50.0
@@ -87,7 +87,7 @@ def leader_pool(rng: np.random.Generator, sc: Scenario, n: int) -> list[tuple]:
 
 
 def _paper_params(extra: int = 0, seed: int = 0):
-    """Follower 1's parameters in paper-sim (:mod:`vision_transport.onboard.params`),
+    """Follower 1's parameters in paper-sim (:mod:`vision_transport.config.control_params`),
     with ``extra`` further scalable constraints of distinct expressions."""
     sc = load_scenario("paper-sim")
     return follower_params(replace(sc, constraints=sc.constraints

@@ -52,6 +52,7 @@ from dataclasses import replace
 import numpy as np
 
 from vision_transport.config import FollowerConfig, Scenario, load_scenario
+from vision_transport.config.control_params import follower_params, followers_sq
 from vision_transport.control.baselines import STATUSES
 from vision_transport.control.baselines.central import TeamMember, central_cbf_qp, central_hqp
 from vision_transport.control.baselines.distributed import (
@@ -70,7 +71,6 @@ from vision_transport.eval.benchmarks.controller import (
     extra_constraints,
     leader_pool,
 )
-from vision_transport.onboard.params import follower_params, followers_sq
 
 #: The paper's Table I, ms: (mean, std) of trajectory generation and of tracking.
 PAPER_TABLE_I: dict[str, dict[str, tuple[float, float] | None]] = {

@@ -34,9 +34,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from vision_transport.config import ObstacleConfig, Scenario
+from vision_transport.config.control_params import followers_sq, formation_geometry
 from vision_transport.control import formation  # slots and polygon edges, defined once
 from vision_transport.eval.rundir.read import RunLog
-from vision_transport.onboard.params import followers_sq, formation_geometry
 
 # ---------------------------------------------------------------------------------------
 # Distances to obstacles

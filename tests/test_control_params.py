@@ -1,4 +1,4 @@
-"""onboard.params: the one Scenario -> control-parameter adapter."""
+"""config.control_params: the one Scenario -> control-parameter adapter."""
 
 from __future__ import annotations
 
@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from vision_transport.config import load_scenario
-from vision_transport.control.formation import desired_distances
-from vision_transport.onboard.params import (
+from vision_transport.config.control_params import (
     follower_params,
     followers_sq,
     formation_geometry,
@@ -17,6 +16,7 @@ from vision_transport.onboard.params import (
     leader_params,
     scenario_warnings,
 )
+from vision_transport.control.formation import desired_distances
 
 
 @pytest.fixture(scope="module")
@@ -58,8 +58,8 @@ def test_warnings_name_the_broken_condition():
 
 
 def test_a_slot_beside_the_leader_is_warned_of_edge_on_losses():
+    from vision_transport.config.control_params import scenario_warnings, tag_view_warnings
     from vision_transport.config.presets import data_overrides
-    from vision_transport.onboard.params import scenario_warnings, tag_view_warnings
 
     # The built-ins' slots see the back tag within 60 deg of its normal.
     for name in ("paper-sim", "paper-experiment", "open-field"):
@@ -74,7 +74,7 @@ def test_a_slot_beside_the_leader_is_warned_of_edge_on_losses():
 
 
 def test_a_goal_turn_radius_not_above_the_widest_slot_is_warned_of():
-    from vision_transport.onboard.params import scenario_warnings
+    from vision_transport.config.control_params import scenario_warnings
 
     def turn_warnings(sc):
         return [w for w in scenario_warnings(sc) if "goal_turn_radius_m" in w]

@@ -12,9 +12,9 @@ from functools import partial
 
 import numpy as np
 
-from vision_transport.config import Scenario
 from vision_transport.config.passage import passage_widths
 from vision_transport.config.plant import plant_warnings
+from vision_transport.config.schema import Scenario
 from vision_transport.control.constraint_set import ScalableConstraint, expression_constraint
 from vision_transport.control.leader import LeaderParams, check_leader_params
 from vision_transport.control.payload import PayloadGeometry, payload_geometry
