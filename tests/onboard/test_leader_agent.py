@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -193,3 +194,41 @@ def test_the_broadcast_carries_the_leaders_own_sigma(paper_sim):
     _, msg = agent.step(0.0, _empty_scan(0.0))
     assert msg is not None
     assert msg.sigma_m == pytest.approx(0.04) and msg.sigma_rad == pytest.approx(0.01)
+
+
+def _scan_of_disc(t_s: float, centre, radius: float) -> LaserScan:
+    """A 360-ray scan in the leader's body frame that sees one disc and nothing else."""
+    n = 360
+    angles = -math.pi + 2 * math.pi / n * np.arange(n)
+    u = np.stack((np.cos(angles), np.sin(angles)), axis=1)
+    c = np.asarray(centre, dtype=float)
+    along = u @ c
+    miss = along**2 - (c @ c - radius**2)
+    ranges = np.where((miss >= 0) & (along > 0), along - np.sqrt(np.maximum(miss, 0.0)),
+                      np.inf)
+    return LaserScan(t_s, -math.pi, math.pi - 2 * math.pi / n, 2 * math.pi / n, 0.1, 8.0,
+                     ranges)
+
+
+@pytest.mark.parametrize("sigmas", [0.0, 2.0])
+def test_the_leaders_robot_filter_widens_with_a_shares_sigma(paper_sim, sigmas):
+    """Follower 1 is 0.3 m nearer the leader than it shares, with a shared 1-sigma of
+    0.15 m: its body (1.1 m away, inside the leader's d_o = 1.3 m) stays in the scan at
+    the body radius alone, and eq. (5) stands the leader; widened by two sigmas, the
+    filter removes it and the leader drives at v~."""
+    sc = dataclasses.replace(paper_sim, lidar=dataclasses.replace(
+        paper_sim.lidar, belief_margin_sigmas=sigmas))
+    agent = LeaderAgent(sc)
+    shares = _shares_at_slots(agent, sc, 0.0)
+    s1 = shares[0]
+    direction = np.array([s1.x_m, s1.y_m]) / math.hypot(s1.x_m, s1.y_m)
+    shares[0] = dataclasses.replace(s1, sigma_m=0.15)
+    agent.receive(shares)
+    true_centre = np.array([s1.x_m, s1.y_m]) - 0.3 * direction
+    scan = _scan_of_disc(0.0, true_centre, sc.followers[0].body_radius_m)
+    assert np.isfinite(scan.ranges).any() and np.nanmin(scan.ranges) < sc.leader.d_o_m
+    cmd, _ = agent.step(0.0, scan)
+    if sigmas == 0.0:
+        assert cmd.v_mps == pytest.approx(0.0, abs=1e-9)
+    else:
+        assert cmd.v_mps == pytest.approx(sc.leader.v_tilde_mps)

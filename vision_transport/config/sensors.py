@@ -117,7 +117,9 @@ class LidarConfig:
                                      "each teammate by this many 1-sigma of its own belief "
                                      "of the leader (position, plus heading times the "
                                      "teammate's distance from the leader), at most "
-                                     "0.4 m (0: the body radius and share age only)",
+                                     "0.4 m; the leader widens it around each follower "
+                                     "by this many of the follower's shared 1-sigma plus "
+                                     "its own (0: the body radius and share age only)",
                                      lo=0.0, hi=10.0)
 
 

@@ -45,6 +45,7 @@ from vision_transport.control.geometry import (
 from vision_transport.control.leader import LeaderCommand, LeaderParams, leader_step
 from vision_transport.onboard.localisation import PoseFusion
 from vision_transport.onboard.messages import (
+    BELIEF_MARGIN_MAX_M,
     PoseShare,
     TrajectoryMessage,
     share_margin,
@@ -96,6 +97,7 @@ class LeaderAgent:
         self._desired_dist = desired_pair_distances(followers_sq(sc))
         self._r_plus = formation_geometry(sc).r_plus
         self._isolated_gap = sc.lidar.isolated_gap_m
+        self._belief_sigmas = sc.lidar.belief_margin_sigmas
         self._shared: dict[int, PoseShare] = {}
         self._keepalive_s = sc.comms.keepalive_s
         self._repeat_s = sc.comms.repeat_s
@@ -137,8 +139,14 @@ class LeaderAgent:
                 late[k] = share_margin(share, t_s, self._dt)
                 sigma[k + 1] = share.sigma_m
         robots_body = inverse_transform_points(self.odom, robots[1:])
-        points = obstacle_points(scan, robots_body, self._radii + late, ROBOT_POINT_MARGIN_M,
-                                 self._isolated_gap)
+        # A share is off by about its sender's 1-sigma (and the leader's own pose by its
+        # own): with the filter at the body radius, paper-sim's side follower, 0.86 m
+        # away and unsure by 0.1 m, stayed in the scan inside d_o and eq. (5) stood the
+        # leader 298 s. The followers' filter widens the same way (belief_margin).
+        unsure = np.minimum(self._belief_sigmas * (sigma[1:] + self.fusion.sigma_m),
+                            BELIEF_MARGIN_MAX_M)
+        points = obstacle_points(scan, robots_body, self._radii + late + unsure,
+                                 ROBOT_POINT_MARGIN_M, self._isolated_gap)
         last = self.last_command
         cmd = leader_step(points, self.odom, self.goal, self._goal_params(),
                           last.turn if last is not None else 0,
