@@ -9,7 +9,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vision_transport.control.formation_wait import (
+    WaitHold,
     formation_wait,
+    release_wait,
     scale_band_use,
     wait_command,
 )
@@ -550,3 +552,31 @@ def test_find_gap_keeps_to_the_opening_it_steers_at():
     assert left is not None and right is not None and left > 0.1 > -0.1 > right
     assert find_gap(pts, d2, 2.2, 1.7, 0.3, sight=3.5, depth=0.7, prefer=right) == right
     assert find_gap(pts, d2, 2.2, 1.7, 1.5, sight=3.5, depth=0.7, prefer=right) == left
+
+
+def _run_release(uses, ws, patience=10.0, release=0.25, start=0.5, dt=0.5):
+    hold, out = WaitHold(), []
+    for k, (use, w) in enumerate(zip(uses, ws, strict=True)):
+        w2, hold = release_wait(w, use, hold, k * dt, patience, release, start)
+        out.append(w2)
+    return out
+
+
+def test_a_standing_wait_without_progress_is_released_after_its_patience():
+    # The leader stands (w = 0) at a use of 0.9 that never falls: released at 10 s.
+    n = 40
+    out = _run_release([0.9] * n, [0.0] * n)
+    assert out[:20] == [0.0] * 20 and out[20:] == [0.25] * 20
+    # Released, a larger w passes; below wait_start the release ends and w = 0 holds again.
+    out = _run_release([0.9] * 21 + [0.6, 0.4, 0.9, 0.9], [0.0] * 21 + [0.7, 1.0, 0.0, 0.0])
+    assert out[20:] == [0.25, 0.7, 1.0, 0.0, 0.0]
+
+
+def test_a_wait_that_makes_progress_or_moves_is_not_released():
+    # The use falls by 0.01 every 9 s: each fall starts the patience again.
+    uses = [0.95 - 0.011 * (k // 18) for k in range(60)]
+    assert _run_release(uses, [0.0] * 60) == [0.0] * 60
+    # Moving (w > 0) resets the patience: 19 standing steps, one moving, 19 standing.
+    assert max(_run_release([0.9] * 39, [0.0] * 19 + [0.1] + [0.0] * 19)) == 0.1
+    # patience 0: never released.
+    assert _run_release([0.9] * 40, [0.0] * 40, patience=0.0) == [0.0] * 40

@@ -54,7 +54,8 @@ def leader_params(sc: Scenario) -> LeaderParams:
         gap_width_m=passage_widths(sc).formation_m if ld.gap_seek else 0.0,
         flag_softmin_m=ld.flag_softmin_m,
         wait_start=ld.wait_start,
-        wait_stop=ld.wait_stop, wait_sigma=ld.wait_sigma, speed_cone_rad=ld.speed_cone_rad)
+        wait_stop=ld.wait_stop, wait_sigma=ld.wait_sigma, wait_patience_s=ld.wait_patience_s,
+        wait_release=ld.wait_release, speed_cone_rad=ld.speed_cone_rad)
 
 
 def follower_params(sc: Scenario, number: int,

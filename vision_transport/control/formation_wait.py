@@ -17,6 +17,17 @@ is only through its belief of the leader, and a belief that ran on odometry thro
 follower that lost the tag for good shared a sigma that only grew and the leader stood
 for good, the README's "The leader waits for its followers").
 
+A wait can deadlock. With the leader standing, every follower's reference stands too
+(v_r = omega_r = 0): Section IV-A's law loses its c2 v_r lateral term, and a follower
+whose slot lies in a Q band settles in Algorithm 3's transition blend where v^n and the
+preservation term v^o cancel. The stretched pair then never closes and the wait never
+ends: on a crossing layout the shared F1-F2 pair sat at 0.851 of the band (wait_stop
+0.85) for 125 s, and a wedge's turn left a pair at 0.85-0.92 for 190 s. So a wait that
+has stood the leader for ``wait_patience_s`` without the band use falling by
+:data:`WAIT_PROGRESS` is *released* (:func:`release_wait`): the leader moves on at no
+less than ``wait_release`` of its speed, which gives the followers a moving reference
+again, until the use falls below ``wait_start``. The start handshake is never released.
+
 Used by :class:`~vision_transport.onboard.leader.LeaderAgent` on Algorithm 1's command
 (:func:`.leader.leader_step`).
 """
@@ -24,7 +35,7 @@ Used by :class:`~vision_transport.onboard.leader.LeaderAgent` on Algorithm 1's c
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -84,3 +95,57 @@ def wait_command(cmd: LeaderCommand, w: float) -> LeaderCommand:
     if w >= 1.0:
         return cmd
     return replace(cmd, v_mps=w * cmd.v_mps, omega_radps=w * cmd.omega_radps, wait=w)
+
+
+#: A standing wait whose band use falls by this much is making progress: its patience
+#: starts again (-).
+WAIT_PROGRESS = 0.01
+
+
+@dataclass(frozen=True)
+class WaitHold:
+    """The state of :func:`release_wait` between steps.
+
+    Attributes:
+        since_s: when the leader last stood (w = 0) with no progress since, s (nan: it
+            is not standing).
+        use: the band use at ``since_s`` (-).
+        released: the wait is released (until the use falls below ``wait_start``).
+    """
+
+    since_s: float = math.nan
+    use: float = math.nan
+    released: bool = False
+
+
+def release_wait(w: float, band_use: float, hold: WaitHold, t_s: float, patience_s: float,
+                 release: float, wait_start: float) -> tuple[float, WaitHold]:
+    """The formation wait's factor after the deadlock release (module docstring), and the
+    new state.
+
+    Args:
+        w: this step's :func:`formation_wait` factor, in [0, 1].
+        band_use: this step's :func:`scale_band_use`, (-).
+        hold: the state after the last step (``WaitHold()`` at the start).
+        t_s: this step's time, s.
+        patience_s: how long the leader stands without progress before the release, s
+            (0: never released).
+        release: the release's floor on w, in [0, 1].
+        wait_start: below this use the release ends (``LeaderParams.wait_start``).
+
+    Returns:
+        ``(w', hold')``: ``max(w, release)`` while released, else ``w``.
+    """
+    if patience_s <= 0.0:
+        return w, hold
+    if hold.released:
+        if band_use < wait_start:
+            return w, WaitHold()
+        return max(w, release), hold
+    if w > 0.0:
+        return w, WaitHold()
+    if math.isnan(hold.since_s) or band_use <= hold.use - WAIT_PROGRESS:
+        return w, WaitHold(since_s=t_s, use=band_use)
+    if t_s - hold.since_s >= patience_s:
+        return max(w, release), WaitHold(since_s=hold.since_s, use=hold.use, released=True)
+    return w, hold

@@ -183,6 +183,9 @@ class LeaderParams:
         wait_sigma: each follower's shared position counts as this many of its shared
             1-sigma uncertainties further out (:func:`.formation_wait.scale_band_use`'s
             ``uncertainty``), -.
+        wait_patience_s, wait_release: a wait that stood the leader this long without
+            progress is released to at least ``wait_release`` of its speed
+            (:func:`.formation_wait.release_wait`; 0 s: never), s and -.
         speed_cone_rad: eq. (5)'s rho_lo counts only the points within this of dead
             ahead once the nearest point is beyond d_o (:func:`speed_range`; pi: every
             point, the paper's law), rad.
@@ -208,6 +211,8 @@ class LeaderParams:
     wait_start: float = 0.0
     wait_stop: float = 0.0
     wait_sigma: float = 0.0
+    wait_patience_s: float = 0.0
+    wait_release: float = 0.0
     speed_cone_rad: float = math.pi
 
     def __post_init__(self) -> None:

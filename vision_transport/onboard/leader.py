@@ -33,7 +33,9 @@ from vision_transport.control.follower import (
 )
 from vision_transport.control.formation import desired_pair_distances, formation_slots
 from vision_transport.control.formation_wait import (
+    WaitHold,
     formation_wait,
+    release_wait,
     scale_band_use,
     wait_command,
 )
@@ -99,6 +101,7 @@ class LeaderAgent:
         self._isolated_gap = sc.lidar.isolated_gap_m
         self._belief_sigmas = sc.lidar.belief_margin_sigmas
         self._shared: dict[int, PoseShare] = {}
+        self._hold = WaitHold()
         self._keepalive_s = sc.comms.keepalive_s
         self._repeat_s = sc.comms.repeat_s
         self._acknowledge = sc.comms.acknowledge
@@ -159,6 +162,8 @@ class LeaderAgent:
             unc = self.params.wait_sigma * sigma if self.params.wait_sigma > 0.0 else None
             use = scale_band_use(robots, self._desired_dist, self._r_plus, unc)
             w = formation_wait(use, self.params.wait_start, self.params.wait_stop)
+            w, self._hold = release_wait(w, use, self._hold, t_s, self.params.wait_patience_s,
+                                         self.params.wait_release, self.params.wait_start)
             if self._slow_scale < 1.0 and np.any(sigma[1:] > self._trust_sigma):
                 # A follower unsure of the leader slows (estimator.untrusted = "slow"):
                 # driving on at full speed, the leader left it behind past (2a)
