@@ -27,6 +27,8 @@ has stood the leader for ``wait_patience_s`` without the band use falling by
 :data:`WAIT_PROGRESS` is *released* (:func:`release_wait`): the leader moves on at no
 less than ``wait_release`` of its speed, which gives the followers a moving reference
 again, until the use falls below ``wait_start``. The start handshake is never released.
+The scenarios leave it off (``leader.wait_patience_s = 0``): in the first pilots it
+traded the stall for (2a) broken (docs/decisions.md).
 
 Used by :class:`~vision_transport.onboard.leader.LeaderAgent` on Algorithm 1's command
 (:func:`.leader.leader_step`).
