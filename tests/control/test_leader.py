@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from vision_transport.control.formation_wait import (
     WaitHold,
     formation_wait,
+    lag_band_use,
     release_wait,
     scale_band_use,
     wait_command,
@@ -580,3 +581,20 @@ def test_a_wait_that_makes_progress_or_moves_is_not_released():
     assert max(_run_release([0.9] * 39, [0.0] * 19 + [0.1] + [0.0] * 19)) == 0.1
     # patience 0: never released.
     assert _run_release([0.9] * 40, [0.0] * 40, patience=0.0) == [0.0] * 40
+
+
+def test_lag_use_counts_only_the_stretch_beyond_the_slots():
+    # Three robots on a line, desired 1 m apart (2 m end to end), r+ = 1.5.
+    dd = np.array([[0.0, 1.0, 2.0], [1.0, 0.0, 1.0], [2.0, 1.0, 0.0]])
+    slots = np.array([[0.0, 0.0], [1.2, 0.0], [2.4, 0.0]])  # each pair at 0.4 of the band
+    assert scale_band_use(slots, dd, 1.5) == pytest.approx(0.4)
+    assert lag_band_use(slots, slots, dd, 1.5) == pytest.approx(0.0)
+    lagging = slots + np.array([[0.0, 0.0], [0.0, 0.0], [0.1, 0.0]])  # the last 0.1 m out
+    assert lag_band_use(lagging, slots, dd, 1.5) == pytest.approx(0.2)
+    # Slots that compress a pair do not hide a stretch: counted as 0, not negative.
+    tight = np.array([[0.0, 0.0], [0.8, 0.0], [1.6, 0.0]])
+    at_desired = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])
+    assert lag_band_use(at_desired, tight, dd, 1.5) == pytest.approx(0.0)
+    # No slot known (NaN): the pair's whole use counts, as scale_band_use.
+    assert lag_band_use(lagging, np.full((3, 2), np.nan), dd, 1.5) == pytest.approx(
+        scale_band_use(lagging, dd, 1.5))

@@ -11,6 +11,7 @@ import pytest
 
 from vision_transport.config import load_scenario
 from vision_transport.config.control_params import followers_sq
+from vision_transport.control.follower import append_sample
 from vision_transport.control.formation_wait import scale_band_use
 from vision_transport.onboard.leader import LeaderAgent
 from vision_transport.onboard.messages import PoseShare, TrajectoryMessage
@@ -232,3 +233,46 @@ def test_the_leaders_robot_filter_widens_with_a_shares_sigma(paper_sim, sigmas):
         assert cmd.v_mps == pytest.approx(0.0, abs=1e-9)
     else:
         assert cmd.v_mps == pytest.approx(sc.leader.v_tilde_mps)
+
+
+def _after_a_turn(agent: LeaderAgent, radius_m: float, v: float = 0.5) -> float:
+    """Give ``agent`` a T_l of 4 m straight, a 90 deg left turn of ``radius_m`` and 0.2 m
+    straight (its odometry at the end), and return the time then, s."""
+    t, pose, tr = 0.0, np.zeros(3), agent.trajectory
+    for w, length in ((0.0, 4.0), (v / radius_m, math.pi / 2 * radius_m), (0.0, 0.2)):
+        tr = append_sample(tr, t, pose.copy(), v, w)
+        for _ in range(int(round(length / v / DT))):
+            th = pose[2]
+            if w:
+                pose = pose + np.array([v / w * (math.sin(th + w * DT) - math.sin(th)),
+                                        -v / w * (math.cos(th + w * DT) - math.cos(th)),
+                                        w * DT])
+            else:
+                pose = pose + np.array([v * DT * math.cos(th), v * DT * math.sin(th), 0.0])
+            t += DT
+    agent.trajectory, agent.odom = tr, pose
+    return t
+
+
+@pytest.mark.parametrize("on_lag", [False, True])
+def test_the_wait_counts_only_what_followers_lag_behind_their_slots(paper_sim, on_lag):
+    """After a 90 deg turn of 1 m radius, paper-sim's slots alone use 0.95 of (2a)'s
+    upper band (wait_stop 0.85). With every follower on its slot, a wait on the whole
+    stretch stands the leader, and standing keeps the bent path and the slots stretched
+    for good; counted beyond the slots' own use, nobody lags and the leader drives on."""
+    sc = dataclasses.replace(paper_sim, leader=dataclasses.replace(
+        paper_sim.leader, wait_on_lag=on_lag))
+    agent = LeaderAgent(sc)
+    t = _after_a_turn(agent, 1.0)
+    slots = agent._slots_now(t)
+    assert scale_band_use(slots, agent._desired_dist, agent._r_plus) > sc.leader.wait_stop
+    agent.receive([PoseShare(k, t - DT, x, y, 0.0, 0.0, 0.0)
+                   for k, (x, y) in enumerate(slots[1:], start=1)])
+    cmd, _ = agent.step(t, _empty_scan(t))
+    assert cmd.wait == (1.0 if on_lag else 0.0)
+    if on_lag:
+        # A follower that does lag, 0.4 m behind its slot, still stands the leader.
+        back = slots[3] - 0.4 * (slots[0] - slots[3]) / np.linalg.norm(slots[0] - slots[3])
+        agent.receive([PoseShare(3, t, float(back[0]), float(back[1]), 0.0, 0.0, 0.0)])
+        cmd, _ = agent.step(t + DT, _empty_scan(t + DT))
+        assert cmd.wait < 1.0

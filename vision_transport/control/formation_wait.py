@@ -30,6 +30,10 @@ again, until the use falls below ``wait_start``. The start handshake is never re
 The scenarios leave it off (``leader.wait_patience_s = 0``): in the first pilots it
 traded the stall for (2a) broken (docs/decisions.md).
 
+With ``wait_on_lag`` the use is each pair's beyond what its own slots use
+(:func:`lag_band_use`): the wait is for followers that lag, and a turn stretches the slots
+themselves.
+
 Used by :class:`~vision_transport.onboard.leader.LeaderAgent` on Algorithm 1's command
 (:func:`.leader.leader_step`).
 """
@@ -42,6 +46,54 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from vision_transport.control.leader import LeaderCommand
+
+
+def lag_band_use(positions, slots, desired_dist, r_plus: float, uncertainty=None) -> float:
+    """The largest share of (2a)'s upper band that a robot pair uses beyond what its own
+    slots use, (-).
+
+    Paper: eq. (2a), Algorithm 2 (the slots)
+
+    On a turn the slots themselves stretch a pair: each slot lies s_k behind on the path
+    and q_k beside it, so a wedge's F1 (s 1.05 m) and F3 (s 2.1 m, q 2.1 m) on the two
+    sides of a 1 rad avoidance turn sat 0.85-0.92 of the band apart *at their slots*, and
+    a wait on :func:`scale_band_use` stood the leader for good: standing, it keeps the
+    bent path and the slots where they are; moving on straightens both. The wait is for
+    followers that lag, so each pair's use counts only beyond its slots' (when those
+    stretch it): ``max over pairs of u(positions) - max(u(slots), 0)``.
+
+    Args:
+        positions: every robot's position in one frame, (R, 2), m (rows may be NaN).
+        slots: where each robot's slot is in the same frame, (R, 2), m (row 0 the leader
+            itself; NaN: the pair's slot use counts 0).
+        desired_dist, r_plus, uncertainty: as :func:`scale_band_use`.
+
+    Returns:
+        The largest lag use; -inf with no pair to compare.
+    """
+    use = _pair_uses(positions, desired_dist, r_plus, uncertainty)
+    if use is None:
+        return -math.inf
+    at_slots = np.nan_to_num(_pair_uses(slots, desired_dist, r_plus), nan=0.0)
+    lag = use - np.maximum(at_slots, 0.0)
+    lag = lag[np.isfinite(lag)]
+    return float(np.max(lag)) if lag.size else -math.inf
+
+
+def _pair_uses(positions, desired_dist, r_plus: float, uncertainty=None):
+    """Each pair's use of (2a)'s upper band, (P,) over the pairs i < j with a desired
+    distance (NaN where a position is), or None with no such pair."""
+    pos = np.asarray(positions, dtype=float)
+    dd = np.asarray(desired_dist, dtype=float)
+    iu, ju = np.triu_indices(pos.shape[0], k=1)
+    keep = dd[iu, ju] > 1e-12
+    if not np.any(keep) or r_plus <= 1.0:
+        return None
+    d = np.linalg.norm(pos[iu[keep]] - pos[ju[keep]], axis=-1)
+    if uncertainty is not None:
+        unc = np.asarray(uncertainty, dtype=float)
+        d = d + unc[iu[keep]] + unc[ju[keep]]
+    return (d / dd[iu[keep], ju[keep]] - 1.0) / (r_plus - 1.0)
 
 
 def scale_band_use(positions, desired_dist, r_plus: float, uncertainty=None) -> float:
@@ -63,17 +115,9 @@ def scale_band_use(positions, desired_dist, r_plus: float, uncertainty=None) -> 
         the desired distance, 1 on the bound, negative when every pair is closer than
         desired; -inf with no pair to compare.
     """
-    pos = np.asarray(positions, dtype=float)
-    dd = np.asarray(desired_dist, dtype=float)
-    iu, ju = np.triu_indices(pos.shape[0], k=1)
-    keep = dd[iu, ju] > 1e-12
-    if not np.any(keep) or r_plus <= 1.0:
+    use = _pair_uses(positions, desired_dist, r_plus, uncertainty)
+    if use is None:
         return -math.inf
-    d = np.linalg.norm(pos[iu[keep]] - pos[ju[keep]], axis=-1)
-    if uncertainty is not None:
-        unc = np.asarray(uncertainty, dtype=float)
-        d = d + unc[iu[keep]] + unc[ju[keep]]
-    use = (d / dd[iu[keep], ju[keep]] - 1.0) / (r_plus - 1.0)
     use = use[np.isfinite(use)]
     return float(np.max(use)) if use.size else -math.inf
 

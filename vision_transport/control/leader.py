@@ -186,6 +186,8 @@ class LeaderParams:
         wait_patience_s, wait_release: a wait that stood the leader this long without
             progress is released to at least ``wait_release`` of its speed
             (:func:`.formation_wait.release_wait`; 0 s: never), s and -.
+        wait_on_lag: the wait counts each pair's use beyond what its slots use
+            (:func:`.formation_wait.lag_band_use`) instead of all of it.
         speed_cone_rad: eq. (5)'s rho_lo counts only the points within this of dead
             ahead once the nearest point is beyond d_o (:func:`speed_range`; pi: every
             point, the paper's law), rad.
@@ -213,6 +215,7 @@ class LeaderParams:
     wait_sigma: float = 0.0
     wait_patience_s: float = 0.0
     wait_release: float = 0.0
+    wait_on_lag: bool = False
     speed_cone_rad: float = math.pi
 
     def __post_init__(self) -> None:

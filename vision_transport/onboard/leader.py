@@ -28,13 +28,16 @@ from vision_transport.config.control_params import followers_sq, formation_geome
 from vision_transport.control.follower import (
     LeaderTrajectory,
     append_sample,
+    desired_pose_world,
     empty_trajectory,
+    point_behind,
     velocities_changed,
 )
 from vision_transport.control.formation import desired_pair_distances, formation_slots
 from vision_transport.control.formation_wait import (
     WaitHold,
     formation_wait,
+    lag_band_use,
     release_wait,
     scale_band_use,
     wait_command,
@@ -96,7 +99,8 @@ class LeaderAgent:
         # and in G at the start.
         self._slots = formation_slots(followers_sq(sc))[1:]
         self._start_slots = transform_points(self.odom, self._slots)
-        self._desired_dist = desired_pair_distances(followers_sq(sc))
+        self._sq = followers_sq(sc)
+        self._desired_dist = desired_pair_distances(self._sq)
         self._r_plus = formation_geometry(sc).r_plus
         self._isolated_gap = sc.lidar.isolated_gap_m
         self._belief_sigmas = sc.lidar.belief_margin_sigmas
@@ -160,7 +164,11 @@ class LeaderAgent:
             cmd = wait_command(cmd, 0.0)  # the start handshake (module docstring)
         else:
             unc = self.params.wait_sigma * sigma if self.params.wait_sigma > 0.0 else None
-            use = scale_band_use(robots, self._desired_dist, self._r_plus, unc)
+            if self.params.wait_on_lag:
+                use = lag_band_use(robots, self._slots_now(t_s), self._desired_dist,
+                                   self._r_plus, unc)
+            else:
+                use = scale_band_use(robots, self._desired_dist, self._r_plus, unc)
             w = formation_wait(use, self.params.wait_start, self.params.wait_stop)
             w, self._hold = release_wait(w, use, self._hold, t_s, self.params.wait_patience_s,
                                          self.params.wait_release, self.params.wait_start)
@@ -191,6 +199,19 @@ class LeaderAgent:
             self._last_sent_s = t_s
         self.last_command = cmd
         return cmd, message
+
+    def _slots_now(self, t_s: float) -> np.ndarray:
+        """Where each robot's slot is at ``t_s`` in G, (n_f + 1, 2), m: row 0 the leader,
+        row k follower k's O_k^d from T_l (Algorithm 2); the start slots before T_l has
+        a sample."""
+        out = np.empty((len(self._slots) + 1, 2))
+        out[0] = self.odom[:2]
+        if self.trajectory.size == 0:
+            out[1:] = self._start_slots
+            return out
+        for k, (s, q) in enumerate(self._sq, start=1):
+            out[k] = desired_pose_world(point_behind(self.trajectory, t_s, s), q)[:2]
+        return out
 
     def _goal_params(self) -> LeaderParams:
         """Algorithm 1's parameters with the goal's stop radius drawn in by
