@@ -254,14 +254,15 @@ def _after_a_turn(agent: LeaderAgent, radius_m: float, v: float = 0.5) -> float:
     return t
 
 
-@pytest.mark.parametrize("on_lag", [False, True])
-def test_the_wait_counts_only_what_followers_lag_behind_their_slots(paper_sim, on_lag):
+@pytest.mark.parametrize("floor", [0.0, 0.25])
+def test_a_bent_path_alone_slows_the_leader_but_never_stands_it(paper_sim, floor):
     """After a 90 deg turn of 1 m radius, paper-sim's slots alone use 0.95 of (2a)'s
-    upper band (wait_stop 0.85). With every follower on its slot, a wait on the whole
+    upper band (wait_stop 0.85). With every follower on its slot, the wait on the whole
     stretch stands the leader, and standing keeps the bent path and the slots stretched
-    for good; counted beyond the slots' own use, nobody lags and the leader drives on."""
+    for good; with ``wait_bend_floor`` the leader moves on at that share of its speed.
+    A follower that lags behind its slot still stands it."""
     sc = dataclasses.replace(paper_sim, leader=dataclasses.replace(
-        paper_sim.leader, wait_on_lag=on_lag))
+        paper_sim.leader, wait_bend_floor=floor))
     agent = LeaderAgent(sc)
     t = _after_a_turn(agent, 1.0)
     slots = agent._slots_now(t)
@@ -269,10 +270,10 @@ def test_the_wait_counts_only_what_followers_lag_behind_their_slots(paper_sim, o
     agent.receive([PoseShare(k, t - DT, x, y, 0.0, 0.0, 0.0)
                    for k, (x, y) in enumerate(slots[1:], start=1)])
     cmd, _ = agent.step(t, _empty_scan(t))
-    assert cmd.wait == (1.0 if on_lag else 0.0)
-    if on_lag:
-        # A follower that does lag, 0.4 m behind its slot, still stands the leader.
-        back = slots[3] - 0.4 * (slots[0] - slots[3]) / np.linalg.norm(slots[0] - slots[3])
+    assert cmd.wait == pytest.approx(floor)
+    if floor:
+        # F3 1 m behind its slot: its lag alone uses more than wait_stop.
+        back = slots[3] - 1.0 * (slots[0] - slots[3]) / np.linalg.norm(slots[0] - slots[3])
         agent.receive([PoseShare(3, t, float(back[0]), float(back[1]), 0.0, 0.0, 0.0)])
         cmd, _ = agent.step(t + DT, _empty_scan(t + DT))
-        assert cmd.wait < 1.0
+        assert cmd.wait == 0.0

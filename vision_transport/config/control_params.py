@@ -55,7 +55,7 @@ def leader_params(sc: Scenario) -> LeaderParams:
         flag_softmin_m=ld.flag_softmin_m,
         wait_start=ld.wait_start,
         wait_stop=ld.wait_stop, wait_sigma=ld.wait_sigma, wait_patience_s=ld.wait_patience_s,
-        wait_release=ld.wait_release, wait_on_lag=ld.wait_on_lag,
+        wait_release=ld.wait_release, wait_bend_floor=ld.wait_bend_floor,
         speed_cone_rad=ld.speed_cone_rad)
 
 

@@ -30,9 +30,13 @@ again, until the use falls below ``wait_start``. The start handshake is never re
 The scenarios leave it off (``leader.wait_patience_s = 0``): in the first pilots it
 traded the stall for (2a) broken (docs/decisions.md).
 
-With ``wait_on_lag`` the use is each pair's beyond what its own slots use
-(:func:`lag_band_use`): the wait is for followers that lag, and a turn stretches the slots
-themselves.
+A turn stretches the slots themselves, and a wait on it stood the leader for good (a
+wedge's F1 and F3, each on its slot, at 0.85-0.92 of the band for 190 s): standing keeps
+the path bent. So with ``wait_bend_floor`` > 0 the factor is at least ``min(w_lag,
+wait_bend_floor)``, w_lag the wait on each pair's use beyond what its own slots use
+(:func:`lag_band_use`): the bent path alone slows the leader, down to the floor, but
+only followers that lag behind their slots stand it. Counting only the lag without the
+slowing let paper-sim's leader take a turn at full speed, and (2a) broke behind it.
 
 Used by :class:`~vision_transport.onboard.leader.LeaderAgent` on Algorithm 1's command
 (:func:`.leader.leader_step`).

@@ -186,8 +186,10 @@ class LeaderParams:
         wait_patience_s, wait_release: a wait that stood the leader this long without
             progress is released to at least ``wait_release`` of its speed
             (:func:`.formation_wait.release_wait`; 0 s: never), s and -.
-        wait_on_lag: the wait counts each pair's use beyond what its slots use
-            (:func:`.formation_wait.lag_band_use`) instead of all of it.
+        wait_bend_floor: the wait's factor is at least ``min(w_lag, wait_bend_floor)``,
+            w_lag the wait on each pair's use beyond what its slots use
+            (:func:`.formation_wait.lag_band_use`): the bent path alone slows the leader
+            to this share, never stands it (0: off), -.
         speed_cone_rad: eq. (5)'s rho_lo counts only the points within this of dead
             ahead once the nearest point is beyond d_o (:func:`speed_range`; pi: every
             point, the paper's law), rad.
@@ -215,7 +217,7 @@ class LeaderParams:
     wait_sigma: float = 0.0
     wait_patience_s: float = 0.0
     wait_release: float = 0.0
-    wait_on_lag: bool = False
+    wait_bend_floor: float = 0.0
     speed_cone_rad: float = math.pi
 
     def __post_init__(self) -> None:

@@ -164,12 +164,14 @@ class LeaderAgent:
             cmd = wait_command(cmd, 0.0)  # the start handshake (module docstring)
         else:
             unc = self.params.wait_sigma * sigma if self.params.wait_sigma > 0.0 else None
-            if self.params.wait_on_lag:
-                use = lag_band_use(robots, self._slots_now(t_s), self._desired_dist,
-                                   self._r_plus, unc)
-            else:
-                use = scale_band_use(robots, self._desired_dist, self._r_plus, unc)
+            use = scale_band_use(robots, self._desired_dist, self._r_plus, unc)
             w = formation_wait(use, self.params.wait_start, self.params.wait_stop)
+            floor = self.params.wait_bend_floor
+            if w < floor:
+                lag = lag_band_use(robots, self._slots_now(t_s), self._desired_dist,
+                                   self._r_plus, unc)
+                w = max(w, min(floor, formation_wait(lag, self.params.wait_start,
+                                                     self.params.wait_stop)))
             w, self._hold = release_wait(w, use, self._hold, t_s, self.params.wait_patience_s,
                                          self.params.wait_release, self.params.wait_start)
             if self._slow_scale < 1.0 and np.any(sigma[1:] > self._trust_sigma):
