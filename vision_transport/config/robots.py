@@ -91,11 +91,13 @@ class LeaderConfig:
     wait_release: float = _f(0.25, "", "formation wait: the released leader moves at no "
                              "less than this share of its speed, until the band share "
                              "falls below wait_start", lo=0.0, hi=1.0)
-    wait_bend_floor: float = _f(0.25, "", "formation wait: where only the bent path "
+    wait_bend_floor: float = _f(0.0, "", "formation wait: where only the bent path "
                                 "stretches the pairs (each follower on its slot, no pair "
                                 "beyond what its slots use), the leader slows to no less "
                                 "than this share of its speed, never stands (standing "
-                                "keeps the path bent; 0: it stands)", lo=0.0, hi=1.0)
+                                "keeps the path bent; 0, the default: it stands; 0.25 "
+                                "freed a wedge's stall but broke (2a) instead)", lo=0.0,
+                                hi=1.0)
     slow_with_followers: bool = _f(True, "", "while a follower's shared 1-sigma is beyond "
                                    "estimator.trust_sigma_m and estimator.untrusted is "
                                    "'slow', the leader slows by estimator.untrusted_scale "

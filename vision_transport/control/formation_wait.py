@@ -36,7 +36,9 @@ the path bent. So with ``wait_bend_floor`` > 0 the factor is at least ``min(w_la
 wait_bend_floor)``, w_lag the wait on each pair's use beyond what its own slots use
 (:func:`lag_band_use`): the bent path alone slows the leader, down to the floor, but
 only followers that lag behind their slots stand it. Counting only the lag without the
-slowing let paper-sim's leader take a turn at full speed, and (2a) broke behind it.
+slowing let paper-sim's leader take a turn at full speed, and (2a) broke behind it. The
+scenarios leave the floor off: on a wedge whose outer slots break (2a) themselves on the
+avoidance turns, moving on broke the formation (docs/decisions.md).
 
 Used by :class:`~vision_transport.onboard.leader.LeaderAgent` on Algorithm 1's command
 (:func:`.leader.leader_step`).
