@@ -89,3 +89,11 @@ def test_a_goal_turn_radius_not_above_the_widest_slot_is_warned_of():
     crowd = load_scenario("paper-experiment", ["layout.kind=random", "layout.family=crowd",
                                                "layout.crowd_formation=v4"])
     assert turn_warnings(crowd) == []
+
+
+def test_a_wait_release_of_zero_is_warned_of():
+    sc = load_scenario("paper-sim", ["leader.wait_patience_s=10", "leader.wait_release=0"])
+    assert any("releases nothing" in w and "leader.wait_release" in w
+               for w in scenario_warnings(sc))
+    assert not any("releases nothing" in w for w in scenario_warnings(
+        load_scenario("paper-sim", ["leader.wait_patience_s=10"])))

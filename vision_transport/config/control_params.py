@@ -133,6 +133,9 @@ def scenario_warnings(sc: Scenario) -> list[str]:
         out.append(f"leader.goal_turn_radius_m = {ld.goal_turn_radius_m:g} m is not above "
                    f"the widest slot's |q| = {q_max:g} m: on goal turns the inside "
                    "follower's path runs backwards; raise it above |q|")
+    if ld.wait_patience_s > 0.0 and ld.wait_release <= 0.0:
+        out.append(f"leader.wait_patience_s = {ld.wait_patience_s:g} s releases nothing "
+                   "with leader.wait_release = 0; raise leader.wait_release")
     geom = formation_geometry(sc)
     if not geom.feasible:
         out.append(f"payload geometry infeasible (R_f outside [R_min, l + R_s]): {geom}")

@@ -45,7 +45,7 @@ CROWD_TEAMS: dict[str, tuple[tuple[float, float], ...]] = {
                       for a in (60, 300, 120, 240, 180)),
     # The leader on the front vertex of a regular pentagon of side u, the followers on the
     # rest: every pair within 1..1.62 u, the narrowest spread of five points, which is
-    # what fits paper-sim's (2a) band (pairs >= 1.25 m) and its (2g) (pairs <= 2.4 m).
+    # what fits paper-sim's (2a) band (pairs >= 1.25 m) and its (2g) (pairs <= 2.49 m).
     "pentagon4": tuple((_PENTAGON_R * (1.0 - math.cos(math.radians(a))),
                         _PENTAGON_R * math.sin(math.radians(a)))
                        for a in (72, 288, 144, 216)),
@@ -99,7 +99,11 @@ def fitted_team(sc: Scenario, name: str) -> tuple[tuple[FollowerConfig, ...], st
         if formation_misfit(sc, team) is None:
             return team, None
     team = _team(sc, name)
-    return team, formation_misfit(sc, team)
+    why = formation_misfit(sc, team)
+    if steps > 1:
+        grown = formation_misfit(sc, _team(sc, name, 1.0 + SPACING_STEP * SPACING_STEPS))
+        why = f"{why}; grown {1.0 + SPACING_STEP * SPACING_STEPS:g} x: {grown}"
+    return team, why
 
 
 def constraint_misfit(sc: Scenario, team: tuple[FollowerConfig, ...]) -> str | None:
@@ -113,7 +117,7 @@ def constraint_misfit(sc: Scenario, team: tuple[FollowerConfig, ...]) -> str | N
     Expression.interval`) at every pair distance of the formation on a straight path; a
     bound broken there is broken from the first step. paper-sim's ``v_bar^2 + |omega|
     dist <= 8`` and ``omega_bar + dist^2 <= 8`` allow no pair beyond 2.64 and 2.49 m,
-    which of the crowd's teams only the hexagon keeps."""
+    which of the crowd's teams only the hexagon and the pentagon keep."""
     from vision_transport.control.expressions import expression_constraint
     from vision_transport.control.formation import desired_pair_distances
 
@@ -188,7 +192,7 @@ def _crowd_turn_radius(sc: Scenario, team) -> float:
 def _grazing(sc: Scenario) -> bool:
     """Whether a slot of ``sc``'s formation sees the back tag more than
     :data:`~vision_transport.control.sightlines.TAG_VIEW_MAX_RAD` off its normal: the
-    crowd then carries the side panels the loader's warning names (the hexagon)."""
+    crowd then carries the side panels the loader's warning names (the hexagon, the pentagon)."""
     from vision_transport.control.formation import formation_slots
     from vision_transport.control.sightlines import (
         TAG_VIEW_MAX_RAD,

@@ -58,7 +58,7 @@ narrowest passage G at the speed eq. (5) gives in its middle (phi(rho) = (rho - 
 (d_t - d_o), floored at :data:`GATE_PHI_MIN`), and 30 s. A run ends ``settle_s`` after
 the goal anyway, so the slack only costs time where the leader is slow. For a family
 other than ``mixed``, G is the narrower of that passage and the narrowest gap between two
-obstacles near the route that the scaled formation fits (``scaled_m`` of
+obstacles in the family's corridor that the scaled formation fits (``scaled_m`` of
 :func:`~vision_transport.config.passage.passage_widths`)
 (:func:`~vision_transport.config.passage.narrowest_gap`): the leader takes the direct way,
 not the widest, and a scattered obstacle beside a wall of ``behind`` made a 1.6 m gap in

@@ -215,14 +215,15 @@ def obstacle_gap(a: ObstacleConfig, b: ObstacleConfig) -> float:
 
 def narrowest_gap(goal_xy: tuple[float, float], obstacles: tuple[ObstacleConfig, ...],
                   corridor_m: float, floor_m: float) -> float:
-    """The narrowest gap between two obstacles near the route that is at least
+    """The narrowest gap between two obstacles in the corridor that is at least
     ``floor_m`` wide, m (inf if there is none).
 
-    The gaps a robot may drive through on its way, whichever route it takes: only the
-    obstacles within ``corridor_m`` of the start-goal segment count, and gaps narrower
-    than ``floor_m`` (pieces of one wall, gaps no robot enters) are left out. Unlike
-    :func:`passage_width` (the widest route's bottleneck) this bounds how slowly eq. (5)
-    may let the leader go on the route it does take.
+    The gaps a robot may drive through, whichever route it takes: the obstacles within
+    ``corridor_m`` of the start-goal segment (for the families, which place every
+    obstacle there, all of them), without the gaps narrower than ``floor_m`` (pieces of
+    one wall, gaps the formation does not fit). Unlike :func:`passage_width` (the widest
+    route's bottleneck) this bounds how slowly eq. (5) may let the leader go on the route
+    it does take; it is conservative, since it counts gaps the leader never enters.
     """
     goal = np.asarray(goal_xy, dtype=float)
     near = [ob for ob in obstacles

@@ -86,8 +86,8 @@ class LeaderConfig:
     wait_patience_s: float = _f(0.0, "s", "formation wait: a wait that has stood the "
                                 "leader this long without the band share falling by 0.01 "
                                 "is released (a deadlock: the followers' references stand "
-                                "too; 0: never released, the default: released, the "
-                                "first dev pilots broke (2a) instead)", lo=0.0, hi=1e4)
+                                "too; 0, the default: never released; released, the "
+                                "first dev pilots broke (2a))", lo=0.0, hi=1e4)
     wait_release: float = _f(0.25, "", "formation wait: the released leader moves at no "
                              "less than this share of its speed, until the band share "
                              "falls below wait_start", lo=0.0, hi=1.0)

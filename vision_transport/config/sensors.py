@@ -118,8 +118,8 @@ class LidarConfig:
                                      "of the leader (position, plus heading times the "
                                      "teammate's distance from the leader), at most "
                                      "0.4 m; the leader widens it around each follower "
-                                     "by this many of the follower's shared 1-sigma plus "
-                                     "its own (0: the body radius and share age only)",
+                                     "by this many of the follower's shared 1-sigma (0: "
+                                     "the body radius and share age only)",
                                      lo=0.0, hi=10.0)
 
 

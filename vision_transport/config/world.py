@@ -103,7 +103,8 @@ LAYOUT_KINDS = ("file", "random")
 LAYOUT_FAMILIES = ("mixed", "wall", "chicane", "clutter", "narrow", "behind", "crowd",
                    "crossing")
 #: ``layout.crowd_formation`` values: ``cycle`` takes layout L's formation from the
-#: others that hold the scenario's [[constraints]], in turn (L mod their number).
+#: others that fit the scenario's constraints at their slots, in turn (L mod their
+#: number; :func:`vision_transport.config.crowd.formation_misfit`).
 CROWD_FORMATIONS = ("cycle", "v4", "wedge5", "columns6", "hexagon5", "pentagon4")
 #: ``layout.split`` values: the layouts developed on, and the ones held out from it.
 LAYOUT_SPLITS = ("dev", "test")

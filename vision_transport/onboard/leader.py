@@ -146,12 +146,12 @@ class LeaderAgent:
                 late[k] = share_margin(share, t_s, self._dt)
                 sigma[k + 1] = share.sigma_m
         robots_body = inverse_transform_points(self.odom, robots[1:])
-        # A share is off by about its sender's 1-sigma (and the leader's own pose by its
-        # own): with the filter at the body radius, paper-sim's side follower, 0.86 m
-        # away and unsure by 0.1 m, stayed in the scan inside d_o and eq. (5) stood the
-        # leader 298 s. The followers' filter widens the same way (belief_margin).
-        unsure = np.minimum(self._belief_sigmas * (sigma[1:] + self.fusion.sigma_m),
-                            BELIEF_MARGIN_MAX_M)
+        # A share is off by about its sender's 1-sigma: with the filter at the body
+        # radius, paper-sim's side follower, 0.86 m away and unsure by 0.1 m, stayed in
+        # the scan inside d_o and eq. (5) stood the leader 298 s. The followers' filter
+        # widens the same way (belief_margin). The leader's own pose error cancels: a
+        # share is in G through T_l, the leader's own estimate, and comes back through it.
+        unsure = np.minimum(self._belief_sigmas * sigma[1:], BELIEF_MARGIN_MAX_M)
         points = obstacle_points(scan, robots_body, self._radii + late + unsure,
                                  ROBOT_POINT_MARGIN_M, self._isolated_gap)
         last = self.last_command
