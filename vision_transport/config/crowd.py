@@ -142,30 +142,36 @@ def crowd_formation(sc: Scenario, source: str = "<layout>") -> str:
         ConfigError: the named formation, or every one with ``cycle``, does not fit
             (``layout.crowd_formation``).
     """
+    return _chosen(sc, source)[0]
+
+
+def _chosen(sc: Scenario, source: str) -> tuple[str, tuple[FollowerConfig, ...]]:
+    """:func:`crowd_formation`'s name and its fitted team, each formation fitted once."""
     lay = sc.layout
     if lay.crowd_formation != "cycle":
-        why = fitted_team(sc, lay.crowd_formation)[1]
+        team, why = fitted_team(sc, lay.crowd_formation)
         if why:
             raise ConfigError(source, "layout.crowd_formation",
                               f"{lay.crowd_formation}: {why}; choose another formation or "
                               "set layout.crowd_spacing_m")
-        return lay.crowd_formation
-    names = [n for n in CROWD_TEAMS if fitted_team(sc, n)[1] is None]
-    if not names:
+        return lay.crowd_formation, team
+    fits = [(n, team) for n in CROWD_TEAMS
+            for team, why in (fitted_team(sc, n),) if why is None]
+    if not fits:
         raise ConfigError(source, "layout.crowd_formation",
                           "no crowd formation fits the scenario's constraints at its "
                           "slots; set layout.crowd_spacing_m")
-    return names[lay.seed % len(names)]
+    return fits[lay.seed % len(fits)]
 
 
-def crowd_team(sc: Scenario, source: str = "<layout>") -> Scenario:
+def crowd_team(sc: Scenario, source: str = "<layout>") -> tuple[Scenario, str]:
     """``sc`` with its ``[[followers]]`` replaced by the crowd's formation
     (:func:`crowd_formation`), the leader's goal turn radius grown with the team's width,
     the side panels on where a slot sees the back tag edge-on, its world's family
     ``crowd_world``, and the family corridor (:func:`family_corridor`) for the larger
-    team, mixed world or not (module docstring)."""
+    team, mixed world or not (module docstring); and the formation's name."""
     lay = sc.layout
-    team = fitted_team(sc, crowd_formation(sc, source))[0]
+    name, team = _chosen(sc, source)
     out = dataclasses.replace(sc, followers=team, leader=dataclasses.replace(
         sc.leader, goal_turn_radius_m=_crowd_turn_radius(sc, team)))
     out = dataclasses.replace(out, tag=dataclasses.replace(
@@ -173,7 +179,7 @@ def crowd_team(sc: Scenario, source: str = "<layout>") -> Scenario:
     # The larger team needs a corridor to match, in a mixed world too.
     corridor = family_corridor(lay, passage_widths(out))
     return dataclasses.replace(out, layout=dataclasses.replace(
-        lay, family=lay.crowd_world, corridor_m=corridor))
+        lay, family=lay.crowd_world, corridor_m=corridor)), name
 
 
 def _crowd_turn_radius(sc: Scenario, team) -> float:

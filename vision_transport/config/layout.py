@@ -74,7 +74,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vision_transport.config.crowd import crowd_formation, crowd_team
+from vision_transport.config.crowd import crowd_team
 from vision_transport.config.families import (
     crossing_people,
     draw_family,
@@ -338,10 +338,10 @@ def generate_layout(sc: Scenario, source: str = "<layout>") -> Layout:
                                  generator_seed(lay), source)
         return dataclasses.replace(drawn, family="crossing", people=people)
     if lay.family == "crowd":
-        team = crowd_team(sc, source)
+        team, formation = crowd_team(sc, source)
         drawn = generate_layout(team, source)
         return dataclasses.replace(drawn, family="crowd", team=team.followers,
-                                   formation=crowd_formation(sc, source), team_leader=team.leader,
+                                   formation=formation, team_leader=team.leader,
                                    team_tag=team.tag)
     widths = passage_widths(sc)
     if lay.family != "mixed":
