@@ -91,6 +91,24 @@ def test_a_goal_turn_radius_not_above_the_widest_slot_is_warned_of():
     assert turn_warnings(crowd) == []
 
 
+def test_a_turn_radius_not_above_the_widest_slot_is_warned_of():
+    from vision_transport.config.control_params import scenario_warnings
+
+    def turn_warnings(sc):
+        return [w for w in scenario_warnings(sc) if "on avoidance turns" in w]
+
+    # The built-ins keep |q| under v~/w~ (0.5 < 0.667 m, 1.0 < 1.25 m).
+    for name in ("paper-sim", "paper-experiment", "open-field"):
+        assert turn_warnings(load_scenario(name)) == []
+    # At w~ = 0.4 rad/s paper-experiment's leader turns on 0.5 m, its slots' |q|.
+    text = turn_warnings(load_scenario("paper-experiment", ["leader.omega_tilde_radps=0.4"]))
+    assert len(text) == 1 and "v~/omega~ = 0.5 m" in text[0] and "|q| = 0.5 m" in text[0]
+    # The crowd's V is 2.1 m to either side.
+    crowd = load_scenario("paper-experiment", ["layout.kind=random", "layout.family=crowd",
+                                               "layout.crowd_formation=v4"])
+    assert len(turn_warnings(crowd)) == 1
+
+
 def test_a_wait_release_of_zero_is_warned_of():
     sc = load_scenario("paper-sim", ["leader.wait_patience_s=10", "leader.wait_release=0"])
     assert any("releases nothing" in w and "leader.wait_release" in w

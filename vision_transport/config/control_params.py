@@ -133,6 +133,14 @@ def scenario_warnings(sc: Scenario) -> list[str]:
         out.append(f"leader.goal_turn_radius_m = {ld.goal_turn_radius_m:g} m is not above "
                    f"the widest slot's |q| = {q_max:g} m: on goal turns the inside "
                    "follower's path runs backwards; raise it above |q|")
+    turn = ld.v_tilde_mps / ld.omega_tilde_radps
+    if turn <= q_max:
+        # Algorithm 1's avoidance turns at omega~ on this radius or less (eq. (5) slows v):
+        # the crowd's wedge on paper-experiment (|q| 2.1 m against 0.67 m) stood for good.
+        out.append(f"v~/omega~ = {turn:.3g} m is not above the widest slot's |q| = "
+                   f"{q_max:g} m: on avoidance turns the inside follower's path runs "
+                   "backwards; lower leader.omega_tilde_radps (and grow d_o, d_t to keep "
+                   "Section III-A) or narrow the formation")
     if ld.wait_patience_s > 0.0 and ld.wait_release <= 0.0:
         out.append(f"leader.wait_patience_s = {ld.wait_patience_s:g} s releases nothing "
                    "with leader.wait_release = 0; raise leader.wait_release")
