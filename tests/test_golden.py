@@ -24,12 +24,12 @@ GOLDEN = {
         "283b24ea9d722c2402e1089a72ab1166c003eb8b4cf44a29a0d3cafa8cbc9d03",
     ),
     "paper-experiment": (
-        "fc2c575d0555cb5a11b7f1f4284b9fb91b9862bc9a6dcdbf32d73ce69522fa51",
-        "ae6414f3ae0dbee017569129094c3c6b18ad5d987715df1d59b6738c6cb7893a",
+        "7db992c1cc4d848eba3bd6dc6ab18b3d01fc50fdeec6786d46e73687a33bc73d",
+        "5ff4b7bfe985f0a8a08ec4189df4c7b412703e7ba077a4e1a9097472441aa936",
     ),
     "paper-sim": (
-        "2f68d93273cdfdf26b8fa5f8075a08b6741e275a7508b906456276f1beb66b02",
-        "19df6c9702540c86ec5b4cdb38af523d0e07b3d2c79d7d5c928af10be562f728",
+        "1afa60bbc9c36bf6a8ab231539d06772c8cf0a9928fad8a113673ed8d4dc6d66",
+        "e803ff5d117f6537555dfacda0b002c14901a5f72f27ad2c20147e974ad0ae23",
     ),
 }
 

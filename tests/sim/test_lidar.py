@@ -40,10 +40,11 @@ def client():
     p.disconnect(physicsClientId=cid)
 
 
+@pytest.mark.parametrize(("method", "tol_m"), [("bullet", 1e-3), ("planar", 1e-9)])
 @pytest.mark.parametrize("start_radius", [0.0, 0.2])
-def test_noise_free_matches_analytic(client, start_radius):
+def test_noise_free_matches_analytic(client, start_radius, method, tol_m):
     cid, own = client
-    cfg = dataclasses.replace(LidarConfig(), noise_std_m=0.0, beams=720)
+    cfg = dataclasses.replace(LidarConfig(), noise_std_m=0.0, beams=720, method=method)
     lidar = Lidar(cid, cfg, rng=None, start_radius_m=start_radius)
     pose = (0.1, 0.0, 0.2)
     sc = lidar.scan(pose, t_s=1.0, exclude_body=own)
@@ -53,14 +54,14 @@ def test_noise_free_matches_analytic(client, start_radius):
     np.testing.assert_array_equal(np.isfinite(truth), np.isfinite(sc.ranges))
     fin = np.isfinite(truth)
     assert fin.sum() > 80
-    assert np.max(np.abs(sc.ranges[fin] - truth[fin])) <= 1e-3
+    assert np.max(np.abs(sc.ranges[fin] - truth[fin])) <= tol_m
 
 
 def test_noise_and_batch_split(client, monkeypatch):
     cid, own = client
     import vision_transport.sim.lidar as lidar_mod
     monkeypatch.setattr(lidar_mod, "MAX_BATCH", 100)  # forces several rayTestBatch calls
-    cfg = dataclasses.replace(LidarConfig(), noise_std_m=0.01, beams=360)
+    cfg = dataclasses.replace(LidarConfig(), noise_std_m=0.01, beams=360, method="bullet")
     a = Lidar(cid, cfg, np.random.default_rng(5), 0.2).scan((0.1, 0.0, 0.0), exclude_body=own)
     b = Lidar(cid, cfg, np.random.default_rng(5), 0.2).scan((0.1, 0.0, 0.0), exclude_body=own)
     np.testing.assert_array_equal(a.ranges, b.ranges)

@@ -1,4 +1,6 @@
-"""scan_all (all robots' rays in one rayTestBatch) equals one Lidar.scan per robot, exactly."""
+"""scan_all (all robots' rays in one rayTestBatch) equals one Lidar.scan per robot, exactly
+(``lidar.method = "bullet"``, the reference; the planar method is held to it in
+``test_planar_rays.py``)."""
 
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ from vision_transport.sim.world import World
 
 OBS = (ObstacleConfig(shape="cylinder", x_m=2.6, y_m=-0.9, radius_m=0.2),
        ObstacleConfig(shape="box", x_m=1.0, y_m=2.0, size_x_m=0.6, size_y_m=0.4, yaw_rad=0.3))
-CFG = LidarConfig(beams=360, range_m=5.0, noise_std_m=0.005)
+CFG = LidarConfig(beams=360, range_m=5.0, noise_std_m=0.005, method="bullet")
 #: leader and two followers close enough to see each other (and the obstacles)
 POSES = np.array([[1.4, 0.0, 0.1], [0.0, -0.5, 0.05], [0.0, 0.5, -0.05]])
 
@@ -134,7 +136,8 @@ def test_culled_scans_equal_uncut_scans_with_the_own_body_discarded(world, monke
     for cull in (True, False):
         orig = Lidar._cast
         monkeypatch.setattr(Lidar, "_cast", lambda self, s, e, num_threads=1, cull=True,
-                            own=None, _c=cull, _o=orig: _o(self, s, e, num_threads, _c, own))
+                            own=None, only=None, _c=cull, _o=orig:
+                            _o(self, s, e, num_threads, _c, own, only))
         lidars = _lidars(world, [1, 2, 3], start_radius_m=0.15)
         scans[cull] = scan_all(lidars, POSES, 0.0, bodies)
         monkeypatch.setattr(Lidar, "_cast", orig)

@@ -101,14 +101,22 @@ class TagConfig:
     right_id: int = _f(2, "", "tag id of the right panel (with side_panels)", lo=0, hi=586)
 
 
+#: ``lidar.method`` values: closed-form rays in the scan plane, or Bullet's for every ray.
+LIDAR_METHODS = ("planar", "bullet")
+
+
 @dataclass(frozen=True)
 class LidarConfig:
-    """``[lidar]``: the planar lidar of every robot (rayTestBatch)."""
+    """``[lidar]``: the planar lidar of every robot (``method``: how its rays are cast)."""
 
     beams: int = _f(360, "", "beams over 360 deg", lo=4, hi=4096)
     range_m: float = _f(6.0, "m", "sensing range d_r", lo=0.1, hi=1e3, lo_open=True)
     height_m: float = _f(0.25, "m", "scan plane height (below the payload)", lo=0.01, hi=3.0)
     noise_std_m: float = _f(0.005, "m", "Gaussian range noise std", lo=0.0, hi=10.0)
+    method: str = _f("planar", "", "'planar': rays against the scan plane's circles and "
+                     "rectangles in closed form, Bullet only for other shapes; 'bullet': "
+                     "every ray through rayTestBatch (the reference)",
+                     choices=LIDAR_METHODS)
     isolated_gap_m: float = _f(0.15, "m", "the robots drop a return with no other return "
                                "within this (+ 2 r dtheta per beam apart) among the 2 beams "
                                "on either side (spurious returns; 0: keep every return)",

@@ -1,4 +1,9 @@
-"""A planar 2D lidar made of one ``p.rayTestBatch`` call per scan.
+"""A planar 2D lidar: closed-form rays in the scan plane, or one ``p.rayTestBatch`` per scan.
+
+``lidar.method = "planar"`` (the default) meets the rays with the scan plane's circles and
+rectangles in closed form (:mod:`vision_transport.sim.planar_rays`) and casts through
+Bullet only the rays that may reach another shape; ``"bullet"``, the reference, casts every
+ray as below.
 
 Beam k of N points at ``angle_min + k * 2 pi / N`` in the body frame (angle_min = -pi, so
 the beams cover [-pi, pi)), in the plane ``z = LidarConfig.height_m``. Rays start
@@ -40,6 +45,7 @@ from vision_transport.config import LidarConfig
 from vision_transport.errors import VisionTransportError
 from vision_transport.records import LaserScan
 from vision_transport.sim._pybullet import p
+from vision_transport.sim.planar_rays import PlanarShapes, first_hits
 
 #: pybullet's limit on rays per rayTestBatch call.
 MAX_BATCH = int(getattr(p, "MAX_RAY_INTERSECTION_BATCH_SIZE", 16384))
@@ -80,19 +86,21 @@ class _CollisionParts:
                                          np.asarray(sh[5], dtype=float)))
 
     def reached(self, starts: np.ndarray, ends: np.ndarray,
-                own: np.ndarray | None = None) -> np.ndarray:
+                own: np.ndarray | None = None, only: frozenset | None = None) -> np.ndarray:
         """Which segments ``starts[k] -> ends[k]`` (N, 3) may reach a collision shape,
         bool (N,): those whose ground-plane track passes within the bounding circle of a
         shape's box (its half diagonal, plus slack) at heights the box spans, and those
         that cross a plane. A necessary condition for a hit, so a segment left out hits
         nothing. ``own`` (N,): per segment a body whose shapes do not count (the robot's
-        own, whose returns the lidar discards), or -1."""
+        own, whose returns the lidar discards), or -1. ``only``: the (body, link) pairs
+        whose boxes count (None: all; the planes count either way)."""
         self._refresh()
         cid = self.client
         hit = np.zeros(starts.shape[0], dtype=bool)
-        if self._boxed:
+        boxed = self._boxed if only is None else [bl for bl in self._boxed if bl in only]
+        if boxed:
             boxes = np.array([p.getAABB(b, link, physicsClientId=cid)
-                              for b, link in self._boxed], dtype=float)  # (B, 2, 3)
+                              for b, link in boxed], dtype=float)  # (B, 2, 3)
             lo, hi = boxes[:, 0, :], boxes[:, 1, :]
             centre = 0.5 * (lo[:, :2] + hi[:, :2])
             rho = 0.5 * np.hypot(hi[:, 0] - lo[:, 0], hi[:, 1] - lo[:, 1]) + _AABB_SLACK_M
@@ -108,7 +116,7 @@ class _CollisionParts:
             z1 = np.maximum(starts[:, 2], ends[:, 2])[:, None]
             near &= (z1 >= lo[None, :, 2] - _AABB_SLACK_M) & (z0 <= hi[None, :, 2] + _AABB_SLACK_M)
             if own is not None:
-                bodies = np.array([b for b, _ in self._boxed])
+                bodies = np.array([b for b, _ in boxed])
                 near &= bodies[None, :] != np.asarray(own)[:, None]
             hit |= near.any(axis=1)
         for body, link, n_loc, p_loc in self._planes:
@@ -152,6 +160,8 @@ class Lidar:
         self._dirs = np.column_stack((np.cos(self._angles), np.sin(self._angles)))
         self._shape_cache: dict[int, tuple | None] = {}
         self._parts = _CollisionParts(self.client)
+        self.method = self.config.method
+        self._shapes = PlanarShapes(self.client)
 
     def _cylinder_of(self, body: int) -> tuple[np.ndarray, float] | None:
         """(centre xy in G, radius) if ``body``'s only collision shape is a vertical cylinder."""
@@ -190,8 +200,8 @@ class Lidar:
             ranges[k[ok]] = exact[ok]
 
     def _cast(self, starts: np.ndarray, ends: np.ndarray, num_threads: int = 1,
-              cull: bool = True, own: np.ndarray | None = None
-              ) -> tuple[np.ndarray, np.ndarray]:
+              cull: bool = True, own: np.ndarray | None = None,
+              only: frozenset | None = None) -> tuple[np.ndarray, np.ndarray]:
         """rayTestBatch in chunks of MAX_BATCH; returns (hit body ids (N,), fractions (N,)).
 
         ``num_threads`` is rayTestBatch's ``numThreads`` (1, its default: single core; 0:
@@ -201,11 +211,12 @@ class Lidar:
         ``own`` (N,): per ray the body whose returns the caller discards (-1: none); it
         does not make a ray worth casting, since a ray that reaches nothing else ends
         without a return either way (a return on the own body is cast again from past
-        it, along a part of the same ray).
+        it, along a part of the same ray). ``only``: as :meth:`_CollisionParts.reached`
+        (the planar method casts only for the shapes it does not solve itself).
         """
         ids = np.full(starts.shape[0], -1, dtype=np.int64)
         fr = np.ones(starts.shape[0], dtype=float)
-        todo = (np.flatnonzero(self._parts.reached(starts, ends, own)) if cull
+        todo = (np.flatnonzero(self._parts.reached(starts, ends, own, only)) if cull
                 else np.arange(starts.shape[0]))
         extra = {} if num_threads == 1 else {"numThreads": int(num_threads)}
         for k0 in range(0, todo.size, MAX_BATCH):
@@ -260,6 +271,8 @@ class Lidar:
         Returns:
             :class:`LaserScan` with ``ranges`` shape (beams,), m, ``inf`` for no return.
         """
+        if self.method == "planar":
+            return scan_all([self], [pose_xy_theta], t_s, [exclude_body])[0]
         cfg = self.config
         origin, d_world, z, starts, ends = self._rays(pose_xy_theta)
         r0 = self.start_radius_m
@@ -319,7 +332,11 @@ def scan_all(lidars: Sequence[Lidar], poses, t_s: float = 0.0,
         return []
     if len({lid.client for lid in lidars}) != 1:
         raise VisionTransportError("scan_all: the lidars are in different physics clients")
+    if len({lid.method for lid in lidars}) != 1:
+        raise VisionTransportError("scan_all: the lidars use different lidar.method")
     rays = [lid._rays(pose) for lid, pose in zip(lidars, poses, strict=True)]
+    if lidars[0].method == "planar":
+        return _scan_planar(lidars, rays, bodies, t_s, num_threads)
     sizes = [r[3].shape[0] for r in rays]
     bounds = np.concatenate(([0], np.cumsum(sizes)))
     own_rows = np.concatenate([np.full(n, -1 if b is None else b)
@@ -338,9 +355,58 @@ def scan_all(lidars: Sequence[Lidar], poses, t_s: float = 0.0,
             for k, (lid, r) in enumerate(zip(lidars, rays, strict=True))]
 
 
+def _scan_planar(lidars: list[Lidar], rays: list[tuple], bodies: list[int | None],
+                 t_s: float, num_threads: int) -> list[LaserScan]:
+    """:func:`scan_all` with ``lidar.method = "planar"``: each robot's rays against the
+    circles and rectangles of the scan plane in closed form
+    (:func:`~vision_transport.sim.planar_rays.first_hits`, the robot's own body left out),
+    and through Bullet only those that may reach another shape (:func:`scan_all`'s casts
+    and recasts, culled to those shapes); the nearer of the two per ray."""
+    heights = {lid.config.height_m for lid in lidars}
+    sections = {h: lidars[0]._shapes.section(h) for h in heights}
+    sizes = [r[3].shape[0] for r in rays]
+    bounds = np.concatenate(([0], np.cumsum(sizes)))
+    own_rows = np.concatenate([np.full(n, -1 if b is None else b)
+                               for n, b in zip(sizes, bodies, strict=True)])
+    flat = np.empty(int(bounds[-1]))
+    for h, (circles, c_body, rects, r_body, _) in sections.items():
+        # every robot's rays in one call: a few numpy calls per scan, not per robot
+        rows = np.concatenate([np.arange(bounds[k], bounds[k + 1])
+                               for k, lid in enumerate(lidars) if lid.config.height_m == h])
+        origins = np.vstack([np.broadcast_to(r[0], r[1].shape) for r in rays])[rows]
+        per = [(lid.start_radius_m, lid.config.range_m) for lid in lidars]
+        r0 = np.repeat([a for a, _ in per], sizes)[rows]
+        rng_m = np.repeat([b for _, b in per], sizes)[rows]
+        own = own_rows[rows][:, None]
+        flat[rows] = first_hits(origins, np.vstack([r[1] for r in rays])[rows], r0, rng_m,
+                                circles, rects, c_body[None, :] == own, r_body[None, :] == own)
+    ranges = [flat[bounds[k]:bounds[k + 1]].copy() for k in range(len(lidars))]
+    ids = [np.full(n, -1, dtype=np.int64) for n in sizes]
+    other = frozenset().union(*(sec[4] for sec in sections.values()))
+    ids_all, fr_all = lidars[0]._cast(np.vstack([r[3] for r in rays]),
+                                      np.vstack([r[4] for r in rays]), num_threads,
+                                      own=own_rows, only=other)
+    if np.any(ids_all >= 0):
+        b_ids = [ids_all[bounds[k]:bounds[k + 1]] for k in range(len(lidars))]
+        b_ranges = []
+        for k, lid in enumerate(lidars):
+            fr = fr_all[bounds[k]:bounds[k + 1]]
+            r0, rng_m = lid.start_radius_m, lid.config.range_m
+            b_ranges.append(np.where(b_ids[k] >= 0, r0 + fr * (rng_m - r0), np.inf))
+        _recast_own(lidars, rays, bodies, b_ids, b_ranges, num_threads, other)
+        for k in range(len(lidars)):
+            nearer = b_ranges[k] < ranges[k]
+            ranges[k] = np.where(nearer, b_ranges[k], ranges[k])
+            ids[k] = np.where(nearer, b_ids[k], ids[k])
+    return [lid._finish(r[0], r[1], ids[k], ranges[k], t_s)
+            for k, (lid, r) in enumerate(zip(lidars, rays, strict=True))]
+
+
 def _recast_own(lidars: list[Lidar], rays: list[tuple], bodies: list[int | None],
-                ids: list[np.ndarray], ranges: list[np.ndarray], num_threads: int = 1) -> None:
-    """The own-body recasts of :meth:`Lidar.scan` for all robots in one batch (in place)."""
+                ids: list[np.ndarray], ranges: list[np.ndarray], num_threads: int = 1,
+                only: frozenset | None = None) -> None:
+    """The own-body recasts of :meth:`Lidar.scan` for all robots in one batch (in place);
+    ``only`` as :meth:`Lidar._cast`."""
     own = []
     for k, body in enumerate(bodies):
         own.append(np.flatnonzero(ids[k] == body) if body is not None
@@ -356,7 +422,7 @@ def _recast_own(lidars: list[Lidar], rays: list[tuple], bodies: list[int | None]
         en.append(ends[o])
         who.append(np.full(o.size, -1 if bodies[k] is None else bodies[k]))
     ids2_all, fr2_all = lidars[0]._cast(np.vstack(st), np.vstack(en), num_threads,
-                                        own=np.concatenate(who))
+                                        own=np.concatenate(who), only=only)
     pos = 0
     for k, o in enumerate(own):
         if not o.size:

@@ -167,14 +167,18 @@ class World:
             self.camera.pan_max_rad)
         for ob in self.obstacle_configs:
             self._obstacles.append(self._add_obstacle(ob))
-        self._robots["leader"] = p.loadURDF(str(leader_urdf), useFixedBase=True,
+        # Implicit cylinders: by default the URDF loader turns a cylinder into a faceted
+        # convex mesh, which the lidar's rays hit up to millimetres off the body's circle.
+        flags = p.URDF_USE_IMPLICIT_CYLINDER
+        self._robots["leader"] = p.loadURDF(str(leader_urdf), useFixedBase=True, flags=flags,
                                             physicsClientId=cid)
         for k, fc in enumerate(self.follower_configs, start=1):
             g = assets.RobotGeometry(**{**self.geometry.__dict__,
                                         "body_radius_m": fc.body_radius_m})
             _, follower_urdf = assets.write_robot_assets(tmp / f"f{k}", g, self.tag.id, None,
                                                          self.camera.pan_max_rad)
-            body = p.loadURDF(str(follower_urdf), useFixedBase=True, physicsClientId=cid)
+            body = p.loadURDF(str(follower_urdf), useFixedBase=True, flags=flags,
+                              physicsClientId=cid)
             self._robots[f"f{k}"] = body
         if self._with_payload:
             self._payload = self._add_payload(tmp / "leader")
