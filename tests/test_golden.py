@@ -20,16 +20,16 @@ from vision_transport.config import builtin_names
 #: sha256 of (log.csv, camera.csv) per built-in scenario.
 GOLDEN = {
     "open-field": (
-        "3b355271e66fdfd4f6c316940ba910d89e544e362462fdeb7b6c30843543cf89",
-        "283b24ea9d722c2402e1089a72ab1166c003eb8b4cf44a29a0d3cafa8cbc9d03",
+        "1dcc362898a8d4095c28be81ac58c733a32cc96020f6b836a8b35efb4747e06c",
+        "0f3b006e73c7c2b6605a9f05773c38667e015fda65fcbb46ab7c76ceb3362403",
     ),
     "paper-experiment": (
-        "7db992c1cc4d848eba3bd6dc6ab18b3d01fc50fdeec6786d46e73687a33bc73d",
-        "5ff4b7bfe985f0a8a08ec4189df4c7b412703e7ba077a4e1a9097472441aa936",
+        "4d78e6a62e9b48d29e20d48a5fca2ce9c568d6366af93a0cfae2ce61dad1288a",
+        "2944e9a93cd7f38accef66fab31a1483ee9faa94b37692292fcc9dbe66ac90c4",
     ),
     "paper-sim": (
-        "1afa60bbc9c36bf6a8ab231539d06772c8cf0a9928fad8a113673ed8d4dc6d66",
-        "e803ff5d117f6537555dfacda0b002c14901a5f72f27ad2c20147e974ad0ae23",
+        "46de52d935fa45c661d85173a105774d65fb473365febaaa64c49e003e74ae8f",
+        "ac4d8b1593debe966d1a19ec27a14c42f9ad1dbe09d580c83211c3ba4af49ff3",
     ),
 }
 

@@ -162,6 +162,40 @@ def test_ambiguity_picks_solution_nearer_prediction():
     assert est.theta_rad == pytest.approx(q0[2], abs=1e-3)
 
 
+def test_the_start_from_the_prediction_measures_what_the_three_starts_do():
+    """Noisy corners (0.3 px) of tags at 0.8-4 m, the prediction off by the belief's
+    usual error: the single start's pose is the three-start search's within the
+    refinement's step tolerance, but where the two settle in different minima of an
+    ambiguous pair (both within the ambiguity ratio: 1 of 200 here); a prediction in no
+    basin near the tag's falls back to the search (its error is above the threshold)."""
+    rng = np.random.default_rng(5)
+    worst, other = 0.0, 0
+    for _ in range(200):
+        pan = float(rng.uniform(-0.5, 0.5))
+        pose = leader_for(float(rng.uniform(0.8, 4.0)), float(rng.uniform(-0.4, 0.4)),
+                          float(rng.uniform(-1.0, 1.0)), pan)
+        uv = project_corners(*tag_in_camera(pose, pan)) + rng.normal(0.0, 0.3, (4, 2))
+        det = TagDetection(0, uv, 0.0)
+        pred = np.array(pose) + rng.normal(0.0, [0.03, 0.03, 0.05])
+        one = estimate_leader_pose(det, K, None, SIZE, pan, MX, MZ, MOUNT, prediction=pred)
+        three = estimate_leader_pose(det, K, None, SIZE, pan, MX, MZ, MOUNT, prediction=pred,
+                                     single_start_px=0.0)
+        d = one.as_array() - three.as_array()
+        d[2] = wrap_angle(d[2])
+        if np.max(np.abs(d)) > 1e-3:
+            other += 1
+            lo, hi = sorted((one.reprojection_error_px, three.reprojection_error_px))
+            assert hi <= 4.0 * lo
+        else:
+            worst = max(worst, float(np.max(np.abs(d))))
+    assert worst < 5e-4 and other <= 2
+    pose, pan = leader_for(2.0, 0.1, 0.3, 0.0), 0.0
+    det = TagDetection(0, project_corners(*tag_in_camera(pose, pan)), 0.0)
+    away = np.array(pose) + np.array([1.5, -1.0, 2.5])
+    est = estimate_leader_pose(det, K, None, SIZE, pan, MX, MZ, MOUNT, prediction=away)
+    assert est.as_array()[:2] == pytest.approx(pose[:2], abs=1e-5)
+
+
 def test_planar_jacobian_matches_finite_differences():
     model = PlanarModel.build(K, SIZE, 0.3, MX, MZ, MOUNT)
     q = np.array([[2.0, 0.4, 0.5], [1.2, -0.6, -2.8]])

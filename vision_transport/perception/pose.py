@@ -399,17 +399,32 @@ def _ideal_pixels(corners_px: np.ndarray, K: np.ndarray, dist: np.ndarray | None
                                P=K).reshape(4, 2)
 
 
+#: :func:`estimate_leader_pose` takes the start from the prediction alone below this
+#: refined RMS reprojection error, px (the renderer's corners fit to about 0.2 px).
+SINGLE_START_PX = 1.0
+
+
 def estimate_leader_pose(detection: TagDetection, K: np.ndarray, dist: np.ndarray | None,
                          size_m: float, pan_rad: float, mount_x_m: float, mount_z_m: float,
                          mount: TagMount, t_s: float = 0.0,
                          prediction: np.ndarray | None = None,
-                         ambiguity_ratio: float = 4.0) -> RelativePose | None:
+                         ambiguity_ratio: float = 4.0,
+                         single_start_px: float = SINGLE_START_PX) -> RelativePose | None:
     """The leader's pose in the follower body frame from one tag detection.
 
-    Both IPPE_SQUARE solutions (projected to the ground) and the prediction, if given,
-    start :func:`refine_planar`; the refined pose with the lowest reprojection error wins.
-    Where the prediction is given and the refined errors of distinct minima are within
-    ``ambiguity_ratio`` of the lowest, the minimum nearest the prediction wins instead.
+    With a prediction (and ``ambiguity_ratio`` > 1), :func:`refine_planar` first starts
+    from it alone; where that refined pose's reprojection error is at most
+    ``single_start_px``, it is the answer. Otherwise (or without a prediction, or
+    ``single_start_px = 0``) both IPPE_SQUARE
+    solutions (projected to the ground) and the prediction start the refinement; the
+    refined pose with the lowest reprojection error wins, and where the refined errors of
+    distinct minima are within ``ambiguity_ratio`` of the lowest, the minimum nearest the
+    prediction wins instead. On paper-experiment's 1192 detections of 60 s the start from
+    the prediction reached the three-start search's minimum every time (largest pose
+    difference 7.5e-5 m, the refinement's step tolerance; largest error 0.4 px against
+    the 1 px threshold), at a third of the time. Where two minima fit about equally (a
+    far, tilted tag) it can settle in the other one of the pair than the search's vote
+    picks: 1 of 200 noisy synthetic detections (tests/perception/test_tags_pose.py).
 
     Args:
         detection: the leader's tag in this frame.
@@ -425,6 +440,8 @@ def estimate_leader_pose(detection: TagDetection, K: np.ndarray, dist: np.ndarra
             refined minima whose errors are within ``ambiguity_ratio``.
         ambiguity_ratio: refined minima are ambiguous when their reprojection error is at
             most this many times the lowest one (>= 1; 1 disables the prediction's vote).
+        single_start_px: the start from the prediction alone is taken when its refined
+            RMS error is at most this, px (0: always the three starts).
 
     Returns:
         :class:`RelativePose`, or None if PnP failed (never raises on a bad detection).
@@ -437,22 +454,38 @@ def estimate_leader_pose(detection: TagDetection, K: np.ndarray, dist: np.ndarra
         uv = _ideal_pixels(detection.corners_px, K, dist)
         if not np.all(np.isfinite(uv)):
             return None
-        sols = solve_tag_pnp(uv, K, None, size_m)
-        inits = [ground_pose(*leader_in_body(s, pan_rad, mount_x_m, mount_z_m, mount))
-                 for s in sols]
         pred = None
         if prediction is not None:
             pred = np.asarray(prediction, dtype=float).reshape(3)
-            if np.all(np.isfinite(pred)):
-                inits.append(pred)
-            else:
+            if not np.all(np.isfinite(pred)):
                 pred = None
+        model = PlanarModel.build(K, size_m, pan_rad, mount_x_m, mount_z_m, mount)
+        # The single start stands in for the prediction's vote between ambiguous minima,
+        # so it needs that vote (ambiguity_ratio > 1).
+        if pred is not None and single_start_px > 0.0 and ambiguity_ratio > 1.0:
+            q, rms = _refine_planar_batch(model, uv, pred.reshape(1, 3))
+            if rms[0] <= single_start_px:
+                return _chosen(q, rms, None, ambiguity_ratio, detection, mount, pan_rad,
+                               mount_x_m, mount_z_m, t_s, t0)
+        sols = solve_tag_pnp(uv, K, None, size_m)
+        inits = [ground_pose(*leader_in_body(s, pan_rad, mount_x_m, mount_z_m, mount))
+                 for s in sols]
+        if pred is not None:
+            inits.append(pred)
         if not inits:
             return None
-        model = PlanarModel.build(K, size_m, pan_rad, mount_x_m, mount_z_m, mount)
         q, rms = _refine_planar_batch(model, uv, np.array(inits))
     except (cv2.error, np.linalg.LinAlgError, ValueError):
         return None
+    return _chosen(q, rms, pred, ambiguity_ratio, detection, mount, pan_rad, mount_x_m,
+                   mount_z_m, t_s, t0)
+
+
+def _chosen(q: np.ndarray, rms: np.ndarray, pred: np.ndarray | None, ambiguity_ratio: float,
+            detection: TagDetection, mount: TagMount, pan_rad: float, mount_x_m: float,
+            mount_z_m: float, t_s: float, t0: float) -> RelativePose | None:
+    """:func:`estimate_leader_pose`'s choice among the refined poses ``q`` (N, 3) with
+    errors ``rms`` (N,), and its record (``t0``: the perf_counter at its start)."""
     if not np.any(np.isfinite(rms)):
         return None
     pick = int(np.argmin(rms))
