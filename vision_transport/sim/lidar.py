@@ -45,7 +45,7 @@ from vision_transport.config import LidarConfig
 from vision_transport.errors import VisionTransportError
 from vision_transport.records import LaserScan
 from vision_transport.sim._pybullet import p
-from vision_transport.sim.planar_rays import PlanarShapes, first_hits
+from vision_transport.sim.planar_rays import PlanarShapes, body_ids, first_hits
 
 #: pybullet's limit on rays per rayTestBatch call.
 MAX_BATCH = int(getattr(p, "MAX_RAY_INTERSECTION_BATCH_SIZE", 16384))
@@ -70,8 +70,7 @@ class _CollisionParts:
 
     def _refresh(self) -> None:
         cid = self.client
-        bodies = tuple(p.getBodyUniqueId(i, physicsClientId=cid)
-                       for i in range(p.getNumBodies(physicsClientId=cid)))
+        bodies = body_ids(cid)
         if bodies == self._bodies:
             return
         self._bodies, self._boxed, self._planes = bodies, [], []
@@ -337,20 +336,7 @@ def scan_all(lidars: Sequence[Lidar], poses, t_s: float = 0.0,
     rays = [lid._rays(pose) for lid, pose in zip(lidars, poses, strict=True)]
     if lidars[0].method == "planar":
         return _scan_planar(lidars, rays, bodies, t_s, num_threads)
-    sizes = [r[3].shape[0] for r in rays]
-    bounds = np.concatenate(([0], np.cumsum(sizes)))
-    own_rows = np.concatenate([np.full(n, -1 if b is None else b)
-                               for n, b in zip(sizes, bodies, strict=True)])
-    ids_all, fr_all = lidars[0]._cast(np.vstack([r[3] for r in rays]),
-                                      np.vstack([r[4] for r in rays]), num_threads,
-                                      own=own_rows)
-    ids = [ids_all[bounds[k]:bounds[k + 1]] for k in range(len(lidars))]
-    ranges = []
-    for k, lid in enumerate(lidars):
-        fr = fr_all[bounds[k]:bounds[k + 1]]
-        r0, rng_m = lid.start_radius_m, lid.config.range_m
-        ranges.append(np.where(ids[k] >= 0, r0 + fr * (rng_m - r0), np.inf))
-    _recast_own(lidars, rays, bodies, ids, ranges, num_threads)
+    ids, ranges = _bullet_ranges(lidars, rays, bodies, num_threads)
     return [lid._finish(r[0], r[1], ids[k], ranges[k], t_s)
             for k, (lid, r) in enumerate(zip(lidars, rays, strict=True))]
 
@@ -383,23 +369,36 @@ def _scan_planar(lidars: list[Lidar], rays: list[tuple], bodies: list[int | None
     ranges = [flat[bounds[k]:bounds[k + 1]].copy() for k in range(len(lidars))]
     ids = [np.full(n, -1, dtype=np.int64) for n in sizes]
     other = frozenset().union(*(sec[4] for sec in sections.values()))
-    ids_all, fr_all = lidars[0]._cast(np.vstack([r[3] for r in rays]),
-                                      np.vstack([r[4] for r in rays]), num_threads,
-                                      own=own_rows, only=other)
-    if np.any(ids_all >= 0):
-        b_ids = [ids_all[bounds[k]:bounds[k + 1]] for k in range(len(lidars))]
-        b_ranges = []
-        for k, lid in enumerate(lidars):
-            fr = fr_all[bounds[k]:bounds[k + 1]]
-            r0, rng_m = lid.start_radius_m, lid.config.range_m
-            b_ranges.append(np.where(b_ids[k] >= 0, r0 + fr * (rng_m - r0), np.inf))
-        _recast_own(lidars, rays, bodies, b_ids, b_ranges, num_threads, other)
-        for k in range(len(lidars)):
-            nearer = b_ranges[k] < ranges[k]
-            ranges[k] = np.where(nearer, b_ranges[k], ranges[k])
-            ids[k] = np.where(nearer, b_ids[k], ids[k])
+    b_ids, b_ranges = _bullet_ranges(lidars, rays, bodies, num_threads, other)
+    for k in range(len(lidars)):
+        nearer = b_ranges[k] < ranges[k]
+        ranges[k] = np.where(nearer, b_ranges[k], ranges[k])
+        ids[k] = np.where(nearer, b_ids[k], ids[k])
     return [lid._finish(r[0], r[1], ids[k], ranges[k], t_s)
             for k, (lid, r) in enumerate(zip(lidars, rays, strict=True))]
+
+
+def _bullet_ranges(lidars: list[Lidar], rays: list[tuple], bodies: list[int | None],
+                   num_threads: int, only: frozenset | None = None
+                   ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Every robot's rays through ``rayTestBatch`` in one batch, and the own-body recasts
+    in a second (:func:`scan_all`): per robot (hit body ids (N,), ranges (N,) m, inf for
+    none). ``only``: as :meth:`Lidar._cast`."""
+    sizes = [r[3].shape[0] for r in rays]
+    bounds = np.concatenate(([0], np.cumsum(sizes)))
+    own_rows = np.concatenate([np.full(n, -1 if b is None else b)
+                               for n, b in zip(sizes, bodies, strict=True)])
+    ids_all, fr_all = lidars[0]._cast(np.vstack([r[3] for r in rays]),
+                                      np.vstack([r[4] for r in rays]), num_threads,
+                                      own=own_rows, only=only)
+    ids = [ids_all[bounds[k]:bounds[k + 1]] for k in range(len(lidars))]
+    ranges = []
+    for k, lid in enumerate(lidars):
+        fr = fr_all[bounds[k]:bounds[k + 1]]
+        r0, rng_m = lid.start_radius_m, lid.config.range_m
+        ranges.append(np.where(ids[k] >= 0, r0 + fr * (rng_m - r0), np.inf))
+    _recast_own(lidars, rays, bodies, ids, ranges, num_threads, only)
+    return ids, ranges
 
 
 def _recast_own(lidars: list[Lidar], rays: list[tuple], bodies: list[int | None],

@@ -103,6 +103,12 @@ def _slab(o: np.ndarray, d: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, n
     return t_in, t_out
 
 
+def body_ids(client: int) -> tuple[int, ...]:
+    """The unique ids of every body in physics client ``client``, in order."""
+    return tuple(p.getBodyUniqueId(i, physicsClientId=client)
+                 for i in range(p.getNumBodies(physicsClientId=client)))
+
+
 class PlanarShapes:
     """The collision shapes of one physics client as circles and rectangles in a scan
     plane, and which (body, link) pairs have other shapes (Bullet casts for those).
@@ -119,8 +125,7 @@ class PlanarShapes:
 
     def _refresh(self) -> None:
         cid = self.client
-        bodies = tuple(p.getBodyUniqueId(i, physicsClientId=cid)
-                       for i in range(p.getNumBodies(physicsClientId=cid)))
+        bodies = body_ids(cid)
         if bodies == self._bodies:
             return
         self._bodies, self._parts = bodies, []
