@@ -22,7 +22,8 @@ IPPE_SQUARE returns two poses (mirror images of each other about the line of sig
 prediction if given, with :func:`refine_planar`: the level camera and the upright tag at a
 known height leave only the leader's (x, y, yaw), fitted to the 8 corner residuals by
 Levenberg-Marquardt. The lowest refined reprojection error wins; where distinct minima are
-within ``ambiguity_ratio`` of it, the one nearest the prediction wins.
+within ``ambiguity_ratio`` of it, the one nearest the prediction wins. A prediction that
+alone refines to within 1 px is taken without the search.
 
 Limit (measured, tests/perception/test_tags_pose.py): the ground constraint rules the
 mirror out only when the camera sits above or below the tag centre. The default config
@@ -399,8 +400,7 @@ def _ideal_pixels(corners_px: np.ndarray, K: np.ndarray, dist: np.ndarray | None
                                P=K).reshape(4, 2)
 
 
-#: :func:`estimate_leader_pose` takes the start from the prediction alone below this
-#: refined RMS reprojection error, px (the renderer's corners fit to about 0.2 px).
+#: The single start's largest refined RMS error, px (rendered corners fit to ~0.2 px).
 SINGLE_START_PX = 1.0
 
 
@@ -412,19 +412,13 @@ def estimate_leader_pose(detection: TagDetection, K: np.ndarray, dist: np.ndarra
                          single_start_px: float = SINGLE_START_PX) -> RelativePose | None:
     """The leader's pose in the follower body frame from one tag detection.
 
-    With a prediction (and ``ambiguity_ratio`` > 1), :func:`refine_planar` first starts
-    from it alone; where that refined pose's reprojection error is at most
-    ``single_start_px``, it is the answer. Otherwise (or without a prediction, or
-    ``single_start_px = 0``) both IPPE_SQUARE
-    solutions (projected to the ground) and the prediction start the refinement; the
-    refined pose with the lowest reprojection error wins, and where the refined errors of
-    distinct minima are within ``ambiguity_ratio`` of the lowest, the minimum nearest the
-    prediction wins instead. On paper-experiment's 1192 detections of 60 s the start from
-    the prediction reached the three-start search's minimum every time (largest pose
-    difference 7.5e-5 m, the refinement's step tolerance; largest error 0.4 px against
-    the 1 px threshold), at a third of the time. Where two minima fit about equally (a
-    far, tilted tag) it can settle in the other one of the pair than the search's vote
-    picks: 1 of 200 noisy synthetic detections (tests/perception/test_tags_pose.py).
+    With a prediction (and ``ambiguity_ratio`` > 1) the refinement starts from it alone,
+    and takes that pose if its reprojection error is at most ``single_start_px``. Else
+    both IPPE_SQUARE solutions (on the ground) and the prediction start it; the lowest
+    error wins, or among distinct minima within ``ambiguity_ratio`` of it the one nearest
+    the prediction. The single start found the three starts' minimum on all 1192
+    detections of a paper-experiment run (to 7.5e-5 m), at a third of the time; of an
+    ambiguous pair it can settle in the other one (1 of 200 noisy synthetic detections).
 
     Args:
         detection: the leader's tag in this frame.
@@ -484,8 +478,7 @@ def estimate_leader_pose(detection: TagDetection, K: np.ndarray, dist: np.ndarra
 def _chosen(q: np.ndarray, rms: np.ndarray, pred: np.ndarray | None, ambiguity_ratio: float,
             detection: TagDetection, mount: TagMount, pan_rad: float, mount_x_m: float,
             mount_z_m: float, t_s: float, t0: float) -> RelativePose | None:
-    """:func:`estimate_leader_pose`'s choice among the refined poses ``q`` (N, 3) with
-    errors ``rms`` (N,), and its record (``t0``: the perf_counter at its start)."""
+    """:func:`estimate_leader_pose`'s pick of refined poses ``q`` (N, 3), errors (N,)."""
     if not np.any(np.isfinite(rms)):
         return None
     pick = int(np.argmin(rms))
