@@ -355,17 +355,17 @@ def _scan_planar(lidars: list[Lidar], rays: list[tuple], bodies: list[int | None
     own_rows = np.concatenate([np.full(n, -1 if b is None else b)
                                for n, b in zip(sizes, bodies, strict=True)])
     flat = np.empty(int(bounds[-1]))
+    origins = np.vstack([np.broadcast_to(r[0], r[1].shape) for r in rays])
+    dirs = np.vstack([r[1] for r in rays])
+    r0 = np.repeat([lid.start_radius_m for lid in lidars], sizes)
+    rng_m = np.repeat([lid.config.range_m for lid in lidars], sizes)
     for h, (circles, c_body, rects, r_body, _) in sections.items():
         # every robot's rays in one call: a few numpy calls per scan, not per robot
         rows = np.concatenate([np.arange(bounds[k], bounds[k + 1])
                                for k, lid in enumerate(lidars) if lid.config.height_m == h])
-        origins = np.vstack([np.broadcast_to(r[0], r[1].shape) for r in rays])[rows]
-        per = [(lid.start_radius_m, lid.config.range_m) for lid in lidars]
-        r0 = np.repeat([a for a, _ in per], sizes)[rows]
-        rng_m = np.repeat([b for _, b in per], sizes)[rows]
         own = own_rows[rows][:, None]
-        flat[rows] = first_hits(origins, np.vstack([r[1] for r in rays])[rows], r0, rng_m,
-                                circles, rects, c_body[None, :] == own, r_body[None, :] == own)
+        flat[rows] = first_hits(origins[rows], dirs[rows], r0[rows], rng_m[rows], circles,
+                                rects, c_body[None, :] == own, r_body[None, :] == own)
     ranges = [flat[bounds[k]:bounds[k + 1]].copy() for k in range(len(lidars))]
     ids = [np.full(n, -1, dtype=np.int64) for n in sizes]
     other = frozenset().union(*(sec[4] for sec in sections.values()))
