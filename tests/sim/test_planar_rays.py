@@ -13,7 +13,7 @@ import pytest
 from vision_transport.config import CameraConfig, LidarConfig, ObstacleConfig
 from vision_transport.config.passage import point_distance
 from vision_transport.sim.lidar import Lidar, scan_all
-from vision_transport.sim.planar_rays import first_hits
+from vision_transport.sim.planar_rays import PlanarShapes, first_hits
 from vision_transport.sim.world import World
 
 NO = np.zeros((0, 3)), np.zeros((0, 5))
@@ -144,3 +144,40 @@ def test_planar_scans_equal_bullets_but_where_a_ray_grazes_a_shape(start_radius_
                                 if s is not own)
                     assert graze < 1e-3
     assert differ <= 0.005 * beams
+
+
+def test_other_shapes_go_through_bullet_and_the_level_ground_does_not():
+    """A sphere and a box tilted about x are no circle or rectangle of the scan plane:
+    the planar method casts the rays that may reach them through Bullet, and its scans
+    equal Bullet's; a level ground plane below the scan plane needs no cast at all."""
+    import pybullet as p
+
+    cid = p.connect(p.DIRECT)
+    try:
+        p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=cid),
+                          physicsClientId=cid)
+        p.createMultiBody(0, p.createCollisionShape(p.GEOM_SPHERE, radius=0.3,
+                                                    physicsClientId=cid),
+                          basePosition=[2.0, 0.5, 0.25], physicsClientId=cid)
+        p.createMultiBody(0, p.createCollisionShape(p.GEOM_BOX, halfExtents=[0.3, 0.3, 0.3],
+                                                    physicsClientId=cid),
+                          basePosition=[-2.0, 0.0, 0.3],
+                          baseOrientation=p.getQuaternionFromEuler([0.4, 0.0, 0.0]),
+                          physicsClientId=cid)
+        p.createMultiBody(0, p.createCollisionShape(p.GEOM_CYLINDER, radius=0.4, height=1.0,
+                                                    physicsClientId=cid),
+                          basePosition=[0.0, 2.5, 0.5], physicsClientId=cid)
+        cfg = LidarConfig(beams=720, range_m=5.0, noise_std_m=0.0, method="bullet")
+        pose = (0.1, -0.2, 0.3)
+        ref = Lidar(cid, cfg).scan(pose)
+        lid = Lidar(cid, dataclasses.replace(cfg, method="planar"))
+        out = lid.scan(pose)
+        np.testing.assert_array_equal(np.isfinite(ref.ranges), np.isfinite(out.ranges))
+        fin = np.isfinite(ref.ranges)
+        assert fin.sum() > 100
+        np.testing.assert_allclose(out.ranges[fin], ref.ranges[fin], rtol=0, atol=1e-9)
+        assert len(lid._shapes.section(cfg.height_m)[4]) == 2  # the sphere and the box
+    finally:
+        p.disconnect(physicsClientId=cid)
+    with World(camera=CameraConfig(width_px=32, height_px=24), followers=1) as w:
+        assert PlanarShapes(w.client).section(0.25)[4] == frozenset()  # ground only

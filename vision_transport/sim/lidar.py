@@ -369,11 +369,12 @@ def _scan_planar(lidars: list[Lidar], rays: list[tuple], bodies: list[int | None
     ranges = [flat[bounds[k]:bounds[k + 1]].copy() for k in range(len(lidars))]
     ids = [np.full(n, -1, dtype=np.int64) for n in sizes]
     other = frozenset().union(*(sec[4] for sec in sections.values()))
-    b_ids, b_ranges = _bullet_ranges(lidars, rays, bodies, num_threads, other)
-    for k in range(len(lidars)):
-        nearer = b_ranges[k] < ranges[k]
-        ranges[k] = np.where(nearer, b_ranges[k], ranges[k])
-        ids[k] = np.where(nearer, b_ids[k], ids[k])
+    if other:  # else Bullet has nothing to meet: no casts, no reads of its shapes
+        b_ids, b_ranges = _bullet_ranges(lidars, rays, bodies, num_threads, other)
+        for k in range(len(lidars)):
+            nearer = b_ranges[k] < ranges[k]
+            ranges[k] = np.where(nearer, b_ranges[k], ranges[k])
+            ids[k] = np.where(nearer, b_ids[k], ids[k])
     return [lid._finish(r[0], r[1], ids[k], ranges[k], t_s)
             for k, (lid, r) in enumerate(zip(lidars, rays, strict=True))]
 

@@ -109,6 +109,15 @@ def body_ids(client: int) -> tuple[int, ...]:
                  for i in range(p.getNumBodies(physicsClientId=client)))
 
 
+def _level_off(normal: np.ndarray, z_m: float, height_m: float) -> bool:
+    """Whether a plane through height ``z_m`` with world normal ``normal`` (3,) is level
+    and off the scan plane by more than the Bullet path's culling tolerance (1e-12 on the
+    product of a ray's two end offsets), so that no horizontal ray at ``height_m`` can
+    meet it (the ground, for every lidar above it)."""
+    level = normal[0] == 0.0 and normal[1] == 0.0 and normal[2] != 0.0
+    return bool(level and (height_m - z_m) ** 2 * normal[2] ** 2 > 1e-12)
+
+
 class PlanarShapes:
     """The collision shapes of one physics client as circles and rectangles in a scan
     plane, and which (body, link) pairs have other shapes (Bullet casts for those).
@@ -143,8 +152,9 @@ class PlanarShapes:
 
         Returns:
             (circles (C, 3), their bodies (C,), rectangles (B, 5), their bodies (B,), the
-            (body, link) pairs with any other shape but a plane (a tilted box, a mesh, a
-            sphere...), for whose rays the caller casts through Bullet).
+            (body, link) pairs with any other shape (a tilted box, a mesh, a sphere, a
+            plane the scan plane may cross...), for whose rays the caller casts through
+            Bullet; empty, no ray needs Bullet).
         """
         self._refresh()
         cid = self.client
@@ -172,7 +182,10 @@ class PlanarShapes:
                         rects.append((centre[0], centre[1], 0.5 * dims[0], 0.5 * dims[1],
                                       float(np.arctan2(Rw[1, 0], Rw[0, 0]))))
                         r_body.append(body)
-                elif kind != p.GEOM_PLANE:
+                elif kind == p.GEOM_PLANE and _level_off(R @ np.asarray(dims, float),
+                                                          centre[2], height_m):
+                    pass  # the ground: a horizontal ray off it never meets it
+                else:
                     other.add((body, link))
         return (np.array(circles, dtype=float).reshape(-1, 3), np.array(c_body, dtype=int),
                 np.array(rects, dtype=float).reshape(-1, 5), np.array(r_body, dtype=int),
