@@ -32,8 +32,10 @@ def _shot(lighting):
 
 def _historical_shot():
     """The image as the renderer drew it before lighting could vary: getCameraImage
-    called directly with the fixed LIGHT_* terms and the light above/behind the camera."""
+    called directly with the fixed LIGHT_* terms and the light above/behind the camera,
+    the ground drawn as a mesh."""
     with World(camera=CFG, tag=TagConfig(id=7), followers=1) as w:
+        w.set_ground_mesh(True)
         w.set_robot_pose("leader", 2.0, 0.0, 0.0)
         w.set_robot_pose("f1", 0.0, 0.0, 0.0)
         cam = PanCamera(w, 1)

@@ -47,13 +47,15 @@ from vision_transport.perception.camera_model import (
     gl_window_projection,
     has_distortion,
     invert_pose,
+    k_from_gl_projection,
     pan_camera_in_world,
     read_camera_yaml,
     undistortion_map,
 )
 from vision_transport.records import Frame
 from vision_transport.sim._pybullet import p
-from vision_transport.sim.world import World
+from vision_transport.sim.ground import ground_mask
+from vision_transport.sim.world import GROUND_HALF_M, World
 
 #: TinyRenderer lighting terms (ambient, diffuse, specular coefficients).
 LIGHT_AMBIENT = 0.6
@@ -168,15 +170,20 @@ class PanCamera:
         # light from above/behind the camera: a tag that faces the camera faces the light
         light = self.lighting
         light_dir = light.direction(-R_wc[:, 2] + np.array([0.0, 0.0, 1.0])).tolist()
+        lights = {"lightDirection": light_dir, "lightAmbientCoeff": light.ambient,
+                  "lightDiffuseCoeff": light.diffuse, "lightSpecularCoeff": LIGHT_SPECULAR}
+        world = self.world
         t0 = time.perf_counter()
         out = p.getCameraImage(w, h, viewMatrix=view, projectionMatrix=projection,
                                renderer=p.ER_TINY_RENDERER, flags=p.ER_NO_SEGMENTATION_MASK,
-                               shadow=0, lightDirection=light_dir,
-                               lightAmbientCoeff=light.ambient,
-                               lightDiffuseCoeff=light.diffuse,
-                               lightSpecularCoeff=LIGHT_SPECULAR, physicsClientId=cid)
+                               shadow=0, physicsClientId=cid, **lights)
         rgba = np.asarray(out[2], dtype=np.uint8).reshape(h, w, 4)
         rgb = np.ascontiguousarray(rgba[:, :, :3])
+        if world.ground_painted:
+            depth = np.asarray(out[3], dtype=np.float32).reshape(h, w)
+            mask = ground_mask(k_from_gl_projection(projection, w, h), w, h, R_wc, t_wc,
+                               depth, self.model.near_m, self.model.far_m, GROUND_HALF_M)
+            rgb[mask] = world.ground_colour(lights)
         render_ms = (time.perf_counter() - t0) * 1e3
         return rgb, render_ms
 

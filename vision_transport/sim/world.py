@@ -19,6 +19,7 @@ import math
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -105,6 +106,9 @@ class World:
         self._people: list[int] = []
         self._extra: list[int] = []
         self._ground: int | None = None
+        self._ground_mesh = True
+        # ground colour per light (ground_colour): a one-pixel render on a miss
+        self._ground_colours: dict[tuple[float, ...], np.ndarray] = {}
         self._payload: int | None = None
         self.geometry = assets.RobotGeometry.from_configs(
             self.camera, self.tag, self.lidar, self.formation,
@@ -200,6 +204,9 @@ class World:
                                       indices=[0, 1, 2, 0, 2, 3], normals=[[0, 0, 1]] * 4,
                                       rgbaColor=_GROUND_RGBA, physicsClientId=cid)
             self._ground = p.createMultiBody(0, col, vis, physicsClientId=cid)
+            # The cameras paint the ground in closed form (sim/ground.py); TinyRenderer
+            # skips a zero-alpha visual entirely.
+            self.set_ground_mesh(False)
         # park every robot apart so an unplaced robot does not overlap another
         for k, name in enumerate(self._robots):
             self.set_robot_pose(name, -10.0 * (k + 1), -50.0, 0.0)
@@ -307,6 +314,60 @@ class World:
     def ground_body_id(self) -> int | None:
         """Body id of the ground plane (None without ground)."""
         return self._ground
+
+    @property
+    def ground_painted(self) -> bool:
+        """True when the cameras paint the ground in closed form (its mesh hidden; the
+        default, :mod:`vision_transport.sim.ground`), False when TinyRenderer draws its
+        mesh, or without ground."""
+        return self._ground is not None and not self._ground_mesh
+
+    def set_ground_mesh(self, drawn: bool) -> None:
+        """Let TinyRenderer draw the ground's mesh (True: the reference the closed form
+        is tested against) or hide it for the cameras to paint (False)."""
+        if self._ground is None:
+            raise VisionTransportError("this world has no ground")
+        rgba = list(_GROUND_RGBA[:3]) + [1.0 if drawn else 0.0]
+        p.changeVisualShape(self._ground, -1, rgbaColor=rgba,
+                            physicsClientId=self._require_open())
+        self._ground_mesh = bool(drawn)
+
+    def ground_colour(self, light: dict[str, Any]) -> np.ndarray:
+        """The ground's colour under ``light`` (``getCameraImage``'s lightDirection,
+        lightAmbientCoeff, lightDiffuseCoeff, lightSpecularCoeff), uint8 (3,).
+
+        One colour over the whole plane (see :mod:`vision_transport.sim.ground`): read
+        from a one-pixel render looking straight down at the ground's far corner, where
+        nothing stands, with the mesh shown for that render only. Cached per light (the
+        shading sees the light's vertical part and length only)."""
+        if self._ground is None:
+            raise VisionTransportError("this world has no ground")
+        d = np.asarray(light["lightDirection"], dtype=float)
+        key = (round(float(d[2]), 12), round(float(np.linalg.norm(d)), 12),
+               float(light["lightAmbientCoeff"]), float(light["lightDiffuseCoeff"]),
+               float(light["lightSpecularCoeff"]))
+        colour = self._ground_colours.get(key)
+        if colour is None:
+            colour = self._probe_ground(light)
+            self._ground_colours[key] = colour
+        return colour
+
+    def _probe_ground(self, light: dict[str, Any]) -> np.ndarray:
+        cid = self._require_open()
+        corner = GROUND_HALF_M - 0.5
+        view = p.computeViewMatrix([corner, corner, 0.5], [corner, corner, 0.0], [0, 1, 0],
+                                   physicsClientId=cid)
+        projection = p.computeProjectionMatrixFOV(1.0, 1.0, 0.1, 1.0, physicsClientId=cid)
+        was_drawn = self._ground_mesh
+        self.set_ground_mesh(True)
+        try:
+            out = p.getCameraImage(1, 1, viewMatrix=view, projectionMatrix=projection,
+                                   renderer=p.ER_TINY_RENDERER,
+                                   flags=p.ER_NO_SEGMENTATION_MASK, shadow=0,
+                                   physicsClientId=cid, **light)
+        finally:
+            self.set_ground_mesh(was_drawn)
+        return np.asarray(out[2], dtype=np.uint8).reshape(-1)[:3].copy()
 
     @property
     def payload_body_id(self) -> int | None:
