@@ -139,3 +139,16 @@ def test_a_late_measurement_is_carried_to_now_through_the_velocities_since():
 
     # it counts as lost since its exposure, and its noise grew over its age
     assert est.lost_for_s == pytest.approx(0.3)
+
+
+def test_position_sigma_is_the_largest_eigenvalue_of_the_position_block():
+    """The closed form against LAPACK on random covariances (round, elongated, nearly
+    singular)."""
+    rng = np.random.default_rng(11)
+    est = LeaderEstimator(initial_pose=np.array([1.0, 0.0, 0.0]))
+    for k in range(200):
+        A = rng.normal(size=(3, 3)) * 10.0 ** rng.uniform(-4, 0, 3)
+        P = A @ A.T + (0.0 if k % 3 else 1e-12) * np.eye(3)
+        est._P = P
+        expected = math.sqrt(max(np.linalg.eigvalsh(P[:2, :2])[-1], 0.0))
+        assert est.position_sigma_m == pytest.approx(expected, rel=1e-9, abs=1e-15)

@@ -213,7 +213,11 @@ class LeaderEstimator:
     def position_sigma_m(self) -> float:
         """1-sigma radius of the believed position: sqrt of the largest eigenvalue of the
         position block of :attr:`covariance`, m."""
-        return math.sqrt(max(float(np.linalg.eigvalsh(self._P[:2, :2])[-1]), 0.0))
+        # the larger eigenvalue of the symmetric 2x2 block in closed form (a LAPACK
+        # call costs about 30 us here, and this is read several times a step)
+        a, b, c = float(self._P[0, 0]), float(self._P[0, 1]), float(self._P[1, 1])
+        top = 0.5 * (a + c) + math.hypot(0.5 * (a - c), b)
+        return math.sqrt(max(top, 0.0))
 
     @property
     def heading_sigma_rad(self) -> float:

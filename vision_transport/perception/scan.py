@@ -82,23 +82,24 @@ def isolated_returns(scan: LaserScan, gap_m: float, window: int = ISOLATED_WINDO
     # returns alone against their neighbours (the same arithmetic, element for element).
     idx = np.flatnonzero(ok)
     rk = r[idx]
-    near = np.zeros(idx.size, dtype=bool)
-    for j in range(1, min(window, n - 1) + 1):
-        dth = j * scan.angle_increment
-        cos_j = math.cos(dth)
-        for shift in (j, -j):
-            src = idx - shift  # the beam np.roll(r, shift) puts at each return
-            if full:
-                src %= n
-                valid = ok[src]
-            else:  # no wrap: beams shifted in from past either end do not exist
-                inside = (src >= 0) & (src < n)
-                src = np.clip(src, 0, n - 1)
-                valid = inside & ok[src]
-            other = r[src]
-            with np.errstate(invalid="ignore"):
-                d2 = rk * rk + other * other - 2.0 * rk * other * cos_j
-                near |= valid & ((d2 <= (gap_m + 2.0 * rk * dth) ** 2) | (other < rk))
+    # every neighbour offset at once, one row per shift (j, -j for j = 1..window)
+    js = np.repeat(np.arange(1, min(window, n - 1) + 1), 2)
+    shifts = js * np.tile([1, -1], js.size // 2)
+    dth = (js * scan.angle_increment)[:, None]
+    cos_j = np.array([[math.cos(v)] for v in dth[:, 0]]).reshape(-1, 1)
+    src = idx[None, :] - shifts[:, None]  # the beam np.roll(r, shift) puts at each return
+    if full:
+        src %= n
+        valid = ok[src]
+    else:  # no wrap: beams shifted in from past either end do not exist
+        inside = (src >= 0) & (src < n)
+        src = np.clip(src, 0, n - 1)
+        valid = inside & ok[src]
+    other = r[src]
+    with np.errstate(invalid="ignore"):
+        d2 = rk * rk + other * other - 2.0 * rk * other * cos_j
+        near = np.any(valid & ((d2 <= (gap_m + 2.0 * rk * dth) ** 2) | (other < rk)),
+                      axis=0)
     out = np.zeros(n, dtype=bool)
     out[idx] = ~near
     return out

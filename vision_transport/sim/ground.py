@@ -67,22 +67,25 @@ def ground_mask(K: np.ndarray, width_px: int, height_px: int, R_wc: np.ndarray,
     c = np.asarray(t_wc, dtype=float)
     a = (np.arange(width_px) - K[0, 2]) / K[0, 0]          # (w,)
     b = (np.arange(height_px) - K[1, 2]) / K[1, 1]         # (h,)
-    # world direction of each pixel's ray, scaled to unit optical-axis depth
-    dz = R[2, 0] * a[None, :] + R[2, 1] * b[:, None] + R[2, 2]
-    down = dz < 0.0
-    if c[2] <= 0.0 or not down.any():
+    if c[2] <= 0.0:
         return np.zeros((height_px, width_px), dtype=bool)
-    with np.errstate(divide="ignore"):
-        t = np.where(down, -c[2] / np.where(down, dz, -1.0), np.inf)
-    mask = down & (t >= near_m) & (t <= far_m)
-    if np.max(np.abs(c[:2])) + t[mask].max(initial=0.0) * _max_xy_step(R, a, b) > half_m:
-        dx = R[0, 0] * a[None, :] + R[0, 1] * b[:, None] + R[0, 2]
-        dy = R[1, 0] * a[None, :] + R[1, 1] * b[:, None] + R[1, 2]
+    # vertical part of each pixel's ray, scaled to unit optical-axis depth; a ray that
+    # does not descend gets t <= 0 or -inf and fails the clip test
+    dz = (R[2, 1] * b)[:, None] + (R[2, 0] * a + R[2, 2])[None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = -c[2] / dz
+    mask = (t >= near_m) & (t <= far_m)
+    if not mask.any():
+        return mask
+    if np.max(np.abs(c[:2])) + far_m * _max_xy_step(R, a, b) > half_m:
+        dx = (R[0, 1] * b)[:, None] + (R[0, 0] * a + R[0, 2])[None, :]
+        dy = (R[1, 1] * b)[:, None] + (R[1, 0] * a + R[1, 2])[None, :]
         mask &= (np.abs(c[0] + t * dx) <= half_m) & (np.abs(c[1] + t * dy) <= half_m)
-    drawn = np.asarray(depth) < UNDRAWN_DEPTH
+    d = np.asarray(depth)
+    drawn = d < UNDRAWN_DEPTH
     if drawn.any():
         nearer = drawn & mask
-        nearer[nearer] = eye_depth(np.asarray(depth)[nearer], near_m, far_m) < t[nearer]
+        nearer[nearer] = eye_depth(d[nearer], near_m, far_m) < t[nearer]
         mask &= ~nearer
     return mask
 
