@@ -20,16 +20,16 @@ from vision_transport.config import builtin_names
 #: sha256 of (log.csv, camera.csv) per built-in scenario.
 GOLDEN = {
     "open-field": (
-        "1dcc362898a8d4095c28be81ac58c733a32cc96020f6b836a8b35efb4747e06c",
-        "0f3b006e73c7c2b6605a9f05773c38667e015fda65fcbb46ab7c76ceb3362403",
+        "a29f14ffde06539a6604c26edfd5e7c79fa660e2bb3d5b195fab3a20592961be",
+        "7ef9a9b5f810180cce2676e22704cf1c4277f4a975973fbbb3b5771752cc2ff6",
     ),
     "paper-experiment": (
         "4d78e6a62e9b48d29e20d48a5fca2ce9c568d6366af93a0cfae2ce61dad1288a",
-        "2944e9a93cd7f38accef66fab31a1483ee9faa94b37692292fcc9dbe66ac90c4",
+        "9de075778c9e25c93e9b5777457c71f18c694c1485d0888b1008f4a0684eebee",
     ),
     "paper-sim": (
-        "46de52d935fa45c661d85173a105774d65fb473365febaaa64c49e003e74ae8f",
-        "ac4d8b1593debe966d1a19ec27a14c42f9ad1dbe09d580c83211c3ba4af49ff3",
+        "1470651ebd4684cf0f73a04666f60b27385f3ea160a833c2a159f2e8a8fbd887",
+        "d4308db9d88229e3d11e6e72859e3aa2c26aa75b5a849093ee8e139e71fef9c2",
     ),
 }
 

@@ -161,3 +161,25 @@ def test_detect_on_padded_window_gives_full_frame_corners():
                                        atol=1e-6)
     with pytest.raises(ValueError):
         det.detect(img, pad_px=-1)
+
+
+def test_belief_margin_px_known_answer():
+    from vision_transport.perception.window import belief_margin_px
+
+    K = np.array([[500.0, 0.0, 319.5], [0.0, 500.0, 239.5], [0.0, 0.0, 1.0]])
+    # pan axis 2.0 m from the leader's centre, panels reaching 0.3 m: nearest range 1.7 m;
+    # 1 cm and 0.02 rad at 0.3 m move a panel point 1.6 cm
+    got = belief_margin_px(K, (2.05, 0.0, 0.4), 0.05, 0.01, 0.02, 0.3)
+    assert got == pytest.approx(500.0 * 0.016 / 1.7, rel=1e-12)
+    # no uncertainty, no margin; a leader closer than its reach is held at 0.1 m
+    assert belief_margin_px(K, (1.0, 1.0, 0.0), 0.05, 0.0, 0.0, 0.3) == 0.0
+    assert belief_margin_px(K, (0.2, 0.0, 0.0), 0.0, 0.01, 0.0, 0.3) == pytest.approx(50.0)
+
+
+def test_panel_reach_is_the_farthest_panel_point():
+    from vision_transport.perception.window import Panel, panel_reach_m
+
+    pts = np.array([[-0.21, -0.1, 0.3], [-0.21, 0.1, 0.3], [0.0, 0.25, 0.3]])
+    panel = Panel(points_l=pts, centre_l=pts[0], normal_l=np.array([-1.0, 0.0, 0.0]))
+    assert panel_reach_m([panel]) == pytest.approx(0.25)
+    assert panel_reach_m([]) == 0.0

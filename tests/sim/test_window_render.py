@@ -12,7 +12,12 @@ from vision_transport.errors import VisionTransportError
 from vision_transport.perception.camera_model import rot_z
 from vision_transport.perception.pose import estimate_leader_pose, tag_mount_from_link_pose
 from vision_transport.perception.tags import TagDetector
-from vision_transport.perception.window import panels_from_mounts, predict_window
+from vision_transport.perception.window import (
+    belief_margin_px,
+    panel_reach_m,
+    panels_from_mounts,
+    predict_window,
+)
 from vision_transport.sim.assets import panel_side_m
 from vision_transport.sim.camera import PanCamera, add_pixel_noise
 from vision_transport.sim.world import World
@@ -225,3 +230,46 @@ def test_fast_noise_statistics_and_determinism():
     ends = add_pixel_noise(np.array([[[0, 255, 3]]] * 2000, np.uint8), 5.0,
                            np.random.default_rng(0))
     assert ends[..., 0].min() == 0 and ends[..., 1].max() == 255 and ends[..., 0].max() > 0
+
+
+def test_the_followers_default_window_detects_what_the_full_frame_does(scene):
+    """The window a follower asks for with the camera's defaults (the black square and
+    one module of its quiet zone, 4 px, three 1-sigma of a tracking belief) around a
+    prediction off by about 1-sigma: the padded window finds the full frame's tags at
+    the same corners, and the window is smaller than the old whole-panel window."""
+    w, cam, mounts, panels = scene
+    c = CameraConfig()
+    tight = panels_from_mounts(mounts.values(), panel_side_m(TAG.size_m, c.window_quiet_modules))
+    det = TagDetector(TAG.family, allowed_ids=list(mounts))
+    sigma_m, sigma_rad = 0.004, math.radians(0.45)
+    reach = panel_reach_m(tight)
+    rng = np.random.default_rng(5)
+    n_tags = 0
+    areas = []
+    for leader, pan in _poses(12, seed=6):
+        w.set_robot_pose("leader", *leader)
+        w.set_pan("f1", pan)
+        a = rng.uniform(-math.pi, math.pi)
+        rel = _relative((0, 0, 0), leader) + [sigma_m * math.cos(a), sigma_m * math.sin(a),
+                                              sigma_rad * rng.choice([-1.0, 1.0])]
+        margin = c.window_margin_px + c.window_sigmas * belief_margin_px(
+            cam.K, rel, CAM.mount_x_m, sigma_m, sigma_rad, reach)
+        window = predict_window(cam.K, CAM.width_px, CAM.height_px, pan, CAM.mount_x_m,
+                                CAM.mount_z_m, rel, tight, margin_scale=c.window_margin_scale,
+                                margin_px=margin, clip=True)
+        old = predict_window(cam.K, CAM.width_px, CAM.height_px, pan, CAM.mount_x_m,
+                             CAM.mount_z_m, rel, panels, margin_scale=1.2, margin_px=8.0,
+                             clip=True)
+        assert window is not None and old is not None
+        areas.append((window[2] * window[3], old[2] * old[3]))
+        full = det.detect(cam.render_rgb()[0], pad_px=PAD)
+        win_rgb, _ = cam.render_window(window)
+        padded = det.detect(win_rgb, offset_px=window[:2], pad_px=PAD)
+        assert [d.tag_id for d in padded] == [d.tag_id for d in full]
+        for fa, fb in zip(full, padded, strict=True):
+            np.testing.assert_allclose(fb.corners_px, fa.corners_px, rtol=0, atol=1e-6)
+            n_tags += 1
+    assert n_tags >= 12
+    # measured 0.66 here (320x240, small tags near the 64 px floor); 0.53 in 640x480 runs
+    new_px, old_px = np.sum(areas, axis=0)
+    assert new_px < 0.75 * old_px, (new_px, old_px)

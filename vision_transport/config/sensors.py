@@ -39,10 +39,16 @@ class CameraConfig:
                           "full frame on a miss; 'full': every frame", choices=RENDER_MODES)
     window_lost_frames: int = _f(3, "frames", "full frames after this many lost in a row", lo=0,
                                   hi=100_000)
-    window_margin_scale: float = _f(1.2, "", "window grows by (scale - 1) x its larger side",
+    window_margin_scale: float = _f(1.0, "", "window grows by (scale - 1) x its larger side",
                                     lo=1.0, hi=4.0)
-    window_margin_px: float = _f(8.0, "px", "and by this much on every side", lo=0.0,
+    window_margin_px: float = _f(4.0, "px", "and by this much on every side", lo=0.0,
                                     hi=4096.0)
+    window_quiet_modules: float = _f(0.5, "modules", "white border kept around the tag's "
+                                     "black square before the margins (2: the whole "
+                                     "panel's quiet zone)", lo=0.0, hi=2.0)
+    window_sigmas: float = _f(3.0, "", "and by this many 1-sigma of the belief (position, "
+                              "and heading at the panels' reach) projected to pixels",
+                              lo=0.0, hi=100.0)
     cull_full_frames: bool = _f(True, "", "window mode: a full frame renders only the part "
                                 "where the true geometry can put a tag panel (nothing when "
                                 "none is in view); its detections are the full frame's")

@@ -60,7 +60,12 @@ from vision_transport.perception.estimator import EstimatorNoise, LeaderEstimato
 from vision_transport.perception.pose import TagMount, estimate_leader_pose
 from vision_transport.perception.scan import obstacle_points
 from vision_transport.perception.tags import DETECT_PAD_PX, TagDetector
-from vision_transport.perception.window import Panel, predict_window
+from vision_transport.perception.window import (
+    Panel,
+    belief_margin_px,
+    panel_reach_m,
+    predict_window,
+)
 from vision_transport.records import Frame, LaserScan, RelativePose
 
 
@@ -119,8 +124,9 @@ class FollowerAgent:
         initial_pan_rad: pan angle at start, rad.
         python_constraints: scalable constraints given from Python (2g), beside the
             scenario's ``[[constraints]]``.
-        panels: the leader's tag panels (their outlines, for where to look next); without
-            them the camera always delivers full frames.
+        panels: the outlines the window is cut around (the leader's tag panels with
+            ``camera.window_quiet_modules`` of white border, as the simulation builds
+            them); without them the camera always delivers full frames.
     """
 
     def __init__(self, sc: Scenario, number: int, K: np.ndarray, dist: np.ndarray | None,
@@ -172,6 +178,7 @@ class FollowerAgent:
         # Algorithm 3, or the baseline ``[controller] kind`` names, on the same params.
         self._control = follower_controller(sc, self.params)
         self.panels = tuple(panels)
+        self._panel_reach_m = panel_reach_m(self.panels)
         # Frames in a row whose full image showed no tag (a missed window alone does not
         # count: its full-frame fallback decides).
         self.lost_frames = 0
@@ -190,9 +197,13 @@ class FollowerAgent:
         (:func:`~vision_transport.perception.window.predict_window`), or None for the
         full frame (``camera.render_mode = "full"``, no belief, no panels, no panel in
         front of the camera, or the tag lost for ``camera.window_lost_frames`` frames:
-        a window that is sure to miss only adds cost). A box that reaches past the image
-        edge is clipped to it (a near tag's panel runs off the bottom of the image; the
-        replicated border makes a clipped window detect what the full frame does)."""
+        a window that is sure to miss only adds cost). The box grows by
+        ``camera.window_margin_scale``, ``camera.window_margin_px`` and
+        ``camera.window_sigmas`` times the belief's 1-sigma in pixels
+        (:func:`~vision_transport.perception.window.belief_margin_px`). A box that
+        reaches past the image edge is clipped to it (a near tag's panel runs off the
+        bottom of the image; the replicated border makes a clipped window detect what the
+        full frame does)."""
         cam = self.camera
         if cam.render_mode != "window" or not self.panels or (
                 self.lost_frames >= cam.window_lost_frames):
@@ -200,10 +211,16 @@ class FollowerAgent:
         pose = self.estimator.predicted(t_s)
         if pose is None:
             return None
+        margin_px = cam.window_margin_px
+        if cam.window_sigmas > 0.0:
+            est = self.estimator
+            margin_px += cam.window_sigmas * belief_margin_px(
+                self.K, pose, cam.mount_x_m, est.position_sigma_m, est.heading_sigma_rad,
+                self._panel_reach_m)
         return predict_window(self.K, cam.width_px, cam.height_px, self.pan_rad,
                               cam.mount_x_m, cam.mount_z_m, pose, self.panels,
                               margin_scale=cam.window_margin_scale,
-                              margin_px=cam.window_margin_px, clip=True, dist=self.dist)
+                              margin_px=margin_px, clip=True, dist=self.dist)
 
     def perceive(self, frame: Frame) -> tuple[RelativePose | None, float]:
         """Detect the leader's tag in ``frame`` (a full frame or a window of one) and

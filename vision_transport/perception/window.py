@@ -126,6 +126,38 @@ def panel_pixels(K: np.ndarray, pan_rad: float, mount_x_m: float, mount_z_m: flo
     return out
 
 
+def belief_margin_px(K: np.ndarray, leader_pose_body, mount_x_m: float, sigma_m: float,
+                     sigma_rad: float, reach_m: float) -> float:
+    """The belief's 1-sigma as an image distance at the leader's panels, px.
+
+    A position error of ``sigma_m`` and a heading error of ``sigma_rad`` move a panel
+    point up to ``reach_m`` from the leader's centre by ``sigma_m + sigma_rad * reach_m``;
+    seen from the pan axis at the nearest such point's range (at least 0.1 m) that is
+    ``fx * (sigma_m + sigma_rad * reach_m) / range`` pixels.
+
+    Args:
+        K: camera matrix, shape (3, 3).
+        leader_pose_body: believed leader (x, y, theta) in the follower body frame,
+            (m, m, rad), shape (3,).
+        mount_x_m: pan axis ahead of the body centre, m.
+        sigma_m, sigma_rad: the belief's 1-sigma position radius (m) and heading (rad).
+        reach_m: farthest panel point from the leader's centre, m.
+
+    Returns:
+        px, >= 0.
+    """
+    x, y = float(leader_pose_body[0]) - mount_x_m, float(leader_pose_body[1])
+    range_m = max(math.hypot(x, y) - reach_m, 0.1)
+    return float(K[0, 0]) * (sigma_m + sigma_rad * reach_m) / range_m
+
+
+def panel_reach_m(panels: Iterable[Panel]) -> float:
+    """Largest horizontal distance of a panel point from the leader's centre, m (0 for
+    no panels)."""
+    return max((float(np.max(np.hypot(pn.points_l[:, 0], pn.points_l[:, 1])))
+                for pn in panels), default=0.0)
+
+
 def predict_window(K: np.ndarray, width: int, height: int, pan_rad: float, mount_x_m: float,
                    mount_z_m: float, leader_pose_body, panels: Iterable[Panel],
                    margin_scale: float = 1.4, margin_px: float = 16.0,

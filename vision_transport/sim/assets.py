@@ -268,7 +268,7 @@ def _write_obj(path: Path, mesh: trimesh.Trimesh, texture_name: str) -> None:
 # Tag panels
 
 
-def panel_side_m(tag_size_m: float, quiet_modules: int = QUIET_MODULES) -> float:
+def panel_side_m(tag_size_m: float, quiet_modules: float = QUIET_MODULES) -> float:
     """Edge of a tag panel (black square plus quiet zone), m."""
     return tag_size_m * (TAG_MODULES + 2 * quiet_modules) / TAG_MODULES
 

@@ -119,6 +119,11 @@ class Simulation:
             self.tag_mounts = self._calibrate_mounts(side_ids)
             self.panels = panels_from_mounts(self.tag_mounts.values(),
                                              panel_side_m(sc.tag.size_m))
+            # what the followers' windows are cut around: the black square and
+            # camera.window_quiet_modules of its white border
+            self.window_panels = panels_from_mounts(
+                self.tag_mounts.values(),
+                panel_side_m(sc.tag.size_m, sc.camera.window_quiet_modules))
             lens = PanCamera(self._world, 1).model
             self._viewer = TagViewer(self._world, sc.camera, sc.tag.size_m, lens.K, lens.dist,
                                      self.tag_mounts, tuple(body_ids))
@@ -194,7 +199,8 @@ class Simulation:
         self.truth = GroundTruth(initial_poses(sc, self.initial))
         self._leader = LeaderAgent(sc, self.initial.leader_heading_rad)
         self._followers = [FollowerAgent(sc, k, self.K, self.dist, self.tag_mounts,
-                                         self._initial_pan(k), self._constraints, self.panels)
+                                         self._initial_pan(k), self._constraints,
+                                         self.window_panels)
                            for k in range(1, n_f + 1)]
         self._plant = make_plant(sc, self.names, self.dt_s, self._leader, self._followers,
                                  self._faults, self.truth.poses, seeds[plant_child_index(n_f)])

@@ -36,6 +36,10 @@ def eye_in_g(camera: CameraConfig, poses: np.ndarray, number: int, pan_rad: floa
 
 #: :func:`tag_region`'s answer when no tag can be in the image: render nothing.
 NO_REGION = (0, 0, 0, 0)
+#: growth (scale, px) of a culled full frame's region about the true panels (whole panels
+#: with their quiet zone): what the followers' windows used before they were cut around
+#: the belief; the region is truth, only the detector's context needs the margin.
+CULL_MARGINS = (1.2, 8.0)
 
 
 def tag_region(camera: CameraConfig, K: np.ndarray, dist: np.ndarray,
@@ -45,14 +49,14 @@ def tag_region(camera: CameraConfig, K: np.ndarray, dist: np.ndarray,
 
     The true projection of every tag panel whose printed face is turned towards the
     camera (:func:`~vision_transport.perception.window.panel_pixels`, the true lens) at
-    each instant of the exposure, bounded and grown by the camera's window margins
+    each instant of the exposure, bounded and grown by :data:`CULL_MARGINS`
     (:func:`~vision_transport.perception.window.window_around`) and clipped to the image.
     Outside it no pixel belongs to a face that carries a tag, so a detector run on this
     region (with the replicated border) finds what it finds in the full frame: the
     full-frame renders of window mode render only this (``camera.cull_full_frames``).
 
     Args:
-        camera: the followers' camera config (image size, mount, window margins).
+        camera: the followers' camera config (image size, mount).
         K, dist: the true lens, (3, 3) and (5,).
         panels: the leader's panels in its body frame.
         instants: (true poses (n_robots, 3), follower's pan rad) at each instant the
@@ -77,8 +81,7 @@ def tag_region(camera: CameraConfig, K: np.ndarray, dist: np.ndarray,
     uv = np.vstack(points)
     if not np.all(np.isfinite(uv)):
         return None
-    box = window_around(uv, camera.width_px, camera.height_px,
-                        camera.window_margin_scale, camera.window_margin_px, clip=True)
+    box = window_around(uv, camera.width_px, camera.height_px, *CULL_MARGINS, clip=True)
     return NO_REGION if box is None else box
 
 

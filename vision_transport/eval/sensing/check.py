@@ -84,6 +84,9 @@ from vision_transport.perception.tags import (
 from vision_transport.perception.window import panels_from_mounts, predict_window
 from vision_transport.sim.assets import panel_side_m
 
+#: growth (scale, px) of the check's windows about the whole panel: the windows of the
+#: fixed prediction error WINDOW_PREDICTION_ERROR (5 cm, 3 deg), not a run's belief.
+CHECK_WINDOW_MARGINS = (1.2, 8.0)
 #: obstacles of the check (G = follower frame): behind and beside the follower, never in
 #: the camera's line of sight to a leader at <= 4 m (|pan| <= 1 rad + half FOV).
 CHECK_OBSTACLES: tuple[ObstacleConfig, ...] = (
@@ -250,8 +253,9 @@ def _expose(check: _Check, pl: Placement, i: int) -> tuple[Any, float, list | No
     cfg = check.cam_cfg
     window = predict_window(cam.K, cfg.width_px, cfg.height_px, pl.pan_rad, cfg.mount_x_m,
                             cfg.mount_z_m, predicted, check.panels,
-                            margin_scale=cfg.window_margin_scale,
-                            margin_px=cfg.window_margin_px, clip=True, dist=cam.model.dist)
+                            margin_scale=CHECK_WINDOW_MARGINS[0],
+                            margin_px=CHECK_WINDOW_MARGINS[1], clip=True,
+                            dist=cam.model.dist)
     frame = cam.render(t_s=float(i), rng=check.noise_rng, window=window)
     render_ms = frame.render_ms
     if window is None:
