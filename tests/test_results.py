@@ -230,6 +230,8 @@ TINY_RUNS = [
     ("faults", "paper-experiment", ("faults", "paper-experiment", "--seeds", "1",
                                     "--fault-seeds", "1", "--case", "latency", "--no-progress",
                                     "--out", "{out}", *TINY), False),
+    ("speed", "speed", ("bench", "baseline", "HEAD", "--scenarios", "paper-experiment",
+                        "--rounds", "1", "--duration", "0.5", "--json"), True),
     ("tune", "grid", ("sweep", "paper-experiment", "--delta-c", "0.4", "--k-c", "1,3",
                       "--seeds", "1", "--no-progress", "--out", "{out}", *TINY), False),
 ]
@@ -401,3 +403,12 @@ def test_tune_parser(work):
     assert grid["rows"][0][5] == "0 of 1"
     assert [r[2] for r in fresh["rows"]] == ["the paper's", ""]  # paper-experiment's gains
     assert built["notes"] == "Best feasible point of the grid: none."
+
+
+def test_speed_parser(work):
+    built = _build(work, "speed")
+    (table,) = built["tables"]  # no tune table without --tune-trials
+    assert table["name"] == "speed-paper-experiment"
+    assert table["rows"][0][0] == "real-time factor" and " / " in table["rows"][0][1]
+    assert float(table["rows"][1][1]) > 0
+    assert rs.PARTS["speed"].steps[0].args[:3] == ("bench", "baseline", rt.SPEED_BASELINE)

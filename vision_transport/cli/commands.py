@@ -312,6 +312,15 @@ def cmd_bench_table1(args: argparse.Namespace) -> int:
                          format_table1, args.json)
 
 
+def cmd_bench_baseline(args: argparse.Namespace) -> int:
+    from vision_transport.eval.benchmarks.baseline import bench_baseline, format_bench_baseline
+
+    return print_result(bench_baseline(args.rev, tuple(args.scenarios), args.rounds,
+                                       args.duration, args.tune_trials, args.tune_seeds,
+                                       args.tune_jobs, args.core),
+                        format_bench_baseline, args.json)
+
+
 def cmd_bench_outage(args: argparse.Namespace) -> int:
     from vision_transport.eval.benchmarks.outage import format_outage
     from vision_transport.studies.batch import Backend

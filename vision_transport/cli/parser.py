@@ -245,7 +245,7 @@ def _add_sensing_commands(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_bench_commands(sub: argparse._SubParsersAction) -> None:
-    """bench controller|loop|table1|outage: benchmarks that print figures."""
+    """bench controller|loop|table1|baseline|outage: benchmarks that print figures."""
     p = sub.add_parser("bench", help="benchmarks that print figures")
     bsub = p.add_subparsers(dest="what", required=True, parser_class=Parser)
     b = bsub.add_parser("controller", help="microseconds per leader and follower step")
@@ -293,6 +293,27 @@ def _add_bench_commands(sub: argparse._SubParsersAction) -> None:
                         "run does by default), 'jit' (compiled, the extra 'fast'), "
                         "'reference' (default fast)")
     b.set_defaults(func=cmd.cmd_bench_table1)
+    b = bsub.add_parser("baseline", help="real-time factor (bench loop, window mode) and "
+                                         "optionally tune wall time against an earlier "
+                                         "commit, in alternation, on one core")
+    b.add_argument("rev", metavar="REV", help="the baseline: a git revision of this checkout")
+    b.add_argument("--scenarios", type=lambda t: [x.strip() for x in t.split(",") if x.strip()],
+                   default=["paper-experiment", "paper-sim"], metavar="LIST",
+                   help="bench loop scenarios, comma-separated (default paper-experiment,"
+                        "paper-sim)")
+    b.add_argument("--rounds", type=positive_int, default=2,
+                   help="bench loop runs of each code per scenario (default 2)")
+    b.add_argument("--duration", type=positive_float, default=30.0,
+                   help="simulated s per bench loop run (default 30)")
+    b.add_argument("--core", type=nonneg_int, default=0,
+                   help="the core the bench loop runs are pinned to (default 0)")
+    b.add_argument("--tune-trials", type=nonneg_int, default=0, metavar="N",
+                   help="also time `tune paper-experiment --trials N` on both (default 0: "
+                        "not)")
+    b.add_argument("--tune-seeds", type=positive_int, default=3, help="its seeds (default 3)")
+    b.add_argument("--tune-jobs", type=positive_int, default=2, help="its jobs (default 2)")
+    b.add_argument("--json", action="store_true", help="print JSON")
+    b.set_defaults(func=cmd.cmd_bench_baseline)
     b = bsub.add_parser("outage", help="what a lost tag costs, over seeds: coverage of the "
                                        "belief's 90 %% region, belief error, error vs "
                                        "time since the last detection")

@@ -31,10 +31,12 @@ from vision_transport.reference.results_tables import (
     LOOP_RUNS,
     SCENARIO_RUNS,
     SENSING_RUNS,
+    SPEED_BASELINE,
     build_controller,
     build_loop,
     build_scenarios,
     build_sensing,
+    build_speed,
     build_table1,
 )
 
@@ -99,6 +101,11 @@ PARTS: dict[str, Part] = {p.name: p for p in (
     Part("loop", "Speed of the closed loop, full frame against window (bench loop)", 4.5,
          tuple(Step(k, ("bench", "loop", *a, "--json"), stdout=True) for k, a in LOOP_RUNS),
          build_loop, timing=True),
+    Part("speed", f"Speed against the commit before the speed work ({SPEED_BASELINE}): "
+         "bench loop in alternation, and a 20-trial tune", 45,
+         (Step("speed", ("bench", "baseline", SPEED_BASELINE, "--tune-trials", "20",
+                         "--json"), stdout=True),),
+         build_speed, timing=True),
     *(Part(part, f"The layout benchmark: 30 layouts x 2 seeds, camera, {plant} plant", 60,
            tuple(_study(r, "layouts", r, "--count", "30", "--seeds", "2", "--sensing",
                         "camera", "--set", f"plant.model={plant}", "--resume")

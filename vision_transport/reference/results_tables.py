@@ -311,3 +311,47 @@ def build_loop(work: Path) -> dict[str, Any]:
                f"{next(iter(runs.values()))['height_px']} ({'; '.join(parts)}); ratio: full "
                "over window (real-time factor: window over full).")
     return {"tables": [make_table("loop", caption, cols, rows)], "data": runs}
+
+
+#: the commit before issue 32's speed work: the baseline of part ``speed``.
+SPEED_BASELINE = "4845e4c"
+SPEED_FRAME = (("render", "render"), ("pixel noise", "noise"), ("detection", "detect"),
+               ("PnP", "pnp"))
+
+
+def build_speed(work: Path) -> dict[str, Any]:
+    """``bench baseline``'s comparison as one table per scenario and the tune row."""
+    d = load_json(work / "speed.json")
+    tables = []
+    for sc, loop in d["loop"].items():
+        runs = list(zip(loop["baseline"], loop["new"], strict=True))
+        rows = [["real-time factor", *(f"{b['real_time_factor']:.2f} / "
+                                       f"{n['real_time_factor']:.2f}" for b, n in runs)],
+                ["new / baseline", *(f"{r:.2f}" for r in loop["ratios"])]]
+        for label, key in SPEED_FRAME:
+            rows.append([f"{label}, ms per frame", *(
+                f"{b['ms_per_frame'][key]:.2f} / {n['ms_per_frame'][key]:.2f}"
+                for b, n in runs)])
+        for label, key in LOOP_STEP:
+            rows.append([f"{label}, ms per step", *(
+                f"{b['ms_per_step'][key]:.2f} / {n['ms_per_step'][key]:.2f}" for b, n in runs)])
+        rows.append(["tag loss", *(f"{100 * b['tag_loss_rate']:.2f} % / "
+                                   f"{100 * n['tag_loss_rate']:.2f} %" for b, n in runs)])
+        rows.append(["median window px / full-frame fallbacks", *(
+            f"{b['median_window_px']:.0f}, {b['fallbacks']} / "
+            f"{n['median_window_px']:.0f}, {n['fallbacks']}" for b, n in runs)])
+        caption = (f"{sc}: `bench loop` window mode, baseline {d['baseline']['commit'][:7]} "
+                   f"/ new {d['new']['commit'][:7]}, {d['settings']['duration_s']:g} s "
+                   f"simulated per run, the two codes alternating, each pinned to core "
+                   f"{d['settings']['core']}; mean ratio {loop['ratio_mean']:.2f}.")
+        cols = ["figure (baseline / new)"] + [f"round {k + 1}" for k in range(len(runs))]
+        tables.append(make_table(f"speed-{sc}", caption, cols, rows))
+    tune = d.get("tune")
+    if tune:
+        s = d["settings"]
+        tables.append(make_table(
+            "speed-tune", f"`tune {tune['scenario']} --trials {s['tune_trials']} --seeds "
+            f"{s['tune_seeds']} --jobs {s['tune_jobs']}`, wall time, baseline first.",
+            ["baseline s", "new s", "new / baseline"],
+            [[round(tune["baseline_s"]), round(tune["new_s"]), round(tune["ratio"], 2)]]))
+    return {"tables": tables, "data": d}

@@ -1,0 +1,181 @@
+"""Speed against an earlier commit, measured the way the speed work is judged.
+
+``vision-transport bench baseline REV`` checks REV out in a temporary git worktree and
+runs the same commands on REV's code and on this checkout's, in alternation, in the same
+session:
+
+- ``bench loop SCENARIO --duration D --json`` for each scenario, ``rounds`` times, each
+  run pinned to one core (``core``); the window mode's real-time factor, stage times,
+  tag loss and windows of every run, and per round the ratio new / baseline;
+- optionally ``tune paper-experiment --trials N --seeds K --jobs J``, once each, the
+  baseline first: wall time of each and their ratio.
+
+Absolute real-time factors drift by about 20 % on a shared machine; runs of the two
+codes are interleaved so that a drift hits both, and the ratio is the figure. Each run
+is a fresh ``python -m vision_transport`` with ``PYTHONPATH`` at its tree and its working
+directory outside both trees (run from inside a source tree, ``-m`` would import that
+tree first).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from vision_transport.errors import ConfigError, VisionTransportError
+
+#: the package's checkout (the folder holding ``vision_transport/``).
+ROOT = Path(__file__).resolve().parents[3]
+#: what the loop figures keep of ``bench loop``'s window mode.
+LOOP_KEYS = ("real_time_factor", "ms_per_frame", "ms_per_step", "tag_loss_rate",
+             "window_frames", "fallbacks", "median_window_px")
+TUNE_SCENARIO = "paper-experiment"
+
+
+def _git(*args: str) -> str:
+    proc = subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True,
+                          check=False)
+    if proc.returncode != 0:
+        raise VisionTransportError(f"git {' '.join(args)}: "
+                                   f"{(proc.stderr or proc.stdout).strip()}")
+    return proc.stdout.strip()
+
+
+def _pinned(core: int | None):
+    if core is None or not hasattr(os, "sched_setaffinity"):
+        return None
+    return lambda: os.sched_setaffinity(0, {core})
+
+
+def _run(tree: Path, argv: list[str], cwd: Path, core: int | None) -> tuple[str, float]:
+    """``python -m vision_transport argv`` on ``tree``'s code; (stdout, wall s)."""
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "vision_transport", *argv], cwd=cwd,
+                          env=env, capture_output=True, text=True,
+                          preexec_fn=_pinned(core), check=False)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        last = (proc.stderr.strip().splitlines() or ["(no output)"])[-1]
+        raise VisionTransportError(f"`vision-transport {' '.join(argv)}` on {tree} exited "
+                                   f"with {proc.returncode}: {last}")
+    return proc.stdout, wall
+
+
+def _loop(tree: Path, scenario: str, duration_s: float, cwd: Path,
+          core: int | None) -> dict[str, Any]:
+    out, wall = _run(tree, ["bench", "loop", scenario, "--duration", f"{duration_s:g}",
+                            "--json"], cwd, core)
+    window = json.loads(out)["modes"]["window"]
+    return {**{k: window[k] for k in LOOP_KEYS}, "wall_s": wall}
+
+
+def bench_baseline(rev: str, scenarios: tuple[str, ...] = ("paper-experiment", "paper-sim"),
+                   rounds: int = 2, duration_s: float = 30.0, tune_trials: int = 0,
+                   tune_seeds: int = 3, tune_jobs: int = 2, core: int | None = 0
+                   ) -> dict[str, Any]:
+    """Time this checkout against commit ``rev`` (see the module docstring).
+
+    Args:
+        rev: any git revision of this checkout's repository.
+        scenarios: built-ins (or files) for ``bench loop``.
+        rounds: runs of each code per scenario.
+        duration_s: simulated time of each ``bench loop`` run, s.
+        tune_trials: trials of the ``tune`` comparison (0: none).
+        tune_seeds, tune_jobs: its seeds per trial and worker processes.
+        core: the core the loop runs are pinned to (None: not pinned).
+
+    Returns:
+        ``{"baseline": {"rev", "commit"}, "new": {"commit", "dirty"}, "settings": {...},
+        "loop": {scenario: {"baseline": [run, ...], "new": [run, ...], "ratios": [...],
+        "ratio_mean"}}, "tune": {"baseline_s", "new_s", "ratio"} or None}``, a run being
+        the window mode's :data:`LOOP_KEYS` plus its wall time.
+
+    Raises:
+        ConfigError: ``rev`` is not a commit of the repository.
+        VisionTransportError: no git checkout, or a command of either code failed.
+    """
+    if rounds < 1:
+        raise VisionTransportError(f"rounds must be >= 1, got {rounds}")
+    _git("rev-parse", "--show-toplevel")
+    try:
+        base_commit = _git("rev-parse", "--verify", "--quiet", f"{rev}^{{commit}}")
+    except VisionTransportError:
+        raise ConfigError("<cli>", "REV", f"{rev!r} is not a commit of {ROOT}") from None
+    result: dict[str, Any] = {
+        "baseline": {"rev": rev, "commit": base_commit},
+        "new": {"commit": _git("rev-parse", "HEAD"),
+                "dirty": bool(_git("status", "--porcelain", "--", "vision_transport"))},
+        "settings": {"scenarios": list(scenarios), "rounds": rounds,
+                     "duration_s": duration_s, "core": core, "tune_trials": tune_trials,
+                     "tune_seeds": tune_seeds, "tune_jobs": tune_jobs},
+        "loop": {}, "tune": None,
+    }
+    with tempfile.TemporaryDirectory(prefix="bench-baseline-") as tmp:
+        tmp_path = Path(tmp)
+        base_tree = tmp_path / "baseline"
+        _git("worktree", "add", "--detach", "--force", str(base_tree), base_commit)
+        try:
+            trees = {"baseline": base_tree, "new": ROOT}
+            cwd = tmp_path / "cwd"
+            cwd.mkdir()
+            for sc in scenarios:
+                runs: dict[str, list] = {"baseline": [], "new": []}
+                for _ in range(rounds):
+                    for name, tree in trees.items():
+                        runs[name].append(_loop(tree, sc, duration_s, cwd, core))
+                ratios = [n["real_time_factor"] / b["real_time_factor"]
+                          for b, n in zip(runs["baseline"], runs["new"], strict=True)]
+                result["loop"][sc] = {**runs, "ratios": ratios,
+                                      "ratio_mean": sum(ratios) / len(ratios)}
+            if tune_trials > 0:
+                walls = {}
+                for name, tree in trees.items():
+                    _, walls[name] = _run(tree, [
+                        "tune", TUNE_SCENARIO, "--trials", str(tune_trials), "--seeds",
+                        str(tune_seeds), "--jobs", str(tune_jobs), "--no-progress",
+                        "--out", str(tmp_path / f"tune-{name}")], cwd, None)
+                result["tune"] = {"scenario": TUNE_SCENARIO, "baseline_s": walls["baseline"],
+                                  "new_s": walls["new"],
+                                  "ratio": walls["new"] / walls["baseline"]}
+        finally:
+            _git("worktree", "remove", "--force", str(base_tree))
+    return result
+
+
+def format_bench_baseline(result: dict[str, Any]) -> list[str]:
+    """The comparison as a few lines: real-time factors per round, stage times, tune."""
+    base = result["baseline"]
+    lines = [f"bench baseline: {base['rev']} ({base['commit'][:7]}) against "
+             f"{result['new']['commit'][:7]}{' + changes' if result['new']['dirty'] else ''}, "
+             f"window mode, {result['settings']['duration_s']:g} s simulated, core "
+             f"{result['settings']['core']}"]
+    for sc, d in result["loop"].items():
+        rtf = "; ".join(f"{b['real_time_factor']:.2f} -> {n['real_time_factor']:.2f}"
+                        for b, n in zip(d["baseline"], d["new"], strict=True))
+        lines.append(f"  {sc}: real-time factor {rtf}; new / baseline "
+                     f"{d['ratio_mean']:.2f} (rounds {', '.join(f'{r:.2f}' for r in d['ratios'])})")
+        for stage in ("render", "pnp"):
+            b = _mean([r["ms_per_frame"][stage] for r in d["baseline"]])
+            n = _mean([r["ms_per_frame"][stage] for r in d["new"]])
+            lines.append(f"    {stage} ms/frame {b:.2f} -> {n:.2f}")
+        for stage in ("lidar", "controller", "other"):
+            b = _mean([r["ms_per_step"][stage] for r in d["baseline"]])
+            n = _mean([r["ms_per_step"][stage] for r in d["new"]])
+            lines.append(f"    {stage} ms/step {b:.2f} -> {n:.2f}")
+    tune = result["tune"]
+    if tune is not None:
+        lines.append(f"  tune {tune['scenario']}: {tune['baseline_s']:.0f} s -> "
+                     f"{tune['new_s']:.0f} s wall, new / baseline {tune['ratio']:.2f}")
+    return lines
+
+
+def _mean(xs: list[float]) -> float:
+    return sum(xs) / len(xs) if xs else math.nan
