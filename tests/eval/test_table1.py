@@ -36,6 +36,9 @@ def test_paper_setting_only():
         for key in ("median", "iqr", "mean", "std", "n", "ratio"):
             assert key in s
     assert st["methods"]["ours"]["n"] == 2 * 3  # every follower, every round
+    # and alone on the same states, as many steps
+    assert st["methods"]["ours"]["alone"]["n"] == 2 * 3
+    assert st["methods"]["ours"]["alone"]["median"] > 0
     assert st["methods"]["hqp_central"]["n"] == 2  # the team, every round
     assert sum(st["methods"]["cbf_qp"]["status"].values()) == 6
     assert st["methods"]["cbf_qp_central"]["variables"] == 6
@@ -44,6 +47,7 @@ def test_paper_setting_only():
         assert any(line.startswith(name) for line in lines)
     assert any("target >= 100x" in line for line in lines)
     assert sum(1 for line in lines if line.startswith("paper ")) == 2
+    assert any(line.startswith("Ours, alone") for line in lines)
 
 
 def test_scaling_rows_and_the_cli_json(capsys):

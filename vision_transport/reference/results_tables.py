@@ -195,8 +195,10 @@ def _table1_tables(d: dict[str, Any]) -> list[dict[str, Any]]:
     scale_rows, status_rows = [], []
     for name, s in st.items():
         mm = s["methods"]
+        alone = mm["ours"].get("alone")
         scale_rows.append([name, s["terms_per_follower"], mm["hqp_central"].get("constraints"),
-                           round(mm["ours"]["median"], 1)]
+                           round(mm["ours"]["median"], 1),
+                           round(alone["median"], 1) if alone else "-"]
                           + [f"{mm[k]['median']:.1f} ({fmt_ratio(mm[k]['ratio'])})"
                              for k in TABLE1_METHODS[1:]])
         status_rows.append([name] + ["{optimal}/{relaxed}/{infeasible}".format(
@@ -210,8 +212,10 @@ def _table1_tables(d: dict[str, Any]) -> list[dict[str, Any]]:
                "i7-12700H, mean and std; here: median and IQR on this machine.",
                side_cols, _table1_side(d)),
         make_table(f"scaling-{method}", f"Median µs per step, ratio over ours ({how}): ours "
-               "and the distributed forms per follower, the centralised per team.",
-               ["setting", "terms", "rows", *TABLE1_METHODS], scale_rows),
+               "(interleaved with the baselines, and alone on the same states) and the "
+               "distributed forms per follower, the centralised per team.",
+               ["setting", "terms", "rows", "ours", "ours alone", *TABLE1_METHODS[1:]],
+               scale_rows),
         make_table(f"status-{method}", f"Solver status counts optimal/relaxed/infeasible over "
                f"the timed steps ({how}).", ["setting", *TABLE1_METHODS[1:]], status_rows)]
 

@@ -26,6 +26,9 @@ Every method sees the same inputs and is timed interleaved: in each round every 
 of one drawn team state is stepped by ours, the CBF-QP and the HQP (in an order that
 rotates from round to round), then the team by both centralised forms, so that the load
 of a shared machine falls on all of them alike. ``ratio`` is a method's median over ours.
+Ours is then timed once more alone on the same states (``ours.alone``): every follower
+stepped back to back, the figure of a controller that owns its core and caches (the
+interleaved one pays for the baselines' cache traffic).
 
 A team state: the followers at their formation slots (the leader at the origin heading
 along x) moved by N(0, 0.15 m) and turned by N(0, 0.15 rad); tracking errors and
@@ -196,6 +199,7 @@ def _measure(sc: Scenario, rng: np.random.Generator, repeats: int, min_rounds: i
         if rounds >= repeats or (rounds >= min_rounds and spent >= budget_s):
             break
     out = {m: _stats(ns[m]) for m in METHODS}
+    out["ours"]["alone"] = _stats(_ours_alone(pool, fps, rounds, clock))
     ours = out["ours"]["median"]
     for m in METHODS:
         out[m]["ratio"] = out[m]["median"] / ours if ours > 0 else math.inf
@@ -204,6 +208,20 @@ def _measure(sc: Scenario, rng: np.random.Generator, repeats: int, min_rounds: i
             out[m].update(sizes[m])
     return {"followers": n_f, "rounds": rounds,
             "terms_per_follower": int(fps[0].constraints.n_terms), "methods": out}
+
+
+def _ours_alone(pool, fps, rounds: int, clock) -> list[int]:
+    """Ours again on the same team states for as many rounds, every follower stepped back
+    to back with nothing between (warm caches: the figure beside the interleaved one);
+    the first round warms up and is not kept."""
+    ns = []
+    for k in range(rounds + 1):
+        for i, (obs, _, _) in enumerate(pool[k % len(pool)]):
+            t0 = clock()
+            follower_step(obs, fps[i])
+            if k:
+                ns.append(clock() - t0)
+    return ns
 
 
 def bench_table1(repeats: int = 200, seed: int = 0, min_rounds: int = 5,
@@ -303,6 +321,8 @@ def format_table1(result: dict) -> list[str]:
     ours = PAPER_TABLE_I["Ours"]
     lines.append(f"{'Ours':26s} | {_paper(ours['generation'])} {_ms(result['leader_us'])} | "
                  f"{_paper(ours['tracking'])} {_ms(m['ours'])} | 1.0x")
+    lines.append(f"{'Ours, alone':26s} | {gap} {gap} | {gap} {_ms(m['ours']['alone'])} | "
+                 "(the follower step back to back, no other method between)")
     cpp = result["paper_cpp_ms"]
     lines.append(f"(paper, Section V-B: ours on the robots' C++ {cpp[0]:g} +- {cpp[1]:g} ms "
                  "per update; HQP there 'at least 4 ms')")
