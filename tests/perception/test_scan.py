@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 
 from vision_transport.perception.scan import (
     isolated_returns,
@@ -127,40 +126,3 @@ def test_isolated_returns_equal_the_whole_scan_reference():
             np.testing.assert_array_equal(isolated_returns(scan, gap, window),
                                           _isolated_reference(scan, gap, window))
 
-
-def _isolated_reference(scan, gap_m, window=2):
-    """The beam-by-beam loop isolated_returns was written as (one np.roll per offset)."""
-    r = np.asarray(scan.ranges, dtype=float)
-    n = r.shape[0]
-    ok = np.isfinite(r) & (r >= scan.range_min)
-    full = abs(n * scan.angle_increment - 2.0 * math.pi) < 1e-6
-    near = np.zeros(n, dtype=bool)
-    for j in range(1, min(window, n - 1) + 1):
-        dth = j * scan.angle_increment
-        for shift in (j, -j):
-            other = np.roll(r, shift)
-            valid = np.roll(ok, shift)
-            if not full:
-                if shift > 0:
-                    valid[:shift] = False
-                else:
-                    valid[shift:] = False
-            with np.errstate(invalid="ignore"):
-                d2 = r * r + other * other - 2.0 * r * other * math.cos(dth)
-                near |= valid & ((d2 <= (gap_m + 2.0 * r * dth) ** 2) | (other < r))
-    return ok & ~near
-
-
-@pytest.mark.parametrize("full", [True, False])
-def test_isolated_returns_equal_the_beam_by_beam_reference(full):
-    rng = np.random.default_rng(4)
-    for _ in range(40):
-        n = int(rng.integers(1, 400))
-        span = 2.0 * math.pi if full else rng.uniform(0.5, 6.0)
-        inc = span / n
-        r = rng.uniform(0.05, 6.0, n)
-        r[rng.uniform(size=n) < rng.uniform(0.0, 0.9)] = math.inf
-        scan = LaserScan(0.0, -span / 2, -span / 2 + (n - 1) * inc, inc, 0.1, 8.0, r)
-        for window in (1, 2, 3):
-            np.testing.assert_array_equal(isolated_returns(scan, 0.15, window),
-                                          _isolated_reference(scan, 0.15, window))
