@@ -293,6 +293,28 @@ def _add_bench_commands(sub: argparse._SubParsersAction) -> None:
                         "run does by default), 'jit' (compiled, the extra 'fast'), "
                         "'reference' (default fast)")
     b.set_defaults(func=cmd.cmd_bench_table1)
+    _add_bench_baseline(bsub)
+    b = bsub.add_parser("outage", help="what a lost tag costs, over seeds: coverage of the "
+                                       "belief's 90 %% region, belief error, error vs "
+                                       "time since the last detection")
+    b.add_argument("scenario", nargs="?", default="paper-experiment",
+                   help="built-in name or path to a .toml file (default paper-experiment)")
+    b.add_argument("--seeds", type=seed_list, default=[0, 1, 2], metavar="LIST",
+                   help="seeds, comma-separated (default 0,1,2)")
+    b.add_argument("--duration", type=positive_float, help="override scenario.duration_s, s")
+    b.add_argument("--set", action="append", metavar="KEY=VALUE", help="override one key")
+    add_preset_option(b)
+    b.add_argument("--out", help="folder of the run directories and outage.json "
+                                 "(default runs/outage-<scenario>)")
+    b.add_argument("--jobs", type=positive_int, default=1,
+                   help="runs at a time (local processes; default 1)")
+    b.add_argument("--json", action="store_true", help="print JSON")
+    b.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    b.set_defaults(func=cmd.cmd_bench_outage, seed=None)
+
+
+def _add_bench_baseline(bsub: argparse._SubParsersAction) -> None:
+    """bench baseline REV: this checkout's speed against an earlier commit."""
     b = bsub.add_parser("baseline", help="real-time factor (bench loop, window mode) and "
                                          "optionally tune wall time against an earlier "
                                          "commit, in alternation, on one core")
@@ -314,23 +336,6 @@ def _add_bench_commands(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--tune-jobs", type=positive_int, default=2, help="its jobs (default 2)")
     b.add_argument("--json", action="store_true", help="print JSON")
     b.set_defaults(func=cmd.cmd_bench_baseline)
-    b = bsub.add_parser("outage", help="what a lost tag costs, over seeds: coverage of the "
-                                       "belief's 90 %% region, belief error, error vs "
-                                       "time since the last detection")
-    b.add_argument("scenario", nargs="?", default="paper-experiment",
-                   help="built-in name or path to a .toml file (default paper-experiment)")
-    b.add_argument("--seeds", type=seed_list, default=[0, 1, 2], metavar="LIST",
-                   help="seeds, comma-separated (default 0,1,2)")
-    b.add_argument("--duration", type=positive_float, help="override scenario.duration_s, s")
-    b.add_argument("--set", action="append", metavar="KEY=VALUE", help="override one key")
-    add_preset_option(b)
-    b.add_argument("--out", help="folder of the run directories and outage.json "
-                                 "(default runs/outage-<scenario>)")
-    b.add_argument("--jobs", type=positive_int, default=1,
-                   help="runs at a time (local processes; default 1)")
-    b.add_argument("--json", action="store_true", help="print JSON")
-    b.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    b.set_defaults(func=cmd.cmd_bench_outage, seed=None)
 
 
 def build_parser() -> argparse.ArgumentParser:
