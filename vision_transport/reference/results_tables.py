@@ -319,8 +319,6 @@ def build_loop(work: Path) -> dict[str, Any]:
 
 #: the commit before issue 32's speed work: the baseline of part ``speed``.
 SPEED_BASELINE = "4845e4c"
-SPEED_FRAME = (("render", "render"), ("pixel noise", "noise"), ("detection", "detect"),
-               ("PnP", "pnp"))
 
 
 def build_speed(work: Path) -> dict[str, Any]:
@@ -332,7 +330,7 @@ def build_speed(work: Path) -> dict[str, Any]:
         rows = [["real-time factor", *(f"{b['real_time_factor']:.2f} / "
                                        f"{n['real_time_factor']:.2f}" for b, n in runs)],
                 ["new / baseline", *(f"{r:.2f}" for r in loop["ratios"])]]
-        for label, key in SPEED_FRAME:
+        for label, key in LOOP_FRAME[:-1]:  # the stages, not their sum
             rows.append([f"{label}, ms per frame", *(
                 f"{b['ms_per_frame'][key]:.2f} / {n['ms_per_frame'][key]:.2f}"
                 for b, n in runs)])
