@@ -26,6 +26,7 @@ from vision_transport.control.preservation import (
     FollowerObservation,
     descent_guard,
     follower_step,
+    follower_step_python,
     guard_merit,
     predicted_merit,
 )
@@ -139,6 +140,56 @@ def test_jit_follower_step_is_the_reference_on_the_benchmark_pools():
                 assert list(a.margins) == list(b.margins)
                 assert all(_same(a.margins[k], b.margins[k]) for k in a.margins)
     assert seen == {"normal", "transition", "preservation"}
+
+
+COMMAND_FIELDS = ("v", "omega", "beta", "v_n", "omega_n", "v_o", "omega_o", "x_e", "y_e",
+                  "theta_e", "rho_o", "rho_l", "psi")
+
+
+def test_the_one_call_step_is_its_python_reference_on_every_branch():
+    """follower_step with "jit" (one compiled call) against follower_step_python on the
+    same parameters: every field equal within 1e-12, over the benchmark pools, each
+    heading mode, the transition's choice with and without a facing band, the
+    hysteresis, the guard on and off, margins off, and the last step's facing +-1 / 0."""
+    base = replace(_paper_params(0), method="jit")
+    assert base.step_gains is not None
+    variants = [base, replace(base, heading_mode="paper"), replace(base, guard_dt=0.0),
+                replace(base, margins=False, guard_halvings=0),
+                replace(base, transition_follows_normal=True, facing_band_mps=0.05,
+                        heading_hysteresis_rad=0.1),
+                replace(base, transition_follows_normal=True, facing_band_mps=0.0)]
+    seen, facings, kept = set(), set(), 0
+    for p in variants:
+        for seed in (0, 1, 2):
+            for o in _observations(np.random.default_rng(seed)):
+                for facing in (-1, 0, 1):
+                    obs = replace(o, facing=facing)
+                    a, b = follower_step_python(obs, p), follower_step(obs, p)
+                    seen.add(a.process)
+                    facings.add(b.facing)
+                    kept += b.facing == facing
+                    assert (a.process, a.facing, a.bound_ok) == (b.process, b.facing,
+                                                                 b.bound_ok)
+                    for f in COMMAND_FIELDS:
+                        assert _same(getattr(a, f), getattr(b, f)), (f, getattr(a, f),
+                                                                     getattr(b, f))
+                    np.testing.assert_allclose(b.tau, a.tau, rtol=1e-12, atol=1e-15)
+                    assert list(a.margins) == list(b.margins)
+                    assert all(_same(a.margins[k], b.margins[k]) for k in a.margins)
+                    assert type(b.bound_ok) is bool and type(b.facing) is int
+    assert seen == {"normal", "transition", "preservation"} and facings == {-1, 0, 1}
+    assert kept > 0
+
+
+def test_the_one_call_step_only_where_it_covers_the_set():
+    """Python scalable constraints, or another evaluator: no compiled step (the
+    Python step around the evaluator's calls)."""
+    from tests.control.test_reference_vs_fast import PYTHON
+
+    base = _paper_params(0)
+    assert base.step_gains is None and replace(base, method="reference").step_gains is None
+    with_py = replace(base, constraints=replace(base.constraints, python=PYTHON))
+    assert replace(with_py, method="jit").step_gains is None
 
 
 def test_the_compiled_guard_halves_as_the_reference_does():

@@ -352,3 +352,116 @@ def guard_speed(nb, obs, ints, floats, mer, v, omega, dt, halvings):
             return v
         v *= 0.5
     return 0.0
+
+
+# ---------------------------------------------------------------------------------------
+# The whole follower step in one call (:func:`.preservation.follower_step` with "jit")
+
+#: Rows of the gains array of :func:`follower_step` (:func:`._jit_terms.step_gains`).
+(G_VBAR, G_WBAR, G_C1, G_C2, G_C3, G_KV, G_KW, G_BETA_T, G_GUARD_DT, G_HALVINGS,
+ G_HYSTERESIS, G_NEAREST, G_FOLLOWS, G_BAND) = range(14)
+#: Rows of the out array of :func:`follower_step`.
+(O_V, O_W, O_PROCESS, O_BETA, O_VN, O_WN, O_VO, O_WO, O_RHO_O, O_RHO_L, O_PSI, O_TX,
+ O_TY, O_BOUND_OK, O_FACING) = range(15)
+
+
+@njit(cache=True, nogil=True)
+def _heading_error(theta_minus_phi, nearest, facing, hysteresis):
+    """:func:`.preservation.heading_error` (``nearest``: 1.0 for "nearest", else 0.0)."""
+    e = _wrap(theta_minus_phi)
+    if nearest == 0.0:
+        return e
+    if facing != 0:
+        kept = e if facing > 0 else _wrap(e + math.pi)
+        if abs(kept) <= 0.5 * math.pi + hysteresis:
+            return kept
+    if e > 0.5 * math.pi:
+        return e - math.pi
+    if e <= -0.5 * math.pi:
+        return e + math.pi
+    return e
+
+
+@njit(cache=True, nogil=True)
+def _preservation(tx, ty, gains, facing, hysteresis):
+    """:func:`.preservation.preservation_control`: (v^o, omega^o, facing)."""
+    norm = math.hypot(tx, ty)
+    if norm == 0.0:
+        return 0.0, 0.0, 0
+    nearest = gains[G_NEAREST]
+    v_bar, w_bar = gains[G_VBAR], gains[G_WBAR]
+    e = _wrap(-math.atan2(ty, tx))
+    v_hat = -gains[G_KV] * math.cos(e) * norm
+    err = _heading_error(e, nearest, facing, hysteresis)
+    turn = err
+    if nearest != 0.0 and abs(err) > 0.5 * math.pi:  # turn_angle
+        turn = 0.5 * math.pi * math.sin(err)
+    w_hat = -gains[G_KW] * turn
+    v_o = v_hat if v_bar - abs(v_hat) >= 0.0 else math.copysign(v_bar, v_hat)
+    w_o = w_hat if w_bar - abs(w_hat) >= 0.0 else math.copysign(w_bar, w_hat)
+    chosen = 1 if abs(_wrap(e - err)) < 0.5 * math.pi else -1  # facing_of
+    return v_o, w_o, chosen
+
+
+@njit(cache=True, nogil=True)
+def _clip(x, bound):
+    return min(max(x, -bound), bound)
+
+
+@njit(cache=True, nogil=True)
+def follower_step(x_e, y_e, theta_e, v_r, omega_r, facing, nb, obs, ints, floats, gains):
+    """:func:`.preservation.follower_step` for a set without Python terms, in one call:
+    the normal law (Section IV-A), the terms, Psi and tau (:func:`step_terms`), the
+    preservation law with the heading choice (Section IV-B), the descent guard
+    (:func:`guard_speed`) and the blend of the three processes (Section IV-C).
+
+    Paper: Algorithm 3
+
+    Returns:
+        out (15 + n_kinds,): the rows ``O_*`` (the process as its index in
+        :data:`.preservation.PROCESSES`, bound_ok as 1.0 / 0.0), then each kind's minimum
+        margin (one array: every returned object costs a box).
+    """
+    v_bar, w_bar = gains[G_VBAR], gains[G_WBAR]
+    c1, c2, c3 = gains[G_C1], gains[G_C2], gains[G_C3]
+    root = math.sqrt(1.0 + x_e * x_e + y_e * y_e)  # tracking.normal_control
+    half = 0.5 * theta_e
+    sh, ch = math.sin(half), math.cos(half)
+    v_n = v_r + c1 * x_e / root
+    w_n = omega_r + c2 * v_r * (y_e * ch - x_e * sh) / root + c3 * sh
+    av = abs(v_r)  # tracking.step_bound_ok
+    bound_ok = av + c1 <= v_bar and abs(omega_r) + c2 * av + c3 <= w_bar
+    v_n, w_n = _clip(v_n, v_bar), _clip(w_n, w_bar)
+    _, psi, tx, ty, beta, rho_o, rho_l, mer, kmins = step_terms(
+        nb, obs, np.empty(0), np.empty((0, 2)), ints, floats)
+    beta_t, band = gains[G_BETA_T], gains[G_BAND]
+    hysteresis = gains[G_HYSTERESIS]
+    chosen = facing
+    follows = gains[G_FOLLOWS] != 0.0 and gains[G_NEAREST] != 0.0 and beta > 0.0
+    way = -1 if v_n >= 0.0 else 1
+    if follows and beta <= beta_t:
+        if abs(v_n) > band or facing == 0:
+            chosen = way
+        hysteresis = math.pi
+    elif follows and abs(v_n) > band and facing == way:
+        hysteresis = math.pi
+    v_o, w_o, chosen = _preservation(tx, ty, gains, chosen, hysteresis)
+    guard_dt = gains[G_GUARD_DT]
+    if guard_dt > 0.0 and beta > 0.0:
+        v_o = guard_speed(nb, obs, ints, floats, mer, v_o, w_o, guard_dt,
+                          int(gains[G_HALVINGS]))
+    if beta <= 0.0:  # preservation.blend
+        v, w, process = v_n, w_n, 0
+    elif beta <= beta_t:
+        a = beta / beta_t
+        v, w, process = (1.0 - a) * v_n + a * v_o, (1.0 - a) * w_n + a * w_o, 1
+    else:
+        v, w, process = v_o, w_o, 2
+    out = np.empty(15 + kmins.shape[0])
+    out[15:] = kmins
+    out[O_V], out[O_W], out[O_PROCESS] = _clip(v, v_bar), _clip(w, w_bar), process
+    out[O_BETA], out[O_VN], out[O_WN], out[O_VO], out[O_WO] = beta, v_n, w_n, v_o, w_o
+    out[O_RHO_O], out[O_RHO_L], out[O_PSI], out[O_TX], out[O_TY] = rho_o, rho_l, psi, tx, ty
+    out[O_BOUND_OK] = 1.0 if bound_ok else 0.0
+    out[O_FACING] = chosen
+    return out

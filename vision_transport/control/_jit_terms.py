@@ -93,9 +93,14 @@ def _python_terms(cs: ConstraintSet, nb: np.ndarray):
             np.array([np.asarray(g, dtype=float).ravel() for g in rows]).reshape(-1, 2))
 
 
+_F64 = np.dtype(np.float64)
+
+
 def _points(a) -> np.ndarray:
     """(k, 2) float64 points as the kernels take them (no copy when they are already)."""
-    if type(a) is np.ndarray and a.dtype == np.float64 and a.ndim == 2:
+    # ``is``: dtype == float64 costs 0.1 us a call; another float64 dtype object (rare)
+    # only takes the copy below.
+    if type(a) is np.ndarray and a.dtype is _F64 and a.ndim == 2:
         return a
     return np.asarray(a, dtype=float).reshape(-1, 2)
 
@@ -156,8 +161,36 @@ def guard_speed_jit(cs: ConstraintSet, merit: float, v: float, omega: float,
     return kernels().guard_speed(nb, obs, *cs.jit_arrays, merit, v, omega, dt, halvings)
 
 
+def step_gains(v_bar: float, omega_bar: float, c1: float, c2: float, c3: float,
+               k_v: float, k_omega: float, beta_t: float, guard_dt: float,
+               guard_halvings: int, hysteresis_rad: float, nearest: bool,
+               transition_follows_normal: bool, facing_band_mps: float) -> np.ndarray:
+    """A follower's controller constants as :func:`follower_step_jit` takes them: (14,)
+    float64 in the rows ``G_*`` of :mod:`._jit_kernels` (the fields of
+    :class:`.preservation.FollowerParams`; ``nearest``: heading mode "nearest")."""
+    return _frozen(np.array([v_bar, omega_bar, c1, c2, c3, k_v, k_omega, beta_t, guard_dt,
+                             guard_halvings, hysteresis_rad, float(nearest),
+                             float(transition_follows_normal), facing_band_mps],
+                            dtype=float))
+
+
+def follower_step_jit(cs: ConstraintSet, gains: np.ndarray, x_e: float, y_e: float,
+                      theta_e: float, v_r: float, omega_r: float, facing: int,
+                      neighbours: np.ndarray, obstacles: np.ndarray):
+    """Algorithm 3 for one follower in one compiled call, for a set without Python terms
+    (:func:`._jit_kernels.follower_step`); ``gains`` from :func:`step_gains`.
+
+    Returns:
+        (15 + n_kinds,) float64: the rows ``O_*`` of :mod:`._jit_kernels`, then the kinds'
+        minimum margins in the order of ``cs.kind_report``'s indices.
+    """
+    nb, obs = _inputs(neighbours, obstacles)
+    return kernels().follower_step(x_e, y_e, theta_e, v_r, omega_r, facing, nb, obs,
+                                   *cs.jit_arrays, gains)
+
+
 def warm_up(cs: ConstraintSet) -> None:
-    """Compile (or load from numba's cache) both kernels for ``cs``'s argument types, so
+    """Compile (or load from numba's cache) the kernels for ``cs``'s argument types, so
     that the first control step does not pay for it (0.1-10 s)."""
     nb = np.ascontiguousarray(np.column_stack([cs.desired_dist, np.zeros(cs.n_nb)]))
     obs = np.array([[3.0, 0.5]])
@@ -166,6 +199,9 @@ def warm_up(cs: ConstraintSet) -> None:
         predicted_merit_jit(cs, nb, obs, 0.1, 0.1, 0.05)
     else:
         guard_speed_jit(cs, merit, 0.1, 0.1, nb, obs, 0.05, 1)
+        gains = step_gains(0.5, 1.0, 0.1, 1.0, 0.1, 0.5, 1.0, 0.5, 0.05, 1, 0.0, True,
+                           True, 0.0)
+        follower_step_jit(cs, gains, 0.0, 0.0, 0.0, 0.1, 0.0, 0, nb, obs)
 
 
 
@@ -188,6 +224,9 @@ class JitEvaluator:
 
     def warm_up(self, cs: ConstraintSet) -> None:
         warm_up(cs)
+
+    def compiles_step(self, cs: ConstraintSet) -> bool:
+        return not cs.python  # Python terms are evaluated between the kernels' calls
 
     def evaluate(self, cs, neighbours, obstacles) -> ConstraintState:
         return ConstraintState(*evaluate_jit(cs, neighbours, obstacles))

@@ -57,6 +57,11 @@ class ConstraintEvaluator(Protocol):
         """Pay any one-off cost for ``cs`` (compiling) now, not in the first step."""
         ...
 
+    def compiles_step(self, cs: ConstraintSet) -> bool:
+        """Whether the whole follower step runs in one compiled call for ``cs``
+        (:func:`.preservation.follower_step`)."""
+        ...
+
     def evaluate(self, cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray
                  ) -> ConstraintState:
         """Margins and gradients of every term (the baselines' linearisation)."""
@@ -107,3 +112,6 @@ class NumpyOnly:
 
     def warm_up(self, cs: ConstraintSet) -> None:
         return None
+
+    def compiles_step(self, cs: ConstraintSet) -> bool:
+        return False

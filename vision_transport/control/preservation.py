@@ -29,10 +29,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from vision_transport.control._jit_terms import follower_step_jit, step_gains
 from vision_transport.control.constraint_set import (
     ConstraintSet,
     ExpressionConstraint,
@@ -51,7 +52,8 @@ from vision_transport.control.tracking import normal_control, step_bound_ok
 __all__ = [
     "HEADING_MODES", "PROCESSES", "PROCESS_NORMAL", "PROCESS_PRESERVATION",
     "PROCESS_TRANSITION", "FollowerCommand", "FollowerObservation", "FollowerParams",
-    "blend", "descent_guard", "facing_of", "follower_step", "guard_merit", "heading_error",
+    "blend", "descent_guard", "facing_of", "follower_step", "follower_step_python",
+    "guard_merit", "heading_error",
     "make_follower_params", "predicted_merit", "preservation_control", "turn_angle",
 ]
 
@@ -94,6 +96,9 @@ class FollowerParams:
         facing_band_mps: with ``transition_follows_normal``, a v^n within this of 0 keeps
             the last step's choice (0: the sign of v^n decides on every step), m/s.
         evaluator: the evaluator named ``method``, resolved on construction.
+        step_gains: where the evaluator compiles the whole step (``"jit"`` without
+            Python scalable constraints), its constants (:func:`._jit_terms.step_gains`),
+            else None.
     """
 
     v_bar: float
@@ -114,9 +119,18 @@ class FollowerParams:
     transition_follows_normal: bool = False
     facing_band_mps: float = 0.0
     evaluator: ConstraintEvaluator = field(init=False, repr=False, compare=False)
+    step_gains: np.ndarray | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "evaluator", get_evaluator(self.method))
+        gains = None
+        if self.evaluator.compiles_step(self.constraints):
+            gains = step_gains(self.v_bar, self.omega_bar, self.c1, self.c2, self.c3,
+                               self.k_v, self.k_omega, self.beta_t, self.guard_dt,
+                               self.guard_halvings, self.heading_hysteresis_rad,
+                               self.heading_mode == "nearest",
+                               self.transition_follows_normal, self.facing_band_mps)
+        object.__setattr__(self, "step_gains", gains)
 
 
 def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: float,
@@ -224,6 +238,16 @@ class FollowerCommand:
 
 
 HEADING_MODES = ("nearest", "paper")
+_COMMAND_FIELDS = tuple(f.name for f in fields(FollowerCommand))
+
+
+def _command(values: tuple) -> FollowerCommand:
+    """FollowerCommand(*values) without the frozen dataclass's __init__, which sets each
+    of the 18 fields through object.__setattr__: 3.1 us, as long as the compiled step's
+    arithmetic; this is 1.2 us. Only for values already of the fields' types."""
+    cmd = object.__new__(FollowerCommand)
+    cmd.__dict__.update(zip(_COMMAND_FIELDS, values, strict=True))
+    return cmd
 
 
 def heading_error(theta_minus_phi: float, mode: str = "nearest", facing: int = 0,
@@ -376,6 +400,32 @@ def blend(beta: float, beta_t: float, v_n: float, w_n: float, v_o: float,
 
 def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerCommand:
     """One step of Algorithm 3 for follower i (tracking law + constraint preservation).
+
+    Paper: Algorithm 3
+
+    :func:`follower_step_python`, or where ``params.step_gains`` is set (``"jit"``
+    without Python scalable constraints) the same step in one compiled call
+    (:func:`._jit_kernels.follower_step`: the same operations in the same order, the
+    commands equal to the Python step's within 1e-12 in the tests).
+    """
+    p = params
+    if p.step_gains is None:
+        return follower_step_python(obs, p)
+    out = follower_step_jit(p.constraints, p.step_gains, obs.x_e, obs.y_e, obs.theta_e,
+                            obs.v_r, obs.omega_r, obs.facing, obs.neighbours_body,
+                            obs.obstacles_body)
+    o = out.tolist()
+    margins = ({name: o[15 + i] for name, i in p.constraints.kind_report} if p.margins
+               else {})
+    return _command((o[0], o[1], PROCESSES[int(o[2])], o[3], o[4], o[5], o[6], o[7],
+                     obs.x_e, obs.y_e, obs.theta_e, o[8], o[9], o[10], out[11:13],
+                     o[13] != 0.0, margins, int(o[14])))
+
+
+def follower_step_python(obs: FollowerObservation, params: FollowerParams
+                         ) -> FollowerCommand:
+    """:func:`follower_step` in Python around the evaluator's calls: the reference of
+    the compiled step, and the step of ``"fast"`` and ``"reference"``.
 
     Paper: Algorithm 3
 
