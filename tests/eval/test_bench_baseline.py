@@ -51,3 +51,28 @@ def test_an_unknown_revision_is_a_config_error(capsys):
         bench_baseline("no-such-revision-x")
     assert main(["bench", "baseline", "no-such-revision-x"]) == 2
     assert "REV" in capsys.readouterr().err
+
+
+def test_the_controller_rounds_time_both_codes_alike():
+    """rounds=0 runs no loop; one controller round each on HEAD and this checkout gives
+    every median of both and their ratios, and the lines say them."""
+    pytest.importorskip("numba", reason="the compiled figures need the extra 'fast'")
+    result = bench_baseline("HEAD", rounds=0, controller_rounds=1, controller_repeats=30,
+                            core=None)
+    assert result["loop"] == {} and result["tune"] is None
+    ctl = result["controller"]
+    base, new = ctl["baseline"][0], ctl["new"][0]
+    for run in (base, new):
+        assert run["follower"] > 0 and run["follower_jit"] > 0 and run["leader"] > 0
+    assert ctl["ratios"]["follower_jit"] == [new["follower_jit"] / base["follower_jit"]]
+    leader_new = new["leader_jit"] if new["leader_jit"] is not None else new["leader"]
+    assert ctl["ratios"]["leader"] == [leader_new / base["leader"]]
+    text = "\n".join(format_bench_baseline(result))
+    assert "follower step, compiled:" in text and "leader step:" in text
+
+
+def test_negative_rounds_are_refused():
+    from vision_transport.errors import VisionTransportError
+
+    with pytest.raises(VisionTransportError):
+        bench_baseline("HEAD", rounds=-1)

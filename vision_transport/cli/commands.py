@@ -317,7 +317,8 @@ def cmd_bench_baseline(args: argparse.Namespace) -> int:
 
     return print_result(bench_baseline(args.rev, tuple(args.scenarios), args.rounds,
                                        args.duration, args.tune_trials, args.tune_seeds,
-                                       args.tune_jobs, args.core),
+                                       args.tune_jobs, args.core, args.controller_rounds,
+                                       args.controller_repeats),
                         format_bench_baseline, args.json)
 
 

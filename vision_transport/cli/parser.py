@@ -323,12 +323,17 @@ def _add_bench_baseline(bsub: argparse._SubParsersAction) -> None:
                    default=["paper-experiment", "paper-sim"], metavar="LIST",
                    help="bench loop scenarios, comma-separated (default paper-experiment,"
                         "paper-sim)")
-    b.add_argument("--rounds", type=positive_int, default=2,
-                   help="bench loop runs of each code per scenario (default 2)")
+    b.add_argument("--rounds", type=nonneg_int, default=2,
+                   help="bench loop runs of each code per scenario (default 2; 0: none)")
     b.add_argument("--duration", type=positive_float, default=30.0,
                    help="simulated s per bench loop run (default 30)")
     b.add_argument("--core", type=nonneg_int, default=0,
                    help="the core the bench loop runs are pinned to (default 0)")
+    b.add_argument("--controller-rounds", type=nonneg_int, default=0, metavar="N",
+                   help="also run `bench controller` N times on each code, pinned "
+                        "(default 0: not)")
+    b.add_argument("--controller-repeats", type=positive_int, default=2000, metavar="N",
+                   help="its timed calls per figure (default 2000)")
     b.add_argument("--tune-trials", type=nonneg_int, default=0, metavar="N",
                    help="also time `tune paper-experiment --trials N` on both (default 0: "
                         "not)")

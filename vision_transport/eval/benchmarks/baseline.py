@@ -7,6 +7,11 @@ session:
 - ``bench loop SCENARIO --duration D --json`` for each scenario, ``rounds`` times, each
   run pinned to one core (``core``); the window mode's real-time factor, stage times,
   tag loss and windows of every run, and per round the ratio new / baseline;
+- optionally ``bench controller --json``, ``controller_rounds`` times each, pinned as
+  the loop: the medians of the leader step and of the follower step (numpy and
+  compiled, each stepped back to back on its pool: the figure "alone"), and per round the
+  ratios new / baseline, the leader's taken of the compiled leader where the new code
+  has one;
 - optionally ``tune paper-experiment --trials N --seeds K --jobs J``, once each, the
   baseline first: wall time of each and their ratio.
 
@@ -37,6 +42,9 @@ ROOT = Path(__file__).resolve().parents[3]
 LOOP_KEYS = ("real_time_factor", "ms_per_frame", "ms_per_step", "tag_loss_rate",
              "window_frames", "fallbacks", "median_window_px")
 TUNE_SCENARIO = "paper-experiment"
+#: what the controller figures keep of ``bench controller --json``: name -> its key.
+CONTROLLER_KEYS = {"leader": "leader_step_us", "leader_jit": "leader_step_jit_us",
+                   "follower": "follower_step_us", "follower_jit": "follower_step_jit_us"}
 
 
 def _git(*args: str) -> str:
@@ -77,33 +85,64 @@ def _loop(tree: Path, scenario: str, duration_s: float, cwd: Path,
     return {**{k: window[k] for k in LOOP_KEYS}, "wall_s": wall}
 
 
+def _controller(tree: Path, repeats: int, cwd: Path, core: int | None) -> dict[str, Any]:
+    """``bench controller`` on ``tree``: the median of each :data:`CONTROLLER_KEYS`
+    figure, us (None where that code has no such figure), and the wall time."""
+    out, wall = _run(tree, ["bench", "controller", "--json", "--repeats", str(repeats)],
+                     cwd, core)
+    d = json.loads(out)
+    return {**{name: (d.get(key) or {}).get("median")
+               for name, key in CONTROLLER_KEYS.items()}, "wall_s": wall}
+
+
+def _controller_ratios(base: list[dict], new: list[dict]) -> dict[str, Any]:
+    """Per round, new / baseline of the compiled follower step and of the leader step
+    (the new code's compiled leader where it has one, else its numpy one)."""
+    def ratio(n: float | None, b: float | None) -> float:
+        return n / b if n is not None and b else math.nan
+
+    follower = [ratio(n["follower_jit"], b["follower_jit"]) for b, n in zip(base, new,
+                                                                          strict=True)]
+    leader = [ratio(n["leader_jit"] if n["leader_jit"] is not None else n["leader"],
+                    b["leader"]) for b, n in zip(base, new, strict=True)]
+    return {"follower_jit": follower, "leader": leader,
+            "follower_jit_mean": _mean(follower), "leader_mean": _mean(leader)}
+
+
 def bench_baseline(rev: str, scenarios: tuple[str, ...] = ("paper-experiment", "paper-sim"),
                    rounds: int = 2, duration_s: float = 30.0, tune_trials: int = 0,
-                   tune_seeds: int = 3, tune_jobs: int = 2, core: int | None = 0
+                   tune_seeds: int = 3, tune_jobs: int = 2, core: int | None = 0,
+                   controller_rounds: int = 0, controller_repeats: int = 2000
                    ) -> dict[str, Any]:
     """Time this checkout against commit ``rev`` (see the module docstring).
 
     Args:
         rev: any git revision of this checkout's repository.
         scenarios: built-ins (or files) for ``bench loop``.
-        rounds: runs of each code per scenario.
+        rounds: runs of each code per scenario (0: no loop runs).
         duration_s: simulated time of each ``bench loop`` run, s.
         tune_trials: trials of the ``tune`` comparison (0: none).
         tune_seeds, tune_jobs: its seeds per trial and worker processes.
-        core: the core the loop runs are pinned to (None: not pinned).
+        core: the core the loop and controller runs are pinned to (None: not pinned).
+        controller_rounds: ``bench controller`` runs of each code (0: none).
+        controller_repeats: its ``--repeats`` (timed calls per figure).
 
     Returns:
         ``{"baseline": {"rev", "commit"}, "new": {"commit", "dirty"}, "settings": {...},
         "loop": {scenario: {"baseline": [run, ...], "new": [run, ...], "ratios": [...],
-        "ratio_mean"}}, "tune": {"baseline_s", "new_s", "ratio"} or None}``, a run being
-        the window mode's :data:`LOOP_KEYS` plus its wall time.
+        "ratio_mean"}}, "controller": {"baseline": [...], "new": [...], "ratios": {...}}
+        or None, "tune": {"baseline_s", "new_s", "ratio"} or None}``, a loop run being
+        the window mode's :data:`LOOP_KEYS` plus its wall time, a controller run the
+        medians of :data:`CONTROLLER_KEYS` plus its wall time (:func:`_controller_ratios`).
 
     Raises:
         ConfigError: ``rev`` is not a commit of the repository.
         VisionTransportError: no git checkout, or a command of either code failed.
     """
-    if rounds < 1:
-        raise VisionTransportError(f"rounds must be >= 1, got {rounds}")
+    if rounds < 0 or controller_rounds < 0 or controller_repeats < 1:
+        raise VisionTransportError("rounds and controller_rounds must be >= 0 and "
+                                   f"controller_repeats >= 1, got {rounds}, "
+                                   f"{controller_rounds}, {controller_repeats}")
     _git("rev-parse", "--show-toplevel")
     try:
         base_commit = _git("rev-parse", "--verify", "--quiet", f"{rev}^{{commit}}")
@@ -115,8 +154,10 @@ def bench_baseline(rev: str, scenarios: tuple[str, ...] = ("paper-experiment", "
                 "dirty": bool(_git("status", "--porcelain", "--", "vision_transport"))},
         "settings": {"scenarios": list(scenarios), "rounds": rounds,
                      "duration_s": duration_s, "core": core, "tune_trials": tune_trials,
-                     "tune_seeds": tune_seeds, "tune_jobs": tune_jobs},
-        "loop": {}, "tune": None,
+                     "tune_seeds": tune_seeds, "tune_jobs": tune_jobs,
+                     "controller_rounds": controller_rounds,
+                     "controller_repeats": controller_repeats},
+        "loop": {}, "controller": None, "tune": None,
     }
     with tempfile.TemporaryDirectory(prefix="bench-baseline-") as tmp:
         tmp_path = Path(tmp)
@@ -126,7 +167,7 @@ def bench_baseline(rev: str, scenarios: tuple[str, ...] = ("paper-experiment", "
             trees = {"baseline": base_tree, "new": ROOT}
             cwd = tmp_path / "cwd"
             cwd.mkdir()
-            for sc in scenarios:
+            for sc in scenarios if rounds else ():
                 runs: dict[str, list] = {"baseline": [], "new": []}
                 for _ in range(rounds):
                     for name, tree in trees.items():
@@ -135,6 +176,13 @@ def bench_baseline(rev: str, scenarios: tuple[str, ...] = ("paper-experiment", "
                           for b, n in zip(runs["baseline"], runs["new"], strict=True)]
                 result["loop"][sc] = {**runs, "ratios": ratios,
                                       "ratio_mean": sum(ratios) / len(ratios)}
+            if controller_rounds > 0:
+                ctl: dict[str, list] = {"baseline": [], "new": []}
+                for _ in range(controller_rounds):
+                    for name, tree in trees.items():
+                        ctl[name].append(_controller(tree, controller_repeats, cwd, core))
+                result["controller"] = {**ctl, "ratios": _controller_ratios(
+                    ctl["baseline"], ctl["new"])}
             if tune_trials > 0:
                 walls = {}
                 for name, tree in trees.items():
@@ -170,11 +218,38 @@ def format_bench_baseline(result: dict[str, Any]) -> list[str]:
             b = _mean([r["ms_per_step"][stage] for r in d["baseline"]])
             n = _mean([r["ms_per_step"][stage] for r in d["new"]])
             lines.append(f"    {stage} ms/step {b:.2f} -> {n:.2f}")
+    ctl = result.get("controller")
+    if ctl is not None:
+        lines.extend(_controller_lines(ctl))
     tune = result["tune"]
     if tune is not None:
         lines.append(f"  tune {tune['scenario']}: {tune['baseline_s']:.0f} s -> "
                      f"{tune['new_s']:.0f} s wall, new / baseline {tune['ratio']:.2f}")
     return lines
+
+
+def _controller_lines(ctl: dict[str, Any]) -> list[str]:
+    """The controller comparison: medians per round, baseline -> new, and the ratios."""
+    def rounds(name: str) -> str:
+        return "; ".join(f"{_us(b[name])} -> {_us(n[name])}"
+                         for b, n in zip(ctl["baseline"], ctl["new"], strict=True))
+
+    r = ctl["ratios"]
+    compiled = any(n["leader_jit"] is not None for n in ctl["new"])
+    return [
+        "  controller (bench controller, median us, each step back to back):",
+        f"    follower step, compiled: {rounds('follower_jit')}; new / baseline "
+        f"{r['follower_jit_mean']:.2f}",
+        f"    follower step, numpy: {rounds('follower')}",
+        f"    leader step: {rounds('leader')}",
+        *(["    leader step, compiled (new): "
+           + "; ".join(_us(n["leader_jit"]) for n in ctl["new"])] if compiled else []),
+        f"    leader new{' compiled' if compiled else ''} / baseline {r['leader_mean']:.2f}",
+    ]
+
+
+def _us(x: float | None) -> str:
+    return "-" if x is None else f"{x:.1f}"
 
 
 def _mean(xs: list[float]) -> float:
