@@ -165,6 +165,7 @@ def test_the_one_call_step_is_its_python_reference_on_every_branch():
                 for facing in (-1, 0, 1):
                     obs = replace(o, facing=facing)
                     a, b = follower_step_python(obs, p), follower_step(obs, p)
+                    assert list(vars(b)) == list(vars(a))  # every field, in order
                     seen.add(a.process)
                     facings.add(b.facing)
                     kept += b.facing == facing

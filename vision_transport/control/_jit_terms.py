@@ -184,7 +184,7 @@ def follower_step_jit(cs: ConstraintSet, gains: np.ndarray, x_e: float, y_e: flo
         (15 + n_kinds,) float64: the rows ``O_*`` of :mod:`._jit_kernels`, then the kinds'
         minimum margins in the order of ``cs.kind_report``'s indices.
     """
-    nb, obs = _inputs(neighbours, obstacles)
+    nb, obs = _points(neighbours), _points(obstacles)
     return kernels().follower_step(x_e, y_e, theta_e, v_r, omega_r, facing, nb, obs,
                                    *cs.jit_arrays, gains)
 

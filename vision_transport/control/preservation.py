@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -238,15 +238,19 @@ class FollowerCommand:
 
 
 HEADING_MODES = ("nearest", "paper")
-_COMMAND_FIELDS = tuple(f.name for f in fields(FollowerCommand))
-
-
-def _command(values: tuple) -> FollowerCommand:
-    """FollowerCommand(*values) without the frozen dataclass's __init__, which sets each
-    of the 18 fields through object.__setattr__: 3.1 us, as long as the compiled step's
-    arithmetic; this is 1.2 us. Only for values already of the fields' types."""
+def _compiled_command(o: list, out: np.ndarray, obs: FollowerObservation, margins: dict
+                      ) -> FollowerCommand:
+    """The FollowerCommand of the compiled step's ``out`` (``o``: it as a list), built
+    without the frozen dataclass's __init__: that sets the 18 fields one
+    object.__setattr__ at a time, 3.1 us, as long as the step's arithmetic; this is
+    0.7 us."""
     cmd = object.__new__(FollowerCommand)
-    cmd.__dict__.update(zip(_COMMAND_FIELDS, values, strict=True))
+    cmd.__dict__.update({
+        "v": o[0], "omega": o[1], "process": PROCESSES[int(o[2])], "beta": o[3],
+        "v_n": o[4], "omega_n": o[5], "v_o": o[6], "omega_o": o[7], "x_e": obs.x_e,
+        "y_e": obs.y_e, "theta_e": obs.theta_e, "rho_o": o[8], "rho_l": o[9],
+        "psi": o[10], "tau": out[11:13], "bound_ok": o[13] != 0.0, "margins": margins,
+        "facing": int(o[14])})
     return cmd
 
 
@@ -417,9 +421,7 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
     o = out.tolist()
     margins = ({name: o[15 + i] for name, i in p.constraints.kind_report} if p.margins
                else {})
-    return _command((o[0], o[1], PROCESSES[int(o[2])], o[3], o[4], o[5], o[6], o[7],
-                     obs.x_e, obs.y_e, obs.theta_e, o[8], o[9], o[10], out[11:13],
-                     o[13] != 0.0, margins, int(o[14])))
+    return _compiled_command(o, out, obs, margins)
 
 
 def follower_step_python(obs: FollowerObservation, params: FollowerParams
