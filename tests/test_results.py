@@ -231,7 +231,8 @@ TINY_RUNS = [
                                     "--fault-seeds", "1", "--case", "latency", "--no-progress",
                                     "--out", "{out}", *TINY), False),
     ("speed", "speed", ("bench", "baseline", "HEAD", "--scenarios", "paper-experiment",
-                        "--rounds", "1", "--duration", "0.5", "--json"), True),
+                        "--rounds", "1", "--duration", "0.5", "--controller-rounds", "1",
+                        "--controller-repeats", "20", "--json"), True),
     ("tune", "grid", ("sweep", "paper-experiment", "--delta-c", "0.4", "--k-c", "1,3",
                       "--seeds", "1", "--no-progress", "--out", "{out}", *TINY), False),
 ]
@@ -300,6 +301,9 @@ def test_controller_part_through_the_real_cli(work):
     assert table["rows"][0][1] == round(raw["leader_step_us"]["median"], 1)
     ok = raw["meets_targets"]["follower_step_median_us"]
     assert table["rows"][1][3].endswith(": met" if ok else ": not met")
+    if raw.get("leader_step_jit_us"):  # the extra 'fast': the compiled leader's row last
+        assert table["rows"][-1][:2] == ["leader step, compiled (leader.method 'jit')",
+                                         round(raw["leader_step_jit_us"]["median"], 1)]
     assert table["rows"][4][1].count(" / ") == 2
     assert doc["notes"].startswith("Shared.")
 
@@ -407,8 +411,10 @@ def test_tune_parser(work):
 
 def test_speed_parser(work):
     built = _build(work, "speed")
-    (table,) = built["tables"]  # no tune table without --tune-trials
+    table, ctl = built["tables"]  # no tune table without --tune-trials
     assert table["name"] == "speed-paper-experiment"
     assert table["rows"][0][0] == "real-time factor" and " / " in table["rows"][0][1]
     assert float(table["rows"][1][1]) > 0
+    assert ctl["name"] == "speed-controller" and len(ctl["rows"][0]) == 2
+    assert float(ctl["rows"][1][1]) > 0 and float(ctl["rows"][5][1]) > 0
     assert rs.PARTS["speed"].steps[0].args[:3] == ("bench", "baseline", rt.SPEED_BASELINE)

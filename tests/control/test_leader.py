@@ -24,10 +24,10 @@ from vision_transport.control.leader import (
     BRANCH_TURN_LEFT,
     BRANCH_TURN_RIGHT,
     LeaderParams,
-    check_leader_params,
     leader_step,
     speed_scale,
 )
+from vision_transport.control.leader_checks import check_leader_params
 from vision_transport.eval.metrics.smoothness import alternating_run, sign_changes
 
 P = LeaderParams(v_tilde=0.5, omega_tilde=0.4, d_o=1.3, d_t=4.0, predict_s=0.5)

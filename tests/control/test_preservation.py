@@ -168,9 +168,9 @@ def test_camera_pan():
 def test_import_without_pybullet_and_cv2():
     """Every control module imports with neither pybullet nor cv2, and pulls in nothing
     beyond the standard library, numpy/scipy, vision_transport.errors and control itself;
-    the exceptions, ``_jit_kernels`` and the interpreter it runs, ``_jit_intervals``
-    (numba, the optional extra ``fast``), are imported by nothing else (method "jit" loads
-    them on demand)."""
+    the exceptions, ``_jit_kernels`` and the interpreter it runs, ``_jit_intervals``, and
+    the compiled leader step ``_jit_leader`` (numba, the optional extra ``fast``), are
+    imported by nothing else (method "jit" loads them on demand)."""
     code = (
         "import importlib, pkgutil, sys\n"
         "for m in ('cv2', 'pybullet', 'pybullet_data', 'matplotlib'):\n"
@@ -178,12 +178,13 @@ def test_import_without_pybullet_and_cv2():
         "before = set(sys.modules)\n"
         "import vision_transport.control as c\n"
         "names = [m.name for m in pkgutil.iter_modules(c.__path__)]\n"
-        "for numba_module in ('_jit_kernels', '_jit_intervals'):\n"
+        "for numba_module in ('_jit_kernels', '_jit_intervals', '_jit_leader'):\n"
         "    names.remove(numba_module)\n"
         "for n in names:\n"
         "    importlib.import_module('vision_transport.control.' + n)\n"
         "assert not {'vision_transport.control._jit_kernels',\n"
-        "            'vision_transport.control._jit_intervals'} & set(sys.modules)\n"
+        "            'vision_transport.control._jit_intervals',\n"
+        "            'vision_transport.control._jit_leader'} & set(sys.modules)\n"
         "ok_top = set(sys.stdlib_module_names) | {'numpy', 'scipy'}\n"
         "ours = {'vision_transport', 'vision_transport.errors'}\n"
         "bad = sorted(m for m in set(sys.modules) - before if sys.modules[m] is not None\n"

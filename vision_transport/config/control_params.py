@@ -16,7 +16,8 @@ from vision_transport.config.passage import passage_widths
 from vision_transport.config.plant import plant_warnings
 from vision_transport.config.schema import Scenario
 from vision_transport.control.constraint_set import ScalableConstraint, expression_constraint
-from vision_transport.control.leader import LeaderParams, check_leader_params
+from vision_transport.control.leader import LeaderParams
+from vision_transport.control.leader_checks import check_leader_params
 from vision_transport.control.payload import PayloadGeometry, payload_geometry
 from vision_transport.control.preservation import (
     FollowerCommand,
@@ -42,7 +43,13 @@ def followers_sq(sc: Scenario) -> np.ndarray:
 
 
 def leader_params(sc: Scenario) -> LeaderParams:
-    """Algorithm 1's constants from ``[leader]`` and ``[goal]``."""
+    """Algorithm 1's constants from ``[leader]`` and ``[goal]``.
+
+    Raises:
+        ConfigError: ``leader.method = "jit"`` without the extra ``fast`` (numba); the
+            compiling is paid here (:func:`.leader_compiled.leader_constants`), not in a
+            step.
+    """
     ld = sc.leader
     return LeaderParams(
         v_tilde=ld.v_tilde_mps, omega_tilde=ld.omega_tilde_radps, d_o=ld.d_o_m,
@@ -56,7 +63,7 @@ def leader_params(sc: Scenario) -> LeaderParams:
         wait_start=ld.wait_start,
         wait_stop=ld.wait_stop, wait_sigma=ld.wait_sigma, wait_patience_s=ld.wait_patience_s,
         wait_release=ld.wait_release, wait_bend_floor=ld.wait_bend_floor,
-        speed_cone_rad=ld.speed_cone_rad)
+        speed_cone_rad=ld.speed_cone_rad, method=ld.method)
 
 
 def follower_params(sc: Scenario, number: int,

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from vision_transport.config.fields import spec as _f
 from vision_transport.control.baselines import CONTROLLER_KINDS
 from vision_transport.control.constraint_set import TERM_METHODS
-from vision_transport.control.leader import SWITCHING_MODES
+from vision_transport.control.leader import LEADER_METHODS, SWITCHING_MODES
 from vision_transport.control.preservation import HEADING_MODES
 
 
@@ -102,6 +102,10 @@ class LeaderConfig:
                                    "estimator.trust_sigma_m and estimator.untrusted is "
                                    "'slow', the leader slows by estimator.untrusted_scale "
                                    "too (the formation slows together)")
+    method: str = _f("numpy", "", "how Algorithm 1's step is computed: 'numpy' (every "
+                     "figure of the README) or 'jit' (one call compiled with numba, the "
+                     "extra 'fast'; the same commands to rounding, not bit for bit)",
+                     choices=LEADER_METHODS)
 
 
 @dataclass(frozen=True)

@@ -110,10 +110,11 @@ Settled where the paper leaves it open (DESIGN.md):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from vision_transport.control import leader_compiled
 from vision_transport.control.geometry import wrap_angle
 from vision_transport.control.leader_speed import speed_range, speed_scale
 from vision_transport.control.openings import (
@@ -144,6 +145,8 @@ BRANCH_TURN_RIGHT = 4
 
 #: ``LeaderParams.switching`` values (the config's ``leader.switching`` choices).
 SWITCHING_MODES = ("layer", "sgn")
+#: ``LeaderParams.method`` values (``leader.method``): the numpy step or the compiled one.
+LEADER_METHODS = ("numpy", "jit")
 
 
 @dataclass(frozen=True)
@@ -193,6 +196,9 @@ class LeaderParams:
         speed_cone_rad: eq. (5)'s rho_lo counts only the points within this of dead
             ahead once the nearest point is beyond d_o (:func:`speed_range`; pi: every
             point, the paper's law), rad.
+        method: ``"numpy"`` (:func:`leader_step_python`) or ``"jit"`` (compiled, the
+            extra ``fast``). jit_constants: with ``"jit"``, the constants the compiled
+            step takes (:func:`.leader_compiled.leader_constants`), else None.
     """
 
     v_tilde: float = 0.5
@@ -219,13 +225,21 @@ class LeaderParams:
     wait_release: float = 0.0
     wait_bend_floor: float = 0.0
     speed_cone_rad: float = math.pi
+    method: str = "numpy"
+    jit_constants: np.ndarray | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.switching not in SWITCHING_MODES:
             raise ValueError(f"unknown switching {self.switching!r}; valid: {SWITCHING_MODES}")
+        if self.method not in LEADER_METHODS:
+            raise ValueError(f"unknown method {self.method!r}; valid: {LEADER_METHODS}")
         if self.wait_stop > 0.0 and not 0.0 <= self.wait_start < self.wait_stop:
             raise ValueError(f"need 0 <= wait_start < wait_stop, got {self.wait_start}, "
                              f"{self.wait_stop}")
+        # A missing extra fails here, and the compiling is paid here, not in a step.
+        object.__setattr__(self, "jit_constants", None if self.method == "numpy" else
+                           leader_compiled.leader_constants(self, GAP_RELEASE,
+                                                            GAP_AIM_LAYER_RAD))
 
 
 @dataclass(frozen=True)
@@ -276,35 +290,6 @@ def _sgn(x: float) -> int:
     return (x > 0.0) - (x < 0.0)
 
 
-def check_leader_params(v_tilde: float, omega_tilde: float, d_o: float, d_t: float,
-                        d_r: float, v_bar: float | None = None,
-                        omega_bar: float | None = None) -> list[str]:
-    """Check v~/w~ < d_o < d_t - 2 v~/w~ < d_r - 2 v~/w~ (Section III-A).
-
-    Paper: Section III-A
-
-    Also v~ <= v_bar and w~ <= omega_bar when those are given (the velocity box).
-
-    Returns:
-        One message per failing inequality; empty if all hold.
-    """
-    msgs: list[str] = []
-    turn = v_tilde / omega_tilde  # turning radius at full speed, m
-    if not turn < d_o:
-        msgs.append(f"v~/omega~ = {turn:.4g} m must be < d_o = {d_o:.4g} m")
-    if not d_o < d_t - 2.0 * turn:
-        msgs.append(f"d_o = {d_o:.4g} m must be < d_t - 2 v~/omega~ = {d_t - 2.0 * turn:.4g} m")
-    if not d_t < d_r:
-        msgs.append(f"d_t - 2 v~/omega~ = {d_t - 2.0 * turn:.4g} m must be < "
-                    f"d_r - 2 v~/omega~ = {d_r - 2.0 * turn:.4g} m (d_t < lidar range d_r)")
-    if v_bar is not None and v_tilde > v_bar:
-        msgs.append(f"v~ = {v_tilde:.4g} m/s must be <= v_bar = {v_bar:.4g} m/s")
-    if omega_bar is not None and omega_tilde > omega_bar:
-        msgs.append(f"omega~ = {omega_tilde:.4g} rad/s must be <= omega_bar = "
-                    f"{omega_bar:.4g} rad/s")
-    return msgs
-
-
 def _sat01(x: float) -> float:
     return min(1.0, max(0.0, x))
 
@@ -327,7 +312,9 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
                 prev_aim: float | None = None) -> LeaderCommand:
     """One step of Algorithm 1: the speed scaling phi (:func:`speed_scale`), the flag F
     from the prediction of eq. (6), and the four branches (with ``params.switching =
-    "layer"``, blended across their switching surfaces: module docstring).
+    "layer"``, blended across their switching surfaces: module docstring):
+    :func:`leader_step_python`, or with ``method = "jit"`` the same operations in the
+    same order in one compiled call (:func:`._jit_leader.leader_step`; within 1e-9).
 
     Paper: Algorithm 1, eq. (6)
 
@@ -342,6 +329,24 @@ def leader_step(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
 
     Returns:
         :class:`LeaderCommand`.
+    """
+    if params.jit_constants is None:
+        return leader_step_python(points_body, pose, goal_xy, params, prev_turn, prev_gap,
+                                  prev_aim)
+    out = leader_compiled.leader_step_jit(points_body, pose, goal_xy, params.jit_constants,
+                                          prev_turn, prev_gap, prev_aim)
+    cmd = object.__new__(LeaderCommand)  # without __init__'s 12 object.__setattr__ calls
+    cmd.__dict__.update(leader_compiled.command_fields(out))
+    return cmd
+
+
+def leader_step_python(points_body: np.ndarray, pose, goal_xy, params: LeaderParams,
+                       prev_turn: int = 0, prev_gap: bool = False,
+                       prev_aim: float | None = None) -> LeaderCommand:
+    """:func:`leader_step` in numpy: the reference of the compiled step, and the step of
+    ``method = "numpy"`` (arguments and result as :func:`leader_step`'s).
+
+    Paper: Algorithm 1, eq. (6)
     """
     x, y, th = float(pose[0]), float(pose[1]), float(pose[2])
     dxg, dyg = float(goal_xy[0]) - x, float(goal_xy[1]) - y

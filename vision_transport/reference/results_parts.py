@@ -102,9 +102,10 @@ PARTS: dict[str, Part] = {p.name: p for p in (
          tuple(Step(k, ("bench", "loop", *a, "--json"), stdout=True) for k, a in LOOP_RUNS),
          build_loop, timing=True),
     Part("speed", f"Speed against the commit before the speed work ({SPEED_BASELINE}): "
-         "bench loop in alternation, and a 20-trial tune", 45,
-         (Step("speed", ("bench", "baseline", SPEED_BASELINE, "--tune-trials", "20",
-                         "--json"), stdout=True),),
+         "bench loop and bench controller in alternation, and a 20-trial tune", 50,
+         (Step("speed", ("bench", "baseline", SPEED_BASELINE, "--rounds", "3",
+                         "--controller-rounds", "3", "--tune-trials", "20", "--json"),
+               stdout=True),),
          build_speed, timing=True),
     *(Part(part, f"The layout benchmark: 30 layouts x 2 seeds, camera, {plant} plant", 60,
            tuple(_study(r, "layouts", r, "--count", "30", "--seeds", "2", "--sensing",

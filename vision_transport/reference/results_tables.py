@@ -149,6 +149,9 @@ def build_controller(work: Path) -> dict[str, Any]:
         ["t(1000) / t(100)", f"{d['ratio_1000_100']:.1f} (compiled "
          f"{d['ratio_1000_100_jit']:.1f})", "",
          target("ratio_1000_100", f"≤ {t['ratio_1000_100']:g}")]]
+    if d.get("leader_step_jit_us"):
+        rows.append(row("leader step, compiled (leader.method 'jit')",
+                        d["leader_step_jit_us"]))
     caption = (f"Microseconds per step, {d['repeats']} steps per figure, each timed alone "
                f"over the benchmark's pool (follower 1 of paper-sim, seed {d['seed']}).")
     cols = ["figure", "median (µs)", "IQR (µs)", "target"]
@@ -321,6 +324,37 @@ def build_loop(work: Path) -> dict[str, Any]:
 SPEED_BASELINE = "4845e4c"
 
 
+def _speed_controller_table(d: dict[str, Any]) -> dict[str, Any]:
+    """``bench baseline --controller-rounds``: the steps' medians per round, baseline /
+    new, and the ratios of the compiled follower step and of the leader step."""
+    ctl = d["controller"]
+    runs = list(zip(ctl["baseline"], ctl["new"], strict=True))
+
+    def us(x: float | None) -> str:
+        return "-" if x is None else f"{x:.1f}"
+
+    def pair(key: str) -> list[str]:
+        return [f"{us(b[key])} / {us(n[key])}" for b, n in runs]
+
+    r = ctl["ratios"]
+    rows = [["follower step, compiled, us", *pair("follower_jit")],
+            ["new / baseline", *(f"{x:.2f}" for x in r["follower_jit"])],
+            ["follower step, numpy, us", *pair("follower")],
+            ["leader step, numpy, us", *pair("leader")],
+            ["leader step, compiled, us", *pair("leader_jit")],
+            ["leader, new (compiled where it is) / baseline", *(f"{x:.2f}" for x in
+                                                                r["leader"])]]
+    s = d["settings"]
+    caption = (f"`bench controller` (paper-sim's follower 1, 360-point scans), median of "
+               f"{s['controller_repeats']} calls stepped back to back, baseline "
+               f"{d['baseline']['commit'][:7]} / new {d['new']['commit'][:7]}, the two "
+               f"codes alternating, each pinned to core {s['core']}; mean ratios: "
+               f"follower step {r['follower_jit_mean']:.2f}, leader step "
+               f"{r['leader_mean']:.2f}.")
+    cols = ["figure (baseline / new)"] + [f"round {k + 1}" for k in range(len(runs))]
+    return make_table("speed-controller", caption, cols, rows)
+
+
 def build_speed(work: Path) -> dict[str, Any]:
     """``bench baseline``'s comparison as one table per scenario and the tune row."""
     d = load_json(work / "speed.json")
@@ -348,6 +382,8 @@ def build_speed(work: Path) -> dict[str, Any]:
                    f"{d['settings']['core']}; mean ratio {loop['ratio_mean']:.2f}.")
         cols = ["figure (baseline / new)"] + [f"round {k + 1}" for k in range(len(runs))]
         tables.append(make_table(f"speed-{sc}", caption, cols, rows))
+    if d.get("controller"):
+        tables.append(_speed_controller_table(d))
     tune = d.get("tune")
     if tune:
         s = d["settings"]

@@ -164,38 +164,44 @@ def bench_baseline(rev: str, scenarios: tuple[str, ...] = ("paper-experiment", "
         base_tree = tmp_path / "baseline"
         _git("worktree", "add", "--detach", "--force", str(base_tree), base_commit)
         try:
-            trees = {"baseline": base_tree, "new": ROOT}
             cwd = tmp_path / "cwd"
             cwd.mkdir()
-            for sc in scenarios if rounds else ():
-                runs: dict[str, list] = {"baseline": [], "new": []}
-                for _ in range(rounds):
-                    for name, tree in trees.items():
-                        runs[name].append(_loop(tree, sc, duration_s, cwd, core))
-                ratios = [n["real_time_factor"] / b["real_time_factor"]
-                          for b, n in zip(runs["baseline"], runs["new"], strict=True)]
-                result["loop"][sc] = {**runs, "ratios": ratios,
-                                      "ratio_mean": sum(ratios) / len(ratios)}
-            if controller_rounds > 0:
-                ctl: dict[str, list] = {"baseline": [], "new": []}
-                for _ in range(controller_rounds):
-                    for name, tree in trees.items():
-                        ctl[name].append(_controller(tree, controller_repeats, cwd, core))
-                result["controller"] = {**ctl, "ratios": _controller_ratios(
-                    ctl["baseline"], ctl["new"])}
-            if tune_trials > 0:
-                walls = {}
-                for name, tree in trees.items():
-                    _, walls[name] = _run(tree, [
-                        "tune", TUNE_SCENARIO, "--trials", str(tune_trials), "--seeds",
-                        str(tune_seeds), "--jobs", str(tune_jobs), "--no-progress",
-                        "--out", str(tmp_path / f"tune-{name}")], cwd, None)
-                result["tune"] = {"scenario": TUNE_SCENARIO, "baseline_s": walls["baseline"],
-                                  "new_s": walls["new"],
-                                  "ratio": walls["new"] / walls["baseline"]}
+            _measure(result, {"baseline": base_tree, "new": ROOT}, cwd, tmp_path)
         finally:
             _git("worktree", "remove", "--force", str(base_tree))
     return result
+
+
+def _measure(result: dict[str, Any], trees: dict[str, Path], cwd: Path, tmp: Path) -> None:
+    """Fill ``result``'s loop, controller and tune entries as its settings say, running
+    each command on both ``trees`` (baseline first) from ``cwd``."""
+    s = result["settings"]
+    core = s["core"]
+    for sc in s["scenarios"] if s["rounds"] else ():
+        runs: dict[str, list] = {"baseline": [], "new": []}
+        for _ in range(s["rounds"]):
+            for name, tree in trees.items():
+                runs[name].append(_loop(tree, sc, s["duration_s"], cwd, core))
+        ratios = [n["real_time_factor"] / b["real_time_factor"]
+                  for b, n in zip(runs["baseline"], runs["new"], strict=True)]
+        result["loop"][sc] = {**runs, "ratios": ratios,
+                              "ratio_mean": sum(ratios) / len(ratios)}
+    if s["controller_rounds"] > 0:
+        ctl: dict[str, list] = {"baseline": [], "new": []}
+        for _ in range(s["controller_rounds"]):
+            for name, tree in trees.items():
+                ctl[name].append(_controller(tree, s["controller_repeats"], cwd, core))
+        result["controller"] = {**ctl, "ratios": _controller_ratios(ctl["baseline"],
+                                                                    ctl["new"])}
+    if s["tune_trials"] > 0:
+        walls = {}
+        for name, tree in trees.items():
+            _, walls[name] = _run(tree, [
+                "tune", TUNE_SCENARIO, "--trials", str(s["tune_trials"]), "--seeds",
+                str(s["tune_seeds"]), "--jobs", str(s["tune_jobs"]), "--no-progress",
+                "--out", str(tmp / f"tune-{name}")], cwd, None)
+        result["tune"] = {"scenario": TUNE_SCENARIO, "baseline_s": walls["baseline"],
+                          "new_s": walls["new"], "ratio": walls["new"] / walls["baseline"]}
 
 
 def format_bench_baseline(result: dict[str, Any]) -> list[str]:

@@ -12,8 +12,9 @@ Settings: the ``paper-sim`` scenario (Section V-A: 3 followers at (1, -1), (1, 1
 :mod:`vision_transport.config.control_params` as in a run; the scaling figures add n = 10,
 100, 1000 further scalable constraints with distinct expressions (each applies to all 3
 neighbours, so it adds 3 Q terms) and report t(1000)/t(100), which is ~10 for linear complexity.
-With the extra ``fast`` (numba) installed, every follower figure is timed again with
-``[preservation] method = "jit"`` (the compiled step), on the same pool, right after.
+With the extra ``fast`` (numba) installed, the leader step is timed again with
+``[leader] method = "jit"`` and every follower figure with ``[preservation] method =
+"jit"`` (the compiled steps), on the same pools, right after.
 """
 
 from __future__ import annotations
@@ -121,6 +122,16 @@ def _observations(rng: np.random.Generator) -> list:
     return pool
 
 
+def _leader_figures(pool: list[tuple], repeats: int, jit: bool) -> tuple[dict, dict | None]:
+    """(the numpy step's, the compiled step's or None) figures of the leader step on
+    ``pool``, the compiled one with the pool's parameters at ``method = "jit"``."""
+    numpy_figure = _time(leader_step, pool, repeats)
+    if not jit:
+        return numpy_figure, None
+    lp_jit = replace(pool[0][3], method="jit")  # one parameter set for the whole pool
+    return numpy_figure, _time(leader_step, [(*args[:3], lp_jit) for args in pool], repeats)
+
+
 def bench_controller(repeats: int, seed: int) -> dict:
     """Time the control core.
 
@@ -132,15 +143,17 @@ def bench_controller(repeats: int, seed: int) -> dict:
         A JSON-serialisable dict: ``leader_step_us``, ``follower_step_us``,
         ``follower_reference_us`` and ``scaling`` entries hold median/iqr/mean/std/n in
         microseconds; ``ratio_1000_100`` = median t(1000)/t(100); ``meets_targets``.
+        ``leader_step_jit_us``, ``follower_step_jit_us``, ``scaling_jit`` and
+        ``ratio_1000_100_jit``: the same with ``method = "jit"`` (None without numba).
     """
     repeats = max(1, int(repeats))
     rng = np.random.default_rng(seed)
     sc = load_scenario("paper-sim")
-    leader = _time(leader_step, leader_pool(rng, sc, _POOL), repeats)
+    jit = jit_available()
+    leader, leader_jit = _leader_figures(leader_pool(rng, sc, _POOL), repeats, jit)
 
     params = _paper_params(0, seed)
     obs_pool = _observations(rng)
-    jit = jit_available()
     follower = _time(follower_step, [(o, params) for o in obs_pool], repeats)
     follower_jit = (_time(follower_step, [(o, replace(params, method="jit"))
                                           for o in obs_pool], repeats) if jit else None)
@@ -177,6 +190,7 @@ def bench_controller(repeats: int, seed: int) -> dict:
         "followers": len(sc.followers),
         "follower_terms": int(params.constraints.n_terms),
         "leader_step_us": leader,
+        "leader_step_jit_us": leader_jit,
         "follower_step_us": follower,
         "follower_step_jit_us": follower_jit,
         "follower_reference_us": reference,
@@ -204,10 +218,19 @@ def format_bench(result: dict) -> list[str]:
                f"std {s['std']:.1f}, n={s['n']})"
 
     ok = result["meets_targets"]
+    leader_jit = result.get("leader_step_jit_us")
+    if leader_jit:
+        leader_jit_line = (f"leader step, compiled (method 'jit'):  {fig(leader_jit)}; "
+                           f"{result['leader_step_us']['median'] / leader_jit['median']:.1f}x"
+                           " faster than the numpy step")
+    else:
+        leader_jit_line = ("leader step, compiled (method 'jit'): not timed, the extra "
+                           "'fast' (numba) is not installed")
     lines = [
         f"controller benchmark: {result['repeats']} steps per figure, seed {result['seed']}, "
         f"{result['scan_points']}-point scan",
         f"leader step (Algorithm 1):             {fig(result['leader_step_us'])}",
+        leader_jit_line,
         f"follower step (Algorithm 3, {result['follower_terms']} terms): "
         f"{fig(result['follower_step_us'])}  target <= "
         f"{result['targets']['follower_step_median_us']:g} us: "
@@ -218,13 +241,13 @@ def format_bench(result: dict) -> list[str]:
     ]
     jit = result.get("follower_step_jit_us")
     if jit:
-        lines.insert(3, f"follower step, compiled (method 'jit'): {fig(jit)}  target <= "
+        lines.insert(4, f"follower step, compiled (method 'jit'): {fig(jit)}  target <= "
                         f"{result['targets']['follower_step_jit_median_us']:g} us: "
                         f"{'met' if ok['follower_step_jit_median_us'] else 'NOT met'}; "
                         f"{result['follower_step_us']['median'] / jit['median']:.1f}x "
                         "faster than the numpy step")
     else:
-        lines.insert(3, "follower step, compiled (method 'jit'): not timed, the extra "
+        lines.insert(4, "follower step, compiled (method 'jit'): not timed, the extra "
                         "'fast' (numba) is not installed")
     for n, s in result["scaling"].items():
         lines.append(f"follower step, +{n:>4} constraints ({s['terms']:>4} terms): {fig(s)}")

@@ -9,7 +9,8 @@ in one Python process on this machine, every figure is timed one call at a time 
 microseconds:
 
 * ``leader``: Algorithm 1 (:func:`~vision_transport.control.leader.leader_step`) on a
-  360-point scan, as ``bench controller`` times it;
+  360-point scan, as ``bench controller`` times it (with ``method = "jit"`` the compiled
+  step, ``[leader] method = "jit"``);
 * ``ours``: Algorithm 3 (:func:`~vision_transport.control.preservation.follower_step`),
   per follower step;
 * ``cbf_qp``, ``hqp``: the distributed baselines
@@ -20,7 +21,9 @@ microseconds:
 Every method evaluates the constraints the same way: ``method`` (``--method``) is
 ``[preservation] method`` for ours and the baselines alike, the numpy block code by
 default, compiled with ``"jit"`` (the extra ``fast``), so that a ratio compares the
-controllers, not two implementations of their shared part.
+controllers, not two implementations of their shared part. ``"jit"`` compiles the
+leader's Algorithm 1 too (``[leader] method = "jit"``), so that the leader row and ours
+are both the compiled steps.
 
 Every method sees the same inputs and is timed interleaved: in each round every follower
 of one drawn team state is stepped by ours, the CBF-QP and the HQP (in an order that
@@ -66,7 +69,7 @@ from vision_transport.control.baselines.distributed import (
 from vision_transport.control.constraint_set import get_evaluator
 from vision_transport.control.formation import formation_slots, neighbour_robots
 from vision_transport.control.geometry import inverse_transform_points
-from vision_transport.control.leader import leader_step
+from vision_transport.control.leader import LEADER_METHODS, leader_step
 from vision_transport.control.preservation import FollowerObservation, follower_step
 from vision_transport.eval.benchmarks.controller import (
     _scan,
@@ -237,7 +240,8 @@ def bench_table1(repeats: int = 200, seed: int = 0, min_rounds: int = 5,
         scaling: include the follower and constraint scaling rows.
         method: how ours and the baselines evaluate the constraints (``[preservation]
             method``): ``"fast"`` (numpy, a run's default), ``"jit"`` (compiled: the
-            extra ``fast``) or ``"reference"``.
+            extra ``fast``; the leader row then times the compiled leader step,
+            ``[leader] method = "jit"``) or ``"reference"``.
 
     Returns:
         A JSON-serialisable dict: ``leader_us`` (median/iqr/mean/std/n of Algorithm 1),
@@ -249,7 +253,11 @@ def bench_table1(repeats: int = 200, seed: int = 0, min_rounds: int = 5,
     min_rounds = min(min_rounds, repeats)
     rng = np.random.default_rng(seed)
     base = load_scenario("paper-sim")
+    get_evaluator(method)  # an unknown name or a missing extra: one line before any timing
     leaders = leader_pool(rng, base, _POOL)
+    if method in LEADER_METHODS:  # "jit": the leader row compiled too
+        lp = replace(leaders[0][3], method=method)
+        leaders = [(*args[:3], lp) for args in leaders]
     for k in range(min(20, repeats)):
         leader_step(*leaders[k % _POOL])
     lns = []
@@ -258,7 +266,6 @@ def bench_table1(repeats: int = 200, seed: int = 0, min_rounds: int = 5,
         t0 = time.perf_counter_ns()
         leader_step(*args)
         lns.append(time.perf_counter_ns() - t0)
-    get_evaluator(method)  # an unknown name or a missing extra: one line before any timing
     settings = {"paper": _measure(base, rng, repeats, min_rounds, budget_s, method)}
     if scaling:
         for n in FOLLOWER_COUNTS:
