@@ -182,6 +182,39 @@ def test_the_one_call_step_is_its_python_reference_on_every_branch():
     assert kept > 0
 
 
+def test_the_one_call_step_reads_every_gain_from_its_own_row():
+    """Gains that are all different (paper-sim has v_bar = omega_bar, c1 = c3 and k_v =
+    beta_t = v_r), references of both signs large enough to clip the normal law and to
+    fail the bound check, no obstacle points, the transition's choice on and off: the
+    Python step's command field by field."""
+    base = replace(_paper_params(0), method="jit", v_bar=1.3, omega_bar=1.9, c1=0.37,
+                   c2=0.71, c3=0.53, k_v=0.9, k_omega=1.7, beta_t=0.42, guard_dt=0.07,
+                   guard_halvings=3, heading_hysteresis_rad=0.13, facing_band_mps=0.04)
+    rng = np.random.default_rng(7)
+    clipped = unbounded = negative = 0
+    for follows in (True, False):
+        p = replace(base, transition_follows_normal=follows)
+        for o in _observations(np.random.default_rng(5)):
+            v_r, omega_r = float(rng.choice([-0.9, -0.2, 0.3, 1.2])), float(rng.normal(0, 1))
+            for obstacles in (o.obstacles_body, np.zeros((0, 2))):
+                obs = replace(o, v_r=v_r, omega_r=omega_r, x_e=float(rng.normal(0, 1.5)),
+                              obstacles_body=obstacles, facing=int(rng.integers(-1, 2)))
+                a, b = follower_step_python(obs, p), follower_step(obs, p)
+                assert (a.process, a.facing, a.bound_ok) == (b.process, b.facing,
+                                                             b.bound_ok)
+                for f in COMMAND_FIELDS:
+                    assert _same(getattr(a, f), getattr(b, f)), (f, getattr(a, f),
+                                                                 getattr(b, f))
+                np.testing.assert_allclose(b.tau, a.tau, rtol=1e-12, atol=1e-15)
+                assert all(_same(a.margins[k], b.margins[k]) for k in a.margins)
+                clipped += abs(a.v_n) == p.v_bar or abs(a.omega_n) == p.omega_bar
+                unbounded += not a.bound_ok
+                negative += a.v_n < 0.0
+    assert clipped and unbounded and negative
+    with pytest.raises(ValueError, match="heading mode"):
+        replace(base, heading_mode="nearer")  # the kernel would read it as "paper"
+
+
 def test_the_one_call_step_only_where_it_covers_the_set():
     """Python scalable constraints, or another evaluator: no compiled step (the
     Python step around the evaluator's calls)."""

@@ -146,6 +146,10 @@ def _built_states(builtins):
         (one_ahead, ORIGIN, np.array([20.0, 0.0]), replace(P, side_layer_m=0.2), 0, False,
          None, "side: one obstacle"),
         (gate, ORIGIN, far, replace(P_LAB, gap_width_m=1.7), 0, False, None, "gap fresh"),
+        # d_t - 2 v~/omega~ <= d_o: no span to hand back over, all or nothing at d_o
+        (gate, ORIGIN, far, replace(P_LAB, gap_width_m=1.7, v_tilde=0.5 * P_LAB.omega_tilde
+                                    * (P_LAB.d_t - P_LAB.d_o) + 0.05), 0, False, None,
+         "gap, no hand-back span"),
         (gate, ORIGIN, far, replace(P_LAB, gap_width_m=2.3), 1, True, None, "gap kept"),
         (gate, ORIGIN, far, replace(P_LAB, gap_width_m=2.3), 1, False, None, "gap not"),
         (held_gate, oblique, np.array([6.0, -1.0]), held, 1, False, None, "facing fresh"),
@@ -180,7 +184,7 @@ def test_the_compiled_step_is_the_python_one_on_every_branch_and_rule(builtins):
     assert abs(seen["side: one obstacle"].omega_radps) == pytest.approx(P.omega_tilde)
     assert seen["gap fresh"].gap and seen["gap kept"].gap and not seen["gap not"].gap
     assert not seen["facing fresh"].gap and seen["facing held"].gap
-    assert seen["gap handed back near d_o"].gap
+    assert seen["gap handed back near d_o"].gap and seen["gap, no hand-back span"].gap
     assert seen["speed cone"].v_mps > 0.0 and seen["speed cone, nothing ahead"].v_mps == 0.5
     hard, soft = seen["hard flag"].avoid_weight, seen["soft flag"].avoid_weight
     assert 0.0 < hard < 1.0 and 0.0 < soft < 1.0 and hard != soft

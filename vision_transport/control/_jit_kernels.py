@@ -37,14 +37,18 @@ def _obstacle_terms(obs, nb, link_idx, x, y, th):
     if M == 0:
         return math.inf, 0.0, 0.0, math.inf, 0.0, 0.0
     c, s = math.cos(th), math.sin(th)
-    pts = np.empty((M, 2))
+    # The frame as it is (the step's main pass): the transform below would give the same
+    # finite numbers (dx * 1 + dy * 0 = dx) one copy later.
+    moved = x != 0.0 or y != 0.0 or th != 0.0
+    pts = np.empty((M, 2)) if moved else obs
     best2 = math.inf
     kb = 0
     for m in range(M):
-        dx, dy = obs[m, 0] - x, obs[m, 1] - y
-        px, py = dx * c + dy * s, -dx * s + dy * c
-        pts[m, 0] = px
-        pts[m, 1] = py
+        if moved:
+            dx, dy = obs[m, 0] - x, obs[m, 1] - y
+            pts[m, 0] = dx * c + dy * s
+            pts[m, 1] = -dx * s + dy * c
+        px, py = pts[m, 0], pts[m, 1]
         d2 = px * px + py * py
         if d2 < best2:
             best2 = d2
@@ -251,10 +255,8 @@ def step_terms(nb, obs, py_margin, py_grad, ints, floats):
             m += 1
     if m == 0:
         return margin, 0.0, 0.0, 0.0, 0.0, rho_o, rho_l, mer, kmins
-    Q = np.empty(m)
-    dQ = np.empty(m)
-    gx = np.empty(m)
-    gy = np.empty(m)
+    work = np.empty((5, m + 1))  # Q, dQ, the gradients, the prefix products: one allocation
+    Q, dQ, gx, gy, pre = work[0], work[1], work[2], work[3], work[4]
     on_bound = 0
     beta = 0.0
     i = 0
@@ -288,7 +290,6 @@ def step_terms(nb, obs, py_margin, py_grad, ints, floats):
                 tx += dQ[i] * rest * gx[i]
                 ty += dQ[i] * rest * gy[i]
     else:
-        pre = np.empty(m + 1)
         pre[0] = 1.0
         for i in range(m):
             pre[i + 1] = pre[i] * (1.0 - Q[i])
@@ -357,9 +358,11 @@ def guard_speed(nb, obs, ints, floats, mer, v, omega, dt, halvings):
 # ---------------------------------------------------------------------------------------
 # The whole follower step in one call (:func:`.preservation.follower_step` with "jit")
 
-#: Rows of the gains array of :func:`follower_step` (:func:`._jit_terms.step_gains`).
+#: Rows of the gains at the end of :func:`follower_step`'s constants
+#: (:func:`._jit_terms.step_gains`).
 (G_VBAR, G_WBAR, G_C1, G_C2, G_C3, G_KV, G_KW, G_BETA_T, G_GUARD_DT, G_HALVINGS,
  G_HYSTERESIS, G_NEAREST, G_FOLLOWS, G_BAND) = range(14)
+N_GAINS = 14
 #: Rows of the out array of :func:`follower_step`.
 (O_V, O_W, O_PROCESS, O_BETA, O_VN, O_WN, O_VO, O_WO, O_RHO_O, O_RHO_L, O_PSI, O_TX,
  O_TY, O_BOUND_OK, O_FACING) = range(15)
@@ -405,11 +408,12 @@ def _preservation(tx, ty, gains, facing, hysteresis):
 
 @njit(cache=True, nogil=True)
 def _clip(x, bound):
+    """x clipped to [-bound, bound] (the velocity box of (2e))."""
     return min(max(x, -bound), bound)
 
 
 @njit(cache=True, nogil=True)
-def follower_step(x_e, y_e, theta_e, v_r, omega_r, facing, nb, obs, ints, floats, gains):
+def follower_step(x_e, y_e, theta_e, v_r, omega_r, facing, nb, obs, ints, consts):
     """:func:`.preservation.follower_step` for a set without Python terms, in one call:
     the normal law (Section IV-A), the terms, Psi and tau (:func:`step_terms`), the
     preservation law with the heading choice (Section IV-B), the descent guard
@@ -417,11 +421,22 @@ def follower_step(x_e, y_e, theta_e, v_r, omega_r, facing, nb, obs, ints, floats
 
     Paper: Algorithm 3
 
+    Args:
+        x_e, y_e, theta_e: the desired pose in the body frame (tracking errors), m, m,
+            rad. v_r, omega_r: eq. (8)'s reference velocities, m/s, rad/s.
+        facing: the last command's facing (+1, -1, 0).
+        nb: (n_nb, 2) neighbours, obs: (M, 2) obstacle points, body frame, m (M may be 0).
+        ints: the constraint set's int constants (:func:`._jit_terms.pack_constants`).
+        consts: its float constants, then the controller's :data:`N_GAINS` in the rows
+            ``G_*`` (:func:`._jit_terms.step_gains`: one array, one argument less).
+
     Returns:
         out (15 + n_kinds,): the rows ``O_*`` (the process as its index in
         :data:`.preservation.PROCESSES`, bound_ok as 1.0 / 0.0), then each kind's minimum
         margin (one array: every returned object costs a box).
     """
+    split = consts.shape[0] - N_GAINS
+    floats, gains = consts[:split], consts[split:]
     v_bar, w_bar = gains[G_VBAR], gains[G_WBAR]
     c1, c2, c3 = gains[G_C1], gains[G_C2], gains[G_C3]
     root = math.sqrt(1.0 + x_e * x_e + y_e * y_e)  # tracking.normal_control
@@ -433,7 +448,7 @@ def follower_step(x_e, y_e, theta_e, v_r, omega_r, facing, nb, obs, ints, floats
     bound_ok = av + c1 <= v_bar and abs(omega_r) + c2 * av + c3 <= w_bar
     v_n, w_n = _clip(v_n, v_bar), _clip(w_n, w_bar)
     _, psi, tx, ty, beta, rho_o, rho_l, mer, kmins = step_terms(
-        nb, obs, np.empty(0), np.empty((0, 2)), ints, floats)
+        nb, obs, floats[:0], nb[:0], ints, floats)  # no Python terms: empty views
     beta_t, band = gains[G_BETA_T], gains[G_BAND]
     hysteresis = gains[G_HYSTERESIS]
     chosen = facing

@@ -161,32 +161,34 @@ def guard_speed_jit(cs: ConstraintSet, merit: float, v: float, omega: float,
     return kernels().guard_speed(nb, obs, *cs.jit_arrays, merit, v, omega, dt, halvings)
 
 
-def step_gains(v_bar: float, omega_bar: float, c1: float, c2: float, c3: float,
-               k_v: float, k_omega: float, beta_t: float, guard_dt: float,
+def step_gains(cs: ConstraintSet, v_bar: float, omega_bar: float, c1: float, c2: float,
+               c3: float, k_v: float, k_omega: float, beta_t: float, guard_dt: float,
                guard_halvings: int, hysteresis_rad: float, nearest: bool,
                transition_follows_normal: bool, facing_band_mps: float) -> np.ndarray:
-    """A follower's controller constants as :func:`follower_step_jit` takes them: (14,)
-    float64 in the rows ``G_*`` of :mod:`._jit_kernels` (the fields of
-    :class:`.preservation.FollowerParams`; ``nearest``: heading mode "nearest")."""
-    return _frozen(np.array([v_bar, omega_bar, c1, c2, c3, k_v, k_omega, beta_t, guard_dt,
-                             guard_halvings, hysteresis_rad, float(nearest),
-                             float(transition_follows_normal), facing_band_mps],
-                            dtype=float))
+    """The constants of :func:`follower_step_jit`: ``cs``'s float constants
+    (:func:`pack_constants`), then a follower's controller constants (the fields of
+    :class:`.preservation.FollowerParams`; ``nearest``: heading mode "nearest") in the
+    rows ``G_*`` of :mod:`._jit_kernels`, float64, read-only: one array, one argument of
+    the compiled call less."""
+    gains = [v_bar, omega_bar, c1, c2, c3, k_v, k_omega, beta_t, guard_dt, guard_halvings,
+             hysteresis_rad, float(nearest), float(transition_follows_normal),
+             facing_band_mps]
+    return _frozen(np.concatenate([cs.jit_arrays[1], np.array(gains, dtype=float)]))
 
 
-def follower_step_jit(cs: ConstraintSet, gains: np.ndarray, x_e: float, y_e: float,
+def follower_step_jit(cs: ConstraintSet, consts: np.ndarray, x_e: float, y_e: float,
                       theta_e: float, v_r: float, omega_r: float, facing: int,
                       neighbours: np.ndarray, obstacles: np.ndarray):
     """Algorithm 3 for one follower in one compiled call, for a set without Python terms
-    (:func:`._jit_kernels.follower_step`); ``gains`` from :func:`step_gains`.
+    (:func:`._jit_kernels.follower_step`); ``consts`` from :func:`step_gains`.
 
     Returns:
         (15 + n_kinds,) float64: the rows ``O_*`` of :mod:`._jit_kernels`, then the kinds'
         minimum margins in the order of ``cs.kind_report``'s indices.
     """
-    nb, obs = _points(neighbours), _points(obstacles)
-    return kernels().follower_step(x_e, y_e, theta_e, v_r, omega_r, facing, nb, obs,
-                                   *cs.jit_arrays, gains)
+    return kernels().follower_step(x_e, y_e, theta_e, v_r, omega_r, facing,
+                                   _points(neighbours), _points(obstacles),
+                                   cs.jit_arrays[0], consts)
 
 
 def warm_up(cs: ConstraintSet) -> None:
@@ -199,10 +201,9 @@ def warm_up(cs: ConstraintSet) -> None:
         predicted_merit_jit(cs, nb, obs, 0.1, 0.1, 0.05)
     else:
         guard_speed_jit(cs, merit, 0.1, 0.1, nb, obs, 0.05, 1)
-        gains = step_gains(0.5, 1.0, 0.1, 1.0, 0.1, 0.5, 1.0, 0.5, 0.05, 1, 0.0, True,
-                           True, 0.0)
-        follower_step_jit(cs, gains, 0.0, 0.0, 0.0, 0.1, 0.0, 0, nb, obs)
-
+        consts = step_gains(cs, 0.5, 1.0, 0.1, 1.0, 0.1, 0.5, 1.0, 0.5, 0.05, 1, 0.0, True,
+                            True, 0.0)
+        follower_step_jit(cs, consts, 0.0, 0.0, 0.0, 0.1, 0.0, 0, nb, obs)
 
 
 @dataclass(frozen=True)

@@ -98,6 +98,8 @@ def leader_step_jit(points_body, pose, goal_xy, constants: np.ndarray, prev_turn
 
     Args:
         points_body: obstacle points in the leader body frame, (M, 2), m; M may be 0.
+            Finite (a scan's returns are: ``LaserScan.points``): the
+            kernel's comparisons skip a nan where numpy's minima would return it.
         pose: the leader's odometry pose (x, y, theta) in G, (3,), m, m, rad.
         goal_xy: the goal in G, (2,), m.
         prev_turn, prev_gap, prev_aim: the previous command's ``turn``, ``gap`` and

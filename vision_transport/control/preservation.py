@@ -97,8 +97,8 @@ class FollowerParams:
             the last step's choice (0: the sign of v^n decides on every step), m/s.
         evaluator: the evaluator named ``method``, resolved on construction.
         step_gains: where the evaluator compiles the whole step (``"jit"`` without
-            Python scalable constraints), its constants (:func:`._jit_terms.step_gains`),
-            else None.
+            Python scalable constraints), its constants: the set's and the controller's
+            (:func:`._jit_terms.step_gains`), else None.
     """
 
     v_bar: float
@@ -122,13 +122,17 @@ class FollowerParams:
     step_gains: np.ndarray | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        if self.heading_mode not in HEADING_MODES:
+            # here, not in the step: the compiled step reads any other mode as "paper"
+            raise ValueError(f"unknown heading mode {self.heading_mode!r}; valid: "
+                             f"{HEADING_MODES}")
         object.__setattr__(self, "evaluator", get_evaluator(self.method))
         gains = None
         if self.evaluator.compiles_step(self.constraints):
-            gains = step_gains(self.v_bar, self.omega_bar, self.c1, self.c2, self.c3,
-                               self.k_v, self.k_omega, self.beta_t, self.guard_dt,
-                               self.guard_halvings, self.heading_hysteresis_rad,
-                               self.heading_mode == "nearest",
+            gains = step_gains(self.constraints, self.v_bar, self.omega_bar, self.c1,
+                               self.c2, self.c3, self.k_v, self.k_omega, self.beta_t,
+                               self.guard_dt, self.guard_halvings,
+                               self.heading_hysteresis_rad, self.heading_mode == "nearest",
                                self.transition_follows_normal, self.facing_band_mps)
         object.__setattr__(self, "step_gains", gains)
 
@@ -165,8 +169,6 @@ def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: f
         rho_c=rho_c, c_max=c_max, d_o=d_o, d_l=d_l, gamma_scale=gamma_scale,
         gamma_robot=gamma_robot, gamma_obstacle=gamma_obstacle, gamma_link=gamma_link,
         v_bar=v_bar, omega_bar=omega_bar, expressions=expressions, python=python)
-    if heading_mode not in HEADING_MODES:
-        raise ValueError(f"unknown heading mode {heading_mode!r}; valid: {HEADING_MODES}")
     # A missing extra fails here, and the compiling ("jit") is paid here, not in a step.
     get_evaluator(method).warm_up(cs)
     if guard_dt < 0.0 or guard_halvings < 0:
@@ -238,6 +240,8 @@ class FollowerCommand:
 
 
 HEADING_MODES = ("nearest", "paper")
+
+
 def _compiled_command(o: list, out: np.ndarray, obs: FollowerObservation, margins: dict
                       ) -> FollowerCommand:
     """The FollowerCommand of the compiled step's ``out`` (``o``: it as a list), built
