@@ -409,6 +409,19 @@ def test_tune_parser(work):
     assert built["notes"] == "Best feasible point of the grid: none."
 
 
+def test_speed_controller_parser(work):
+    """The controller rounds alone have their own part, built by the speed part's builder
+    from its own step's output."""
+    root, _ = work
+    (root / "speed-controller").mkdir(exist_ok=True)
+    shutil.copyfile(root / "speed" / "speed.json",
+                    root / "speed-controller" / "speed-controller.json")
+    built = _build(work, "speed-controller")
+    assert "speed-controller" in [t["name"] for t in built["tables"]]
+    assert rs.PARTS["speed-controller"].steps[0].args[:6] == (
+        "bench", "baseline", rt.SPEED_BASELINE, "--rounds", "0", "--controller-rounds")
+
+
 def test_speed_parser(work):
     built = _build(work, "speed")
     table, ctl = built["tables"]  # no tune table without --tune-trials

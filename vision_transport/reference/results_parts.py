@@ -107,6 +107,11 @@ PARTS: dict[str, Part] = {p.name: p for p in (
                          "--controller-rounds", "3", "--tune-trials", "20", "--json"),
                stdout=True),),
          build_speed, timing=True),
+    Part("speed-controller", "The controller steps against the commit before the speed "
+         f"work ({SPEED_BASELINE}): bench controller in alternation, 4 rounds", 6,
+         (Step("speed-controller", ("bench", "baseline", SPEED_BASELINE, "--rounds", "0",
+                                    "--controller-rounds", "4", "--json"), stdout=True),),
+         partial(build_speed, key="speed-controller"), timing=True),
     *(Part(part, f"The layout benchmark: 30 layouts x 2 seeds, camera, {plant} plant", 60,
            tuple(_study(r, "layouts", r, "--count", "30", "--seeds", "2", "--sensing",
                         "camera", "--set", f"plant.model={plant}", "--resume")

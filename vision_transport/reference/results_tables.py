@@ -355,9 +355,10 @@ def _speed_controller_table(d: dict[str, Any]) -> dict[str, Any]:
     return make_table("speed-controller", caption, cols, rows)
 
 
-def build_speed(work: Path) -> dict[str, Any]:
-    """``bench baseline``'s comparison as one table per scenario and the tune row."""
-    d = load_json(work / "speed.json")
+def build_speed(work: Path, key: str = "speed") -> dict[str, Any]:
+    """``bench baseline``'s comparison (the step ``key``'s output) as one table per
+    scenario, the controller table and the tune row, each where it was run."""
+    d = load_json(work / f"{key}.json")
     tables = []
     for sc, loop in d["loop"].items():
         runs = list(zip(loop["baseline"], loop["new"], strict=True))
