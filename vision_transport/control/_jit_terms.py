@@ -17,7 +17,6 @@ numba is the optional extra ``fast``; without it, choosing ``"jit"`` raises a on
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 from types import ModuleType
 
@@ -28,9 +27,9 @@ from vision_transport.control._psi_tau import psi_tau_fast
 from vision_transport.control.constraint_terms import ConstraintSet, ConstraintState
 from vision_transport.control.geometry import inverse_transform_points
 from vision_transport.control.guard_merit import halving_guard
+from vision_transport.control.jit_loader import load_kernels
 from vision_transport.errors import ConfigError
 
-EXTRA_HINT = "pip install vision-transport[fast]"
 _KERNELS = "vision_transport.control._jit_kernels"
 
 
@@ -49,16 +48,7 @@ def kernels() -> ModuleType:
     Raises:
         ConfigError: numba is not installed.
     """
-    loaded = sys.modules.get(_KERNELS)  # the per-step path: no import machinery
-    if loaded is not None:
-        return loaded
-    try:
-        from vision_transport.control import _jit_kernels
-    except ImportError:
-        raise ConfigError("<environment>", "preservation.method",
-                          "'jit' needs the optional extra 'fast' (module 'numba' is "
-                          f"missing): {EXTRA_HINT}") from None
-    return _jit_kernels
+    return load_kernels(_KERNELS, "preservation.method")
 
 
 def pack_constants(link_idx, sign, sbound, gamma, d_o: float, d_l: float, fd_step: float,

@@ -11,15 +11,13 @@ made. Nothing here imports numba at import time.
 from __future__ import annotations
 
 import math
-import sys
 from types import ModuleType
 
 import numpy as np
 
+from vision_transport.control.jit_loader import load_kernels
 from vision_transport.control.openings import GAP_FACING_COS2, GAP_HOLD_FACING_COS2
-from vision_transport.errors import ConfigError
 
-EXTRA_HINT = "pip install vision-transport[fast]"
 _KERNELS = "vision_transport.control._jit_leader"
 #: LeaderParams' fields in the kernel's rows ``C_*`` (:mod:`._jit_leader`), up to
 #: ``speed_cone_rad``; ``switching`` as 1.0 for "sgn".
@@ -39,16 +37,7 @@ def kernels() -> ModuleType:
     Raises:
         ConfigError: numba is not installed.
     """
-    loaded = sys.modules.get(_KERNELS)  # the per-step path: no import machinery
-    if loaded is not None:
-        return loaded
-    try:
-        from vision_transport.control import _jit_leader
-    except ImportError:
-        raise ConfigError("<environment>", "leader.method",
-                          "'jit' needs the optional extra 'fast' (module 'numba' is "
-                          f"missing): {EXTRA_HINT}") from None
-    return _jit_leader
+    return load_kernels(_KERNELS, "leader.method")
 
 
 def leader_constants(params, gap_release: float, aim_layer_rad: float) -> np.ndarray:
