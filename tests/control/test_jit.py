@@ -146,6 +146,21 @@ COMMAND_FIELDS = ("v", "omega", "beta", "v_n", "omega_n", "v_o", "omega_o", "x_e
                   "theta_e", "rho_o", "rho_l", "psi")
 
 
+def _python_and_compiled(obs: FollowerObservation, p):
+    """(follower_step_python, follower_step) of ``obs``, asserted the same command: every
+    field in the same order and of the same type, the floats within 1e-12."""
+    a, b = follower_step_python(obs, p), follower_step(obs, p)
+    assert list(vars(b)) == list(vars(a))  # every field, in order
+    assert (a.process, a.facing, a.bound_ok) == (b.process, b.facing, b.bound_ok)
+    for f in COMMAND_FIELDS:
+        assert _same(getattr(a, f), getattr(b, f)), (f, getattr(a, f), getattr(b, f))
+    np.testing.assert_allclose(b.tau, a.tau, rtol=1e-12, atol=1e-15)
+    assert list(a.margins) == list(b.margins)
+    assert all(_same(a.margins[k], b.margins[k]) for k in a.margins)
+    assert type(b.bound_ok) is bool and type(b.facing) is int
+    return a, b
+
+
 def test_the_one_call_step_is_its_python_reference_on_every_branch():
     """follower_step with "jit" (one compiled call) against follower_step_python on the
     same parameters: every field equal within 1e-12, over the benchmark pools, each
@@ -164,20 +179,10 @@ def test_the_one_call_step_is_its_python_reference_on_every_branch():
             for o in _observations(np.random.default_rng(seed)):
                 for facing in (-1, 0, 1):
                     obs = replace(o, facing=facing)
-                    a, b = follower_step_python(obs, p), follower_step(obs, p)
-                    assert list(vars(b)) == list(vars(a))  # every field, in order
+                    a, b = _python_and_compiled(obs, p)
                     seen.add(a.process)
                     facings.add(b.facing)
                     kept += b.facing == facing
-                    assert (a.process, a.facing, a.bound_ok) == (b.process, b.facing,
-                                                                 b.bound_ok)
-                    for f in COMMAND_FIELDS:
-                        assert _same(getattr(a, f), getattr(b, f)), (f, getattr(a, f),
-                                                                     getattr(b, f))
-                    np.testing.assert_allclose(b.tau, a.tau, rtol=1e-12, atol=1e-15)
-                    assert list(a.margins) == list(b.margins)
-                    assert all(_same(a.margins[k], b.margins[k]) for k in a.margins)
-                    assert type(b.bound_ok) is bool and type(b.facing) is int
     assert seen == {"normal", "transition", "preservation"} and facings == {-1, 0, 1}
     assert kept > 0
 
@@ -199,14 +204,7 @@ def test_the_one_call_step_reads_every_gain_from_its_own_row():
             for obstacles in (o.obstacles_body, np.zeros((0, 2))):
                 obs = replace(o, v_r=v_r, omega_r=omega_r, x_e=float(rng.normal(0, 1.5)),
                               obstacles_body=obstacles, facing=int(rng.integers(-1, 2)))
-                a, b = follower_step_python(obs, p), follower_step(obs, p)
-                assert (a.process, a.facing, a.bound_ok) == (b.process, b.facing,
-                                                             b.bound_ok)
-                for f in COMMAND_FIELDS:
-                    assert _same(getattr(a, f), getattr(b, f)), (f, getattr(a, f),
-                                                                 getattr(b, f))
-                np.testing.assert_allclose(b.tau, a.tau, rtol=1e-12, atol=1e-15)
-                assert all(_same(a.margins[k], b.margins[k]) for k in a.margins)
+                a, _ = _python_and_compiled(obs, p)
                 clipped += abs(a.v_n) == p.v_bar or abs(a.omega_n) == p.omega_bar
                 unbounded += not a.bound_ok
                 negative += a.v_n < 0.0
