@@ -167,7 +167,7 @@ def test_the_one_call_step_is_its_python_reference_on_every_branch():
     heading mode, the transition's choice with and without a facing band, the
     hysteresis, the guard on and off, margins off, and the last step's facing +-1 / 0."""
     base = replace(_paper_params(0), method="jit")
-    assert base.step_gains is not None
+    assert base.step_constants is not None
     variants = [base, replace(base, heading_mode="paper"), replace(base, guard_dt=0.0),
                 replace(base, margins=False, guard_halvings=0),
                 replace(base, transition_follows_normal=True, facing_band_mps=0.05,
@@ -219,9 +219,10 @@ def test_the_one_call_step_only_where_it_covers_the_set():
     from tests.control.test_reference_vs_fast import PYTHON
 
     base = _paper_params(0)
-    assert base.step_gains is None and replace(base, method="reference").step_gains is None
+    assert base.step_constants is None
+    assert replace(base, method="reference").step_constants is None
     with_py = replace(base, constraints=replace(base.constraints, python=PYTHON))
-    assert replace(with_py, method="jit").step_gains is None
+    assert replace(with_py, method="jit").step_constants is None
 
 
 def test_the_compiled_guard_halves_as_the_reference_does():

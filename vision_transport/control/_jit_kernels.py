@@ -359,7 +359,7 @@ def guard_speed(nb, obs, ints, floats, mer, v, omega, dt, halvings):
 # The whole follower step in one call (:func:`.preservation.follower_step` with "jit")
 
 #: Rows of the gains at the end of :func:`follower_step`'s constants
-#: (:func:`._jit_terms.step_gains`).
+#: (:func:`._jit_terms.step_constants`).
 (G_VBAR, G_WBAR, G_C1, G_C2, G_C3, G_KV, G_KW, G_BETA_T, G_GUARD_DT, G_HALVINGS,
  G_HYSTERESIS, G_NEAREST, G_FOLLOWS, G_BAND) = range(14)
 N_GAINS = 14
@@ -428,7 +428,7 @@ def follower_step(x_e, y_e, theta_e, v_r, omega_r, facing, nb, obs, ints, consts
         nb: (n_nb, 2) neighbours, obs: (M, 2) obstacle points, body frame, m (M may be 0).
         ints: the constraint set's int constants (:func:`._jit_terms.pack_constants`).
         consts: its float constants, then the controller's :data:`N_GAINS` in the rows
-            ``G_*`` (:func:`._jit_terms.step_gains`: one array, one argument less).
+            ``G_*`` (:func:`._jit_terms.step_constants`: one array, one argument less).
 
     Returns:
         out (15 + n_kinds,): the rows ``O_*`` (the process as its index in

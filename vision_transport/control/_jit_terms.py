@@ -27,7 +27,7 @@ from vision_transport.control._psi_tau import psi_tau_fast
 from vision_transport.control.constraint_terms import ConstraintSet, ConstraintState
 from vision_transport.control.geometry import inverse_transform_points
 from vision_transport.control.guard_merit import halving_guard
-from vision_transport.control.jit_loader import load_kernels
+from vision_transport.control.jit_loader import kernel_points, load_kernels
 from vision_transport.errors import ConfigError
 
 _KERNELS = "vision_transport.control._jit_kernels"
@@ -83,20 +83,8 @@ def _python_terms(cs: ConstraintSet, nb: np.ndarray):
             np.array([np.asarray(g, dtype=float).ravel() for g in rows]).reshape(-1, 2))
 
 
-_F64 = np.dtype(np.float64)
-
-
-def _points(a) -> np.ndarray:
-    """(k, 2) float64 points as the kernels take them (no copy when they are already)."""
-    # ``is``: dtype == float64 costs 0.1 us a call; another float64 dtype object (rare)
-    # only takes the copy below.
-    if type(a) is np.ndarray and a.dtype is _F64 and a.ndim == 2:
-        return a
-    return np.asarray(a, dtype=float).reshape(-1, 2)
-
-
 def _inputs(neighbours, obstacles):
-    return _points(neighbours), _points(obstacles)
+    return kernel_points(neighbours), kernel_points(obstacles)
 
 
 def follower_terms_jit(cs: ConstraintSet, neighbours: np.ndarray, obstacles: np.ndarray):
@@ -151,10 +139,11 @@ def guard_speed_jit(cs: ConstraintSet, merit: float, v: float, omega: float,
     return kernels().guard_speed(nb, obs, *cs.jit_arrays, merit, v, omega, dt, halvings)
 
 
-def step_gains(cs: ConstraintSet, v_bar: float, omega_bar: float, c1: float, c2: float,
-               c3: float, k_v: float, k_omega: float, beta_t: float, guard_dt: float,
-               guard_halvings: int, hysteresis_rad: float, nearest: bool,
-               transition_follows_normal: bool, facing_band_mps: float) -> np.ndarray:
+def step_constants(cs: ConstraintSet, v_bar: float, omega_bar: float, c1: float,
+                   c2: float, c3: float, k_v: float, k_omega: float, beta_t: float,
+                   guard_dt: float, guard_halvings: int, hysteresis_rad: float,
+                   nearest: bool, transition_follows_normal: bool,
+                   facing_band_mps: float) -> np.ndarray:
     """The constants of :func:`follower_step_jit`: ``cs``'s float constants
     (:func:`pack_constants`), then a follower's controller constants (the fields of
     :class:`.preservation.FollowerParams`; ``nearest``: heading mode "nearest") in the
@@ -170,14 +159,14 @@ def follower_step_jit(cs: ConstraintSet, consts: np.ndarray, x_e: float, y_e: fl
                       theta_e: float, v_r: float, omega_r: float, facing: int,
                       neighbours: np.ndarray, obstacles: np.ndarray):
     """Algorithm 3 for one follower in one compiled call, for a set without Python terms
-    (:func:`._jit_kernels.follower_step`); ``consts`` from :func:`step_gains`.
+    (:func:`._jit_kernels.follower_step`); ``consts`` from :func:`step_constants`.
 
     Returns:
         (15 + n_kinds,) float64: the rows ``O_*`` of :mod:`._jit_kernels`, then the kinds'
         minimum margins in the order of ``cs.kind_report``'s indices.
     """
     return kernels().follower_step(x_e, y_e, theta_e, v_r, omega_r, facing,
-                                   _points(neighbours), _points(obstacles),
+                                   kernel_points(neighbours), kernel_points(obstacles),
                                    cs.jit_arrays[0], consts)
 
 
@@ -191,8 +180,8 @@ def warm_up(cs: ConstraintSet) -> None:
         predicted_merit_jit(cs, nb, obs, 0.1, 0.1, 0.05)
     else:
         guard_speed_jit(cs, merit, 0.1, 0.1, nb, obs, 0.05, 1)
-        consts = step_gains(cs, 0.5, 1.0, 0.1, 1.0, 0.1, 0.5, 1.0, 0.5, 0.05, 1, 0.0, True,
-                            True, 0.0)
+        consts = step_constants(cs, 0.5, 1.0, 0.1, 1.0, 0.1, 0.5, 1.0, 0.5, 0.05, 1, 0.0,
+                                True, True, 0.0)
         follower_step_jit(cs, consts, 0.0, 0.0, 0.0, 0.1, 0.0, 0, nb, obs)
 
 

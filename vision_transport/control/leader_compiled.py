@@ -15,7 +15,7 @@ from types import ModuleType
 
 import numpy as np
 
-from vision_transport.control.jit_loader import load_kernels
+from vision_transport.control.jit_loader import kernel_points, load_kernels
 from vision_transport.control.openings import GAP_FACING_COS2, GAP_HOLD_FACING_COS2
 
 _KERNELS = "vision_transport.control._jit_leader"
@@ -26,9 +26,6 @@ PACKED_FIELDS = ("v_tilde", "omega_tilde", "d_o", "d_t", "predict_s", "goal_dead
                  "distance_layer_m", "goal_layer_rad", "turn_hysteresis_rad",
                  "goal_turn_radius_m", "side_layer_m", "gap_width_m", "flag_softmin_m",
                  "speed_cone_rad")
-_F64 = np.dtype(np.float64)
-_NO_POINTS = np.empty((0, 2))
-_NO_POINTS.flags.writeable = False
 
 
 def kernels() -> ModuleType:
@@ -69,17 +66,6 @@ def leader_constants(params, gap_release: float, aim_layer_rad: float) -> np.nda
     return c
 
 
-def _points(a) -> np.ndarray:
-    """(M, 2) C-contiguous float64 points as the kernel takes them (no copy when they
-    are: another layout or dtype would be another compilation)."""
-    if a is None:
-        return _NO_POINTS
-    # ``is``: dtype == float64 costs 0.1 us a call.
-    if type(a) is np.ndarray and a.dtype is _F64 and a.ndim == 2 and a.flags.c_contiguous:
-        return a
-    return np.ascontiguousarray(np.asarray(a, dtype=float).reshape(-1, 2))
-
-
 def leader_step_jit(points_body, pose, goal_xy, constants: np.ndarray, prev_turn: int = 0,
                     prev_gap: bool = False, prev_aim: float | None = None) -> np.ndarray:
     """:func:`.leader.leader_step`'s arguments to the compiled step
@@ -100,7 +86,7 @@ def leader_step_jit(points_body, pose, goal_xy, constants: np.ndarray, prev_turn
         without one): the rows ``O_*`` of :mod:`._jit_leader`.
     """
     return kernels().leader_step(
-        _points(points_body), float(pose[0]), float(pose[1]), float(pose[2]),
+        kernel_points(points_body), float(pose[0]), float(pose[1]), float(pose[2]),
         float(goal_xy[0]), float(goal_xy[1]), constants, prev_turn, 1 if prev_gap else 0,
         math.nan if prev_aim is None else prev_aim)
 

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vision_transport.control._jit_terms import follower_step_jit, step_gains
+from vision_transport.control._jit_terms import follower_step_jit, step_constants
 from vision_transport.control.constraint_set import (
     ConstraintSet,
     ExpressionConstraint,
@@ -96,9 +96,9 @@ class FollowerParams:
         facing_band_mps: with ``transition_follows_normal``, a v^n within this of 0 keeps
             the last step's choice (0: the sign of v^n decides on every step), m/s.
         evaluator: the evaluator named ``method``, resolved on construction.
-        step_gains: where the evaluator compiles the whole step (``"jit"`` without
+        step_constants: where the evaluator compiles the whole step (``"jit"`` without
             Python scalable constraints), its constants: the set's and the controller's
-            (:func:`._jit_terms.step_gains`), else None.
+            (:func:`._jit_terms.step_constants`), else None.
     """
 
     v_bar: float
@@ -119,7 +119,7 @@ class FollowerParams:
     transition_follows_normal: bool = False
     facing_band_mps: float = 0.0
     evaluator: ConstraintEvaluator = field(init=False, repr=False, compare=False)
-    step_gains: np.ndarray | None = field(init=False, repr=False, compare=False)
+    step_constants: np.ndarray | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.heading_mode not in HEADING_MODES:
@@ -127,14 +127,15 @@ class FollowerParams:
             raise ValueError(f"unknown heading mode {self.heading_mode!r}; valid: "
                              f"{HEADING_MODES}")
         object.__setattr__(self, "evaluator", get_evaluator(self.method))
-        gains = None
+        consts = None
         if self.evaluator.compiles_step(self.constraints):
-            gains = step_gains(self.constraints, self.v_bar, self.omega_bar, self.c1,
-                               self.c2, self.c3, self.k_v, self.k_omega, self.beta_t,
-                               self.guard_dt, self.guard_halvings,
-                               self.heading_hysteresis_rad, self.heading_mode == "nearest",
-                               self.transition_follows_normal, self.facing_band_mps)
-        object.__setattr__(self, "step_gains", gains)
+            consts = step_constants(self.constraints, self.v_bar, self.omega_bar, self.c1,
+                                    self.c2, self.c3, self.k_v, self.k_omega, self.beta_t,
+                                    self.guard_dt, self.guard_halvings,
+                                    self.heading_hysteresis_rad,
+                                    self.heading_mode == "nearest",
+                                    self.transition_follows_normal, self.facing_band_mps)
+        object.__setattr__(self, "step_constants", consts)
 
 
 def make_follower_params(*, followers_sq, index: int, v_bar: float, omega_bar: float,
@@ -411,17 +412,17 @@ def follower_step(obs: FollowerObservation, params: FollowerParams) -> FollowerC
 
     Paper: Algorithm 3
 
-    :func:`follower_step_python`, or where ``params.step_gains`` is set (``"jit"``
+    :func:`follower_step_python`, or where ``params.step_constants`` is set (``"jit"``
     without Python scalable constraints) the same step in one compiled call
     (:func:`._jit_kernels.follower_step`: the same operations in the same order, the
     commands equal to the Python step's within 1e-12 in the tests).
     """
     p = params
-    if p.step_gains is None:
+    if p.step_constants is None:
         return follower_step_python(obs, p)
-    out = follower_step_jit(p.constraints, p.step_gains, obs.x_e, obs.y_e, obs.theta_e,
-                            obs.v_r, obs.omega_r, obs.facing, obs.neighbours_body,
-                            obs.obstacles_body)
+    out = follower_step_jit(p.constraints, p.step_constants, obs.x_e, obs.y_e,
+                            obs.theta_e, obs.v_r, obs.omega_r, obs.facing,
+                            obs.neighbours_body, obs.obstacles_body)
     o = out.tolist()
     margins = ({name: o[15 + i] for name, i in p.constraints.kind_report} if p.margins
                else {})
